@@ -1,0 +1,83 @@
+"""The CLI as a user runs it: a real subprocess of the installed console script."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from worker.controllers import artefact as art
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def swarmevo(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
+
+
+def test_simulate_scripted_prints_the_metrics_as_json():
+    out = swarmevo("simulate", "--scripted", "--seed", "4", "--steps", "1500", "--json")
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout)
+    assert metrics["steps"] == 1500
+    assert metrics["resources_collected"] > 0
+    assert set(metrics) >= {"packages_unpacked", "coverage", "collisions", "sum_d_ir", "sum_d_rp",
+                            "r_decomposition", "r_transportation", "steps_exploration"}
+
+
+def test_simulate_runs_an_artefact(tmp_path):
+    genome = np.random.default_rng(0).uniform(-1, 1, 883)
+    path = tmp_path / "b.json"
+    art.save(art.elman_artefact("single-b", genome, 0.05), path)
+    out = swarmevo("simulate", "--controller", str(path), "--seed", "1", "--steps", "200", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["steps"] == 200
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("not json", "JSON"),
+    ('{"format": "swarmevo.controller/1", "kind": "elman", "task": "flying"}', "task"),
+    ('{"format": "other"}', "format"),
+])
+def test_malformed_controller_file_gives_one_line_and_exit_2(tmp_path, content, needle):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    out = swarmevo("simulate", "--controller", str(path), "--seed", "1")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], out.stderr
+
+
+def test_missing_controller_file_and_bad_flags_exit_2(tmp_path):
+    out = swarmevo("simulate", "--controller", str(tmp_path / "none.json"), "--seed", "1")
+    assert out.returncode == 2 and "cannot read" in out.stderr
+    assert swarmevo("simulate", "--scripted", "--seed", "-3").returncode == 2
+    assert swarmevo("simulate", "--scripted").returncode == 2
+
+
+def test_replay_writes_a_png_and_a_gif(tmp_path):
+    png, gif = tmp_path / "r.png", tmp_path / "r.gif"
+    out = swarmevo("replay", "--scripted", "--seed", "2", "--steps", "600", "--out", str(png))
+    assert out.returncode == 0, out.stderr
+    img = Image.open(png).convert("RGB")
+    colours = {c for _, c in img.getcolors(1 << 20)}
+    assert (40, 90, 220) in colours  # exploring robots are drawn blue
+    out = swarmevo("replay", "--scripted", "--seed", "2", "--steps", "300", "--every", "50", "--out", str(gif))
+    assert out.returncode == 0, out.stderr
+    assert Image.open(gif).n_frames == 7
+    assert swarmevo("replay", "--scripted", "--seed", "2", "--out", str(tmp_path / "x.bmp")).returncode == 2
+
+
+def test_bench_sim_reports_medians_and_the_ratio():
+    out = swarmevo("bench", "sim", "--json", "--repetitions", "2", "--steps", "200")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["repetitions"] == 2 and len(report["us_per_step_runs"]) == 2
+    assert report["us_per_step_median"] > report["us_space_step_median"] > 0
+    assert report["ratio"] == pytest.approx(report["us_per_step_median"] / report["us_space_step_median"], rel=1e-2)

@@ -1,0 +1,27 @@
+"""The import contract of ARCHITECTURE.md (api → services → worker, services → storage), read by
+import-linter from pyproject.toml."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_import_contracts_hold():
+    lint = Path(sys.executable).with_name("lint-imports")
+    out = subprocess.run([str(lint), "--config", str(ROOT / "pyproject.toml")], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "4 kept, 0 broken" in out.stdout
+
+
+def test_worker_imports_only_numpy_pymunk_numba_and_itself():
+    allowed = {"numpy", "pymunk", "numba", "worker", "PIL", "__future__"}
+    stdlib = set(sys.stdlib_module_names)
+    for path in (ROOT / "worker").rglob("*.py"):
+        for line in path.read_text().splitlines():
+            words = line.split()
+            if len(words) >= 2 and words[0] in ("import", "from"):
+                top = words[1].split(".")[0]
+                assert top in allowed or top in stdlib, f"{path.relative_to(ROOT)} imports {top}"

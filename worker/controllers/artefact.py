@@ -1,0 +1,192 @@
+"""Controller artefacts, the JSON documents of SPEC §8 (format ``swarmevo.controller/1``).
+
+Loading validates everything a simulation relies on and names the offending field on failure:
+the format tag, the kind, the task, the input list, the sizes, the genome (length, finite, in [−1, 1]),
+σ, and each child of a composite, recursively.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from worker.controllers.elman import ElmanShape
+from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
+from worker.errors import ArtefactError
+
+FORMAT = "swarmevo.controller/1"
+KINDS = ("elman", "composite")
+MAX_DEPTH = 8
+
+
+@dataclass(frozen=True)
+class Artefact:
+    kind: str
+    task: str
+    inputs: tuple[str, ...]
+    hidden: int
+    outputs: int
+    genome: np.ndarray = field(compare=False)
+    sigma: float
+    children: tuple["Artefact", ...] = ()
+    provenance: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def shape(self) -> ElmanShape:
+        return ElmanShape(len(self.inputs), self.hidden, self.outputs)
+
+    def to_dict(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {
+            "format": FORMAT,
+            "kind": self.kind,
+            "task": self.task,
+            "inputs": list(self.inputs),
+            "hidden": self.hidden,
+            "outputs": self.outputs,
+            "genome": [float(g) for g in self.genome],
+            "sigma": float(self.sigma),
+        }
+        if self.kind == "composite":
+            doc["children"] = [c.to_dict() for c in self.children]
+        doc["provenance"] = self.provenance
+        return doc
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False, separators=(",", ":"))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Artefact) and self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict | None = None,
+                   hidden: int | None = None) -> Artefact:
+    spec = TASKS[task]
+    return from_dict({
+        "format": FORMAT, "kind": "elman", "task": task, "inputs": list(spec.inputs),
+        "hidden": hidden if hidden is not None else spec.hidden, "outputs": spec.outputs,
+        "genome": [float(g) for g in genome], "sigma": float(sigma), "provenance": provenance or {},
+    })
+
+
+def composite_artefact(genome: np.ndarray, sigma: float, children: list[Artefact],
+                       provenance: dict | None = None, hidden: int = 10) -> Artefact:
+    return from_dict({
+        "format": FORMAT, "kind": "composite", "task": "allocation",
+        "inputs": list(allocation_inputs(len(children))), "hidden": hidden, "outputs": len(children),
+        "genome": [float(g) for g in genome], "sigma": float(sigma),
+        "children": [c.to_dict() for c in children], "provenance": provenance or {},
+    })
+
+
+def _reject_constant(name: str) -> None:
+    raise ArtefactError("genome", f"{name} is not allowed in an artefact")
+
+
+def loads(text: str) -> Artefact:
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except ArtefactError:
+        raise
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ArtefactError("document", f"not valid JSON ({exc})") from None
+    return from_dict(doc)
+
+
+def load(path: str | Path) -> Artefact:
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ArtefactError("file", f"cannot read {p}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ArtefactError("document", f"{p} is not UTF-8") from None
+    return loads(text)
+
+
+def save(artefact: Artefact, path: str | Path) -> None:
+    Path(path).write_text(artefact.to_json(), encoding="utf-8")
+
+
+def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
+    def err(name: str, message: str) -> ArtefactError:
+        return ArtefactError(f"{where}{name}", message)
+
+    if not isinstance(doc, dict):
+        raise err("document", f"must be a JSON object, got {type(doc).__name__}")
+    if doc.get("format") != FORMAT:
+        raise err("format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
+    kind = doc.get("kind")
+    if kind not in KINDS:
+        raise err("kind", f"must be one of {KINDS}, got {kind!r}")
+    task = doc.get("task")
+    if task not in TASKS:
+        raise err("task", f"must be one of {tuple(TASKS)}, got {task!r}")
+    if (kind == "composite") != (task == "allocation"):
+        raise err("task", f"a {kind} artefact cannot have task {task!r}")
+
+    outputs = doc.get("outputs")
+    if isinstance(outputs, bool) or not isinstance(outputs, int) or outputs < 1:
+        raise err("outputs", f"must be a positive integer, got {outputs!r}")
+    hidden = doc.get("hidden")
+    if isinstance(hidden, bool) or not isinstance(hidden, int) or not 1 <= hidden <= 1024:
+        raise err("hidden", f"must be an integer in 1..1024, got {hidden!r}")
+
+    children: tuple[Artefact, ...] = ()
+    if kind == "composite":
+        if depth >= MAX_DEPTH:
+            raise err("children", f"the tree is deeper than {MAX_DEPTH} levels")
+        raw_children = doc.get("children")
+        if not isinstance(raw_children, list) or len(raw_children) < 2:
+            raise err("children", "a composite needs a list of at least two children")
+        if outputs != len(raw_children):
+            raise err("outputs", f"an arbitrator over {len(raw_children)} children has {len(raw_children)} "
+                      f"outputs, not {outputs}")
+        children = tuple(from_dict(c, f"{where}children[{i}].", depth + 1) for i, c in enumerate(raw_children))
+        for i, child in enumerate(children):
+            if child.kind == "elman" and child.task not in PRIMITIVES:
+                raise err(f"children[{i}].task", f"a leaf must be one of {PRIMITIVES}, got {child.task!r}")
+        expected_inputs = allocation_inputs(outputs)
+    else:
+        if "children" in doc:
+            raise err("children", "only a composite artefact has children")
+        spec = TASKS[task]
+        if outputs != spec.outputs:
+            raise err("outputs", f"a {task} network has {spec.outputs} outputs, not {outputs}")
+        expected_inputs = spec.inputs
+
+    inputs = doc.get("inputs")
+    if not isinstance(inputs, list) or tuple(inputs) != tuple(expected_inputs):
+        raise err("inputs", f"must be {list(expected_inputs)} for task {task!r}, got {inputs!r}")
+
+    genome = doc.get("genome")
+    shape = ElmanShape(len(inputs), hidden, outputs)
+    if not isinstance(genome, list):
+        raise err("genome", "must be a list of numbers")
+    if len(genome) != shape.n_genes:
+        raise err("genome", f"has {len(genome)} genes; a {len(inputs)}-{hidden}-{outputs} network has "
+                  f"{shape.n_genes}")
+    if not all(isinstance(g, (int, float)) and not isinstance(g, bool) for g in genome):
+        raise err("genome", "must contain numbers only")
+    values = np.array(genome, dtype=np.float64)
+    if not np.all(np.isfinite(values)):
+        raise err("genome", "contains NaN or infinite values")
+    if np.any(np.abs(values) > 1.0):
+        raise err("genome", f"weights must lie in [-1, 1]; found {values[np.argmax(np.abs(values))]!r}")
+    values.setflags(write=False)
+
+    sigma = doc.get("sigma")
+    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not math.isfinite(sigma) or sigma <= 0:
+        raise err("sigma", f"must be a positive finite number, got {sigma!r}")
+    provenance = doc.get("provenance", {})
+    if not isinstance(provenance, dict):
+        raise err("provenance", "must be a JSON object")
+    return Artefact(kind, task, tuple(inputs), hidden, outputs, values, float(sigma), children, provenance)

@@ -1,0 +1,40 @@
+"""The controllers of SPEC §3: their inputs, in order, and their sizes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from worker.sim.observation import OBSERVATION_NAMES
+
+IR = tuple(f"ir{k}" for k in range(8))
+PREVIOUS_OUTPUTS = ("prev_out0", "prev_out1", "prev_out2")
+"""The arbitrator's own outputs at t−1 (SPEC §3); it has as many as it has children."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str
+    inputs: tuple[str, ...]
+    hidden: int
+    outputs: int
+
+
+TASKS: dict[str, TaskSpec] = {
+    t.name: t
+    for t in (
+        TaskSpec("exploration", IR + ("robot_dist", "robot_bearing"), 10, 2),
+        TaskSpec("decomposition", IR + ("decomp_bearing", "package_dist", "package_bearing", "robot_dist",
+                                        "robot_bearing"), 10, 2),
+        TaskSpec("transportation", IR + ("nest_bearing", "resource_dist", "resource_bearing", "holding"), 10, 2),
+        TaskSpec("allocation", ("n_resources", "n_packages", "n_robots") + PREVIOUS_OUTPUTS, 10, 3),
+        TaskSpec("single-a", OBSERVATION_NAMES, 20, 2),
+        TaskSpec("single-b", OBSERVATION_NAMES, 20, 3),
+    )
+}
+PRIMITIVES = ("exploration", "decomposition", "transportation")
+"""Leaf tasks: a network that drives the robot. Its index is also the robot's subtask label."""
+
+
+def allocation_inputs(n_children: int) -> tuple[str, ...]:
+    """An arbitrator sees the three counts and its own previous outputs, one per child."""
+    return ("n_resources", "n_packages", "n_robots") + tuple(f"prev_out{k}" for k in range(n_children))

@@ -1,0 +1,50 @@
+"""Run one episode of a swarm controller in a world, optionally recording a trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from worker.controllers.swarm import SwarmController
+from worker.seeding import POLICY_STREAM, generator
+from worker.sim.metrics import EpisodeResult
+from worker.sim.scripted import ScriptedPolicy
+from worker.sim.trajectory import Trajectory
+from worker.sim.world import World
+
+
+def run_episode(world: World, controller: SwarmController, seed: int, steps: int,
+                trajectory: Trajectory | None = None) -> EpisodeResult:
+    if steps < 1:
+        raise ValueError(f"steps must be at least 1, got {steps}")
+    obs = world.reset(seed)
+    controller.reset()
+    if trajectory is not None:
+        # No controller has chosen a subtask before the first step; show everyone exploring.
+        trajectory.record(world, np.zeros(world.config.n_robots, dtype=np.int64))
+    for _ in range(steps):
+        wheels, gripper, subtask = controller.act(obs)
+        obs = world.step(wheels, gripper, subtask)
+        if trajectory is not None:
+            trajectory.record(world, subtask)
+    return world.result()
+
+
+class ScriptedController:
+    """The reference policy behind the SwarmController interface; its own stream of the episode seed."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self._policy: ScriptedPolicy | None = None
+        self.seed = 0
+
+    def reset(self) -> None:
+        self._policy = ScriptedPolicy(self.world, generator(self.seed, POLICY_STREAM))
+
+    def act(self, obs):
+        return self._policy.act(obs)
+
+
+def run_scripted(world: World, seed: int, steps: int, trajectory: Trajectory | None = None) -> EpisodeResult:
+    controller = ScriptedController(world)
+    controller.seed = seed
+    return run_episode(world, controller, seed, steps, trajectory)

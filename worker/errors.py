@@ -1,0 +1,35 @@
+"""The exception tree of swarmevo.
+
+    SwarmEvoError                 root: catch this to catch anything swarmevo raises on purpose
+    ├── ConfigError               a configuration value is impossible; ``field`` names it
+    ├── PlacementError            a layout cannot be placed within the attempt budget (a ConfigError)
+    └── ArtefactError             a controller artefact is malformed; ``field`` names the bad entry
+
+Errors carry the offending field so that CLIs and HTTP routes can report it without parsing messages.
+"""
+
+from __future__ import annotations
+
+
+class SwarmEvoError(Exception):
+    """Root of every error swarmevo raises deliberately."""
+
+
+class ConfigError(SwarmEvoError, ValueError):
+    """A configuration value is out of range or inconsistent with another."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+
+
+class PlacementError(ConfigError):
+    """Objects cannot be placed: the arena is too crowded for the requested counts and gaps."""
+
+
+class ArtefactError(SwarmEvoError, ValueError):
+    """A controller artefact does not follow the swarmevo.controller/1 format."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field

@@ -1,0 +1,102 @@
+"""Ray tests against the world's shapes, written to agree with Chipmunk's own segment queries.
+
+A ray is the segment a→b; each test returns the fraction t ∈ [0, 1] of the first hit, or NO_HIT. As in
+Chipmunk's ``cpShapeSegmentQuery``, a ray that starts inside (or on) a shape hits it at t = 0: an IR
+sensor pressed against an obstacle reads 0. pymunk's ``segment_query_first``
+stays the oracle in the tests (SPEC §9.4).
+"""
+
+from __future__ import annotations
+
+import math
+
+from worker.jit import kernel
+
+NO_HIT = 2.0
+
+
+@kernel(inline=True)
+def ray_circle(ax, ay, bx, by, cx, cy, r):
+    # Chipmunk's CircleSegmentQuery, term for term, so the results agree to rounding.
+    dax = ax - cx
+    day = ay - cy
+    dbx = bx - cx
+    dby = by - cy
+    dada = dax * dax + day * day
+    if dada <= r * r:
+        return 0.0
+    dadb = dax * dbx + day * dby
+    dbdb = dbx * dbx + dby * dby
+    qa = dada - 2.0 * dadb + dbdb
+    qb = dadb - dada
+    det = qb * qb - qa * (dada - r * r)
+    if det >= 0.0:
+        t = (-qb - math.sqrt(det)) / qa
+        if 0.0 <= t <= 1.0:
+            return t
+    return NO_HIT
+
+
+@kernel(inline=True)
+def ray_box(ax, ay, bx, by, cx, cy, cos_a, sin_a, half):
+    """A square of half side ``half`` centred at (cx, cy), rotated by the angle with cos/sin given."""
+    rx = ax - cx
+    ry = ay - cy
+    lx = cos_a * rx + sin_a * ry
+    ly = -sin_a * rx + cos_a * ry
+    dx = bx - ax
+    dy = by - ay
+    ldx = cos_a * dx + sin_a * dy
+    ldy = -sin_a * dx + cos_a * dy
+    if abs(lx) <= half and abs(ly) <= half:
+        return 0.0
+    t_enter = -1e300
+    t_exit = 1e300
+    if ldx == 0.0:
+        if abs(lx) > half:
+            return NO_HIT
+    else:
+        t1 = (-half - lx) / ldx
+        t2 = (half - lx) / ldx
+        if t1 > t2:
+            t1, t2 = t2, t1
+        t_enter = max(t_enter, t1)
+        t_exit = min(t_exit, t2)
+    if ldy == 0.0:
+        if abs(ly) > half:
+            return NO_HIT
+    else:
+        t1 = (-half - ly) / ldy
+        t2 = (half - ly) / ldy
+        if t1 > t2:
+            t1, t2 = t2, t1
+        t_enter = max(t_enter, t1)
+        t_exit = min(t_exit, t2)
+    if t_enter <= t_exit and 0.0 <= t_enter <= 1.0:
+        return t_enter
+    return NO_HIT
+
+
+@kernel(inline=True)
+def ray_arena(ax, ay, bx, by, width, height):
+    """The inner faces of the four walls: the planes x = 0, x = width, y = 0, y = height."""
+    if ax <= 0.0 or ax >= width or ay <= 0.0 or ay >= height:
+        return 0.0  # the ray starts inside a wall
+    best = NO_HIT
+    if bx < ax and ax >= 0.0:
+        t = ax / (ax - bx)
+        if t <= 1.0 and t < best:
+            best = t
+    if bx > ax and ax <= width:
+        t = (width - ax) / (bx - ax)
+        if t <= 1.0 and t < best:
+            best = t
+    if by < ay and ay >= 0.0:
+        t = ay / (ay - by)
+        if t <= 1.0 and t < best:
+            best = t
+    if by > ay and ay <= height:
+        t = (height - ay) / (by - ay)
+        if t <= 1.0 and t < best:
+            best = t
+    return best

@@ -1,0 +1,249 @@
+"""The foraging world (SPEC §1–2, §5) as a reset/step object.
+
+``reset(seed)`` builds a fresh pymunk space from a layout drawn through ``SeedSequence``; ``step`` applies
+one control step (wheel speeds, gripper, the subtask label used for accounting), advances the physics by
+``dt`` and returns the observation matrix. Bodies are read and written in bulk (``batch_io``); the
+gripper, drive, events, coverage and sensors run in two compiled calls (``kernels``). Python only makes
+or removes pymunk bodies when a resource is collected or a package unpacked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+
+from worker.seeding import COVERAGE_STREAM, LAYOUT_STREAM, generator
+from worker.sim import kernels, space_builder
+from worker.sim import observation as ob
+from worker.sim.batch_io import BodyIO, body_ids
+from worker.sim.config import WorldConfig
+from worker.sim.layout import Layout, sample_layout
+from worker.sim.metrics import EpisodeResult
+from worker.sim.sensors import geometry_vector
+
+_SAMPLE_CHUNK = 256  # coverage samples are drawn this many steps at a time
+
+
+def _scalars(c: WorldConfig) -> np.ndarray:
+    k = np.zeros(kernels.N_SCALARS)
+    k[kernels.K_GRIP_D] = c.grip_distance
+    k[kernels.K_GRIP_HALF] = c.grip_half_angle
+    k[kernels.K_HOLD] = c.hold_offset
+    k[kernels.K_VMAX] = c.max_wheel_speed
+    k[kernels.K_WHEEL_BASE] = c.wheel_base
+    k[kernels.K_NEST_X] = c.nest_width
+    k[kernels.K_DEC_X], k[kernels.K_DEC_Y] = c.decomp_center
+    k[kernels.K_DEC_R] = c.decomp_radius
+    k[kernels.K_RING_R] = c.unpack_ring_radius
+    k[kernels.K_PER_PACKAGE] = c.resources_per_package
+    k[kernels.K_N_RES0] = c.n_resources
+    k[kernels.K_CAM] = c.camera_range
+    return k
+
+
+class World:
+    """One arena with its swarm. Not thread-safe; one episode at a time."""
+
+    def __init__(self, config: WorldConfig | None = None) -> None:
+        self.config = config if config is not None else WorldConfig()
+        c = self.config
+        n, r, p = c.n_robots, c.max_resources, c.n_packages
+        self._geo = geometry_vector(c)
+        self._k = _scalars(c)
+        self._bollard_y = np.array(c.bollard_ys, dtype=np.float64)
+        self.obs = np.zeros((n, ob.N_OBS))
+        self.robot_pos = np.zeros((n, 2))
+        self.robot_angle = np.zeros(n)
+        self.holding = np.full(n, -1, dtype=np.int64)
+        self.res_pos = np.zeros((r, 2))
+        self.res_state = np.zeros(r, dtype=np.int8)
+        self.pkg_pos = np.zeros((p, 2))
+        self.pkg_angle = np.zeros(p)
+        self.pkg_alive = np.zeros(p, dtype=np.bool_)
+        self._res_e0 = np.zeros(r)
+        self._pkg_d0 = np.zeros(p)
+        self._taken = np.empty(n, dtype=np.int64)
+        self._dropped = np.empty(n, dtype=np.int64)
+        self._collected = np.empty(r, dtype=np.int64)
+        self._unpacked = np.empty(max(p, 1), dtype=np.int64)
+        self._subtask_steps = np.zeros(4, dtype=np.int64)  # the three subtasks, then 'single network'
+        self._idle = np.zeros(n, dtype=np.int64)
+        self.space: pymunk.Space | None = None
+        self.layout: Layout | None = None
+        self.step_count = 0
+
+    # ------------------------------------------------------------------------------------------------
+    def reset(self, seed: int, layout: Layout | None = None) -> np.ndarray:
+        """Start an episode from the layout of ``seed`` (or the one given); returns the first observation.
+
+        ``seed`` also seeds the coverage samples, so an explicit layout still gives a reproducible episode.
+        """
+        c = self.config
+        self.layout = layout if layout is not None else sample_layout(c, generator(seed, LAYOUT_STREAM))
+        self._coverage_rng = generator(seed, COVERAGE_STREAM)
+        space, self._robots, resources, self._packages = space_builder.build(c, self.layout)
+        self.space = space
+        self._resources: list[space_builder.Movable | None] = list(resources)
+        self._resources += [None] * (c.max_resources - len(resources))
+        n = c.n_robots
+        self._slot_of_body: dict[int, int] = {}
+        for i, robot in enumerate(self._robots):
+            self._slot_of_body[robot.body.id] = i
+            self._slot_of_body[robot.control.id] = n + i
+        for s, res in enumerate(resources):
+            self._slot_of_body[res.body.id] = 2 * n + s
+        for j, pkg in enumerate(self._packages):
+            self._slot_of_body[pkg.body.id] = 2 * n + c.max_resources + j
+        self._robot_ids = np.sort(np.array([r.body.id for r in self._robots], dtype=np.int64))
+
+        self.holding[:] = -1
+        self.res_state[:] = ob.UNBORN
+        self.res_state[: c.n_resources] = ob.FREE
+        self.res_pos[:] = 0.0
+        self.res_pos[: c.n_resources] = self.layout.resource_pos
+        self._res_e0[:] = 0.0
+        self._res_e0[: c.n_resources] = np.maximum(0.0, self.layout.resource_pos[:, 0] - c.nest_width)
+        self.pkg_alive[:] = True
+        self.pkg_pos[:] = self.layout.package_pos
+        self.pkg_angle[:] = self.layout.package_angle
+        self._pkg_d0[:] = self._area_distance(self.pkg_pos)
+        self.robot_pos[:] = self.layout.robot_pos
+        self.robot_angle[:] = self.layout.robot_angle
+        self._subtask_steps[:] = 0
+        self.step_count = 0
+        self.resources_collected = 0
+        self.packages_unpacked = 0
+        self._sum_ps = 0
+        self._last_unpack_step = -1
+        self._no_resource_step = -1
+        self._collisions = 0
+        self._samples_start, self._samples_end = 0, -1
+        self._remap()
+        self._after_step(self._idle, count=False)
+        self._subtask_steps[:] = 0  # the reset's own pass is no step
+        return self.obs
+
+    def step(self, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray) -> np.ndarray:
+        """One control step: ``wheels`` (n×2, m/s), ``gripper`` (n, bool), ``subtask`` (n, int labels)."""
+        io = self._io
+        n_taken, n_dropped = kernels.before_step(
+            self.robot_pos, self.robot_angle, self.holding, gripper, wheels, self.res_pos, self.res_state,
+            self._k, self._ctrl_rec, io.velocities, self._taken, self._dropped)
+        if n_taken or n_dropped:
+            self._apply_grip(n_taken, n_dropped)
+        io.write()
+        self.space.step(self.config.dt)
+        self.step_count += 1
+        arbiters = io.arbiters()
+        if arbiters.shape[0]:
+            self._collisions += kernels.count_robot_begins(arbiters, self._robot_ids)
+        self._after_step(subtask)
+        return self.obs
+
+    def result(self) -> EpisodeResult:
+        """Metrics of the episode so far, with M = the steps taken (SPEC §5)."""
+        c = self.config
+        m = self.step_count
+        e_end = np.maximum(0.0, self.res_pos[:, 0] - c.nest_width)
+        born = self.res_state != ob.UNBORN
+        e_end[self.res_state == ob.COLLECTED] = 0.0
+        d_end = self._area_distance(self.pkg_pos)
+        d_end[~self.pkg_alive] = 0.0
+        all_unpacked = c.n_packages > 0 and self.packages_unpacked == c.n_packages
+        return EpisodeResult(
+            steps=m,
+            resources_collected=self.resources_collected,
+            packages_unpacked=self.packages_unpacked,
+            coverage=self._sum_ps / m if m else 0.0,
+            collisions=self._collisions,
+            sum_d_ir=float(np.sum((self._res_e0 - e_end)[born])),
+            sum_d_rp=float(np.sum(self._pkg_d0 - d_end)),
+            r_decomposition=m - self._last_unpack_step if all_unpacked else 0,
+            r_transportation=m - self._no_resource_step if self._no_resource_step >= 0 else 0,
+            steps_exploration=int(self._subtask_steps[ob.EXPLORATION]),
+            steps_decomposition=int(self._subtask_steps[ob.DECOMPOSITION]),
+            steps_transportation=int(self._subtask_steps[ob.TRANSPORTATION]),
+        )
+
+    # ------------------------------------------------------------------------------------------------
+    def _after_step(self, subtask: np.ndarray, count: bool = True) -> None:
+        if self.step_count > self._samples_end:
+            self._draw_samples()
+        rec = self._io.read()
+        n_held, n_free, n_unpack, ps = kernels.after_step(
+            rec, self._rec_slot, self.robot_pos, self.robot_angle, self.holding, self.res_pos,
+            self.res_state, self._res_e0, self.pkg_pos, self.pkg_angle, self.pkg_alive, subtask,
+            self._subtask_steps, self._k, self._collected, self._unpacked,
+            self._samples[self.step_count - self._samples_start], self._bollard_y, self._geo, self.obs,
+            self._io.velocities)
+        if count:
+            self._sum_ps += ps
+        if n_held or n_free or n_unpack:
+            self._apply_events(n_held, n_free, n_unpack)
+
+    def _area_distance(self, pos: np.ndarray) -> np.ndarray:
+        c = self.config
+        centre = np.asarray(c.decomp_center)
+        return np.maximum(0.0, np.hypot(*(pos - centre).T) - c.decomp_radius)
+
+    def _draw_samples(self) -> None:
+        c = self.config
+        u = self._coverage_rng.random((_SAMPLE_CHUNK, c.coverage_samples, 2))
+        u[..., 0] = c.nest_width + u[..., 0] * (c.arena_width - c.nest_width)
+        u[..., 1] *= c.arena_height
+        self._samples = u
+        self._samples_start = self.step_count
+        self._samples_end = self.step_count + _SAMPLE_CHUNK - 1
+
+    def _remap(self) -> None:
+        """Rebuild the record→slot map after bodies entered or left the space (their order changes)."""
+        ids = body_ids(self.space)
+        self._rec_slot = np.array([self._slot_of_body.get(int(b), -1) for b in ids], dtype=np.int64)
+        n = self.config.n_robots
+        ctrl_rec = np.empty(n, dtype=np.int64)
+        for r, s in enumerate(self._rec_slot.tolist()):
+            if n <= s < 2 * n:
+                ctrl_rec[s - n] = r
+        self._ctrl_rec = ctrl_rec
+        self._io = BodyIO(self.space, len(ids))
+        # Velocities are written back every step; start from the space's own values.
+        self._io.velocities[:] = self._io.read()[:, 3:6]
+
+    def _apply_grip(self, n_taken: int, n_dropped: int) -> None:
+        # A held resource stays in the space as a ghost that nothing collides with or sees, so that the
+        # body order (and with it the record map) survives; it reappears where it is dropped.
+        for s in self._taken[:n_taken].tolist():
+            self._resources[s].shape.filter = space_builder.GHOST
+        for s in self._dropped[:n_dropped].tolist():
+            res = self._resources[s]
+            res.body.position = tuple(self.res_pos[s].tolist())
+            res.body.velocity = (0.0, 0.0)
+            res.body.angular_velocity = 0.0
+            res.shape.filter = space_builder.SOLID
+
+    def _apply_events(self, n_held: int, n_free: int, n_unpack: int) -> None:
+        c = self.config
+        n = c.n_robots
+        for s in self._collected[:n_free].tolist():
+            res = self._resources[s]
+            self.space.remove(*res.parts())
+            del self._slot_of_body[res.body.id]
+        self.resources_collected += n_held + n_free
+        for j in self._unpacked[:n_unpack].tolist():
+            pkg = self._packages[j]
+            self.space.remove(*pkg.parts())
+            del self._slot_of_body[pkg.body.id]
+            base = c.n_resources + j * c.resources_per_package
+            for s in range(base, base + c.resources_per_package):
+                x, y = self.res_pos[s].tolist()  # placed on the ring by the kernel
+                res = space_builder.make_resource(self.space, c, x, y)
+                self.space.add(*res.parts())
+                self._resources[s] = res
+                self._slot_of_body[res.body.id] = 2 * n + s
+            self.packages_unpacked += 1
+        if n_unpack and self.packages_unpacked == c.n_packages:
+            self._last_unpack_step = self.step_count
+        if self._no_resource_step < 0 and not np.any((self.res_state == ob.FREE) | (self.res_state == ob.HELD)):
+            self._no_resource_step = self.step_count
+        if n_free or n_unpack:
+            self._remap()
