@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -53,6 +54,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--every", type=_positive, default=25, help="record a frame every N steps (default 25)")
     p.set_defaults(func=_cmd_replay)
 
+    p = sub.add_parser("evolve", help="evolve one experiment on this machine (no server), with a progress bar")
+    p.add_argument("--experiment", required=True, choices=("composite", "single-a", "single-b"))
+    p.add_argument("--fitness", required=True, choices=("F1", "F2"))
+    p.add_argument("--preset", required=True, choices=("smoke", "small", "paper"))
+    p.add_argument("--seed", type=_non_negative, required=True)
+    p.add_argument("--out", type=Path, required=True, metavar="DIR")
+    p.add_argument("--workers", type=_positive, default=os.cpu_count() or 1,
+                   help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
+                        "with RAY_ADDRESS set, the cluster there")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
+                        "steps_full, common_layouts); repeatable")
+    p.set_defaults(func=_cmd_evolve)
+
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
     b = bench.add_parser("sim", help="µs per world step against bare Space.step")
@@ -60,7 +75,43 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repetitions", type=_positive, default=5)
     b.add_argument("--steps", type=_positive, default=3000)
     b.set_defaults(func=_cmd_bench_sim)
+    b = bench.add_parser("evolve", help="evaluations per second, local and on Ray; dispatch efficiency; ES cost")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--workers", type=_positive, default=os.cpu_count() or 1)
+    b.set_defaults(func=_cmd_bench_evolve)
     return parser
+
+
+def _parse_overrides(items: list[str]) -> dict:
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SwarmEvoError(f"--set expects NAME=VALUE, got {item!r}")
+        out[name] = json.loads(value) if value in ("true", "false") else _int_or_text(value)
+    return out
+
+
+def _int_or_text(value: str):
+    try:
+        return int(value)
+    except ValueError:
+        return value
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    from services.evolve import evolve
+    from services.experiment import ExperimentSpec
+
+    spec = ExperimentSpec.make(args.experiment, args.fitness, args.preset, args.seed, _parse_overrides(args.set))
+    summary = evolve(spec, args.out, args.workers)
+    for name, champion in summary["champions"].items():
+        h = champion["heldout"]
+        print(f"{name:<15} held-out fitness {h['fitness']:10.3f}  collected {h['resources_collected']:.2f}  "
+              f"unpacked {h['packages_unpacked']:.2f}  -> {args.out / champion['file']}")
+    print(f"{summary['world_steps']:,} world steps in {summary['wall_seconds']:.1f} s; history, plots and "
+          f"champions in {args.out}")
+    return 0
 
 
 def _episode(args: argparse.Namespace, record_every: int):
@@ -105,6 +156,18 @@ def _cmd_bench_sim(args: argparse.Namespace) -> int:
         print(f"full step  {report['us_per_step_median']:8.1f} µs (median of {args.repetitions})")
         print(f"Space.step {report['us_space_step_median']:8.1f} µs")
         print(f"ratio      {report['ratio']:8.2f}")
+    return 0
+
+
+def _cmd_bench_evolve(args: argparse.Namespace) -> int:
+    from services.bench_evolve import bench_evolve
+
+    report = bench_evolve(args.workers)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        for key, value in report.items():
+            print(f"{key:<32} {value}")
     return 0
 
 

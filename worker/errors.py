@@ -15,21 +15,25 @@ class SwarmEvoError(Exception):
     """Root of every error swarmevo raises deliberately."""
 
 
-class ConfigError(SwarmEvoError, ValueError):
-    """A configuration value is out of range or inconsistent with another."""
+class _FieldError(SwarmEvoError, ValueError):
+    """An error about one named field; picklable, so it survives a trip through Ray."""
 
     def __init__(self, field: str, message: str) -> None:
         super().__init__(f"{field}: {message}")
         self.field = field
+        self.message = message
+
+    def __reduce__(self):
+        return type(self), (self.field, self.message)
+
+
+class ConfigError(_FieldError):
+    """A configuration value is out of range or inconsistent with another."""
 
 
 class PlacementError(ConfigError):
     """Objects cannot be placed: the arena is too crowded for the requested counts and gaps."""
 
 
-class ArtefactError(SwarmEvoError, ValueError):
+class ArtefactError(_FieldError):
     """A controller artefact does not follow the swarmevo.controller/1 format."""
-
-    def __init__(self, field: str, message: str) -> None:
-        super().__init__(f"{field}: {message}")
-        self.field = field

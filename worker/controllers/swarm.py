@@ -37,7 +37,7 @@ def input_columns(names: tuple[str, ...], extra: tuple[str, ...] = ()) -> np.nda
     return np.array([index[name] for name in names], dtype=np.int64)
 
 
-class _Leaf:
+class Leaf:
     def __init__(self, artefact: Artefact, n: int) -> None:
         self.net = SwarmElman(artefact.genome, artefact.shape, input_columns(artefact.inputs), n)
         self.label = PRIMITIVES.index(artefact.task)
@@ -52,7 +52,7 @@ class _Leaf:
         gripper[active] = self.label == ob.TRANSPORTATION
 
 
-class _Arbitrator:
+class Arbitrator:
     def __init__(self, artefact: Artefact, n: int) -> None:
         k = artefact.outputs
         prev = tuple(f"prev_out{i}" for i in range(k))
@@ -78,7 +78,7 @@ class _Arbitrator:
 
 
 def build_node(artefact: Artefact, n: int):
-    return _Arbitrator(artefact, n) if artefact.kind == "composite" else _Leaf(artefact, n)
+    return Arbitrator(artefact, n) if artefact.kind == "composite" else Leaf(artefact, n)
 
 
 class TreeController:

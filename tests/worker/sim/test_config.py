@@ -42,3 +42,12 @@ def test_objects_that_cannot_be_placed_raise_placement_error():
     with pytest.raises(PlacementError) as info:
         sample_layout(c, generator(0))
     assert info.value.field == "n_packages"
+
+
+def test_field_errors_survive_pickling():
+    import pickle
+
+    from worker.errors import ArtefactError
+
+    err = pickle.loads(pickle.dumps(ArtefactError("genome", "too short")))
+    assert err.field == "genome" and str(err) == "genome: too short"

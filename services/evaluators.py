@@ -1,0 +1,133 @@
+"""The Evaluator seam: one call evaluates a batch of genomes; Local and Ray return identical results.
+
+``RayEvaluator`` puts the spec in the object store once per batch (one batch is one generation), cuts the
+batch into chunks sized so that short episodes still make tasks worth dispatching, collects with
+``ray.wait`` and puts results back in index order. A chunk whose worker died is resubmitted, up to
+``max_attempts``; a chunk that keeps failing comes back as failed candidates (NaN fitness, with the error),
+which the ES never selects.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from typing import Protocol
+
+import numpy as np
+
+from worker.evaluate import CandidateResult, EvalSpec, evaluate
+
+# A rough cost of one world step, for sizing chunks and estimating durations (see `swarmevo bench sim`).
+STEP_SECONDS_ESTIMATE = 120e-6
+
+
+class Evaluator(Protocol):
+    workers: int
+
+    def evaluate_batch(self, genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[CandidateResult]: ...
+
+
+class LocalEvaluator:
+    """In this process, one candidate after the other."""
+
+    workers = 1
+
+    def __init__(self) -> None:
+        self.compute_seconds = 0.0
+
+    def evaluate_batch(self, genomes, spec, seeds):
+        t0 = time.perf_counter()
+        out = evaluate(genomes, spec, seeds)
+        self.compute_seconds += time.perf_counter() - t0
+        return out
+
+
+def ray_environment() -> None:
+    """Keep Ray on loopback and quiet (README, 'Loopback only')."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
+
+def connect_ray(workers: int | None = None, address: str | None = None) -> None:
+    """Join ``address`` (or ``RAY_ADDRESS``) if given, else start a fresh local Ray on 127.0.0.1."""
+    import ray
+
+    ray_environment()
+    if ray.is_initialized():
+        return
+    address = address or os.environ.get("RAY_ADDRESS")
+    if address:
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+                 _node_ip_address="127.0.0.1", log_to_driver=False)
+
+
+class RayEvaluator:
+    def __init__(self, workers: int | None = None, max_attempts: int = 3, chunk_seconds: float = 0.25) -> None:
+        import ray
+
+        if not ray.is_initialized():
+            connect_ray(workers)
+        self._ray = ray
+        self.workers = int(workers or ray.cluster_resources().get("CPU", 1))
+        self.max_attempts = max_attempts
+        self.chunk_seconds = chunk_seconds
+        self.compute_seconds = 0.0
+        self.placements: set[str] = set()
+        self._spec_cache: tuple[EvalSpec, object] | None = None
+
+    def chunk_size(self, n_candidates: int, spec: EvalSpec, episodes: int) -> int:
+        per_candidate = spec.steps * episodes * STEP_SECONDS_ESTIMATE
+        want = math.ceil(self.chunk_seconds / per_candidate)
+        return max(1, min(want, math.ceil(n_candidates / self.workers)))
+
+    def _spec_ref(self, spec: EvalSpec):
+        if self._spec_cache is None or self._spec_cache[0] is not spec:
+            self._spec_cache = (spec, self._ray.put(spec))
+        return self._spec_cache[1]
+
+    def evaluate_batch(self, genomes, spec, seeds):
+        from worker.ray_tasks import evaluate_chunk
+
+        ray = self._ray
+        genomes = np.asarray(genomes, dtype=np.float64)
+        seeds = np.asarray(seeds)
+        k = len(genomes)
+        size = self.chunk_size(k, spec, seeds.shape[-1])
+        spec_ref = self._spec_ref(spec)
+        task = evaluate_chunk.options(max_retries=0)
+
+        def submit(start: int):
+            stop = min(start + size, k)
+            part = seeds[start:stop] if seeds.ndim == 2 else seeds
+            return task.remote(spec_ref, genomes[start:stop], part, start)
+
+        pending = {submit(s): (s, 1) for s in range(0, k, size)}
+        results: list[CandidateResult | None] = [None] * k
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            ref = ready[0]
+            start, attempt = pending.pop(ref)
+            try:
+                s, chunk, seconds, where = ray.get(ref)
+            except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError,
+                    ray.exceptions.ObjectLostError, ray.exceptions.RaySystemError) as exc:
+                if attempt < self.max_attempts:
+                    pending[submit(start)] = (start, attempt + 1)
+                else:
+                    self._fail(results, start, min(start + size, k), f"worker lost {attempt} times: {exc}")
+                continue
+            except ray.exceptions.RayTaskError as exc:
+                self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
+                continue
+            self.compute_seconds += seconds
+            self.placements.add(where)
+            results[s:s + len(chunk)] = chunk
+        return results  # type: ignore[return-value]
+
+    @staticmethod
+    def _fail(results, start, stop, message):
+        for i in range(start, stop):
+            results[i] = CandidateResult(math.nan, (), (), error=message)

@@ -1,0 +1,103 @@
+"""``swarmevo evolve``: one experiment on this machine (in process or on a local/joined Ray), with a
+progress bar, leaving the history, the champions and the plots in an output folder."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import TextIO
+
+from services.evaluators import LocalEvaluator, RayEvaluator
+from services.experiment import ExperimentSpec
+from services.pipeline import GenerationRecord, StageOutcome, run_experiment
+from services.plots import fitness_plots
+from worker.controllers.artefact import save as save_artefact
+
+
+def measure_step_seconds(steps: int = 300) -> float:
+    """Seconds per world step on this machine (a short run of the benchmark world)."""
+    from worker.bench import bench_sim
+
+    return bench_sim(repetitions=1, steps=steps)["us_per_step_median"] * 1e-6
+
+
+class Progress:
+    """One status line on a terminal (a line per generation elsewhere): stage, generation, fitness, ETA."""
+
+    def __init__(self, spec: ExperimentSpec, stream: TextIO = sys.stderr) -> None:
+        self.stream = stream
+        self.total = spec.world_steps()
+        self.done = 0
+        self.plans = {p.stage: p for p in spec.stages()}
+        self.t0 = time.perf_counter()
+        self.tty = stream.isatty()
+
+    def update(self, r: GenerationRecord) -> None:
+        plan = self.plans[r.stage]
+        self.done += plan.budget.lam * plan.budget.episodes * plan.steps
+        elapsed = time.perf_counter() - self.t0
+        eta = elapsed * (self.total - self.done) / self.done if self.done else float("nan")
+        width = 24
+        filled = int(width * self.done / self.total)
+        line = (f"[{'#' * filled}{'.' * (width - filled)}] {r.stage:<14} gen {r.generation + 1}/{r.generations}  "
+                f"best {r.best:10.3f}  mean {r.mean:10.3f}  {r.evals_per_second:6.1f} eval/s  ETA {eta:6.0f} s")
+        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        self.stream.flush()
+
+    def stage_done(self, stage: str) -> None:
+        plan = self.plans[stage]
+        self.done += (plan.budget.mu + 1) * plan.budget.heldout * plan.steps  # the held-out re-evaluation
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+
+
+def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.stderr) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "champions").mkdir(exist_ok=True)
+    step_seconds = measure_step_seconds()
+    steps = spec.world_steps()
+    stream.write(f"{spec.experiment} {spec.fitness} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
+                 f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
+                 f"at {step_seconds * 1e6:.0f} µs/step measured here\n")
+    evaluator = RayEvaluator(workers) if workers > 1 or os.environ.get("RAY_ADDRESS") else LocalEvaluator()
+    progress = Progress(spec, stream)
+    history_path = out / "history.jsonl"
+    history: list[dict] = []
+    t0 = time.perf_counter()
+    with history_path.open("w") as jsonl:
+        def on_generation(r: GenerationRecord) -> None:
+            row = r.as_dict()
+            history.append(row)
+            jsonl.write(json.dumps(row) + "\n")
+            jsonl.flush()
+            progress.update(r)
+
+        def on_stage(o: StageOutcome) -> None:
+            progress.stage_done(o.stage)
+            save_artefact(o.champion, out / "champions" / f"{o.stage}.json")
+
+        outcomes = run_experiment(spec, evaluator, run_id=f"local-{spec.seed}", on_generation=on_generation,
+                                  on_stage=on_stage)
+    progress.close()
+    wall = time.perf_counter() - t0
+    with (out / "history.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(history[0]))
+        writer.writeheader()
+        writer.writerows(history)
+    plots = fitness_plots(history, out)
+    summary = {
+        "spec": spec.as_dict(),
+        "world_steps": steps,
+        "wall_seconds": round(wall, 2),
+        "workers": workers,
+        "champions": {name: {"file": f"champions/{name}.json", "heldout": o.heldout} for name, o in outcomes.items()},
+        "plots": [p.name for p in plots],
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

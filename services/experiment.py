@@ -1,0 +1,103 @@
+"""What an evolution run is: the experiment, its fitness, preset, seed and overrides, and the stages
+it expands to, with the keys from which every random draw of the run derives (SPEC §6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.presets import Budget, Preset, resolve
+from worker.errors import ConfigError
+from worker.protocols import NEEDS, STAGES
+
+EXPERIMENTS = ("composite", "single-a", "single-b")
+FINAL_FITNESS = ("F1", "F2")
+STAGE_ID = {stage: i for i, stage in enumerate(STAGES)}
+STAGE_FITNESS = {"exploration": "F_ex", "decomposition": "F_de", "transportation": "F_tr"}
+
+# First element of every seed key, so the streams of one run can never coincide.
+INIT, MUTATE, LAYOUT, HELDOUT = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    stage: str
+    fitness: str
+    budget: Budget
+    steps: int
+    needs: tuple[str, ...]
+    common_layouts: bool
+
+    @property
+    def key(self) -> int:
+        return STAGE_ID[self.stage]
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    experiment: str
+    fitness: str
+    preset: str
+    seed: int
+    overrides: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.experiment not in EXPERIMENTS:
+            raise ConfigError("experiment", f"must be one of {EXPERIMENTS}, got {self.experiment!r}")
+        if self.fitness not in FINAL_FITNESS:
+            raise ConfigError("fitness", f"must be one of {FINAL_FITNESS}, got {self.fitness!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
+            raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {self.seed!r}")
+        self.resolved()  # validates preset and overrides
+
+    @staticmethod
+    def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> "ExperimentSpec":
+        return ExperimentSpec(experiment, fitness, preset, seed, tuple(sorted((overrides or {}).items())))
+
+    def resolved(self) -> Preset:
+        return resolve(self.preset, dict(self.overrides))
+
+    def stages(self) -> list[StagePlan]:
+        p = self.resolved()
+        if self.experiment == "composite":
+            plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts)
+                     for s in ("exploration", "decomposition", "transportation")]
+            plans.append(StagePlan("allocation", self.fitness, p.composite, p.steps_full, NEEDS["allocation"],
+                                   p.common_layouts))
+            return plans
+        return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts)]
+
+    def world_steps(self) -> int:
+        """World steps the whole run takes: training plus the held-out re-evaluation."""
+        total = 0
+        for plan in self.stages():
+            b = plan.budget
+            total += b.generations * b.lam * b.episodes * plan.steps
+            total += (b.mu + 1) * b.heldout * plan.steps
+        return total
+
+    def as_dict(self) -> dict:
+        return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,
+                "overrides": dict(self.overrides)}
+
+
+def _seed_of(seed: int, *key: int) -> int:
+    return int(np.random.SeedSequence(seed, spawn_key=key).generate_state(1, dtype=np.uint32)[0])
+
+
+def training_seeds(seed: int, plan: StagePlan, generation: int) -> np.ndarray:
+    """Layout seeds of one generation: (episodes,) shared by all offspring, or (λ, episodes)."""
+    b = plan.budget
+    if plan.common_layouts:
+        return np.array([_seed_of(seed, LAYOUT, plan.key, generation, 0, e) for e in range(b.episodes)], dtype=np.uint64)
+    return np.array([[_seed_of(seed, LAYOUT, plan.key, generation, k, e) for e in range(b.episodes)]
+                     for k in range(b.lam)], dtype=np.uint64)
+
+
+def heldout_seeds(seed: int, plan: StagePlan) -> np.ndarray:
+    return np.array([_seed_of(seed, HELDOUT, plan.key, e) for e in range(plan.budget.heldout)], dtype=np.uint64)
+
+
+def es_generator(seed: int, plan: StagePlan, kind: int, generation: int = 0) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(kind, plan.key, generation))))

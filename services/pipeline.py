@@ -1,0 +1,167 @@
+"""Runs an experiment: each stage's ES loop, then its champion on held-out layouts (SPEC §6).
+
+The composite pipeline is bottom-up (paper Sect. 3.2): exploration first, then decomposition and
+transportation side by side (both only need the exploration champion), then the arbitrator over the
+three frozen champions. A single-network experiment is one stage.
+"""
+
+from __future__ import annotations
+
+import platform
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numba
+import numpy as np
+import pymunk
+
+from services import es
+from services.evaluators import Evaluator
+from services.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
+from worker.controllers.artefact import Artefact
+from worker.controllers.elman import ElmanShape
+from worker.controllers.tasks import TASKS, allocation_inputs
+from worker.evaluate import CandidateResult, EvalSpec
+from worker.protocols import candidate_artefact
+from worker.sim.config import WorldConfig
+
+SOFTWARE_VERSION = "0.1.0"
+
+
+@dataclass(frozen=True)
+class GenerationRecord:
+    stage: str
+    generation: int
+    generations: int
+    best: float
+    mean: float
+    median: float
+    worst: float
+    best_so_far: float
+    sigma_mean: float
+    evaluations: int
+    failed: int
+    seconds: float
+
+    @property
+    def evals_per_second(self) -> float:
+        return self.evaluations / self.seconds if self.seconds > 0 else 0.0
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["evals_per_second"] = round(self.evals_per_second, 3)
+        return d
+
+
+@dataclass(frozen=True)
+class StageOutcome:
+    stage: str
+    champion: Artefact
+    heldout: dict
+    history: tuple[GenerationRecord, ...]
+
+
+def software() -> dict:
+    return {"swarmevo": SOFTWARE_VERSION, "python": platform.python_version(), "numpy": np.__version__,
+            "pymunk": pymunk.version, "numba": numba.__version__}
+
+
+def genome_length(stage: str) -> int:
+    if stage == "allocation":
+        return ElmanShape(len(allocation_inputs(3)), TASKS["allocation"].hidden, 3).n_genes
+    spec = TASKS[stage]
+    return ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes
+
+
+def eval_spec(plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig) -> EvalSpec:
+    return EvalSpec(plan.stage, plan.fitness, plan.steps, world, tuple((n, frozen[n]) for n in plan.needs))
+
+
+def _fitness(results: list[CandidateResult]) -> np.ndarray:
+    return np.array([r.fitness for r in results], dtype=np.float64)
+
+
+def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact], evaluator: Evaluator,
+              run_id: str = "", world: WorldConfig | None = None,
+              on_generation: Callable[[GenerationRecord], None] | None = None) -> StageOutcome:
+    world = world or WorldConfig()
+    b = plan.budget
+    params = es.ESParams(b.mu, b.lam, genome_length(plan.stage))
+    evaluation = eval_spec(plan, frozen, world)
+    state = es.init(params, es_generator(spec.seed, plan, INIT))
+    history = []
+    for g in range(b.generations):
+        t0 = time.perf_counter()
+        offspring = es.ask(state, params, es_generator(spec.seed, plan, MUTATE, g))
+        results = evaluator.evaluate_batch(offspring.genomes, evaluation, training_seeds(spec.seed, plan, g))
+        fitness = _fitness(results)
+        state = es.tell(state, params, offspring, fitness)
+        ok = fitness[np.isfinite(fitness)]
+        record = GenerationRecord(
+            plan.stage, g, b.generations,
+            best=float(ok.max()) if ok.size else float("nan"),
+            mean=float(ok.mean()) if ok.size else float("nan"),
+            median=float(np.median(ok)) if ok.size else float("nan"),
+            worst=float(ok.min()) if ok.size else float("nan"),
+            best_so_far=state.best_fitness, sigma_mean=float(state.sigmas.mean()),
+            evaluations=len(results), failed=int((~np.isfinite(fitness)).sum()),
+            seconds=time.perf_counter() - t0)
+        history.append(record)
+        if on_generation:
+            on_generation(record)
+    champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
+    return StageOutcome(plan.stage, champion, heldout, tuple(history))
+
+
+def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id):
+    """Final parents and the run's best offspring, re-evaluated on held-out layouts; best mean wins."""
+    candidates = np.vstack([state.parents, state.best_genome[None]])
+    sigmas = np.append(state.sigmas, state.best_sigma)
+    seeds = heldout_seeds(spec.seed, plan)
+    results = evaluator.evaluate_batch(candidates, evaluation, seeds)
+    fitness = np.where(np.isfinite(_fitness(results)), _fitness(results), -np.inf)
+    best = int(np.argmax(fitness))
+    heldout = {"seeds": [int(s) for s in seeds], "fitness": float(results[best].fitness),
+               "episode_fitness": list(results[best].episode_fitness), **results[best].mean_metrics()}
+    provenance = {"run_id": run_id, "stage": plan.stage, "generation": state.generation, "seed": spec.seed,
+                  "experiment": spec.as_dict(), "fitness": float(results[best].fitness),
+                  "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,
+                  "software": software()}
+    champion = candidate_artefact(plan.stage, candidates[best], float(sigmas[best]), frozen, provenance=provenance)
+    return champion, heldout
+
+
+def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "", world: WorldConfig | None = None,
+                   on_generation: Callable[[GenerationRecord], None] | None = None,
+                   on_stage: Callable[[StageOutcome], None] | None = None) -> dict[str, StageOutcome]:
+    plans = {p.stage: p for p in spec.stages()}
+    outcomes: dict[str, StageOutcome] = {}
+    lock = threading.Lock()
+
+    def report(record: GenerationRecord) -> None:
+        if on_generation:
+            with lock:
+                on_generation(record)
+
+    def stage(name: str) -> StageOutcome:
+        frozen = {n: outcomes[n].champion for n in plans[name].needs}
+        outcome = run_stage(spec, plans[name], frozen, evaluator, run_id, world, report)
+        with lock:
+            outcomes[name] = outcome
+            if on_stage:
+                on_stage(outcome)
+        return outcome
+
+    if spec.experiment != "composite":
+        stage(spec.experiment)
+        return outcomes
+    stage("exploration")
+    # Decomposition and transportation depend only on exploration (SPEC §4): run them side by side.
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for future in [pool.submit(stage, "decomposition"), pool.submit(stage, "transportation")]:
+            future.result()
+    stage("allocation")
+    return outcomes

@@ -1,0 +1,78 @@
+"""Experiment presets (SPEC §7) and the overrides a user may apply to them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+from worker.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How hard one population of one stage is evolved."""
+
+    mu: int
+    lam: int
+    generations: int
+    episodes: int
+    """Episodes averaged per fitness (paper: 5)."""
+    heldout: int
+    """Held-out layouts on which a stage's champion is chosen (never used in training)."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    composite: Budget
+    single: Budget
+    steps_subtask: int
+    """M for exploration, decomposition, transportation."""
+    steps_full: int
+    """M for allocation and the single controllers."""
+    common_layouts: bool = True
+    """All offspring of a generation meet the same layouts (common random numbers)."""
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset("paper", Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20), 3000, 6000),
+    "small": Preset("small", Budget(5, 30, 20, 2, 10), Budget(20, 120, 20, 2, 10), 1500, 3000),
+    "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
+}
+
+# Overrides a user can give (HTTP body, CLI): name → (what it sets, bounds).
+OVERRIDES = {
+    "mu": (1, 10_000),
+    "lam": (1, 100_000),
+    "generations": (1, 100_000),
+    "episodes": (1, 1000),
+    "heldout": (1, 1000),
+    "steps_subtask": (1, 1_000_000),
+    "steps_full": (1, 1_000_000),
+    "common_layouts": None,
+}
+
+
+def resolve(preset: str, overrides: dict | None = None) -> Preset:
+    """The named preset with ``overrides`` applied; an unknown name or a bad value names the field."""
+    if preset not in PRESETS:
+        raise ConfigError("preset", f"must be one of {tuple(PRESETS)}, got {preset!r}")
+    p = PRESETS[preset]
+    overrides = dict(overrides or {})
+    for name, value in overrides.items():
+        if name not in OVERRIDES:
+            raise ConfigError(f"overrides.{name}", f"unknown override; known: {sorted(OVERRIDES)}")
+        bounds = OVERRIDES[name]
+        if bounds is None:
+            if not isinstance(value, bool):
+                raise ConfigError(f"overrides.{name}", f"must be true or false, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, int) or not bounds[0] <= value <= bounds[1]:
+            raise ConfigError(f"overrides.{name}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {value!r}")
+    budget_fields = {f.name for f in fields(Budget)}
+    budget = {k: v for k, v in overrides.items() if k in budget_fields}
+    rest = {k: v for k, v in overrides.items() if k not in budget_fields}
+    composite = replace(p.composite, **budget)
+    single = replace(p.single, **budget)
+    for b, label in ((composite, "composite"), (single, "single")):
+        if b.lam < b.mu:
+            raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} stages")
+    return replace(p, composite=composite, single=single, **rest)

@@ -1,0 +1,15 @@
+import pytest
+
+from services.bench_evolve import bench_evolve, es_overhead_ms
+
+
+def test_es_overhead_is_measured():
+    assert 0 < es_overhead_ms(lam=40, n=50, repeats=3) < 1000
+
+
+@pytest.mark.ray
+def test_bench_evolve_reports_rates_and_efficiency():
+    report = bench_evolve(workers=2, local_candidates=2)
+    assert report["local_evals_per_second"] > 0 and report["ray_evals_per_second"] > 0
+    assert 0 < report["dispatch_efficiency"] <= 1.05
+    assert report["ray_workers"] == 2

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from services.evaluators import LocalEvaluator, RayEvaluator
+from services.experiment import ExperimentSpec, training_seeds
+from services.pipeline import eval_spec, genome_length
+from worker.controllers.artefact import elman_artefact
+from worker.sim.config import WorldConfig
+
+
+def _generation(stage="transportation"):
+    spec = ExperimentSpec.make("composite", "F2", "smoke", 5, {"lam": 6, "steps_subtask": 150})
+    plan = next(p for p in spec.stages() if p.stage == stage)
+    frozen = {"exploration": elman_artefact("exploration", np.random.default_rng(1).uniform(-1, 1, 232), 0.05)}
+    genomes = np.random.default_rng(2).uniform(-1, 1, (6, genome_length(stage)))
+    return genomes, eval_spec(plan, frozen, WorldConfig()), training_seeds(5, plan, 0)
+
+
+@pytest.mark.ray
+def test_local_ray_one_worker_and_ray_two_workers_give_bit_identical_fitness(local_ray):
+    genomes, spec, seeds = _generation()
+    local = LocalEvaluator().evaluate_batch(genomes, spec, seeds)
+    local_ray(1)
+    one = RayEvaluator(1).evaluate_batch(genomes, spec, seeds)
+    local_ray(2)
+    two_ev = RayEvaluator(2)
+    two = two_ev.evaluate_batch(genomes, spec, seeds)
+    for a, b, c in zip(local, one, two):
+        assert a.fitness == b.fitness == c.fitness
+        assert a.episodes == b.episodes == c.episodes
+    assert len({p.rsplit(":", 1)[1] for p in two_ev.placements}) == 2  # both workers computed
+
+
+@pytest.mark.ray
+def test_a_failing_evaluation_comes_back_failed_not_raised(local_ray):
+    local_ray(2)
+    genomes, spec, seeds = _generation()
+    bad = genomes[:, :10]  # wrong genome length: the worker raises
+    results = RayEvaluator(2).evaluate_batch(bad, spec, seeds)
+    assert all(np.isnan(r.fitness) and "genes" in r.error for r in results)
+
+
+def test_chunks_grow_when_episodes_are_short():
+    ev = RayEvaluator.__new__(RayEvaluator)
+    ev.workers, ev.chunk_seconds = 2, 0.25
+    _, spec, _ = _generation()
+    assert ev.chunk_size(100, spec, 1) > 1
+    long_spec = type(spec)(spec.stage, spec.fitness, 6000, spec.world, spec.frozen)
+    assert ev.chunk_size(100, long_spec, 5) == 1
+    assert ev.chunk_size(3, spec, 1) <= 2

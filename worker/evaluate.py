@@ -1,0 +1,87 @@
+"""``evaluate(genomes, spec, seeds)``: the pure function every simulation worker runs.
+
+The same genomes, spec and seeds give bit-identical results in any process, on any node, in any batch:
+nothing here depends on global state, and the world is rebuilt from scratch for every episode.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from worker.controllers.artefact import Artefact
+from worker.episode import run_episode
+from worker.fitness import FITNESS
+from worker.protocols import NEEDS, STAGES, candidate_artefact, protocol
+from worker.sim.config import WorldConfig
+from worker.sim.metrics import EpisodeResult
+from worker.sim.world import World
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """What one evaluation needs besides the genome and the layout seeds."""
+
+    stage: str
+    fitness: str
+    steps: int
+    world: WorldConfig = field(default_factory=WorldConfig)
+    frozen: tuple[tuple[str, Artefact], ...] = ()
+    """Champions the stage's protocol runs beside its candidate, by stage name."""
+    hidden: int | None = None
+    """Hidden units of the candidate network; None: the SPEC §3 size."""
+
+    def __post_init__(self) -> None:
+        if self.stage not in STAGES:
+            raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
+        if self.fitness not in FITNESS:
+            raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {self.fitness!r}")
+        if self.steps < 1:
+            raise ValueError(f"steps must be at least 1, got {self.steps}")
+        missing = set(NEEDS[self.stage]) - dict(self.frozen).keys()
+        if missing:
+            raise ValueError(f"stage {self.stage!r} needs the champions of {sorted(missing)}")
+
+
+@dataclass(frozen=True)
+class CandidateResult:
+    fitness: float
+    """Mean fitness over the episodes; NaN when the evaluation failed."""
+    episode_fitness: tuple[float, ...]
+    episodes: tuple[EpisodeResult, ...]
+    error: str | None = None
+
+    def mean_metrics(self) -> dict[str, float]:
+        if not self.episodes:
+            return {}
+        keys = self.episodes[0].as_dict().keys()
+        return {k: float(np.mean([e.as_dict()[k] for e in self.episodes])) for k in keys}
+
+
+def evaluate(genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[CandidateResult]:
+    """Evaluate each row of ``genomes`` on the layouts of ``seeds``.
+
+    ``seeds`` is (episodes,) when every candidate meets the same layouts (common random numbers), or
+    (candidates, episodes). The fitness of a candidate is the mean over its episodes (SPEC §6).
+    """
+    genomes = np.asarray(genomes, dtype=np.float64)
+    seeds = np.asarray(seeds, dtype=np.uint64)
+    if genomes.ndim != 2:
+        raise ValueError(f"genomes must be a 2-D array, got shape {genomes.shape}")
+    per_candidate = seeds if seeds.ndim == 2 else np.broadcast_to(seeds, (len(genomes), len(seeds)))
+    if per_candidate.shape[0] != len(genomes) or per_candidate.shape[1] < 1:
+        raise ValueError(f"seeds of shape {seeds.shape} do not fit {len(genomes)} candidates")
+    frozen = dict(spec.frozen)
+    world = World(spec.world)
+    score = FITNESS[spec.fitness]
+    out = []
+    for genome, row in zip(genomes, per_candidate):
+        candidate = candidate_artefact(spec.stage, genome, 0.05, frozen, spec.hidden)
+        controller = protocol(spec.stage, candidate, frozen, spec.world.n_robots)
+        episodes = tuple(run_episode(world, controller, int(s), spec.steps) for s in row)
+        values = tuple(float(score(e)) for e in episodes)
+        mean = float(np.mean(values))
+        out.append(CandidateResult(mean if math.isfinite(mean) else math.nan, values, episodes))
+    return out

@@ -1,0 +1,19 @@
+"""The Ray task that wraps ``evaluate`` for the coordinator's RayEvaluator."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+
+import ray
+
+from worker.evaluate import EvalSpec, evaluate
+
+
+@ray.remote(num_cpus=1)
+def evaluate_chunk(spec: EvalSpec, genomes, seeds, start: int):
+    """Evaluate one chunk; returns (start, results, compute seconds, where it ran)."""
+    t0 = time.perf_counter()
+    results = evaluate(genomes, spec, seeds)
+    return start, results, time.perf_counter() - t0, f"{socket.gethostname()}:{ray.get_runtime_context().get_node_id()}:{os.getpid()}"
