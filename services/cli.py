@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from storage.records import StorageError
 from worker.errors import SwarmEvoError
 
 
@@ -67,6 +68,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
                         "steps_full, common_layouts); repeatable")
     p.set_defaults(func=_cmd_evolve)
+
+    p = sub.add_parser("db", help="database maintenance")
+    db = p.add_subparsers(dest="db", required=True)
+    u = db.add_parser("upgrade", help="migrate the database schema to this version of swarmevo")
+    u.add_argument("--database-url")
+    u.set_defaults(func=_cmd_db_upgrade)
+
+    p = sub.add_parser("coordinator", help="claim and run queued evolution runs from the database")
+    p.add_argument("--database-url")
+    p.add_argument("--workers", type=_positive, help="local Ray workers (ignored when RAY_ADDRESS is set); "
+                   "1 without RAY_ADDRESS evaluates in this process")
+    p.add_argument("--lease-seconds", type=float)
+    p.add_argument("--max-runs", type=_positive)
+    p.add_argument("--exit-when-idle", action="store_true", help="stop once no run is left to claim")
+    p.set_defaults(func=_cmd_coordinator)
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
@@ -171,12 +187,38 @@ def _cmd_bench_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_db_upgrade(args: argparse.Namespace) -> int:
+    from services.settings import settings_from
+    from storage.engine import upgrade
+
+    settings = settings_from(database_url=args.database_url)
+    print(f"{settings.database_url} is at schema revision {upgrade(settings.database_url)}")
+    return 0
+
+
+def _cmd_coordinator(args: argparse.Namespace) -> int:
+    import logging
+
+    from services.runtime import build_coordinator
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    coordinator = build_coordinator(database_url=args.database_url, workers=args.workers,
+                                    lease_seconds=args.lease_seconds, max_runs=args.max_runs)
+    print(f"coordinator {coordinator.owner} on {coordinator.settings.database_url}", flush=True)
+    try:
+        coordinator.serve(exit_when_idle=args.exit_when_idle)
+        coordinator.join()
+    except KeyboardInterrupt:
+        coordinator.stop.set()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (SwarmEvoError, ValueError) as exc:
+    except (SwarmEvoError, StorageError, ValueError) as exc:
         print(f"swarmevo {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -19,6 +19,7 @@ import numpy as np
 import pymunk
 
 from services import es
+from services.checkpoint import Checkpoint, NullCheckpoint
 from services.evaluators import Evaluator
 from services.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
 from worker.controllers.artefact import Artefact
@@ -84,19 +85,54 @@ def _fitness(results: list[CandidateResult]) -> np.ndarray:
     return np.array([r.fitness for r in results], dtype=np.float64)
 
 
+MAX_ATTEMPTS = 3
+"""A failed evaluation is retried until it has been tried this often; then it stays failed (NaN)."""
+
+
+def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attempts, on_results):
+    """Results for every offspring: those already known, the rest evaluated (failures retried)."""
+    results = dict(known)
+    for _ in range(max_attempts):
+        todo = [i for i in range(len(genomes))
+                if i not in results or (not np.isfinite(results[i][0].fitness) and results[i][1] < max_attempts)]
+        if not todo:
+            break
+        part = seeds[todo] if seeds.ndim == 2 else seeds
+        fresh = evaluator.evaluate_batch(genomes[todo], evaluation, part)
+        batch = {i: (r, results.get(i, (None, 0))[1] + 1) for i, r in zip(todo, fresh)}
+        on_results(batch)
+        results.update(batch)
+    return [results[i][0] for i in range(len(genomes))]
+
+
 def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact], evaluator: Evaluator,
               run_id: str = "", world: WorldConfig | None = None,
-              on_generation: Callable[[GenerationRecord], None] | None = None) -> StageOutcome:
+              on_generation: Callable[[GenerationRecord], None] | None = None,
+              checkpoint: Checkpoint | None = None, max_attempts: int = MAX_ATTEMPTS) -> StageOutcome:
+    checkpoint = checkpoint or NullCheckpoint()
+    done = checkpoint.completed(plan.stage)
+    if done is not None:
+        return done
     world = world or WorldConfig()
     b = plan.budget
     params = es.ESParams(b.mu, b.lam, genome_length(plan.stage))
     evaluation = eval_spec(plan, frozen, world)
-    state = es.init(params, es_generator(spec.seed, plan, INIT))
-    history = []
-    for g in range(b.generations):
+    resumed = checkpoint.resume(plan.stage, params)
+    if resumed is None:
+        start, state, history = 0, es.init(params, es_generator(spec.seed, plan, INIT)), []
+    else:
+        start, state, history = resumed
+    outcome = None
+    for g in range(start, b.generations):
+        checkpoint.check()
         t0 = time.perf_counter()
+        # The same draws whether or not the run was interrupted: the generator is keyed by generation.
         offspring = es.ask(state, params, es_generator(spec.seed, plan, MUTATE, g))
-        results = evaluator.evaluate_batch(offspring.genomes, evaluation, training_seeds(spec.seed, plan, g))
+        checkpoint.offspring(plan.stage, g, offspring)
+        results = _evaluate_generation(
+            evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
+            checkpoint.known_results(plan.stage, g), max_attempts,
+            lambda batch, g=g: checkpoint.results(plan.stage, g, batch))
         fitness = _fitness(results)
         state = es.tell(state, params, offspring, fitness)
         ok = fitness[np.isfinite(fitness)]
@@ -110,10 +146,17 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
             evaluations=len(results), failed=int((~np.isfinite(fitness)).sum()),
             seconds=time.perf_counter() - t0)
         history.append(record)
+        outcome = None
+        if g == b.generations - 1:
+            # The champion is committed with the last generation, in the same transaction.
+            champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
+            outcome = StageOutcome(plan.stage, champion, heldout, tuple(history))
+        checkpoint.commit(plan.stage, g, state, record, outcome)
         if on_generation:
             on_generation(record)
-    champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
-    return StageOutcome(plan.stage, champion, heldout, tuple(history))
+    if outcome is None:  # the last generation commits the champion, so completed() caught this case
+        raise RuntimeError(f"stage {plan.stage} has every generation but no champion")
+    return outcome
 
 
 def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id):
@@ -136,7 +179,8 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id):
 
 def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "", world: WorldConfig | None = None,
                    on_generation: Callable[[GenerationRecord], None] | None = None,
-                   on_stage: Callable[[StageOutcome], None] | None = None) -> dict[str, StageOutcome]:
+                   on_stage: Callable[[StageOutcome], None] | None = None,
+                   checkpoint: Checkpoint | None = None) -> dict[str, StageOutcome]:
     plans = {p.stage: p for p in spec.stages()}
     outcomes: dict[str, StageOutcome] = {}
     lock = threading.Lock()
@@ -148,7 +192,7 @@ def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "",
 
     def stage(name: str) -> StageOutcome:
         frozen = {n: outcomes[n].champion for n in plans[name].needs}
-        outcome = run_stage(spec, plans[name], frozen, evaluator, run_id, world, report)
+        outcome = run_stage(spec, plans[name], frozen, evaluator, run_id, world, report, checkpoint)
         with lock:
             outcomes[name] = outcome
             if on_stage:

@@ -1,0 +1,115 @@
+"""Where a stage's progress goes while it runs, so that a run can resume after a crash.
+
+``run_stage`` reports to a Checkpoint: the offspring before they are dispatched, each result as it is
+collected, and each generation (ES state, metrics, and on the last one the champion) in one commit.
+``NullCheckpoint`` keeps nothing (``swarmevo evolve``); ``RepositoryCheckpoint`` writes through the storage
+repository under the run's lease (the coordinator).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from typing import Protocol
+
+import numpy as np
+
+from services import es
+from worker.controllers import artefact as artefacts
+from worker.evaluate import CandidateResult
+from worker.sim.metrics import EpisodeResult
+
+
+class Cancelled(Exception):
+    """The user asked to cancel the run."""
+
+
+def genome_bytes(genome: np.ndarray) -> bytes:
+    return np.asarray(genome, dtype="<f8").tobytes()
+
+
+def genome_from(blob: bytes) -> np.ndarray:
+    return np.frombuffer(blob, dtype="<f8").astype(np.float64)
+
+
+def state_to_row(state: es.ESState) -> dict:
+    return {"generation": state.generation, "parents": genome_bytes(state.parents.ravel()),
+            "sigmas": genome_bytes(state.sigmas), "best_genome": genome_bytes(state.best_genome),
+            "best_sigma": state.best_sigma,
+            "best_fitness": state.best_fitness if math.isfinite(state.best_fitness) else None,
+            "best_generation": state.best_generation}
+
+
+def state_from_row(row: dict, params: es.ESParams) -> es.ESState:
+    def frozen(a):
+        a = np.array(a)
+        a.setflags(write=False)
+        return a
+
+    best = row["best_fitness"]
+    return es.ESState(row["generation"], frozen(genome_from(row["parents"]).reshape(params.mu, params.n)),
+                      frozen(genome_from(row["sigmas"])), frozen(genome_from(row["best_genome"])),
+                      float(row["best_sigma"]), -math.inf if best is None else float(best), int(row["best_generation"]))
+
+
+class Checkpoint(Protocol):
+    def completed(self, stage: str):
+        """The StageOutcome of a stage already finished, or None."""
+
+    def resume(self, stage: str, params: es.ESParams):
+        """(next generation, ES state, history so far) of a stage in progress, or None."""
+
+    def offspring(self, stage: str, generation: int, offspring: es.Offspring) -> None: ...
+
+    def known_results(self, stage: str, generation: int) -> dict[int, tuple[CandidateResult, int]]:
+        """Results already collected (with their attempt counts), by offspring index."""
+
+    def results(self, stage: str, generation: int, results: dict[int, tuple[CandidateResult, int]]) -> None: ...
+
+    def commit(self, stage: str, generation: int, state: es.ESState, record, outcome=None) -> None: ...
+
+    def check(self) -> None:
+        """Raise Cancelled (or the storage's LeaseLost) when the run must stop."""
+
+
+class NullCheckpoint:
+    def completed(self, stage):
+        return None
+
+    def resume(self, stage, params):
+        return None
+
+    def offspring(self, stage, generation, offspring):
+        pass
+
+    def known_results(self, stage, generation):
+        return {}
+
+    def results(self, stage, generation, results):
+        pass
+
+    def commit(self, stage, generation, state, record, outcome=None):
+        pass
+
+    def check(self):
+        pass
+
+
+def episodes_to_json(result: CandidateResult) -> list:
+    """Per-episode metrics, each with its fitness, as stored in the candidates table."""
+    return [{**e.as_dict(), "fitness": f} for e, f in zip(result.episodes, result.episode_fitness)]
+
+
+def result_from_row(fitness: float | None, episodes: list | None, error: str | None) -> CandidateResult:
+    rows = [dict(e) for e in episodes or []]
+    values = tuple(float(e.pop("fitness")) for e in rows)
+    eps = tuple(EpisodeResult(**e) for e in rows)
+    return CandidateResult(math.nan if fitness is None else float(fitness), values, eps, error)
+
+
+def artefact_sha(document: str) -> str:
+    return hashlib.sha256(document.encode()).hexdigest()
+
+
+def artefact_from(document: str):
+    return artefacts.loads(document)

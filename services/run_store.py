@@ -1,0 +1,98 @@
+"""The coordinator's Checkpoint: a run's progress written through the storage repository under its lease."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+
+from services import es
+from services.checkpoint import (Cancelled, artefact_from, artefact_sha, episodes_to_json, genome_bytes,
+                                 result_from_row, state_from_row, state_to_row)
+from services.experiment import ExperimentSpec
+from services.pipeline import GenerationRecord, StageOutcome
+from storage.records import LeaseLost
+from storage.repository import CandidateResultRow, NewChampion, Repository
+
+_RECORD_FIELDS = set(GenerationRecord.__dataclass_fields__)
+
+
+def _record(metrics: dict) -> GenerationRecord:
+    return GenerationRecord(**{k: v for k, v in metrics.items() if k in _RECORD_FIELDS})
+
+
+def _clean(x: float) -> float | None:
+    return x if x is not None and math.isfinite(x) else None
+
+
+class RepositoryCheckpoint:
+    def __init__(self, repo: Repository, run_id: str, owner: str, spec: ExperimentSpec,
+                 lease_lost: threading.Event | None = None) -> None:
+        self.repo = repo
+        self.run_id = run_id
+        self.owner = owner
+        self.spec = spec
+        self.lease_lost = lease_lost or threading.Event()
+        self.plans = {p.stage: p for p in spec.stages()}
+        self._lock = threading.Lock()  # decomposition and transportation commit from two threads
+
+    def check(self) -> None:
+        if self.lease_lost.is_set():
+            raise LeaseLost(f"run {self.run_id}: lease lost")
+        if self.repo.get_run(self.run_id).cancel_requested:
+            raise Cancelled(f"run {self.run_id} was cancelled")
+
+    def completed(self, stage):
+        champ = self.repo.champion_of(self.run_id, stage)
+        if champ is None:
+            return None
+        history = [_record(g.metrics) for g in self.repo.generations(self.run_id) if g.stage == stage]
+        return StageOutcome(stage, artefact_from(self.repo.artefact(champ.artefact_sha256)), champ.heldout,
+                            tuple(history))
+
+    def resume(self, stage, params: es.ESParams):
+        last = self.repo.last_generation(self.run_id, stage)
+        if last is None:
+            return None
+        history = [_record(g.metrics) for g in self.repo.generations(self.run_id) if g.stage == stage]
+        return last.index + 1, state_from_row(last.state, params), history
+
+    def offspring(self, stage, generation, offspring):
+        rows = [(i, genome_bytes(g), float(s)) for i, (g, s) in enumerate(zip(offspring.genomes, offspring.sigmas))]
+        self.repo.save_candidates(self.run_id, self.owner, stage, generation, rows)
+
+    def known_results(self, stage, generation):
+        out = {}
+        for c in self.repo.candidates(self.run_id, stage, generation):
+            if c.attempts > 0:
+                out[c.index] = (result_from_row(c.fitness, c.episodes, c.error), c.attempts)
+        return out
+
+    def results(self, stage, generation, results):
+        rows = [CandidateResultRow(i, _clean(r.fitness), episodes_to_json(r), attempts, r.error)
+                for i, (r, attempts) in results.items()]
+        self.repo.record_results(self.run_id, self.owner, stage, generation, rows)
+
+    def commit(self, stage, generation, state, record: GenerationRecord, outcome: StageOutcome | None = None):
+        plan = self.plans[stage]
+        champion = None
+        if outcome is not None:
+            doc = outcome.champion.to_json()
+            champion = NewChampion(stage, self.spec.experiment, plan.fitness, self.spec.fitness,
+                                   float(outcome.heldout["fitness"]), outcome.heldout, artefact_sha(doc), doc)
+        metrics = {k: (_clean(v) if isinstance(v, float) else v) for k, v in record.as_dict().items()}
+        with self._lock:
+            run = self.repo.get_run(self.run_id)
+            b = plan.budget
+            progress = {
+                "generations_done": run.generations_done + 1,
+                "evaluations_done": run.evaluations_done + record.evaluations,
+                "world_steps_done": run.world_steps_done + b.lam * b.episodes * plan.steps
+                + ((b.mu + 1) * b.heldout * plan.steps if outcome is not None else 0),
+                "best_fitness": _clean(record.best),
+                "mean_fitness": _clean(record.mean),
+                "evals_per_second": _clean(record.evals_per_second),
+            }
+            self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(state), metrics,
+                                        progress, champion)

@@ -1,0 +1,100 @@
+"""Engine and session setup for SQLite (WAL), and the schema version check.
+
+Every connection sets WAL, ``synchronous=NORMAL``, foreign keys and a busy timeout. The driver's own
+transaction handling is switched off so that SQLAlchemy's ``begin`` decides: writers send
+``BEGIN IMMEDIATE`` (they take the write lock up front, so two writers queue on the busy timeout instead of
+failing half-way with "database is locked"), readers a plain ``BEGIN`` (WAL readers never block).
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+
+from alembic import command
+from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import create_engine, event, inspect
+from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session
+
+from storage.records import SchemaOutOfDate
+
+MIGRATIONS = Path(__file__).resolve().parent / "migrations"
+BUSY_TIMEOUT_MS = 30_000
+
+
+def make_engine(url: str) -> Engine:
+    if not url.startswith("sqlite"):
+        raise ValueError(f"only SQLite database URLs are supported, got {url!r}")
+    path = url.split("///", 1)[1] if "///" in url else ""
+    if path and path != ":memory:":
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+    engine = create_engine(url, connect_args={"timeout": BUSY_TIMEOUT_MS / 1000, "check_same_thread": False})
+
+    @event.listens_for(engine, "connect")
+    def _pragmas(dbapi_conn, _record):
+        dbapi_conn.isolation_level = None  # let the begin event below issue BEGIN
+        cur = dbapi_conn.cursor()
+        cur.execute("PRAGMA journal_mode=WAL")
+        cur.execute("PRAGMA synchronous=NORMAL")
+        cur.execute("PRAGMA foreign_keys=ON")
+        cur.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
+        cur.close()
+
+    @event.listens_for(engine, "begin")
+    def _begin(conn):
+        conn.exec_driver_sql("BEGIN IMMEDIATE" if conn.get_execution_options().get("writer") else "BEGIN")
+
+    return engine
+
+
+@contextmanager
+def write_session(engine: Engine):
+    """A session whose transaction starts with BEGIN IMMEDIATE; commits on success, rolls back on error."""
+    with Session(engine.execution_options(writer=True), expire_on_commit=False) as session:
+        with session.begin():
+            yield session
+
+
+@contextmanager
+def read_session(engine: Engine):
+    with Session(engine, expire_on_commit=False) as session:
+        with session.begin():
+            yield session
+
+
+def alembic_config(url: str) -> Config:
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    cfg.set_main_option("sqlalchemy.url", url)
+    return cfg
+
+
+def head_revision() -> str:
+    return ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
+
+
+def current_revision(engine: Engine) -> str | None:
+    with engine.connect() as conn:
+        return MigrationContext.configure(conn).get_current_revision()
+
+
+def upgrade(url: str) -> str:
+    command.upgrade(alembic_config(url), "head")
+    return head_revision()
+
+
+def ensure_schema(engine: Engine, url: str, create_if_empty: bool = True) -> None:
+    """Refuse to run on an out-of-date schema; an empty database is created at the current revision."""
+    current = current_revision(engine)
+    head = head_revision()
+    if current == head:
+        return
+    if current is None and create_if_empty and not inspect(engine).get_table_names():
+        upgrade(url)
+        return
+    raise SchemaOutOfDate(
+        f"the database at {url} has schema revision {current or 'none'}, this swarmevo needs {head}; "
+        f"run: swarmevo db upgrade --database-url {url}")

@@ -1,0 +1,165 @@
+"""An in-memory Repository with the same contract as SqlRepository (for tests and throwaway runs)."""
+
+from __future__ import annotations
+
+import copy
+import threading
+import uuid
+from dataclasses import replace
+from datetime import timedelta
+
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationRow,
+                             LeaseLost, NotFound, RunRecord)
+from storage.repository import utcnow
+
+
+class MemoryRepository:
+    def __init__(self) -> None:
+        self._lock = threading.RLock()
+        self._runs: dict[str, RunRecord] = {}
+        self._order: list[str] = []
+        self._candidates: dict[tuple, CandidateRow] = {}
+        self._generations: dict[str, list[GenerationRow]] = {}
+        self._champions: list[ChampionRecord] = []
+        self._artefacts: dict[str, str] = {}
+
+    def create_run(self, name, spec, generations_total, world_steps_total):
+        now = utcnow()
+        run = RunRecord(str(uuid.uuid4()), name, copy.deepcopy(spec), QUEUED, None, now, now, None, None, None, False,
+                        None, 0, generations_total, 0, 0, world_steps_total, None, None, None)
+        with self._lock:
+            self._runs[run.id] = run
+            self._order.append(run.id)
+        return run
+
+    def get_run(self, run_id):
+        with self._lock:
+            if run_id not in self._runs:
+                raise NotFound(f"run {run_id} not found")
+            return self._runs[run_id]
+
+    def list_runs(self, status=None, experiment=None, limit=50, offset=0):
+        with self._lock:
+            runs = [self._runs[i] for i in self._order]
+        runs = [r for r in runs if (not status or r.status == status)
+                and (not experiment or r.spec.get("experiment") == experiment)]
+        runs.sort(key=lambda r: r.created_at, reverse=True)
+        return runs[offset:offset + limit], len(runs)
+
+    def _set(self, run_id, **changes):
+        self._runs[run_id] = replace(self._runs[run_id], updated_at=utcnow(), **changes)
+        return self._runs[run_id]
+
+    def request_cancel(self, run_id):
+        with self._lock:
+            run = self.get_run(run_id)
+            if run.status == QUEUED:
+                return self._set(run_id, status=CANCELLED, reason="cancelled before it started")
+            if run.status not in FINAL:
+                return self._set(run_id, cancel_requested=True)
+            return self._set(run_id)
+
+    def claim_run(self, owner, lease_seconds):
+        now = utcnow()
+        with self._lock:
+            for run_id in sorted(self._order, key=lambda i: (self._runs[i].created_at, i)):
+                r = self._runs[run_id]
+                if r.status == QUEUED or (r.status == RUNNING and r.lease_expires_at < now):
+                    return self._set(run_id, status=RUNNING, lease_owner=owner, heartbeat_at=now,
+                                     lease_expires_at=now + timedelta(seconds=lease_seconds))
+        return None
+
+    def renew_lease(self, run_id, owner, lease_seconds):
+        with self._lock:
+            r = self.get_run(run_id)
+            if r.lease_owner != owner or r.status != RUNNING:
+                return False
+            now = utcnow()
+            self._set(run_id, lease_expires_at=now + timedelta(seconds=lease_seconds), heartbeat_at=now)
+            return True
+
+    def _owned(self, run_id, owner):
+        r = self.get_run(run_id)
+        if r.lease_owner != owner or r.status != RUNNING:
+            raise LeaseLost(f"run {run_id} is not leased to {owner}")
+
+    def finish_run(self, run_id, owner, status, reason=None):
+        with self._lock:
+            self._owned(run_id, owner)
+            self._set(run_id, status=status, reason=reason, lease_owner=None, lease_expires_at=None)
+
+    def save_candidates(self, run_id, owner, stage, generation, rows):
+        with self._lock:
+            self._owned(run_id, owner)
+            for index, genome, sigma in rows:
+                key = (run_id, stage, generation, index)
+                if key not in self._candidates:
+                    self._candidates[key] = CandidateRow(run_id, stage, generation, index, bytes(genome), sigma,
+                                                         None, None, 0, None)
+
+    def candidates(self, run_id, stage, generation):
+        with self._lock:
+            rows = [c for k, c in self._candidates.items() if k[:3] == (run_id, stage, generation)]
+        return sorted(rows, key=lambda c: c.index)
+
+    def record_results(self, run_id, owner, stage, generation, results):
+        with self._lock:
+            self._owned(run_id, owner)
+            for r in results:
+                key = (run_id, stage, generation, r.index)
+                if key not in self._candidates:
+                    raise NotFound(f"candidate {r.index} of {stage} generation {generation} was never written")
+                self._candidates[key] = replace(self._candidates[key], fitness=r.fitness,
+                                                episodes=copy.deepcopy(r.episodes), attempts=r.attempts, error=r.error)
+
+    def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
+        with self._lock:
+            self._owned(run_id, owner)
+            rows = self._generations.setdefault(run_id, [])
+            for g in rows:
+                if g.stage == stage and g.index == index:
+                    return g
+            g = GenerationRow(run_id, stage, index, len(rows), dict(state), copy.deepcopy(metrics), utcnow())
+            rows.append(g)
+            self._set(run_id, stage=stage, **progress)
+            if champion is not None:
+                self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
+                self._champions.append(ChampionRecord(
+                    len(self._champions) + 1, run_id, champion.stage, champion.experiment,
+                    champion.fitness_function, champion.final_fitness, champion.heldout_fitness,
+                    copy.deepcopy(champion.heldout), champion.artefact_sha256, utcnow()))
+            return g
+
+    def last_generation(self, run_id, stage):
+        with self._lock:
+            rows = [g for g in self._generations.get(run_id, []) if g.stage == stage]
+        return max(rows, key=lambda g: g.index) if rows else None
+
+    def generations(self, run_id, after=-1, limit=1000):
+        with self._lock:
+            rows = [g for g in self._generations.get(run_id, []) if g.seq > after]
+        return rows[:limit]
+
+    def champion_of(self, run_id, stage):
+        with self._lock:
+            return next((c for c in self._champions if c.run_id == run_id and c.stage == stage), None)
+
+    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
+        with self._lock:
+            rows = [c for c in self._champions if (not experiment or c.experiment == experiment)
+                    and (not final_fitness or c.final_fitness == final_fitness) and (not stage or c.stage == stage)]
+        rows.sort(key=lambda c: (-c.heldout_fitness, c.id))
+        return rows[offset:offset + limit], len(rows)
+
+    def get_champion(self, champion_id):
+        with self._lock:
+            for c in self._champions:
+                if c.id == champion_id:
+                    return c
+        raise NotFound(f"champion {champion_id} not found")
+
+    def artefact(self, sha256):
+        with self._lock:
+            if sha256 not in self._artefacts:
+                raise NotFound(f"artefact {sha256} not found")
+            return self._artefacts[sha256]

@@ -1,0 +1,99 @@
+"""SQLAlchemy 2.x models. The storage logic lives in repository.py; these are only tables."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Index, Integer, LargeBinary, String, Text
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class Run(Base):
+    __tablename__ = "runs"
+    id: Mapped[str] = mapped_column(String(36), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    spec: Mapped[dict] = mapped_column(JSON)
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    reason: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime)
+    updated_at: Mapped[datetime] = mapped_column(DateTime)
+    lease_owner: Mapped[str | None] = mapped_column(String(100))
+    lease_expires_at: Mapped[datetime | None] = mapped_column(DateTime)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime)
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    stage: Mapped[str | None] = mapped_column(String(32))
+    generations_done: Mapped[int] = mapped_column(Integer, default=0)
+    generations_total: Mapped[int] = mapped_column(Integer)
+    evaluations_done: Mapped[int] = mapped_column(Integer, default=0)
+    world_steps_done: Mapped[int] = mapped_column(Integer, default=0)
+    world_steps_total: Mapped[int] = mapped_column(Integer)
+    best_fitness: Mapped[float | None] = mapped_column(Float)
+    mean_fitness: Mapped[float | None] = mapped_column(Float)
+    evals_per_second: Mapped[float | None] = mapped_column(Float)
+
+
+class Stage(Base):
+    __tablename__ = "stages"
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    name: Mapped[str] = mapped_column(String(32), primary_key=True)
+    status: Mapped[str] = mapped_column(String(16))
+    generations_done: Mapped[int] = mapped_column(Integer, default=0)
+
+
+class Generation(Base):
+    __tablename__ = "generations"
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    stage: Mapped[str] = mapped_column(String(32), primary_key=True)
+    index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer)
+    es_generation: Mapped[int] = mapped_column(Integer)
+    parents: Mapped[bytes] = mapped_column(LargeBinary)
+    sigmas: Mapped[bytes] = mapped_column(LargeBinary)
+    best_genome: Mapped[bytes] = mapped_column(LargeBinary)
+    best_sigma: Mapped[float] = mapped_column(Float)
+    best_fitness: Mapped[float | None] = mapped_column(Float)  # NULL: -inf, nothing finite yet
+    best_generation: Mapped[int] = mapped_column(Integer)
+    metrics: Mapped[dict] = mapped_column(JSON)
+    committed_at: Mapped[datetime] = mapped_column(DateTime)
+    __table_args__ = (Index("ix_generations_run_seq", "run_id", "seq", unique=True),)
+
+
+class Candidate(Base):
+    __tablename__ = "candidates"
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    stage: Mapped[str] = mapped_column(String(32), primary_key=True)
+    generation: Mapped[int] = mapped_column(Integer, primary_key=True)
+    """-1: the held-out re-evaluation of the stage's final candidates."""
+    index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    genome: Mapped[bytes] = mapped_column(LargeBinary)
+    """Little-endian float64."""
+    sigma: Mapped[float] = mapped_column(Float)
+    fitness: Mapped[float | None] = mapped_column(Float)
+    episodes: Mapped[list | None] = mapped_column(JSON)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    error: Mapped[str | None] = mapped_column(Text)
+
+
+class Artefact(Base):
+    __tablename__ = "artefacts"
+    sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
+    document: Mapped[str] = mapped_column(Text)
+
+
+class Champion(Base):
+    __tablename__ = "champions"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    stage: Mapped[str] = mapped_column(String(32))
+    experiment: Mapped[str] = mapped_column(String(32), index=True)
+    fitness_function: Mapped[str] = mapped_column(String(8))
+    final_fitness: Mapped[str] = mapped_column(String(8))
+    heldout_fitness: Mapped[float] = mapped_column(Float)
+    heldout: Mapped[dict] = mapped_column(JSON)
+    artefact_sha256: Mapped[str] = mapped_column(ForeignKey("artefacts.sha256"))
+    created_at: Mapped[datetime] = mapped_column(DateTime)
+    __table_args__ = (Index("ix_champions_run_stage", "run_id", "stage", unique=True),)

@@ -1,0 +1,96 @@
+"""Frozen values the repository returns; never ORM rows (an ORM row outlives its session badly)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime
+
+QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"
+STATUSES = (QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED)
+FINAL = (SUCCEEDED, FAILED, CANCELLED)
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    id: str
+    name: str
+    spec: dict
+    """experiment, fitness, preset, seed, overrides."""
+    status: str
+    reason: str | None
+    created_at: datetime
+    updated_at: datetime
+    lease_owner: str | None
+    lease_expires_at: datetime | None
+    heartbeat_at: datetime | None
+    cancel_requested: bool
+    stage: str | None
+    """The stage last committed (or being worked on)."""
+    generations_done: int
+    generations_total: int
+    evaluations_done: int
+    world_steps_done: int
+    world_steps_total: int
+    best_fitness: float | None
+    mean_fitness: float | None
+    evals_per_second: float | None
+
+
+@dataclass(frozen=True)
+class GenerationRow:
+    """One committed generation of one stage: the ES state after it, and its metrics."""
+
+    run_id: str
+    stage: str
+    index: int
+    seq: int
+    """Commit order within the run (0, 1, …): what SSE and ?after= page by."""
+    state: dict
+    """ES state: generation, parents/sigmas/best_genome (little-endian float64 bytes), best_*."""
+    metrics: dict
+    committed_at: datetime
+
+
+@dataclass(frozen=True)
+class CandidateRow:
+    run_id: str
+    stage: str
+    generation: int
+    index: int
+    genome: bytes
+    sigma: float
+    fitness: float | None
+    episodes: list | None
+    attempts: int
+    error: str | None
+
+
+@dataclass(frozen=True)
+class ChampionRecord:
+    id: int
+    run_id: str
+    stage: str
+    experiment: str
+    fitness_function: str
+    final_fitness: str
+    """The run's F1/F2, so champions of sub-stages can be queried by the arm they belong to."""
+    heldout_fitness: float
+    heldout: dict
+    artefact_sha256: str
+    created_at: datetime
+
+
+class StorageError(Exception):
+    """Root of storage errors (storage imports nothing of the project, so it has its own root)."""
+
+
+class NotFound(StorageError):
+    pass
+
+
+class LeaseLost(StorageError):
+    """The run's lease is held by another coordinator (or expired and was taken): stop writing."""
+
+
+class SchemaOutOfDate(StorageError):
+    pass

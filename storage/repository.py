@@ -1,0 +1,287 @@
+"""The storage contract and its SQLite implementation.
+
+One contract (``Repository``), two implementations: ``SqlRepository`` here and ``MemoryRepository``
+(storage/memory.py); tests/storage/test_repository_contract.py runs the same tests against both.
+Every write that a coordinator makes checks its lease in the same transaction, so a coordinator that lost
+its run can never overwrite the work of the one that took it over.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone
+from typing import Protocol
+
+from sqlalchemy import func, or_, select, update
+from sqlalchemy.engine import Engine
+
+from storage import models as m
+from storage.engine import read_session, write_session
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationRow,
+                             LeaseLost, NotFound, RunRecord)
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc).replace(tzinfo=None)
+
+
+@dataclass(frozen=True)
+class NewChampion:
+    stage: str
+    experiment: str
+    fitness_function: str
+    final_fitness: str
+    heldout_fitness: float
+    heldout: dict
+    artefact_sha256: str
+    artefact_document: str
+
+
+@dataclass(frozen=True)
+class CandidateResultRow:
+    index: int
+    fitness: float | None
+    episodes: list | None
+    attempts: int
+    error: str | None
+
+
+class Repository(Protocol):
+    def create_run(self, name: str, spec: dict, generations_total: int, world_steps_total: int) -> RunRecord: ...
+    def get_run(self, run_id: str) -> RunRecord: ...
+    def list_runs(self, status: str | None = None, experiment: str | None = None, limit: int = 50,
+                  offset: int = 0) -> tuple[list[RunRecord], int]: ...
+    def request_cancel(self, run_id: str) -> RunRecord: ...
+    def claim_run(self, owner: str, lease_seconds: float) -> RunRecord | None: ...
+    def renew_lease(self, run_id: str, owner: str, lease_seconds: float) -> bool: ...
+    def finish_run(self, run_id: str, owner: str, status: str, reason: str | None = None) -> None: ...
+    def save_candidates(self, run_id: str, owner: str, stage: str, generation: int,
+                        rows: list[tuple[int, bytes, float]]) -> None: ...
+    def candidates(self, run_id: str, stage: str, generation: int) -> list[CandidateRow]: ...
+    def record_results(self, run_id: str, owner: str, stage: str, generation: int,
+                       results: list[CandidateResultRow]) -> None: ...
+    def commit_generation(self, run_id: str, owner: str, stage: str, index: int, state: dict, metrics: dict,
+                          progress: dict, champion: NewChampion | None = None) -> GenerationRow: ...
+    def last_generation(self, run_id: str, stage: str) -> GenerationRow | None: ...
+    def generations(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationRow]: ...
+    def champion_of(self, run_id: str, stage: str) -> ChampionRecord | None: ...
+    def champions(self, experiment: str | None = None, final_fitness: str | None = None, stage: str | None = None,
+                  limit: int = 50, offset: int = 0) -> tuple[list[ChampionRecord], int]: ...
+    def get_champion(self, champion_id: int) -> ChampionRecord: ...
+    def artefact(self, sha256: str) -> str: ...
+
+
+def _run(r: m.Run) -> RunRecord:
+    return RunRecord(r.id, r.name, dict(r.spec), r.status, r.reason, r.created_at, r.updated_at, r.lease_owner,
+                     r.lease_expires_at, r.heartbeat_at, bool(r.cancel_requested), r.stage, r.generations_done,
+                     r.generations_total, r.evaluations_done, r.world_steps_done, r.world_steps_total,
+                     r.best_fitness, r.mean_fitness, r.evals_per_second)
+
+
+def _generation(g: m.Generation) -> GenerationRow:
+    state = {"generation": g.es_generation, "parents": g.parents, "sigmas": g.sigmas, "best_genome": g.best_genome,
+             "best_sigma": g.best_sigma, "best_fitness": g.best_fitness, "best_generation": g.best_generation}
+    return GenerationRow(g.run_id, g.stage, g.index, g.seq, state, dict(g.metrics), g.committed_at)
+
+
+def _candidate(c: m.Candidate) -> CandidateRow:
+    return CandidateRow(c.run_id, c.stage, c.generation, c.index, c.genome, c.sigma, c.fitness, c.episodes,
+                        c.attempts, c.error)
+
+
+def _champion(c: m.Champion) -> ChampionRecord:
+    return ChampionRecord(c.id, c.run_id, c.stage, c.experiment, c.fitness_function, c.final_fitness,
+                          c.heldout_fitness, dict(c.heldout), c.artefact_sha256, c.created_at)
+
+
+class SqlRepository:
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+
+    # --- runs ---------------------------------------------------------------------------------------
+    def create_run(self, name, spec, generations_total, world_steps_total):
+        now = utcnow()
+        row = m.Run(id=str(uuid.uuid4()), name=name, spec=spec, status=QUEUED, created_at=now, updated_at=now,
+                    cancel_requested=False, generations_done=0, generations_total=generations_total,
+                    evaluations_done=0, world_steps_done=0, world_steps_total=world_steps_total)
+        with write_session(self.engine) as s:
+            s.add(row)
+            s.flush()
+            return _run(row)
+
+    def get_run(self, run_id):
+        with read_session(self.engine) as s:
+            row = s.get(m.Run, run_id)
+            if row is None:
+                raise NotFound(f"run {run_id} not found")
+            return _run(row)
+
+    def list_runs(self, status=None, experiment=None, limit=50, offset=0):
+        q = select(m.Run)
+        if status:
+            q = q.where(m.Run.status == status)
+        if experiment:
+            q = q.where(func.json_extract(m.Run.spec, "$.experiment") == experiment)
+        with read_session(self.engine) as s:
+            count = s.scalar(select(func.count()).select_from(q.subquery()))
+            rows = s.scalars(q.order_by(m.Run.created_at.desc(), m.Run.id).limit(limit).offset(offset)).all()
+            return [_run(r) for r in rows], int(count)
+
+    def request_cancel(self, run_id):
+        with write_session(self.engine) as s:
+            row = s.get(m.Run, run_id)
+            if row is None:
+                raise NotFound(f"run {run_id} not found")
+            if row.status == QUEUED:
+                row.status, row.reason = CANCELLED, "cancelled before it started"
+            elif row.status not in FINAL:
+                row.cancel_requested = True
+            row.updated_at = utcnow()
+            s.flush()
+            return _run(row)
+
+    def claim_run(self, owner, lease_seconds):
+        now = utcnow()
+        with write_session(self.engine) as s:
+            row = s.scalars(
+                select(m.Run)
+                .where(or_(m.Run.status == QUEUED, (m.Run.status == RUNNING) & (m.Run.lease_expires_at < now)))
+                .order_by(m.Run.created_at, m.Run.id).limit(1)).first()
+            if row is None:
+                return None
+            row.status = RUNNING
+            row.lease_owner = owner
+            row.lease_expires_at = now + timedelta(seconds=lease_seconds)
+            row.heartbeat_at = now
+            row.updated_at = now
+            s.flush()
+            return _run(row)
+
+    def renew_lease(self, run_id, owner, lease_seconds):
+        now = utcnow()
+        with write_session(self.engine) as s:
+            res = s.execute(update(m.Run).where(m.Run.id == run_id, m.Run.lease_owner == owner,
+                                                m.Run.status == RUNNING)
+                            .values(lease_expires_at=now + timedelta(seconds=lease_seconds), heartbeat_at=now))
+            return res.rowcount == 1
+
+    def _owned(self, s, run_id, owner) -> m.Run:
+        row = s.get(m.Run, run_id)
+        if row is None:
+            raise NotFound(f"run {run_id} not found")
+        if row.lease_owner != owner or row.status != RUNNING:
+            raise LeaseLost(f"run {run_id} is not leased to {owner}")
+        return row
+
+    def finish_run(self, run_id, owner, status, reason=None):
+        with write_session(self.engine) as s:
+            row = self._owned(s, run_id, owner)
+            row.status, row.reason = status, reason
+            row.lease_owner, row.lease_expires_at = None, None
+            row.updated_at = utcnow()
+
+    # --- candidates and generations -----------------------------------------------------------------
+    def save_candidates(self, run_id, owner, stage, generation, rows):
+        with write_session(self.engine) as s:
+            self._owned(s, run_id, owner)
+            have = set(s.scalars(select(m.Candidate.index).where(
+                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)))
+            for index, genome, sigma in rows:
+                if index not in have:
+                    s.add(m.Candidate(run_id=run_id, stage=stage, generation=generation, index=index, genome=genome,
+                                      sigma=sigma, attempts=0))
+
+    def candidates(self, run_id, stage, generation):
+        with read_session(self.engine) as s:
+            rows = s.scalars(select(m.Candidate).where(
+                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)
+                .order_by(m.Candidate.index)).all()
+            return [_candidate(c) for c in rows]
+
+    def record_results(self, run_id, owner, stage, generation, results):
+        with write_session(self.engine) as s:
+            self._owned(s, run_id, owner)
+            for r in results:
+                c = s.get(m.Candidate, (run_id, stage, generation, r.index))
+                if c is None:
+                    raise NotFound(f"candidate {r.index} of {stage} generation {generation} was never written")
+                c.fitness, c.episodes, c.attempts, c.error = r.fitness, r.episodes, r.attempts, r.error
+
+    def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
+        now = utcnow()
+        with write_session(self.engine) as s:
+            run = self._owned(s, run_id, owner)
+            existing = s.get(m.Generation, (run_id, stage, index))
+            if existing is not None:  # already committed: a retried commit changes nothing
+                return _generation(existing)
+            seq = s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id)) + 1
+            g = m.Generation(run_id=run_id, stage=stage, index=index, seq=seq, es_generation=state["generation"],
+                             parents=state["parents"], sigmas=state["sigmas"], best_genome=state["best_genome"],
+                             best_sigma=state["best_sigma"], best_fitness=state["best_fitness"],
+                             best_generation=state["best_generation"], metrics=metrics, committed_at=now)
+            s.add(g)
+            stage_row = s.get(m.Stage, (run_id, stage))
+            if stage_row is None:
+                stage_row = m.Stage(run_id=run_id, name=stage, status=RUNNING, generations_done=0)
+                s.add(stage_row)
+            stage_row.generations_done = index + 1
+            for key, value in progress.items():
+                setattr(run, key, value)
+            run.stage = stage
+            run.updated_at = now
+            if champion is not None:
+                stage_row.status = "DONE"
+                if s.get(m.Artefact, champion.artefact_sha256) is None:
+                    s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
+                s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
+                                 fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
+                                 heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
+                                 artefact_sha256=champion.artefact_sha256, created_at=now))
+            s.flush()
+            return _generation(g)
+
+    def last_generation(self, run_id, stage):
+        with read_session(self.engine) as s:
+            g = s.scalars(select(m.Generation).where(m.Generation.run_id == run_id, m.Generation.stage == stage)
+                          .order_by(m.Generation.index.desc()).limit(1)).first()
+            return _generation(g) if g else None
+
+    def generations(self, run_id, after=-1, limit=1000):
+        with read_session(self.engine) as s:
+            rows = s.scalars(select(m.Generation).where(m.Generation.run_id == run_id, m.Generation.seq > after)
+                             .order_by(m.Generation.seq).limit(limit)).all()
+            return [_generation(g) for g in rows]
+
+    # --- champions ----------------------------------------------------------------------------------
+    def champion_of(self, run_id, stage):
+        with read_session(self.engine) as s:
+            c = s.scalars(select(m.Champion).where(m.Champion.run_id == run_id, m.Champion.stage == stage)).first()
+            return _champion(c) if c else None
+
+    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
+        q = select(m.Champion)
+        if experiment:
+            q = q.where(m.Champion.experiment == experiment)
+        if final_fitness:
+            q = q.where(m.Champion.final_fitness == final_fitness)
+        if stage:
+            q = q.where(m.Champion.stage == stage)
+        with read_session(self.engine) as s:
+            count = s.scalar(select(func.count()).select_from(q.subquery()))
+            rows = s.scalars(q.order_by(m.Champion.heldout_fitness.desc(), m.Champion.id).limit(limit).offset(offset)).all()
+            return [_champion(c) for c in rows], int(count)
+
+    def get_champion(self, champion_id):
+        with read_session(self.engine) as s:
+            c = s.get(m.Champion, champion_id)
+            if c is None:
+                raise NotFound(f"champion {champion_id} not found")
+            return _champion(c)
+
+    def artefact(self, sha256):
+        with read_session(self.engine) as s:
+            a = s.get(m.Artefact, sha256)
+            if a is None:
+                raise NotFound(f"artefact {sha256} not found")
+            return a.document

@@ -1,0 +1,123 @@
+"""One contract, run against the in-memory and the SQLite repository."""
+
+import sqlite3
+import time
+
+import pytest
+
+from storage.engine import ensure_schema, make_engine, upgrade
+from storage.memory import MemoryRepository
+from storage.records import CANCELLED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, NotFound, SchemaOutOfDate
+from storage.repository import CandidateResultRow, NewChampion, SqlRepository
+
+SPEC = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 1, "overrides": {}}
+STATE = {"generation": 1, "parents": b"\x00" * 16, "sigmas": b"\x00" * 8, "best_genome": b"\x01" * 8,
+         "best_sigma": 0.05, "best_fitness": 3.5, "best_generation": 0}
+
+
+@pytest.fixture(params=["memory", "sqlite"])
+def repo(request, tmp_path):
+    if request.param == "memory":
+        return MemoryRepository()
+    url = f"sqlite:///{tmp_path / 'db.sqlite'}"
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    return SqlRepository(engine)
+
+
+def test_runs_are_created_listed_and_filtered(repo):
+    a = repo.create_run("a", SPEC, 8, 1000)
+    b = repo.create_run("b", {**SPEC, "experiment": "single-a"}, 2, 10)
+    assert repo.get_run(a.id) == a and a.status == QUEUED
+    runs, count = repo.list_runs()
+    assert count == 2 and {r.id for r in runs} == {a.id, b.id}
+    assert [r.id for r in repo.list_runs(experiment="single-a")[0]] == [b.id]
+    assert repo.list_runs(limit=1)[1] == 2 and len(repo.list_runs(limit=1)[0]) == 1
+    with pytest.raises(NotFound):
+        repo.get_run("nope")
+
+
+def test_claim_lease_heartbeat_and_takeover(repo):
+    run = repo.create_run("a", SPEC, 8, 1000)
+    claimed = repo.claim_run("c1", lease_seconds=0.3)
+    assert claimed.id == run.id and claimed.status == RUNNING and claimed.lease_owner == "c1"
+    assert repo.claim_run("c2", 0.3) is None  # leased
+    assert repo.renew_lease(run.id, "c1", 0.3)
+    assert not repo.renew_lease(run.id, "c2", 0.3)
+    time.sleep(0.4)
+    taken = repo.claim_run("c2", 5)
+    assert taken.id == run.id and taken.lease_owner == "c2"
+    with pytest.raises(LeaseLost):
+        repo.save_candidates(run.id, "c1", "exploration", 0, [(0, b"x", 0.1)])
+
+
+def test_candidates_results_and_generations_are_idempotent(repo):
+    run = repo.create_run("a", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    rows = [(i, bytes([i]) * 8, 0.05) for i in range(3)]
+    repo.save_candidates(run.id, "c", "exploration", 0, rows)
+    repo.save_candidates(run.id, "c", "exploration", 0, rows)  # again: no duplicates
+    assert [c.index for c in repo.candidates(run.id, "exploration", 0)] == [0, 1, 2]
+    repo.record_results(run.id, "c", "exploration", 0, [CandidateResultRow(1, 2.5, [{"a": 1}], 1, None)])
+    repo.record_results(run.id, "c", "exploration", 0, [CandidateResultRow(1, 2.5, [{"a": 1}], 1, None)])
+    c1 = repo.candidates(run.id, "exploration", 0)[1]
+    assert (c1.fitness, c1.episodes, c1.attempts, c1.genome) == (2.5, [{"a": 1}], 1, b"\x01" * 8)
+    with pytest.raises(NotFound):
+        repo.record_results(run.id, "c", "exploration", 0, [CandidateResultRow(9, 1.0, None, 1, None)])
+    g0 = repo.commit_generation(run.id, "c", "exploration", 0, STATE, {"best": 2.5}, {"generations_done": 1})
+    again = repo.commit_generation(run.id, "c", "exploration", 0, STATE, {"best": 9.9}, {"generations_done": 1})
+    assert again.metrics == {"best": 2.5} and again.seq == g0.seq == 0
+    g1 = repo.commit_generation(run.id, "c", "exploration", 1, STATE, {"best": 3.0}, {"generations_done": 2})
+    assert g1.seq == 1 and g1.state["parents"] == STATE["parents"]
+    assert repo.last_generation(run.id, "exploration").index == 1
+    assert [g.index for g in repo.generations(run.id, after=0)] == [1]
+    assert repo.get_run(run.id).generations_done == 2
+
+
+def test_champions_are_committed_with_their_generation_and_queried(repo):
+    run = repo.create_run("a", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    for stage, score in (("exploration", 5.0), ("allocation", 9.0)):
+        champ = NewChampion(stage, "composite", "F_ex" if stage == "exploration" else "F2", "F2", score,
+                            {"seeds": [1], "resources_collected": 1.0}, f"{stage:0<64}"[:64], '{"doc": 1}')
+        repo.commit_generation(run.id, "c", stage, 0, STATE, {}, {}, champion=champ)
+    rows, count = repo.champions(experiment="composite")
+    assert count == 2 and [c.stage for c in rows] == ["allocation", "exploration"]  # by held-out fitness
+    assert repo.champions(stage="exploration")[0][0].heldout_fitness == 5.0
+    top = repo.champion_of(run.id, "allocation")
+    assert repo.get_champion(top.id) == top and repo.artefact(top.artefact_sha256) == '{"doc": 1}'
+    with pytest.raises(NotFound):
+        repo.get_champion(999)
+
+
+def test_cancel_and_finish(repo):
+    queued = repo.create_run("q", SPEC, 8, 1000)
+    assert repo.request_cancel(queued.id).status == CANCELLED
+    run = repo.create_run("r", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    assert repo.request_cancel(run.id).cancel_requested
+    repo.finish_run(run.id, "c", SUCCEEDED)
+    done = repo.get_run(run.id)
+    assert done.status == SUCCEEDED and done.lease_owner is None
+
+
+def test_connections_use_wal_and_the_pragmas(tmp_path):
+    url = f"sqlite:///{tmp_path / 'p.sqlite'}"
+    engine = make_engine(url)
+    with engine.connect() as conn:
+        assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
+        assert conn.exec_driver_sql("PRAGMA synchronous").scalar() == 1  # NORMAL
+        assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+        assert conn.exec_driver_sql("PRAGMA busy_timeout").scalar() == 30000
+
+
+def test_out_of_date_schema_refuses_and_names_the_upgrade_command(tmp_path):
+    path = tmp_path / "old.sqlite"
+    url = f"sqlite:///{path}"
+    upgrade(url)
+    con = sqlite3.connect(path)
+    con.execute("UPDATE alembic_version SET version_num = '0000'")
+    con.commit()
+    con.close()
+    with pytest.raises(SchemaOutOfDate, match="swarmevo db upgrade"):
+        ensure_schema(make_engine(url), url)
