@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+import services.loopback  # noqa: F401  (before anything imports ray)
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
 
@@ -68,6 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
                         "steps_full, common_layouts); repeatable")
     p.set_defaults(func=_cmd_evolve)
+
+    for name, text in (("serve", "the api, a coordinator and a local Ray in one process (the embedded default)"),
+                       ("api", "the HTTP api alone (a coordinator runs elsewhere)")):
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--database-url")
+        p.add_argument("--host")
+        p.add_argument("--port", type=_positive)
+        if name == "serve":
+            p.add_argument("--workers", type=_positive)
+        p.set_defaults(func=_cmd_serve, with_coordinator=name == "serve")
 
     p = sub.add_parser("db", help="database maintenance")
     db = p.add_subparsers(dest="db", required=True)
@@ -184,6 +195,19 @@ def _cmd_bench_evolve(args: argparse.Namespace) -> int:
     else:
         for key, value in report.items():
             print(f"{key:<32} {value}")
+    return 0
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import logging
+
+    from services.serving import run_api
+    from services.settings import settings_from
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    settings = settings_from(database_url=args.database_url, host=args.host, port=args.port,
+                             workers=getattr(args, "workers", None))
+    run_api(settings, with_coordinator=args.with_coordinator)
     return 0
 
 

@@ -9,6 +9,7 @@ which the ES never selects.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time
@@ -16,7 +17,10 @@ from typing import Protocol
 
 import numpy as np
 
+import services.loopback  # noqa: F401  (before anything imports ray)
 from worker.evaluate import CandidateResult, EvalSpec, evaluate
+
+log = logging.getLogger("swarmevo.evaluators")
 
 # A rough cost of one world step, for sizing chunks and estimating durations (see `swarmevo bench sim`).
 STEP_SECONDS_ESTIMATE = 120e-6
@@ -44,7 +48,7 @@ class LocalEvaluator:
 
 
 def ray_environment() -> None:
-    """Keep Ray on loopback and quiet (README, 'Loopback only')."""
+    """Keep Ray on loopback and quiet (services/loopback.py; repeated in case the variables were unset)."""
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
@@ -106,25 +110,28 @@ class RayEvaluator:
 
         pending = {submit(s): (s, 1) for s in range(0, k, size)}
         results: list[CandidateResult | None] = [None] * k
+        nodes: set[str] = set()
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             ref = ready[0]
             start, attempt = pending.pop(ref)
             try:
                 s, chunk, seconds, where = ray.get(ref)
-            except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError,
-                    ray.exceptions.ObjectLostError, ray.exceptions.RaySystemError) as exc:
+            except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: no point resubmitting
+                self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
+                continue
+            except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost: resubmit
+                log.warning("chunk at %d lost (attempt %d): %s", start, attempt, type(exc).__name__)
                 if attempt < self.max_attempts:
                     pending[submit(start)] = (start, attempt + 1)
                 else:
                     self._fail(results, start, min(start + size, k), f"worker lost {attempt} times: {exc}")
                 continue
-            except ray.exceptions.RayTaskError as exc:
-                self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
-                continue
             self.compute_seconds += seconds
             self.placements.add(where)
             results[s:s + len(chunk)] = chunk
+            nodes.add(where.split(":", 1)[0])
+        log.info("batch of %d candidates in %d tasks on nodes %s", k, math.ceil(k / size), ",".join(sorted(nodes)))
         return results  # type: ignore[return-value]
 
     @staticmethod

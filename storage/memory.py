@@ -25,7 +25,7 @@ class MemoryRepository:
 
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = utcnow()
-        run = RunRecord(str(uuid.uuid4()), name, copy.deepcopy(spec), QUEUED, None, now, now, None, None, None, False,
+        run = RunRecord(str(uuid.uuid4()), name, copy.deepcopy(spec), QUEUED, None, now, now, None, None, None, None, False,
                         None, 0, generations_total, 0, 0, world_steps_total, None, None, None)
         with self._lock:
             self._runs[run.id] = run
@@ -66,6 +66,7 @@ class MemoryRepository:
                 r = self._runs[run_id]
                 if r.status == QUEUED or (r.status == RUNNING and r.lease_expires_at < now):
                     return self._set(run_id, status=RUNNING, lease_owner=owner, heartbeat_at=now,
+                                     started_at=r.started_at or now,
                                      lease_expires_at=now + timedelta(seconds=lease_seconds))
         return None
 

@@ -20,6 +20,8 @@ class RunRecord:
     reason: str | None
     created_at: datetime
     updated_at: datetime
+    started_at: datetime | None
+    """When a coordinator first claimed it."""
     lease_owner: str | None
     lease_expires_at: datetime | None
     heartbeat_at: datetime | None

@@ -73,7 +73,8 @@ class Repository(Protocol):
 
 
 def _run(r: m.Run) -> RunRecord:
-    return RunRecord(r.id, r.name, dict(r.spec), r.status, r.reason, r.created_at, r.updated_at, r.lease_owner,
+    return RunRecord(r.id, r.name, dict(r.spec), r.status, r.reason, r.created_at, r.updated_at, r.started_at,
+                     r.lease_owner,
                      r.lease_expires_at, r.heartbeat_at, bool(r.cancel_requested), r.stage, r.generations_done,
                      r.generations_total, r.evaluations_done, r.world_steps_done, r.world_steps_total,
                      r.best_fitness, r.mean_fitness, r.evals_per_second)
@@ -151,6 +152,7 @@ class SqlRepository:
             if row is None:
                 return None
             row.status = RUNNING
+            row.started_at = row.started_at or now
             row.lease_owner = owner
             row.lease_expires_at = now + timedelta(seconds=lease_seconds)
             row.heartbeat_at = now

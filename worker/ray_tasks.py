@@ -16,4 +16,5 @@ def evaluate_chunk(spec: EvalSpec, genomes, seeds, start: int):
     """Evaluate one chunk; returns (start, results, compute seconds, where it ran)."""
     t0 = time.perf_counter()
     results = evaluate(genomes, spec, seeds)
-    return start, results, time.perf_counter() - t0, f"{socket.gethostname()}:{ray.get_runtime_context().get_node_id()}:{os.getpid()}"
+    where = f"{ray.util.get_node_ip_address()}:{socket.gethostname()}:{os.getpid()}"
+    return start, results, time.perf_counter() - t0, where

@@ -28,7 +28,7 @@ def test_local_ray_one_worker_and_ray_two_workers_give_bit_identical_fitness(loc
     for a, b, c in zip(local, one, two):
         assert a.fitness == b.fitness == c.fitness
         assert a.episodes == b.episodes == c.episodes
-    assert len({p.rsplit(":", 1)[1] for p in two_ev.placements}) == 2  # both workers computed
+    assert len({p.rsplit(":", 1)[1] for p in two_ev.placements}) == 2  # both worker processes computed
 
 
 @pytest.mark.ray

@@ -1,0 +1,44 @@
+"""``create_app(settings)``: the FastAPI application. Routes live under /api/v1; the dashboard at /."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI, Request, status
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from api.routes import champions, ops, runs
+from services.settings import Settings
+from storage.records import StorageError
+from storage.repository import Repository
+
+STATIC = Path(__file__).resolve().parent / "static"
+PREFIX = "/api/v1"
+
+
+def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
+    if repo is None:
+        from services.runtime import open_repository
+
+        repo = open_repository(settings)
+    app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",
+                  docs_url=f"{PREFIX}/docs", redoc_url=None,
+                  description="Distributed evolution of swarm controllers: task partitioning with evolved "
+                              "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
+    app.state.settings = settings
+    app.state.repo = repo
+    for router in (runs.router, champions.router, ops.router):
+        app.include_router(router, prefix=PREFIX)
+
+    @app.exception_handler(StorageError)
+    async def _storage_error(_request: Request, exc: StorageError):
+        return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE)
+
+    @app.exception_handler(ValueError)
+    async def _value_error(_request: Request, exc: ValueError):
+        return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    if STATIC.is_dir():
+        app.mount("/", StaticFiles(directory=STATIC, html=True), name="dashboard")
+    return app

@@ -1,0 +1,68 @@
+"""/champions: query stored champions, download their artefacts, replay them on a chosen seed."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, status
+from fastapi.concurrency import run_in_threadpool
+
+from api.deps import RepoDep
+from api.schemas import ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
+from api.views import champion_public
+from services.replays import replay
+from storage.records import NotFound
+
+router = APIRouter(prefix="/champions", tags=["champions"])
+Task = Literal["exploration", "decomposition", "transportation", "allocation", "single-a", "single-b"]
+
+
+def _get(repo, champion_id: int):
+    try:
+        return repo.get_champion(champion_id)
+    except NotFound:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"champion {champion_id} not found") from None
+
+
+@router.get("", response_model=ChampionsPublic)
+def list_champions(repo: RepoDep,
+                   experiment: Annotated[Literal["composite", "single-a", "single-b"] | None, Query()] = None,
+                   fitness: Annotated[Literal["F1", "F2"] | None, Query()] = None,
+                   task: Annotated[Task | None, Query()] = None,
+                   limit: Annotated[int, Query(ge=1, le=500)] = 50,
+                   offset: Annotated[int, Query(ge=0)] = 0) -> ChampionsPublic:
+    """Ordered by held-out fitness, best first."""
+    rows, count = repo.champions(experiment=experiment, final_fitness=fitness, stage=task, limit=limit, offset=offset)
+    return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
+
+
+@router.get("/{champion_id}", response_model=ChampionPublic)
+def get_champion(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep) -> ChampionPublic:
+    return champion_public(_get(repo, champion_id))
+
+
+@router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}}, 304: {}})
+def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
+             if_none_match: Annotated[str | None, Header()] = None) -> Response:
+    """The controller artefact of SPEC §8, with an ETag (its SHA-256)."""
+    champ = _get(repo, champion_id)
+    etag = f'"{champ.artefact_sha256}"'
+    if if_none_match and etag in [t.strip() for t in if_none_match.split(",")]:
+        return Response(status_code=status.HTTP_304_NOT_MODIFIED, headers={"ETag": etag})
+    return Response(repo.artefact(champ.artefact_sha256), media_type="application/json",
+                    headers={"ETag": etag, "Content-Disposition":
+                             f'attachment; filename="champion-{champion_id}-{champ.stage}.json"'})
+
+
+@router.post("/{champion_id}/replays", response_model=ReplayPublic)
+async def create_replay(champion_id: Annotated[int, Path(ge=1, lt=2**63)], body: ReplayCreate,
+                        repo: RepoDep) -> ReplayPublic:
+    """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""
+    champ = await run_in_threadpool(_get, repo, champion_id)
+    document = await run_in_threadpool(repo.artefact, champ.artefact_sha256)
+    explorer = None
+    if champ.stage in ("decomposition", "transportation"):
+        ex = await run_in_threadpool(repo.champion_of, champ.run_id, "exploration")
+        explorer = await run_in_threadpool(repo.artefact, ex.artefact_sha256) if ex else None
+    steps, metrics, trajectory = await run_in_threadpool(replay, document, body.seed, body.steps, body.every, explorer)
+    return ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps, metrics=metrics, trajectory=trajectory)

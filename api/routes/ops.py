@@ -1,0 +1,40 @@
+"""Operations: health and Prometheus metrics."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException, Response, status
+
+from api.deps import RepoDep, SettingsDep
+from api.schemas import Health
+from storage.records import STATUSES
+
+router = APIRouter(tags=["operations"])
+
+
+@router.get("/health", response_model=Health)
+def health(repo: RepoDep, settings: SettingsDep) -> Health:
+    from storage.engine import current_revision
+
+    engine = getattr(repo, "engine", None)
+    try:
+        revision = current_revision(engine) if engine is not None else "memory"
+    except Exception as exc:  # the database is unreachable: say so instead of a 500
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"database unavailable: {exc}") from None
+    return Health(status="ok", database=settings.database_url, schema_revision=revision or "none")
+
+
+@router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
+def metrics(repo: RepoDep) -> Response:
+    """Prometheus text format: runs by status, evaluations per second of running runs, queue depth."""
+    lines = ["# HELP swarmevo_runs Runs by status.", "# TYPE swarmevo_runs gauge"]
+    counts = {}
+    for s in STATUSES:
+        counts[s] = repo.list_runs(status=s, limit=1)[1]
+        lines.append(f'swarmevo_runs{{status="{s}"}} {counts[s]}')
+    running, _ = repo.list_runs(status="RUNNING", limit=500)
+    rate = sum(r.evals_per_second or 0.0 for r in running)
+    lines += ["# HELP swarmevo_evaluations_per_second Candidate evaluations per second over running runs.",
+              "# TYPE swarmevo_evaluations_per_second gauge", f"swarmevo_evaluations_per_second {rate:.6g}",
+              "# HELP swarmevo_queue_depth Runs waiting for a coordinator.", "# TYPE swarmevo_queue_depth gauge",
+              f"swarmevo_queue_depth {counts['QUEUED']}"]
+    return Response("\n".join(lines) + "\n", media_type="text/plain; version=0.0.4")

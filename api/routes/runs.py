@@ -1,0 +1,102 @@
+"""/runs: submit, list, inspect, follow (generations, SSE) and cancel evolution runs."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Header, HTTPException, Query, Request, status
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import StreamingResponse
+
+from api.deps import Authorized, RepoDep
+from api.schemas import GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.views import generation_public, run_public
+from services.experiment import ExperimentSpec
+from services.runs import submit
+from storage.records import FINAL, STATUSES, NotFound
+from worker.errors import ConfigError
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+
+
+def _get(repo, run_id: str):
+    try:
+        return repo.get_run(run_id)
+    except NotFound:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id!r} not found") from None
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized])
+def create_run(body: RunCreate, repo: RepoDep) -> RunPublic:
+    try:
+        spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())
+    except ConfigError as exc:
+        loc = ["body", *exc.field.split(".")]
+        raise HTTPException(422,
+                            [{"loc": loc, "msg": exc.message, "type": "value_error"}]) from None
+    return run_public(submit(repo, spec, body.name))
+
+
+@router.get("", response_model=RunsPublic)
+def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
+              experiment: Annotated[Literal["composite", "single-a", "single-b"] | None, Query()] = None,
+              limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0)] = 0) -> RunsPublic:
+    runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
+    return RunsPublic(data=[run_public(r) for r in runs], count=count)
+
+
+@router.get("/{run_id}", response_model=RunPublic)
+def get_run(run_id: str, repo: RepoDep) -> RunPublic:
+    return run_public(_get(repo, run_id))
+
+
+@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized])
+def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
+    _get(repo, run_id)
+    return run_public(repo.request_cancel(run_id))
+
+
+@router.get("/{run_id}/generations", response_model=GenerationsPublic)
+def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1)] = -1,
+                limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> GenerationsPublic:
+    _get(repo, run_id)
+    rows = repo.generations(run_id, after=after, limit=limit)
+    return GenerationsPublic(data=[generation_public(g) for g in rows], count=len(rows))
+
+
+@router.get("/{run_id}/events", response_class=StreamingResponse,
+            responses={200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"}})
+async def events(run_id: str, request: Request, repo: RepoDep,
+                 last_event_id: Annotated[str | None, Header()] = None,
+                 poll: Annotated[float, Query(ge=0.05, le=10)] = 0.5) -> StreamingResponse:
+    """``generation`` events (id = the generation's seq, so ``Last-Event-ID`` resumes), ``status`` events
+    when the run's status changes, and a final ``end`` event once the run is over."""
+    await run_in_threadpool(_get, repo, run_id)
+    try:
+        after = int(last_event_id) if last_event_id not in (None, "") else -1
+    except ValueError:
+        raise HTTPException(status.HTTP_400_BAD_REQUEST, "Last-Event-ID must be an integer") from None
+
+    async def stream():
+        nonlocal after
+        last_status = None
+        while True:
+            rows = await run_in_threadpool(repo.generations, run_id, after, 500)
+            for g in rows:
+                after = g.seq
+                yield f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"
+            run = await run_in_threadpool(repo.get_run, run_id)
+            if run.status != last_status:
+                last_status = run.status
+                yield f"event: status\ndata: {run_public(run).model_dump_json()}\n\n"
+            if run.status in FINAL and not rows:
+                yield f"event: end\ndata: {json.dumps({'status': run.status})}\n\n"
+                return
+            if await request.is_disconnected():
+                return
+            await asyncio.sleep(poll)
+
+    return StreamingResponse(stream(), media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})

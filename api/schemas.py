@@ -1,0 +1,144 @@
+"""Request and response bodies, split per use (RunCreate, RunPublic, RunsPublic{data,count}, …)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+# Limits on what one HTTP request may ask the service to compute (the paper preset fits inside).
+MAX_GENERATIONS = 1000
+MAX_LAMBDA = 1000
+MAX_EPISODES = 20
+MAX_STEPS = 12_000
+MAX_HELDOUT = 100
+
+
+class Overrides(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    mu: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
+    lam: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
+    generations: int | None = Field(default=None, ge=1, le=MAX_GENERATIONS)
+    episodes: int | None = Field(default=None, ge=1, le=MAX_EPISODES)
+    heldout: int | None = Field(default=None, ge=1, le=MAX_HELDOUT)
+    steps_subtask: int | None = Field(default=None, ge=1, le=MAX_STEPS)
+    steps_full: int | None = Field(default=None, ge=1, le=MAX_STEPS)
+    common_layouts: bool | None = None
+
+    def given(self) -> dict:
+        return {k: v for k, v in self.model_dump().items() if v is not None}
+
+
+class RunCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    experiment: Literal["composite", "single-a", "single-b"]
+    fitness: Literal["F1", "F2"]
+    preset: Literal["smoke", "small", "paper"] = "smoke"
+    seed: int = Field(default=0, ge=0, lt=2**63)
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    overrides: Overrides = Field(default_factory=Overrides)
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v: str | None) -> str | None:
+        if v is not None and not v.isprintable():
+            raise ValueError("must be printable text")
+        return v
+
+
+class RunPublic(BaseModel):
+    id: str
+    name: str
+    experiment: str
+    fitness: str
+    preset: str
+    seed: int
+    overrides: dict
+    status: str
+    reason: str | None
+    cancel_requested: bool
+    stage: str | None
+    generation: int
+    generations_total: int
+    evaluations_done: int
+    best_fitness: float | None
+    mean_fitness: float | None
+    evals_per_second: float | None
+    world_steps_done: int
+    world_steps_total: int
+    eta_seconds: float | None
+    lease_owner: str | None
+    lease_fresh: bool | None
+    """True while a coordinator's lease is unexpired."""
+    heartbeat_age_seconds: float | None
+    created_at: datetime
+    updated_at: datetime
+
+
+class RunsPublic(BaseModel):
+    data: list[RunPublic]
+    count: int
+
+
+class GenerationPublic(BaseModel):
+    seq: int
+    stage: str
+    index: int
+    best: float | None
+    mean: float | None
+    median: float | None
+    worst: float | None
+    best_so_far: float | None
+    sigma_mean: float | None
+    evaluations: int
+    failed: int
+    seconds: float
+    committed_at: datetime
+
+
+class GenerationsPublic(BaseModel):
+    data: list[GenerationPublic]
+    count: int
+
+
+class ChampionPublic(BaseModel):
+    id: int
+    run_id: str
+    stage: str
+    task: str
+    experiment: str
+    fitness: str
+    """The run's final fitness (F1 or F2)."""
+    fitness_function: str
+    """What the stage was trained on."""
+    heldout_fitness: float
+    heldout: dict
+    artefact_url: str
+    created_at: datetime
+
+
+class ChampionsPublic(BaseModel):
+    data: list[ChampionPublic]
+    count: int
+
+
+class ReplayCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    seed: int = Field(ge=0, lt=2**63)
+    steps: int | None = Field(default=None, ge=1, le=MAX_STEPS)
+    every: int = Field(default=20, ge=1, le=1000)
+
+
+class ReplayPublic(BaseModel):
+    champion_id: int
+    seed: int
+    steps: int
+    metrics: dict
+    trajectory: dict
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    database: str
+    schema_revision: str

@@ -1,0 +1,50 @@
+"""Records → public bodies. Kept out of the routes so that they stay thin."""
+
+from __future__ import annotations
+
+import math
+
+from api.schemas import ChampionPublic, GenerationPublic, RunPublic
+from storage.records import ChampionRecord, GenerationRow, RunRecord
+from storage.repository import utcnow
+
+
+def _finite(x):
+    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+def run_public(r: RunRecord) -> RunPublic:
+    now = utcnow()
+    eta = None
+    if r.status == "RUNNING" and r.started_at and r.world_steps_done > 0:
+        elapsed = (now - r.started_at).total_seconds()
+        eta = elapsed * (r.world_steps_total - r.world_steps_done) / r.world_steps_done
+    elif r.status in ("SUCCEEDED", "FAILED", "CANCELLED"):
+        eta = 0.0
+    s = r.spec
+    return RunPublic(
+        id=r.id, name=r.name, experiment=s["experiment"], fitness=s["fitness"], preset=s["preset"], seed=s["seed"],
+        overrides=s.get("overrides") or {}, status=r.status, reason=r.reason, cancel_requested=r.cancel_requested,
+        stage=r.stage, generation=r.generations_done, generations_total=r.generations_total,
+        evaluations_done=r.evaluations_done, best_fitness=_finite(r.best_fitness), mean_fitness=_finite(r.mean_fitness),
+        evals_per_second=_finite(r.evals_per_second), world_steps_done=r.world_steps_done,
+        world_steps_total=r.world_steps_total, eta_seconds=eta, lease_owner=r.lease_owner,
+        lease_fresh=(r.lease_expires_at > now) if r.lease_expires_at else None,
+        heartbeat_age_seconds=(now - r.heartbeat_at).total_seconds() if r.heartbeat_at else None,
+        created_at=r.created_at, updated_at=r.updated_at)
+
+
+def generation_public(g: GenerationRow) -> GenerationPublic:
+    m = g.metrics
+    return GenerationPublic(seq=g.seq, stage=g.stage, index=g.index, best=_finite(m.get("best")),
+                            mean=_finite(m.get("mean")), median=_finite(m.get("median")), worst=_finite(m.get("worst")),
+                            best_so_far=_finite(m.get("best_so_far")), sigma_mean=_finite(m.get("sigma_mean")),
+                            evaluations=m.get("evaluations", 0), failed=m.get("failed", 0),
+                            seconds=m.get("seconds", 0.0), committed_at=g.committed_at)
+
+
+def champion_public(c: ChampionRecord) -> ChampionPublic:
+    return ChampionPublic(id=c.id, run_id=c.run_id, stage=c.stage, task=c.stage, experiment=c.experiment,
+                          fitness=c.final_fitness, fitness_function=c.fitness_function,
+                          heldout_fitness=c.heldout_fitness, heldout=c.heldout,
+                          artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=c.created_at)

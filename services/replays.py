@@ -1,0 +1,35 @@
+"""Replays of a stored champion on a chosen seed (for the api and the dashboard)."""
+
+from __future__ import annotations
+
+import threading
+
+from services.simulation import default_steps
+from worker.controllers import artefact as artefacts
+from worker.controllers.swarm import controller_from_artefact
+from worker.episode import run_episode
+from worker.protocols import RuleProtocol
+from worker.sim.trajectory import Trajectory
+from worker.sim.world import World
+
+_lock = threading.Lock()  # one replay at a time per process: each is a full simulation on one core
+
+
+def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
+           explorer_document: str | None = None) -> tuple[int, dict, dict]:
+    """Run the artefact ``document`` on ``seed``. A decomposition or transportation champion replays inside
+    its training protocol, beside the exploration champion of its run (``explorer_document``)."""
+    art = artefacts.loads(document)
+    steps = steps or int(art.provenance.get("steps") or default_steps(art.task))
+    world = World()
+    n = world.config.n_robots
+    if art.task in ("decomposition", "transportation"):
+        if explorer_document is None:
+            raise ValueError(f"a {art.task} champion replays beside its run's exploration champion, which is missing")
+        controller = RuleProtocol(art.task, art, artefacts.loads(explorer_document), n)
+    else:
+        controller = controller_from_artefact(art, n)
+    trajectory = Trajectory(world.config, every)
+    with _lock:
+        result = run_episode(world, controller, seed, steps, trajectory)
+    return steps, result.as_dict(), trajectory.as_dict()

@@ -1,0 +1,39 @@
+import pytest
+from fastapi.testclient import TestClient
+
+from api.app import create_app
+from services.coordinator import Coordinator
+from services.evaluators import LocalEvaluator
+from services.experiment import ExperimentSpec
+from services.runs import submit
+from services.settings import Settings
+from storage.engine import ensure_schema, make_engine
+from storage.repository import SqlRepository
+
+
+@pytest.fixture(scope="session")
+def finished(tmp_path_factory):
+    """A SQLite database holding one finished composite smoke run."""
+    url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'api.db'}"
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    repo = SqlRepository(engine)
+    run = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 3), "finished")
+    coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10)
+    coordinator.serve(exit_when_idle=True)
+    coordinator.join()
+    return url, repo, run.id
+
+
+@pytest.fixture
+def client(finished):
+    url, repo, _ = finished
+    with TestClient(create_app(Settings(database_url=url), repo)) as c:
+        yield c
+
+
+@pytest.fixture
+def token_client(finished):
+    url, repo, _ = finished
+    with TestClient(create_app(Settings(database_url=url, api_token="s3cret"), repo)) as c:
+        yield c

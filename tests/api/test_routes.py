@@ -1,0 +1,110 @@
+import json
+
+import pytest
+
+from worker.controllers import artefact as art
+
+V1 = "/api/v1"
+
+
+def test_health_and_openapi(client):
+    assert client.get(f"{V1}/health").json()["status"] == "ok"
+    spec = client.get(f"{V1}/openapi.json").json()
+    assert f"{V1}/runs" in spec["paths"] and f"{V1}/champions/{{champion_id}}/artefact" in spec["paths"]
+
+
+def test_create_list_get_and_cancel_a_run(client):
+    r = client.post(f"{V1}/runs", json={"experiment": "single-b", "fitness": "F1", "preset": "smoke", "seed": 4,
+                                        "name": "mine", "overrides": {"lam": 6}})
+    assert r.status_code == 201
+    run = r.json()
+    assert run["status"] == "QUEUED" and run["overrides"] == {"lam": 6} and run["generations_total"] == 2
+    listed = client.get(f"{V1}/runs", params={"experiment": "single-b"}).json()
+    assert listed["count"] >= 1 and any(x["id"] == run["id"] for x in listed["data"])
+    assert client.get(f"{V1}/runs/{run['id']}").json()["name"] == "mine"
+    cancelled = client.post(f"{V1}/runs/{run['id']}/cancel").json()
+    assert cancelled["status"] == "CANCELLED"
+
+
+def test_finished_run_reports_progress_and_generations(client, finished):
+    _, _, run_id = finished
+    run = client.get(f"{V1}/runs/{run_id}").json()
+    assert run["status"] == "SUCCEEDED" and run["generation"] == run["generations_total"] == 8
+    assert run["world_steps_done"] == run["world_steps_total"] and run["eta_seconds"] == 0
+    gens = client.get(f"{V1}/runs/{run_id}/generations").json()
+    assert gens["count"] == 8 and [g["seq"] for g in gens["data"]] == list(range(8))
+    later = client.get(f"{V1}/runs/{run_id}/generations", params={"after": 5}).json()
+    assert [g["seq"] for g in later["data"]] == [6, 7]
+
+
+def test_sse_stream_resumes_from_last_event_id(client, finished):
+    _, _, run_id = finished
+    with client.stream("GET", f"{V1}/runs/{run_id}/events", headers={"Last-Event-ID": "4"}) as r:
+        assert r.headers["content-type"].startswith("text/event-stream")
+        text = "".join(r.iter_text())
+    ids = [int(line[4:]) for line in text.splitlines() if line.startswith("id: ")]
+    assert ids == [5, 6, 7]
+    assert "event: status" in text and text.rstrip().endswith('"status": "SUCCEEDED"}')
+
+
+def test_champions_query_artefact_etag_and_replay(client, finished):
+    _, _, run_id = finished
+    rows = client.get(f"{V1}/champions", params={"experiment": "composite", "fitness": "F2"}).json()
+    assert rows["count"] >= 4
+    fitness = [c["heldout_fitness"] for c in rows["data"]]
+    assert fitness == sorted(fitness, reverse=True)
+    top = client.get(f"{V1}/champions", params={"task": "allocation"}).json()["data"][0]
+    r = client.get(top["artefact_url"])
+    assert r.status_code == 200 and r.headers["etag"]
+    doc = art.loads(r.text)
+    assert doc.kind == "composite" and doc.provenance["run_id"] == run_id
+    assert client.get(top["artefact_url"], headers={"If-None-Match": r.headers["etag"]}).status_code == 304
+    replay = client.post(f"{V1}/champions/{top['id']}/replays", json={"seed": 11, "steps": 120, "every": 40}).json()
+    assert replay["steps"] == 120 and len(replay["trajectory"]["frames"]) == 4
+    assert set(replay["metrics"]) >= {"resources_collected", "packages_unpacked"}
+    sub = client.get(f"{V1}/champions", params={"task": "transportation"}).json()["data"][0]
+    assert client.post(f"{V1}/champions/{sub['id']}/replays", json={"seed": 1, "steps": 50}).status_code == 200
+
+
+@pytest.mark.parametrize("body, field", [
+    ({"experiment": "flying", "fitness": "F1"}, "experiment"),
+    ({"experiment": "composite", "fitness": "F3"}, "fitness"),
+    ({"experiment": "composite", "fitness": "F1", "seed": -1}, "seed"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"generations": 100000}}, "generations"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"lam": 5000}}, "lam"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"episodes": 99}}, "episodes"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"steps_full": 10**6}}, "steps_full"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"mu": 9}}, "lam"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"lamda": 9}}, "lamda"),
+    ({"experiment": "composite", "fitness": "F1", "colour": "red"}, "colour"),
+])
+def test_bad_bodies_get_422_naming_the_field(client, body, field):
+    r = client.post(f"{V1}/runs", json=body)
+    assert r.status_code == 422
+    assert field in json.dumps(r.json()["detail"])
+
+
+def test_bad_ids_and_params_are_4xx(client):
+    assert client.get(f"{V1}/runs/does-not-exist").status_code == 404
+    assert client.post(f"{V1}/runs/does-not-exist/cancel").status_code == 404
+    assert client.get(f"{V1}/champions/999999").status_code == 404
+    assert client.get(f"{V1}/champions/abc").status_code == 422
+    assert client.get(f"{V1}/champions/0").status_code == 422
+    assert client.get(f"{V1}/runs", params={"limit": 0}).status_code == 422
+    assert client.get(f"{V1}/runs", params={"status": "DANCING"}).status_code == 422
+    assert client.post(f"{V1}/runs", content=b"{not json", headers={"content-type": "application/json"}).status_code == 422
+
+
+def test_mutating_routes_need_the_token_when_configured(token_client):
+    body = {"experiment": "composite", "fitness": "F1"}
+    assert token_client.post(f"{V1}/runs", json=body).status_code == 401
+    assert token_client.post(f"{V1}/runs", json=body, headers={"Authorization": "Bearer wrong"}).status_code == 401
+    ok = token_client.post(f"{V1}/runs", json=body, headers={"Authorization": "Bearer s3cret"})
+    assert ok.status_code == 201
+    assert token_client.get(f"{V1}/runs").status_code == 200  # reading needs no token
+    assert token_client.post(f"{V1}/runs/{ok.json()['id']}/cancel").status_code == 401
+
+
+def test_metrics_are_prometheus_text(client):
+    text = client.get(f"{V1}/metrics").text
+    assert 'swarmevo_runs{status="SUCCEEDED"}' in text and "swarmevo_queue_depth" in text
