@@ -16,12 +16,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
-# Until the service lands: one scripted episode of the paper world, its metrics and its replay picture.
+# The embedded default: api + coordinator + local Ray + SQLite under var/, with a demo run to watch at
+# http://127.0.0.1:8000/ (Ctrl-C stops it; the run resumes where it stopped on the next start).
 run: $(STAMP)
 	mkdir -p var
-	$(BIN)/swarmevo simulate --scripted --seed 1
-	$(BIN)/swarmevo replay --scripted --seed 1 --out var/replay-scripted.png
-	@echo "open var/replay-scripted.png"
+	$(BIN)/swarmevo db upgrade
+	$(BIN)/swarmevo serve --demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

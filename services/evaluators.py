@@ -53,8 +53,12 @@ def ray_environment() -> None:
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 
-def connect_ray(workers: int | None = None, address: str | None = None) -> None:
-    """Join ``address`` (or ``RAY_ADDRESS``) if given, else start a fresh local Ray on 127.0.0.1."""
+def connect_ray(workers: int | None = None, address: str | None = None, node_ip: str | None = None) -> None:
+    """Join ``address`` (or ``RAY_ADDRESS``) if given, else start a fresh local Ray on 127.0.0.1.
+
+    Joining needs a Ray node on this machine (the compose file's coordinator starts a zero-CPU one);
+    ``node_ip`` names it where it cannot be detected, as with several loopback nodes on one machine.
+    """
     import ray
 
     ray_environment()
@@ -62,7 +66,8 @@ def connect_ray(workers: int | None = None, address: str | None = None) -> None:
         return
     address = address or os.environ.get("RAY_ADDRESS")
     if address:
-        ray.init(address=address, log_to_driver=False)
+        extra = {"_node_ip_address": node_ip} if node_ip else {}
+        ray.init(address=address, log_to_driver=False, **extra)
     else:
         ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
                  _node_ip_address="127.0.0.1", log_to_driver=False)

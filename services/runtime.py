@@ -17,7 +17,7 @@ def open_repository(settings: Settings) -> SqlRepository:
 
 def make_evaluator(settings: Settings):
     if settings.ray_address or (settings.workers or 2) > 1:
-        connect_ray(settings.workers, settings.ray_address)
+        connect_ray(settings.workers, settings.ray_address, settings.ray_node_ip)
         return RayEvaluator(settings.workers)
     return LocalEvaluator()
 

@@ -28,7 +28,11 @@ def check_listen(settings: Settings) -> None:
         raise ValueError(f"--host {settings.host} is beyond loopback: set SWARMEVO_API_TOKEN to listen there")
 
 
-def run_api(settings: Settings, with_coordinator: bool = False, on_started=None) -> None:
+DEMO_OVERRIDES = {"generations": 10, "lam": 6, "steps_subtask": 300, "steps_full": 600}
+"""A composite F2 run that takes a few minutes on two cores: long enough to watch, short enough to finish."""
+
+
+def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = False) -> None:
     import uvicorn
 
     from api.app import create_app
@@ -37,13 +41,20 @@ def run_api(settings: Settings, with_coordinator: bool = False, on_started=None)
     check_listen(settings)
     repo = open_repository(settings)
     app = create_app(settings, repo)
+    log = logging.getLogger("swarmevo")
+    if demo:
+        from services.experiment import ExperimentSpec
+        from services.runs import submit
+
+        run = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 1, DEMO_OVERRIDES), "demo")
+        log.info("demo run %s queued", run.id)
     coordinator = None
     if with_coordinator:
         coordinator = build_coordinator(settings)
         threading.Thread(target=coordinator.serve, name="coordinator", daemon=True).start()
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False)
     server = uvicorn.Server(config)
-    logging.getLogger("swarmevo").info("serving on http://%s:%d", settings.host, settings.port)
+    log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)
     try:
         server.run()
     finally:

@@ -23,6 +23,8 @@ class Settings(BaseSettings):
     """Bearer token for mutating routes; required to listen beyond loopback."""
     ray_address: str | None = Field(default=None, validation_alias=AliasChoices("RAY_ADDRESS", "ray_address"))
     """An existing Ray cluster to join; unset starts a local Ray."""
+    ray_node_ip: str | None = None
+    """This machine's address as a Ray node, when it cannot be detected (several nodes on one machine)."""
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
     workers: int | None = Field(default=None, ge=1)

@@ -1,0 +1,79 @@
+# A swarmevo cluster: a Ray head, scalable Ray workers, one coordinator and the api.
+#   SWARMEVO_API_TOKEN=... docker compose up --scale ray-worker=4
+# Ray's ports stay on the compose network (nothing is published but the api); the SQLite file and the
+# artefacts live on one named volume shared by the coordinator and the api.
+# tests/e2e/test_cluster.py starts these same commands as plain processes on loopback.
+
+x-swarmevo: &swarmevo
+  build: .
+  image: swarmevo:latest
+  environment: &env
+    RAY_USAGE_STATS_ENABLED: "0"
+    SWARMEVO_DATABASE_URL: sqlite:////data/swarmevo.db
+    SWARMEVO_ARTEFACT_DIR: /data/artefacts
+
+services:
+  ray-head:
+    <<: *swarmevo
+    command: ray start --head --node-ip-address=ray-head --port=6379 --num-cpus=1 --include-dashboard=false --disable-usage-stats --block
+    shm_size: 2gb
+    healthcheck:
+      test: ["CMD", "ray", "status", "--address=ray-head:6379"]
+      interval: 10s
+      timeout: 10s
+      retries: 12
+
+  ray-worker:
+    <<: *swarmevo
+    command: ray start --address=ray-head:6379 --disable-usage-stats --block
+    shm_size: 2gb
+    depends_on:
+      ray-head:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "ray", "status", "--address=ray-head:6379"]
+      interval: 10s
+      timeout: 10s
+      retries: 12
+
+  coordinator:
+    <<: *swarmevo
+    # A Ray driver needs a Ray node on its own machine: the coordinator joins as one with no CPUs, so that
+    # no evaluation runs beside it, and then attaches to it.
+    command: sh -c "ray start --address=ray-head:6379 --num-cpus=0 --disable-usage-stats && exec swarmevo coordinator --database-url sqlite:////data/swarmevo.db"
+    shm_size: 1gb
+    environment:
+      <<: *env
+      RAY_ADDRESS: ray-head:6379
+    volumes:
+      - swarmevo-data:/data
+    depends_on:
+      ray-head:
+        condition: service_healthy
+      api:
+        condition: service_healthy
+    healthcheck:
+      # the coordinator writes a heartbeat on every run it holds; liveness is its process
+      test: ["CMD-SHELL", "pgrep -f 'swarmevo coordinator' >/dev/null"]
+      interval: 15s
+      timeout: 5s
+      retries: 3
+
+  api:
+    <<: *swarmevo
+    command: swarmevo api --host 0.0.0.0 --port 8000 --database-url sqlite:////data/swarmevo.db
+    environment:
+      <<: *env
+      SWARMEVO_API_TOKEN: "${SWARMEVO_API_TOKEN:?set SWARMEVO_API_TOKEN, the api refuses to listen beyond loopback without one}"
+    ports:
+      - "127.0.0.1:8000:8000"
+    volumes:
+      - swarmevo-data:/data
+    healthcheck:
+      test: ["CMD", "curl", "-fsS", "http://127.0.0.1:8000/api/v1/health"]
+      interval: 10s
+      timeout: 5s
+      retries: 6
+
+volumes:
+  swarmevo-data:

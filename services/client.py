@@ -1,0 +1,52 @@
+"""The HTTP client behind ``swarmevo submit|status|runs|champions|download``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import httpx
+
+from worker.controllers import artefact as artefacts
+from worker.errors import SwarmEvoError
+
+
+class ApiError(SwarmEvoError):
+    pass
+
+
+class Client:
+    def __init__(self, server: str, token: str | None = None, timeout: float = 30.0) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.http = httpx.Client(base_url=server.rstrip("/") + "/api/v1", headers=headers, timeout=timeout)
+
+    def _call(self, method: str, path: str, **kw) -> httpx.Response:
+        try:
+            r = self.http.request(method, path, **kw)
+        except httpx.HTTPError as exc:
+            raise ApiError(f"cannot reach {self.http.base_url}: {exc}") from None
+        if r.status_code >= 400:
+            try:
+                detail = r.json().get("detail")
+            except ValueError:
+                detail = r.text
+            raise ApiError(f"HTTP {r.status_code}: {json.dumps(detail) if not isinstance(detail, str) else detail}")
+        return r
+
+    def submit(self, body: dict) -> dict:
+        return self._call("POST", "/runs", json=body).json()
+
+    def run(self, run_id: str) -> dict:
+        return self._call("GET", f"/runs/{run_id}").json()
+
+    def runs(self, **params) -> dict:
+        return self._call("GET", "/runs", params={k: v for k, v in params.items() if v is not None}).json()
+
+    def champions(self, **params) -> dict:
+        return self._call("GET", "/champions", params={k: v for k, v in params.items() if v is not None}).json()
+
+    def download(self, champion_id: int, out: Path) -> artefacts.Artefact:
+        text = self._call("GET", f"/champions/{champion_id}/artefact").text
+        art = artefacts.loads(text)  # refuse to write something that is not a valid artefact
+        out.write_text(text, encoding="utf-8")
+        return art

@@ -1,0 +1,51 @@
+"""The CLI client against a real server: submit, status, runs, champions, download."""
+
+import json
+import subprocess
+
+import pytest
+
+from tests.e2e.processes import BIN, Processes, environment, free_port, wait_until
+from worker.controllers import artefact as art
+
+
+def cli(*args: str, token: str | None = "tok") -> subprocess.CompletedProcess:
+    env = environment()
+    env.pop("SWARMEVO_API_TOKEN", None)
+    if token:
+        env["SWARMEVO_API_TOKEN"] = token
+    return subprocess.run([str(BIN / "swarmevo"), *args], capture_output=True, text=True, env=env, timeout=120)
+
+
+@pytest.mark.slow
+def test_submit_follow_and_download_through_the_cli(tmp_path):
+    url = f"sqlite:///{tmp_path / 'cli.db'}"
+    port = free_port()
+    server = f"http://127.0.0.1:{port}"
+    procs = Processes(tmp_path)
+    try:
+        procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
+                    env=environment(SWARMEVO_API_TOKEN="tok"))
+        wait_until(lambda: cli("runs", "--server", server).returncode == 0, 60, 0.5, "the api")
+        denied = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", token="bad")
+        assert denied.returncode == 2 and "401" in denied.stderr
+        out = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--seed", "5",
+                  "--set", "lam=5", "--json")
+        assert out.returncode == 0, out.stderr
+        run_id = json.loads(out.stdout)["id"]
+        bad = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--set", "lam=0")
+        assert bad.returncode == 2 and "lam" in bad.stderr
+        procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
+                                    "--exit-when-idle"])
+        wait_until(lambda: "SUCCEEDED" in cli("status", run_id, "--server", server).stdout, 180, 0.5, "the run")
+        assert run_id in cli("runs", "--server", server, "--status", "SUCCEEDED").stdout
+        champs = json.loads(cli("champions", "--server", server, "--task", "single-b", "--json").stdout)
+        assert champs["count"] == 1
+        target = tmp_path / "champion.json"
+        got = cli("download", str(champs["data"][0]["id"]), "--server", server, "--out", str(target))
+        assert got.returncode == 0, got.stderr
+        assert art.load(target).task == "single-b"
+        missing = cli("download", "9999", "--server", server, "--out", str(tmp_path / "x.json"))
+        assert missing.returncode == 2 and "404" in missing.stderr
+    finally:
+        procs.stop()

@@ -1,0 +1,114 @@
+"""docker-compose.yml without Docker: its commands as plain processes on loopback addresses.
+
+A Ray head on 127.0.0.2 and a second node on 127.0.0.3, the coordinator and the api each started with the
+command the compose file gives them; a smoke experiment submitted over HTTP runs on both nodes; then the
+second node is killed mid-generation, and the run still ends with exactly the champions of an
+uninterrupted in-process run with the same seed.
+"""
+
+import shlex
+import signal
+import subprocess
+
+import httpx
+import numpy as np
+import pytest
+import yaml
+
+from services.evaluators import LocalEvaluator
+from services.experiment import ExperimentSpec
+from services.pipeline import run_experiment
+from tests.e2e.processes import BIN, ROOT, Processes, environment, free_port, wait_until
+from worker.controllers import artefact as art
+
+OVERRIDES = {"generations": 4, "lam": 6, "steps_subtask": 300, "steps_full": 400}
+TOKEN = "cluster-test-token"
+
+
+def _compose_command(service: str, **replace: str) -> list[str]:
+    compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+    command = compose["services"][service]["command"]
+    for old, new in replace.items():
+        command = command.replace(old, new)
+    argv = shlex.split(command)
+    return argv if argv[0] == "sh" else [str(BIN / argv[0]), *argv[1:]]  # sh finds both on PATH
+
+
+# Several Ray nodes on one machine: each gets its own loopback address, and Ray must be told that a
+# multi-node cluster on one host is intended.
+CLUSTER = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "1"}
+
+
+def _ray_nodes(address: str) -> int:
+    out = subprocess.run([str(BIN / "ray"), "status", f"--address={address}"], capture_output=True, text=True,
+                         env=environment(**CLUSTER), timeout=60)
+    active = out.stdout.split("Active:")[-1].split("Pending:")[0] if "Active:" in out.stdout else ""
+    return sum(1 for line in active.splitlines() if line.strip().startswith("1 node_"))
+
+
+@pytest.mark.slow
+@pytest.mark.ray
+def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_path):
+    port = free_port("127.0.0.2")
+    head = f"127.0.0.2:{port}"
+    api_port = free_port()
+    data = f"{tmp_path}/"
+    procs = Processes(tmp_path)
+    try:
+        procs.start("ray-head", _compose_command("ray-head", **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2",
+                                                               "--port=6379": f"--port={port}"}),
+                    env=environment(**CLUSTER))
+        wait_until(lambda: _ray_nodes(head) >= 1, 90, 1.0, "the Ray head")
+        worker = _compose_command("ray-worker", **{"ray-head:6379": head})
+        procs.start("ray-worker", [*worker, "--node-ip-address=127.0.0.3", "--num-cpus=1"], env=environment(**CLUSTER))
+        wait_until(lambda: _ray_nodes(head) >= 2, 90, 1.0, "the second Ray node")
+
+        procs.start("api", _compose_command("api", **{"/data/": data, "0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
+                    env=environment(SWARMEVO_API_TOKEN=TOKEN))
+        base = f"http://127.0.0.1:{api_port}/api/v1"
+        wait_until(lambda: _healthy(base), 60, 0.5, "the api")
+        procs.start("coordinator", _compose_command("coordinator", **{
+            "/data/": data, "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
+            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **CLUSTER))
+
+        auth = {"Authorization": f"Bearer {TOKEN}"}
+        body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 13, "overrides": OVERRIDES}
+        assert httpx.post(f"{base}/runs", json=body).status_code == 401
+        run = httpx.post(f"{base}/runs", json=body, headers=auth).json()
+
+        # Tasks ran on both nodes …
+        wait_until(lambda: "127.0.0.2,127.0.0.3" in procs.log("coordinator"), 240, 0.5, "a batch on both nodes")
+        # … then the second node dies in the middle of a generation.
+        done = httpx.get(f"{base}/runs/{run['id']}").json()["generation"]
+        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["generation"] > done, 120, 0.2,
+                   "the next generation")
+        procs.kill("ray-worker", signal.SIGKILL)
+        killed_at = httpx.get(f"{base}/runs/{run['id']}").json()["generation"]
+        assert killed_at < 16
+
+        final = wait_until(lambda: _finished(base, run["id"]), 600, 1.0, "the run to finish")
+        assert final["status"] == "SUCCEEDED", procs.log("coordinator")[-3000:]
+    finally:
+        procs.stop()
+
+    reference = run_experiment(ExperimentSpec.make("composite", "F2", "smoke", 13, OVERRIDES), LocalEvaluator())
+    from storage.engine import make_engine
+    from storage.repository import SqlRepository
+
+    repo = SqlRepository(make_engine(f"sqlite:///{data}swarmevo.db"))
+    for stage, outcome in reference.items():
+        stored = art.loads(repo.artefact(repo.champion_of(run["id"], stage).artefact_sha256))
+        assert np.array_equal(stored.genome, outcome.champion.genome), stage
+        assert stored.provenance["heldout"] == outcome.heldout
+
+
+def _healthy(base: str) -> bool:
+    try:
+        return httpx.get(f"{base}/health", timeout=2).status_code == 200
+    except httpx.HTTPError:
+        return False
+
+
+def _finished(base: str, run_id: str):
+    run = httpx.get(f"{base}/runs/{run_id}", timeout=5).json()
+    return run if run["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None

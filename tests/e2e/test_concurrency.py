@@ -1,0 +1,70 @@
+"""Thousands of reads through a real api server while a coordinator writes a run into the same SQLite
+file: no "database is locked", no stale or partial generation."""
+
+import threading
+
+import httpx
+import pytest
+
+from tests.e2e.processes import BIN, Processes, environment, free_port, wait_until
+
+OVERRIDES = {"generations": 40, "lam": 4, "steps_subtask": 60, "steps_full": 60, "heldout": 1}
+
+
+@pytest.mark.slow
+def test_reads_during_writes_are_consistent(tmp_path):
+    url = f"sqlite:///{tmp_path / 'c.db'}"
+    port = free_port()
+    base = f"http://127.0.0.1:{port}/api/v1"
+    procs = Processes(tmp_path)
+    errors: list[str] = []
+    reads = [0]
+    try:
+        procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)])
+        wait_until(lambda: _ok(base), 60, 0.3, "the api")
+        run = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
+                                               "seed": 2, "overrides": OVERRIDES}).json()
+        procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
+                                    "--exit-when-idle"])
+        stop = threading.Event()
+
+        def reader(k: int) -> None:
+            seen = -1
+            with httpx.Client(base_url=base, timeout=30) as client:
+                while not stop.is_set() and reads[0] < 4000:
+                    r = client.get(f"/runs/{run['id']}/generations")
+                    g = client.get(f"/runs/{run['id']}")
+                    reads[0] += 2
+                    if r.status_code != 200 or g.status_code != 200:
+                        errors.append(f"{r.status_code} {g.status_code} {r.text[:200]} {g.text[:200]}")
+                        continue
+                    rows = r.json()["data"]
+                    if [x["seq"] for x in rows] != list(range(len(rows))):
+                        errors.append(f"generations not contiguous: {[x['seq'] for x in rows]}")
+                    if any(x["best"] is None or x["evaluations"] != 4 for x in rows):
+                        errors.append("a partial generation")
+                    if len(rows) < seen:
+                        errors.append(f"went back from {seen} to {len(rows)} generations")
+                    seen = len(rows)
+                    if g.json()["generation"] < len(rows) - 1:
+                        errors.append("run progress behind its generations")
+
+        threads = [threading.Thread(target=reader, args=(k,)) for k in range(4)]
+        for t in threads:
+            t.start()
+        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["status"] == "SUCCEEDED", 300, 0.5, "the run")
+        stop.set()
+        for t in threads:
+            t.join()
+    finally:
+        procs.stop()
+    assert not errors, errors[:5]
+    assert reads[0] >= 1000
+    assert "locked" not in procs.log("api") + procs.log("coordinator")
+
+
+def _ok(base):
+    try:
+        return httpx.get(f"{base}/health", timeout=2).status_code == 200
+    except httpx.HTTPError:
+        return False
