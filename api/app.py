@@ -6,7 +6,9 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request, status
 from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from api.routes import champions, ops, runs
 from services.settings import Settings
@@ -30,6 +32,18 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     app.state.repo = repo
     for router in (runs.router, champions.router, ops.router):
         app.include_router(router, prefix=PREFIX)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException):
+        headers = dict(exc.headers or {})
+        if exc.status_code == status.HTTP_405_METHOD_NOT_ALLOWED:
+            # Starlette names only the first route that matched the path; list every method it has.
+            methods = set()
+            for route in app.routes:
+                if isinstance(route, APIRoute) and route.path_regex.match(request.url.path):
+                    methods |= route.methods
+            headers["Allow"] = ", ".join(sorted(methods))
+        return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=headers)
 
     @app.exception_handler(StorageError)
     async def _storage_error(_request: Request, exc: StorageError):

@@ -16,7 +16,7 @@ MAX_HELDOUT = 100
 
 
 class Overrides(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
     mu: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
     lam: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
     generations: int | None = Field(default=None, ge=1, le=MAX_GENERATIONS)
@@ -31,7 +31,7 @@ class Overrides(BaseModel):
 
 
 class RunCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
     experiment: Literal["composite", "single-a", "single-b"]
     fitness: Literal["F1", "F2"]
     preset: Literal["smoke", "small", "paper"] = "smoke"
@@ -124,7 +124,7 @@ class ChampionsPublic(BaseModel):
 
 
 class ReplayCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
     seed: int = Field(ge=0, lt=2**63)
     steps: int | None = Field(default=None, ge=1, le=MAX_STEPS)
     every: int = Field(default=20, ge=1, le=1000)
@@ -142,3 +142,12 @@ class Health(BaseModel):
     status: Literal["ok"]
     database: str
     schema_revision: str
+
+
+class Problem(BaseModel):
+    detail: str
+
+
+UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
+NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
+UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}

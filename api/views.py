@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import math
+from datetime import datetime, timezone
 
 from api.schemas import ChampionPublic, GenerationPublic, RunPublic
 from storage.records import ChampionRecord, GenerationRow, RunRecord
 from storage.repository import utcnow
+
+
+def _utc(t: datetime | None) -> datetime | None:
+    """Stored times are naive UTC; the api says so (RFC 3339 with an offset)."""
+    return t.replace(tzinfo=timezone.utc) if t is not None else None
 
 
 def _finite(x):
@@ -31,7 +37,7 @@ def run_public(r: RunRecord) -> RunPublic:
         world_steps_total=r.world_steps_total, eta_seconds=eta, lease_owner=r.lease_owner,
         lease_fresh=(r.lease_expires_at > now) if r.lease_expires_at else None,
         heartbeat_age_seconds=(now - r.heartbeat_at).total_seconds() if r.heartbeat_at else None,
-        created_at=r.created_at, updated_at=r.updated_at)
+        created_at=_utc(r.created_at), updated_at=_utc(r.updated_at))
 
 
 def generation_public(g: GenerationRow) -> GenerationPublic:
@@ -40,11 +46,11 @@ def generation_public(g: GenerationRow) -> GenerationPublic:
                             mean=_finite(m.get("mean")), median=_finite(m.get("median")), worst=_finite(m.get("worst")),
                             best_so_far=_finite(m.get("best_so_far")), sigma_mean=_finite(m.get("sigma_mean")),
                             evaluations=m.get("evaluations", 0), failed=m.get("failed", 0),
-                            seconds=m.get("seconds", 0.0), committed_at=g.committed_at)
+                            seconds=m.get("seconds", 0.0), committed_at=_utc(g.committed_at))
 
 
 def champion_public(c: ChampionRecord) -> ChampionPublic:
     return ChampionPublic(id=c.id, run_id=c.run_id, stage=c.stage, task=c.stage, experiment=c.experiment,
                           fitness=c.final_fitness, fitness_function=c.fitness_function,
                           heldout_fitness=c.heldout_fitness, heldout=c.heldout,
-                          artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=c.created_at)
+                          artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=_utc(c.created_at))

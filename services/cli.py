@@ -41,9 +41,11 @@ def _add_controller_choice(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=_positive, help="episode length (default: 3000 for a sub-controller, else 6000)")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(extend=None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarmevo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    if extend is not None:
+        extend(sub, _positive)
 
     p = sub.add_parser("simulate", help="run one episode and print its metrics")
     _add_controller_choice(p)
@@ -69,17 +71,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
                         "steps_full, common_layouts); repeatable")
     p.set_defaults(func=_cmd_evolve)
-
-    for name, text in (("serve", "the api, a coordinator and a local Ray in one process (the embedded default)"),
-                       ("api", "the HTTP api alone (a coordinator runs elsewhere)")):
-        p = sub.add_parser(name, help=text)
-        p.add_argument("--database-url")
-        p.add_argument("--host")
-        p.add_argument("--port", type=_positive)
-        if name == "serve":
-            p.add_argument("--workers", type=_positive)
-            p.add_argument("--demo", action="store_true", help="queue a demo run at start-up")
-        p.set_defaults(func=_cmd_serve, with_coordinator=name == "serve")
 
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
@@ -128,6 +119,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-runs", type=_positive)
     p.add_argument("--exit-when-idle", action="store_true", help="stop once no run is left to claim")
     p.set_defaults(func=_cmd_coordinator)
+
+    p = sub.add_parser("experiment", help="the paper's experiments")
+    ex = p.add_subparsers(dest="experiment_name", required=True)
+    c = ex.add_parser("paper-comparison", help="the six arms of Fig. 5 (or the F2 ones), resumable, with a report")
+    c.add_argument("--preset", required=True, choices=("smoke", "small", "paper"))
+    c.add_argument("--trials", type=_positive, default=1)
+    c.add_argument("--out", type=Path, required=True)
+    c.add_argument("--workers", type=_positive, default=os.cpu_count() or 1)
+    c.add_argument("--fitness", choices=("F1", "F2", "both"), default="both", help="which arms (default: all six)")
+    c.add_argument("--report-layouts", type=_positive, default=20, help="layouts of the report's evaluation")
+    c.add_argument("--report-steps", type=_positive, default=6000, help="episode length of the report's evaluation")
+    c.set_defaults(func=_cmd_comparison)
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
@@ -232,19 +235,6 @@ def _cmd_bench_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_serve(args: argparse.Namespace) -> int:
-    import logging
-
-    from services.serving import run_api
-    from services.settings import settings_from
-
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    settings = settings_from(database_url=args.database_url, host=args.host, port=args.port,
-                             workers=getattr(args, "workers", None))
-    run_api(settings, with_coordinator=args.with_coordinator, demo=getattr(args, "demo", False))
-    return 0
-
-
 def _client(args):
     from services.client import Client
 
@@ -297,6 +287,18 @@ def _cmd_download(args) -> int:
     return 0
 
 
+def _cmd_comparison(args) -> int:
+    import logging
+
+    from services.comparison import run_comparison
+
+    logging.basicConfig(level=logging.WARNING)
+    fitness = ("F1", "F2") if args.fitness == "both" else (args.fitness,)
+    run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
+                   report_layouts=args.report_layouts, report_steps=args.report_steps)
+    return 0
+
+
 def _cmd_db_upgrade(args: argparse.Namespace) -> int:
     from services.settings import settings_from
     from storage.engine import upgrade
@@ -323,8 +325,9 @@ def _cmd_coordinator(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: list[str] | None = None, extend=None) -> int:
+    """``extend(subparsers)`` adds commands from a layer above (api/cli.py adds serve and api)."""
+    parser = build_parser(extend)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -22,7 +22,7 @@ from services.evaluators import Evaluator
 from services.experiment import ExperimentSpec
 from services.pipeline import run_experiment
 from services.run_store import RepositoryCheckpoint
-from storage.records import CANCELLED, FAILED, SUCCEEDED, LeaseLost, RunRecord
+from storage.records import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, RunRecord
 from storage.repository import Repository
 from worker.errors import SwarmEvoError
 
@@ -48,7 +48,8 @@ class Coordinator:
 
     # ------------------------------------------------------------------------------------------------
     def serve(self, exit_when_idle: bool = False, on_idle: Callable[[], None] | None = None) -> None:
-        """Claim and run until stopped (or, with ``exit_when_idle``, until nothing is left to claim)."""
+        """Claim and run until stopped; with ``exit_when_idle``, until no run is queued or running anywhere
+        (a run another coordinator held when it died is waited for until its lease expires, then taken)."""
         while not self.stop.is_set():
             self._threads = {k: t for k, t in self._threads.items() if t.is_alive()}
             claimed = None
@@ -59,11 +60,14 @@ class Coordinator:
                 self._threads[claimed.id] = t
                 t.start()
                 continue
-            if exit_when_idle and not self._threads:
+            if exit_when_idle and not self._threads and not self._pending():
                 return
             if on_idle:
                 on_idle()
             self.stop.wait(self.poll_seconds)
+
+    def _pending(self) -> bool:
+        return any(self.repo.list_runs(status=s, limit=1)[1] for s in (QUEUED, RUNNING))
 
     def join(self, timeout: float | None = None) -> None:
         for t in list(self._threads.values()):

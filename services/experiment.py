@@ -49,7 +49,11 @@ class ExperimentSpec:
             raise ConfigError("fitness", f"must be one of {FINAL_FITNESS}, got {self.fitness!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
             raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {self.seed!r}")
-        self.resolved()  # validates preset and overrides
+        p = self.resolved()  # validates preset and overrides
+        b, label = (p.composite, "composite") if self.experiment == "composite" else (p.single, "single-network")
+        if b.lam < b.mu:
+            raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} stages "
+                              f"of preset {self.preset!r}; set both")
 
     @staticmethod
     def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> "ExperimentSpec":

@@ -70,9 +70,5 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
     rest = {k: v for k, v in overrides.items() if k not in budget_fields}
-    composite = replace(p.composite, **budget)
-    single = replace(p.single, **budget)
-    for b, label in ((composite, "composite"), (single, "single")):
-        if b.lam < b.mu:
-            raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} stages")
-    return replace(p, composite=composite, single=single, **rest)
+    # lam ≥ mu is checked by the experiment, for the budget its stages use (services/experiment.py).
+    return replace(p, composite=replace(p.composite, **budget), single=replace(p.single, **budget), **rest)

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, sta
 from fastapi.concurrency import run_in_threadpool
 
 from api.deps import RepoDep
-from api.schemas import ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
+from api.schemas import NOT_FOUND, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.views import champion_public
 from services.replays import replay
 from storage.records import NotFound
@@ -36,12 +36,13 @@ def list_champions(repo: RepoDep,
     return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
 
 
-@router.get("/{champion_id}", response_model=ChampionPublic)
+@router.get("/{champion_id}", response_model=ChampionPublic, responses=NOT_FOUND)
 def get_champion(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep) -> ChampionPublic:
     return champion_public(_get(repo, champion_id))
 
 
-@router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}}, 304: {}})
+@router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}},
+                                                   304: {"description": "Not modified (ETag)"}, **NOT_FOUND})
 def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
              if_none_match: Annotated[str | None, Header()] = None) -> Response:
     """The controller artefact of SPEC §8, with an ETag (its SHA-256)."""
@@ -54,7 +55,7 @@ def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
                              f'attachment; filename="champion-{champion_id}-{champ.stage}.json"'})
 
 
-@router.post("/{champion_id}/replays", response_model=ReplayPublic)
+@router.post("/{champion_id}/replays", response_model=ReplayPublic, responses=NOT_FOUND)
 async def create_replay(champion_id: Annotated[int, Path(ge=1, lt=2**63)], body: ReplayCreate,
                         repo: RepoDep) -> ReplayPublic:
     """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""

@@ -5,13 +5,13 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Response, status
 
 from api.deps import RepoDep, SettingsDep
-from api.schemas import Health
+from api.schemas import UNAVAILABLE, Health
 from storage.records import STATUSES
 
 router = APIRouter(tags=["operations"])
 
 
-@router.get("/health", response_model=Health)
+@router.get("/health", response_model=Health, responses=UNAVAILABLE)
 def health(repo: RepoDep, settings: SettingsDep) -> Health:
     from storage.engine import current_revision
 

@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from api.deps import Authorized, RepoDep
-from api.schemas import GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.schemas import NOT_FOUND, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
 from api.views import generation_public, run_public
 from services.experiment import ExperimentSpec
 from services.runs import submit
@@ -28,7 +28,8 @@ def _get(repo, run_id: str):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id!r} not found") from None
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized])
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized],
+             responses=UNAUTHORIZED)
 def create_run(body: RunCreate, repo: RepoDep) -> RunPublic:
     try:
         spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())
@@ -47,18 +48,19 @@ def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(
     return RunsPublic(data=[run_public(r) for r in runs], count=count)
 
 
-@router.get("/{run_id}", response_model=RunPublic)
+@router.get("/{run_id}", response_model=RunPublic, responses=NOT_FOUND)
 def get_run(run_id: str, repo: RepoDep) -> RunPublic:
     return run_public(_get(repo, run_id))
 
 
-@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized])
+@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized],
+             responses={**UNAUTHORIZED, **NOT_FOUND})
 def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
     _get(repo, run_id)
     return run_public(repo.request_cancel(run_id))
 
 
-@router.get("/{run_id}/generations", response_model=GenerationsPublic)
+@router.get("/{run_id}/generations", response_model=GenerationsPublic, responses=NOT_FOUND)
 def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1)] = -1,
                 limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> GenerationsPublic:
     _get(repo, run_id)
@@ -67,7 +69,8 @@ def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1)] 
 
 
 @router.get("/{run_id}/events", response_class=StreamingResponse,
-            responses={200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"}})
+            responses={200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"},
+                       400: {"description": "Last-Event-ID is not an integer"}, **NOT_FOUND})
 async def events(run_id: str, request: Request, repo: RepoDep,
                  last_event_id: Annotated[str | None, Header()] = None,
                  poll: Annotated[float, Query(ge=0.05, le=10)] = 0.5) -> StreamingResponse:

@@ -29,7 +29,7 @@ TIMING = ("seconds", "evals_per_second")
 
 def _coordinator(url: str, log) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "services.cli", "coordinator", "--database-url", url,
+    return subprocess.Popen([sys.executable, "-m", "api.cli", "coordinator", "--database-url", url,
                              "--workers", "1", "--lease-seconds", "1.5", "--exit-when-idle"],
                             cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 

@@ -1,5 +1,6 @@
 """Running the HTTP service: ``swarmevo api`` (the api alone) and ``swarmevo serve`` (api, coordinator and a
-local Ray in one process, the embedded default)."""
+local Ray in one process, the embedded default). These live in ``api`` because they build the app, and
+services may not import api (ARCHITECTURE.md)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def check_listen(settings: Settings) -> None:
         raise ValueError(f"--host {settings.host} is beyond loopback: set SWARMEVO_API_TOKEN to listen there")
 
 
-DEMO_OVERRIDES = {"generations": 10, "lam": 6, "steps_subtask": 300, "steps_full": 600}
+DEMO_OVERRIDES = {"generations": 25, "lam": 8, "steps_subtask": 600, "steps_full": 1500}
 """A composite F2 run that takes a few minutes on two cores: long enough to watch, short enough to finish."""
 
 

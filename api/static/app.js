@@ -1,0 +1,219 @@
+// swarmevo dashboard: runs (submit, list, live curves over SSE), champions, replays. No build step.
+"use strict";
+const API = "/api/v1";
+const COLOURS = ["rgb(40,90,220)", "rgb(220,40,40)", "rgb(30,160,60)", "rgb(120,120,120)"];
+const STAGE_COLOURS = { exploration: COLOURS[0], decomposition: COLOURS[1], transportation: COLOURS[2],
+                        allocation: "#7a3fb0", "single-a": "#333", "single-b": "#333" };
+let cleanup = [];
+
+const $ = (sel, root = document) => root.querySelector(sel);
+const fmt = (x, d = 3) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
+const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" }[c]));
+
+function token() { return localStorage.getItem("swarmevo-token") || ""; }
+async function api(path, options = {}) {
+  const headers = Object.assign({ "Content-Type": "application/json" }, options.headers || {});
+  if (token()) headers.Authorization = `Bearer ${token()}`;
+  const r = await fetch(API + path, Object.assign({}, options, { headers }));
+  const body = r.headers.get("content-type")?.includes("json") ? await r.json() : await r.text();
+  if (!r.ok) {
+    const d = body && body.detail;
+    throw new Error(Array.isArray(d) ? d.map((e) => `${(e.loc || []).slice(1).join(".")}: ${e.msg}`).join("; ") : (d || r.status));
+  }
+  return body;
+}
+function mount(id) {
+  cleanup.forEach((f) => f()); cleanup = [];
+  const view = $("#view");
+  view.replaceChildren($(id).content.cloneNode(true));
+  return view;
+}
+function every(ms, f) { f(); const h = setInterval(f, ms); cleanup.push(() => clearInterval(h)); }
+function eta(s) { if (s === null || s === undefined) return "–"; if (s < 90) return `${Math.round(s)} s`; return `${Math.round(s / 60)} min`; }
+
+// --- runs ------------------------------------------------------------------------------------------
+function showRuns() {
+  const view = mount("#tpl-runs");
+  $("#submit-form", view).addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const f = new FormData(ev.target);
+    const body = { experiment: f.get("experiment"), fitness: f.get("fitness"), preset: f.get("preset"), seed: Number(f.get("seed")) };
+    if (f.get("name")) body.name = f.get("name");
+    $("#submit-error").textContent = "";
+    try { const run = await api("/runs", { method: "POST", body: JSON.stringify(body) }); location.hash = `#/runs/${run.id}`; }
+    catch (e) { $("#submit-error").textContent = e.message; }
+  });
+  every(2000, async () => {
+    const page = await api("/runs?limit=100");
+    const rows = page.data.map((r) => `<tr class="clickable" data-id="${r.id}"><td>${esc(r.name)}</td><td>${r.experiment}</td>
+      <td>${r.fitness}</td><td>${r.preset}</td><td class="status status-${r.status}">${r.status}</td><td>${r.stage || "–"}</td>
+      <td>${r.generation}/${r.generations_total}</td><td>${fmt(r.best_fitness)}</td><td>${eta(r.eta_seconds)}</td></tr>`);
+    const body = $("#runs-table tbody");
+    if (!body) return;
+    body.innerHTML = rows.join("");
+    body.querySelectorAll("tr").forEach((tr) => tr.addEventListener("click", () => { location.hash = `#/runs/${tr.dataset.id}`; }));
+  });
+}
+
+function chartFor(stage) {
+  let fig = document.querySelector(`figure[data-stage="${stage}"]`);
+  if (!fig) {
+    fig = document.createElement("figure");
+    fig.dataset.stage = stage;
+    fig.innerHTML = `<figcaption>${stage}</figcaption><canvas width="360" height="200"></canvas>`;
+    $("#charts").appendChild(fig);
+  }
+  return fig.querySelector("canvas");
+}
+function drawCurves(canvas, rows) {
+  const ctx = canvas.getContext("2d"), w = canvas.width, h = canvas.height, pad = 28;
+  ctx.clearRect(0, 0, w, h);
+  const vals = rows.flatMap((r) => [r.best, r.mean]).filter((v) => v !== null);
+  if (!vals.length) return;
+  let lo = Math.min(...vals), hi = Math.max(...vals); if (hi === lo) { hi += 1; lo -= 1; }
+  const n = Math.max(rows[0].total || rows.length, 2);
+  const x = (i) => pad + (w - pad - 8) * i / (n - 1), y = (v) => h - pad - (h - 2 * pad) * (v - lo) / (hi - lo);
+  ctx.strokeStyle = "#999"; ctx.beginPath(); ctx.moveTo(pad, 8); ctx.lineTo(pad, h - pad); ctx.lineTo(w - 8, h - pad); ctx.stroke();
+  ctx.fillStyle = "#555"; ctx.font = "10px sans-serif";
+  ctx.fillText(fmt(hi, 2), 2, 12); ctx.fillText(fmt(lo, 2), 2, h - pad); ctx.fillText("generation", w / 2 - 20, h - 8);
+  for (const [key, dash] of [["best", []], ["mean", [4, 3]]]) {
+    ctx.setLineDash(dash); ctx.strokeStyle = STAGE_COLOURS[rows[0].stage] || "#333"; ctx.beginPath();
+    rows.forEach((r, i) => { if (r[key] === null) return; i ? ctx.lineTo(x(r.index), y(r[key])) : ctx.moveTo(x(r.index), y(r[key])); });
+    ctx.stroke();
+  }
+  ctx.setLineDash([]);
+}
+
+function showRun(id) {
+  const view = mount("#tpl-run");
+  const byStage = {};
+  let total = {};
+  const update = (r) => {
+    $("#run-title").textContent = `${r.name} — ${r.experiment} ${r.fitness} (${r.preset}, seed ${r.seed})`;
+    $("#run-summary").innerHTML = `<span class="status status-${r.status}">${r.status}</span> ${r.reason ? esc(r.reason) : ""}
+      · stage ${r.stage || "–"} · best ${fmt(r.best_fitness)} · mean ${fmt(r.mean_fitness)} · ${fmt(r.evals_per_second, 1)} eval/s`;
+    const frac = r.world_steps_total ? r.world_steps_done / r.world_steps_total : 0;
+    $("#run-progress-bar").style.width = `${(100 * frac).toFixed(1)}%`;
+    $("#run-progress-text").textContent = `generation ${r.generation} of ${r.generations_total} · ${(100 * frac).toFixed(0)}% of the world steps · ETA ${eta(r.eta_seconds)}`;
+    $("#run-cancel").disabled = ["SUCCEEDED", "FAILED", "CANCELLED"].includes(r.status);
+  };
+  $("#run-cancel").addEventListener("click", async () => { try { update(await api(`/runs/${id}/cancel`, { method: "POST" })); } catch (e) { alert(e.message); } });
+  const stages = async () => {
+    const spec = await api(`/runs/${id}`);
+    update(spec);
+    total = spec.generations_total;
+  };
+  stages();
+  const source = new EventSource(`${API}/runs/${id}/events`);
+  source.addEventListener("generation", (ev) => {
+    const g = JSON.parse(ev.data);
+    (byStage[g.stage] = byStage[g.stage] || []).push(g);
+    drawCurves(chartFor(g.stage), byStage[g.stage]);
+  });
+  source.addEventListener("status", (ev) => update(JSON.parse(ev.data)));
+  source.addEventListener("end", () => { source.close(); loadRunChampions(id); });
+  cleanup.push(() => source.close());
+  every(3000, async () => { try { update(await api(`/runs/${id}`)); } catch (e) { /* shown by the next tick */ } });
+  loadRunChampions(id);
+  return view;
+}
+async function loadRunChampions(runId) {
+  const page = await api(`/champions?limit=500`);
+  const mine = page.data.filter((c) => c.run_id === runId);
+  const el = $("#run-champions");
+  if (el) el.innerHTML = mine.length ? championTable(mine) : "<p>none yet</p>";
+}
+
+// --- champions -------------------------------------------------------------------------------------
+function championTable(rows) {
+  return `<table><thead><tr><th>id</th><th>experiment</th><th>fitness</th><th>task</th><th>held-out fitness</th><th>collected</th>
+    <th>unpacked</th><th>coverage</th><th></th><th></th></tr></thead><tbody>${rows.map(championRow).join("")}</tbody></table>`;
+}
+function championRow(c) {
+  const h = c.heldout || {};
+  return `<tr><td>${c.id}</td><td>${c.experiment}</td><td>${c.fitness}</td><td>${c.task}</td><td>${fmt(c.heldout_fitness)}</td>
+    <td>${fmt(h.resources_collected, 2)}</td><td>${fmt(h.packages_unpacked, 2)}</td><td>${fmt(h.coverage, 1)}</td>
+    <td><a href="${c.artefact_url}" download>download</a></td><td><a href="#/replay/${c.id}" class="replay-link">replay</a></td></tr>`;
+}
+function showChampions() {
+  const view = mount("#tpl-champions");
+  const load = async () => {
+    const f = new FormData($("#champion-filter"));
+    const q = new URLSearchParams([...f.entries()].filter(([, v]) => v));
+    const page = await api(`/champions?limit=200&${q}`);
+    $("#champions-table tbody").innerHTML = page.data.map(championRow).join("");
+  };
+  $("#champion-filter", view).addEventListener("change", load);
+  load();
+}
+
+// --- replays ---------------------------------------------------------------------------------------
+function drawFrame(canvas, traj, frame) {
+  const ctx = canvas.getContext("2d");
+  const [W, H] = traj.arena, s = Math.min(canvas.width / W, canvas.height / H);
+  const X = (x) => x * s, Y = (y) => canvas.height - y * s;
+  ctx.fillStyle = "#fafaf7"; ctx.fillRect(0, 0, canvas.width, canvas.height);
+  ctx.fillStyle = "#ebe4d2"; ctx.fillRect(0, 0, X(traj.nest_width), canvas.height);
+  const d = traj.decomposition;
+  ctx.fillStyle = "#ffe2c8"; ctx.beginPath(); ctx.arc(X(d.center[0]), Y(d.center[1]), d.radius * s, 0, 2 * Math.PI); ctx.fill();
+  ctx.fillStyle = "#333";
+  for (const y of traj.bollards.y) { ctx.beginPath(); ctx.arc(X(traj.bollards.x), Y(y), Math.max(1, traj.bollards.radius * s), 0, 2 * Math.PI); ctx.fill(); }
+  const half = traj.package_side / 2;
+  ctx.fillStyle = "rgb(120,80,40)";
+  for (const [x, y, a] of frame.packages) {
+    ctx.save(); ctx.translate(X(x), Y(y)); ctx.rotate(-a); ctx.fillRect(-half * s, -half * s, 2 * half * s, 2 * half * s); ctx.restore();
+  }
+  ctx.fillStyle = "rgb(230,170,20)";
+  for (const [x, y] of frame.resources) { ctx.beginPath(); ctx.arc(X(x), Y(y), Math.max(2, traj.resource_radius * s), 0, 2 * Math.PI); ctx.fill(); }
+  frame.robots.forEach(([x, y, a], i) => {
+    const r = Math.max(3, traj.robot_radius * s);
+    ctx.fillStyle = COLOURS[frame.subtask[i]] || "#000";
+    ctx.beginPath(); ctx.arc(X(x), Y(y), r, 0, 2 * Math.PI); ctx.fill();
+    ctx.strokeStyle = "#222"; ctx.beginPath(); ctx.moveTo(X(x), Y(y)); ctx.lineTo(X(x) + 1.6 * r * Math.cos(a), Y(y) - 1.6 * r * Math.sin(a)); ctx.stroke();
+  });
+  ctx.strokeStyle = "#222"; ctx.strokeRect(0, 0, X(W), canvas.height);
+}
+function showReplay(id) {
+  const view = mount("#tpl-replay");
+  api(`/champions/${id}`).then((c) => { $("#replay-title").textContent = `Replay of champion ${c.id}: ${c.experiment} ${c.fitness} ${c.task}`; });
+  let timer = null;
+  cleanup.push(() => clearInterval(timer));
+  $("#replay-form", view).addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const f = new FormData(ev.target);
+    const body = { seed: Number(f.get("seed")), every: 10 };
+    if (f.get("steps")) body.steps = Number(f.get("steps"));
+    $("#replay-error").textContent = ""; $("#replay-status").textContent = "simulating…";
+    clearInterval(timer);
+    try {
+      const rep = await api(`/champions/${id}/replays`, { method: "POST", body: JSON.stringify(body) });
+      const traj = rep.trajectory, canvas = $("#arena");
+      let k = 0;
+      const m = rep.metrics;
+      timer = setInterval(() => {
+        const frame = traj.frames[k];
+        drawFrame(canvas, traj, frame);
+        $("#replay-status").textContent = `t = ${(frame.step * traj.dt).toFixed(1)} s · collected ${frame.collected} · unpacked ${frame.unpacked}` +
+          ` — episode: collected ${m.resources_collected}, unpacked ${m.packages_unpacked}`;
+        k = (k + 1) % traj.frames.length;
+      }, 50);
+      canvas.dataset.frames = traj.frames.length;
+    } catch (e) { $("#replay-error").textContent = e.message; $("#replay-status").textContent = ""; }
+  });
+}
+
+// --- routing ---------------------------------------------------------------------------------------
+function route() {
+  const parts = location.hash.replace(/^#\/?/, "").split("/");
+  if (parts[0] === "runs" && parts[1]) return showRun(parts[1]);
+  if (parts[0] === "champions") return showChampions();
+  if (parts[0] === "replay" && parts[1]) return showReplay(parts[1]);
+  return showRuns();
+}
+window.addEventListener("hashchange", route);
+window.addEventListener("DOMContentLoaded", () => {
+  const t = $("#token");
+  t.value = token();
+  t.addEventListener("change", () => localStorage.setItem("swarmevo-token", t.value));
+  route();
+});

@@ -1,0 +1,157 @@
+"""``swarmevo experiment paper-comparison``: the paper's six-arm comparison (Fig. 5), resumable.
+
+Every arm × trial is a run in a SQLite file inside the output folder, executed by the same coordinator
+as the service; interrupting the command and starting it again resumes each run from its last committed
+generation. When every run is done, each arm's champion (the arbitrator, or the single network) is
+evaluated on 20 report layouts (seeds never used in training or selection) at the paper's episode length,
+beside the scripted reference policy, and the report is written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from services.checkpoint import artefact_from
+from services.coordinator import Coordinator
+from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
+from services.experiment import ExperimentSpec
+from services.runs import submit
+from storage.engine import ensure_schema, make_engine
+from storage.records import SUCCEEDED
+from storage.repository import SqlRepository
+from worker.controllers.swarm import controller_from_artefact
+from worker.episode import run_episode, run_scripted
+from worker.seeding import generator
+from worker.sim.world import World
+
+ARMS = (("composite", "F1"), ("composite", "F2"), ("single-a", "F1"), ("single-a", "F2"),
+        ("single-b", "F1"), ("single-b", "F2"))
+PAPER = {("composite", "F1"): (22.96, 2.32), ("composite", "F2"): (25.64, 2.62)}
+"""Fig. 5: resources collected and packages unpacked; every single network collected about 10, unpacked 0."""
+REPORT_LAYOUTS = 20
+REPORT_STEPS = 6000  # the paper's M for the full task
+REPORT_SEED = 2_718_281
+
+
+@dataclass(frozen=True)
+class Arm:
+    experiment: str
+    fitness: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.experiment}-{self.fitness}"
+
+
+def report_seeds(n: int = REPORT_LAYOUTS) -> list[int]:
+    rng = generator(REPORT_SEED)
+    return [int(s) for s in rng.integers(0, 2**31, n)]
+
+
+def arms_for(fitness: tuple[str, ...]) -> list[Arm]:
+    return [Arm(e, f) for e, f in ARMS if f in fitness]
+
+
+def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = ("F1", "F2"),
+                   log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    url = f"sqlite:///{out.resolve() / 'comparison.db'}"
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    repo = SqlRepository(engine)
+    arms = arms_for(fitness)
+    existing = {r.name: r for r in repo.list_runs(limit=10_000)[0]}
+    runs: dict[tuple[str, int], str] = {}
+    for arm in arms:
+        for t in range(trials):
+            name = f"{arm.name}-trial{t}"
+            if name not in existing:
+                spec = ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t)
+                existing[name] = submit(repo, spec, name)
+                log(f"queued {name}: {spec.world_steps():,} world steps")
+            runs[(arm.name, t)] = existing[name].id
+    t0 = time.perf_counter()
+    if workers > 1 or os.environ.get("RAY_ADDRESS"):
+        connect_ray(workers)
+        evaluator = RayEvaluator(workers)
+    else:
+        evaluator = LocalEvaluator()
+    # A short lease: after an interrupted invocation, the next one takes the runs over quickly.
+    coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1)
+    coordinator.serve(exit_when_idle=True)
+    coordinator.join()
+    wall = time.perf_counter() - t0
+    failed = [n for (n, t), rid in runs.items() if repo.get_run(rid).status != SUCCEEDED]
+    if failed:
+        raise RuntimeError(f"runs did not succeed: {failed}")
+    return write_report(repo, arms, trials, runs, preset, out, wall, workers, log, report_layouts, report_steps)
+
+
+def _evaluate(artefact, seeds, steps) -> list[dict]:
+    world = World()
+    ctl = controller_from_artefact(artefact, world.config.n_robots)
+    return [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
+
+
+def _mean_sd(values: list[float]) -> tuple[float, float]:
+    return (float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0)
+
+
+def write_report(repo, arms, trials, runs, preset, out, wall, workers, log, n_layouts, steps) -> dict:
+    from services.comparison_report import render_report
+
+    seeds = report_seeds(n_layouts)
+    table = {}
+    histories = {}
+    best_composite = None
+    for arm in arms:
+        top = "allocation" if arm.experiment == "composite" else arm.experiment
+        per_trial = []
+        for t in range(trials):
+            rid = runs[(arm.name, t)]
+            champ = repo.champion_of(rid, top)
+            artefact = artefact_from(repo.artefact(champ.artefact_sha256))
+            episodes = _evaluate(artefact, seeds, steps)
+            collected = float(np.mean([e["resources_collected"] for e in episodes]))
+            unpacked = float(np.mean([e["packages_unpacked"] for e in episodes]))
+            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked})
+            if arm.experiment == "composite" and (best_composite is None or collected > best_composite[0]):
+                best_composite = (collected, artefact, arm.name, t)
+            histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
+            log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")
+        table[arm.name] = {"trials": per_trial,
+                           "collected": _mean_sd([x["collected"] for x in per_trial]),
+                           "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
+    world = World()
+    scripted = [run_scripted(world, s, steps).as_dict() for s in seeds]
+    table["scripted reference"] = {
+        "collected": _mean_sd([e["resources_collected"] for e in scripted]),
+        "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
+    world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
+    from worker.bench import bench_sim
+
+    us = bench_sim(repetitions=3, steps=1000)["us_per_step_median"]
+    summary = {"preset": preset, "trials": trials, "report_layouts": seeds, "report_steps": steps,
+               "table": table, "world_steps": world_steps, "wall_seconds": round(wall, 1), "workers": workers,
+               "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    render_report(summary, histories, best_composite, out, log)
+    return summary
+
+
+def paper_cost(step_seconds: float, cores: int = 64) -> list[dict]:
+    """World steps and core-hours per arm of the paper preset (10 trials), at ``step_seconds`` per step."""
+    rows = []
+    for experiment, fitness in ARMS:
+        steps = ExperimentSpec.make(experiment, fitness, "paper", 0).world_steps() * 10
+        core_hours = steps * step_seconds / 3600
+        rows.append({"arm": f"{experiment}-{fitness}", "world_steps": steps, "core_hours": core_hours,
+                     "hours_on_cores": core_hours / cores})
+    return rows
+

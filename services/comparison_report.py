@@ -1,0 +1,176 @@
+"""The comparison's report: a README with the table, and PNGs like the paper's Fig. 5, 6 and 7."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from worker.render import snapshot_sheet  # noqa: E402
+from worker.sim.trajectory import Trajectory  # noqa: E402
+from worker.sim.world import World  # noqa: E402
+from worker.controllers.swarm import controller_from_artefact  # noqa: E402
+from worker.episode import run_episode  # noqa: E402
+
+SUBTASKS = ("exploration", "decomposition", "transportation")
+
+
+def _series(histories, arm, stage):
+    runs = [[m for m in h if m["stage"] == stage] for (a, _), h in histories.items() if a == arm]
+    runs = [r for r in runs if r]
+    if not runs:
+        return None
+    n = min(len(r) for r in runs)
+    return np.mean([[m["best"] if m["best"] is not None else np.nan for m in r[:n]] for r in runs], axis=0)
+
+
+def render_report(summary, histories, best_composite, out: Path, log=print) -> None:
+    table = summary["table"]
+    arms = [a for a in table if a != "scripted reference"]
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for arm in arms:
+        top = "allocation" if arm.startswith("composite") else arm.rsplit("-", 1)[0]
+        s = _series(histories, arm, top)
+        if s is not None:
+            ax.plot(np.arange(len(s)), s, label=arm)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("best fitness (mean over trials)")
+    ax.set_title("Fitness trajectories (cf. paper Fig. 5, left)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fitness.png", dpi=100)
+    plt.close(fig)
+
+    composite_arms = [a for a in arms if a.startswith("composite")]
+    if composite_arms:
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
+        for ax, stage in zip(axes, SUBTASKS):
+            for arm in composite_arms:
+                s = _series(histories, arm, stage)
+                if s is not None:
+                    ax.plot(np.arange(len(s)), s, label=arm)
+            ax.set_title(stage)
+            ax.set_xlabel("generation")
+        axes[0].set_ylabel("best fitness")
+        axes[0].legend(fontsize=8)
+        fig.suptitle("Subtask fitness (cf. paper Fig. 6)")
+        fig.tight_layout()
+        fig.savefig(out / "subtasks.png", dpi=100)
+        plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    names = arms + ["scripted reference"]
+    for ax, key, paper_idx, label in ((axes[0], "collected", 0, "resources collected"),
+                                      (axes[1], "unpacked", 1, "packages unpacked")):
+        means = [table[a][key][0] for a in names]
+        sds = [table[a][key][1] for a in names]
+        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if a.startswith("composite") else
+                                                          "#888" if a.startswith("single") else "#1b7a33" for a in names])
+        from services.comparison import PAPER
+
+        for i, a in enumerate(names):
+            exp, _, fit = a.rpartition("-")
+            paper = PAPER.get((exp, fit))
+            if paper is None and a.startswith("single"):
+                paper = (10.0, 0.0)
+            if paper is not None:
+                ax.plot(i, paper[paper_idx], "k_", markersize=20, markeredgewidth=2)
+        ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+        ax.set_title(f"{label} (bars: here; black: paper)")
+    fig.tight_layout()
+    fig.savefig(out / "results.png", dpi=100)
+    plt.close(fig)
+
+    snapshot = None
+    if best_composite is not None:
+        _, artefact, arm, trial = best_composite
+        world = World()
+        traj = Trajectory(world.config, 50)
+        run_episode(world, controller_from_artefact(artefact, world.config.n_robots), summary["report_layouts"][0],
+                    summary["report_steps"], traj)
+        snapshot_sheet(traj).save(out / "snapshots.png")
+        snapshot = f"{arm}, trial {trial}"
+
+    _write_readme(summary, out, snapshot)
+    log(f"report written to {out / 'README.md'}")
+
+
+def _fmt(ms):
+    return f"{ms[0]:.2f} ± {ms[1]:.2f}"
+
+
+def _write_readme(summary, out: Path, snapshot) -> None:
+    from services.comparison import PAPER
+
+    t = summary["table"]
+    rows = []
+    for arm, v in t.items():
+        exp, _, fit = arm.rpartition("-")
+        paper = PAPER.get((exp, fit)) or ((10.0, 0.0) if arm.startswith("single") else None)
+        p = f"{paper[0]:.2f} | {paper[1]:.2f}" if paper else "– | –"
+        if arm.startswith("single") and paper:
+            p = "about 10 | 0"
+        rows.append(f"| {arm} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
+    composite = [a for a in t if a.startswith("composite")]
+    single = [a for a in t if a.startswith("single")]
+    facts = []
+    if composite and single:
+        best_single_c = max(t[a]["collected"][0] for a in single)
+        best_single_u = max(t[a]["unpacked"][0] for a in single)
+        for a in composite:
+            c, u = t[a]["collected"][0], t[a]["unpacked"][0]
+            holds = c > best_single_c and u > best_single_u
+            facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
+                         f"(best single arm {best_single_u:.2f}): the expectation "
+                         f"{'holds' if holds else 'does not hold'} at this scale.")
+    text = f"""# The paper's comparison at preset `{summary['preset']}`
+
+Regenerate: `swarmevo experiment paper-comparison --preset {summary['preset']} --trials {summary['trials']} --out DIR`
+(then copy DIR's README and PNGs here).
+
+Each arm's champion (the arbitrator for composite arms, the network for single arms) was evaluated on
+{len(summary['report_layouts'])} report layouts that no run saw in training or selection, for
+{summary['report_steps']} steps (the paper's episode length is 6000); mean ± sd over {summary['trials']} trial(s)
+of the per-trial mean over those layouts. The scripted reference policy ran on the same layouts (sd over layouts).
+
+| arm | resources collected | packages unpacked | paper: collected | paper: unpacked |
+| --- | --- | --- | --- | --- |
+{chr(10).join(rows)}
+
+![resources collected and packages unpacked per arm](results.png)
+
+## Fitness trajectories
+
+![fitness of the top-level stage per arm, cf. Fig. 5 left](fitness.png)
+
+![fitness of the subtasks in the composite arms, cf. Fig. 6](subtasks.png)
+
+## Snapshots of the best composite controller
+
+{f"![{snapshot} on the first report layout, cf. Fig. 7](snapshots.png)" if snapshot else "No composite arm was run."}
+
+## Compute
+
+* world steps: {summary['world_steps']:,} (training and held-out selection; the report's evaluation adds
+  {len(summary['report_layouts']) * summary['report_steps'] * (len(t)):,})
+* wall time: {summary['wall_seconds']:.0f} s with {summary['workers']} worker(s) on {summary['cores']} core(s)
+
+## What the paper preset would cost
+
+At {summary['paper_cost']['us_per_step']:.0f} µs per world step (`swarmevo bench sim`, measured on this machine
+during the report), ten trials per arm as in the paper:
+
+| arm | world steps | core-hours | hours on 64 cores |
+| --- | --- | --- | --- |
+{chr(10).join(f"| {r['arm']} | {r['world_steps']:.3g} | {r['core_hours']:,.0f} | {r['hours_on_cores']:,.1f} |" for r in summary['paper_cost']['arms'])}
+
+## What the numbers say
+
+{chr(10).join(facts) if facts else "Only one kind of arm was run."}
+"""
+    (out / "README.md").write_text(text)

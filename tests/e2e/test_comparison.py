@@ -1,0 +1,36 @@
+"""``swarmevo experiment paper-comparison``: the report, and resuming after an interruption."""
+
+import json
+import signal
+import time
+
+import pytest
+
+from tests.e2e.processes import BIN, Processes, wait_until
+
+ARGS = ["experiment", "paper-comparison", "--preset", "smoke", "--trials", "2", "--fitness", "F2", "--workers", "1",
+        "--report-layouts", "2", "--report-steps", "150"]
+
+
+@pytest.mark.slow
+def test_interrupted_comparison_resumes_and_reports(tmp_path):
+    procs = Processes(tmp_path)
+    out = tmp_path / "cmp"
+    try:
+        first = procs.start("first", [str(BIN / "swarmevo"), *ARGS, "--out", str(out)])
+        wait_until(lambda: "queued single-b-F2-trial1" in procs.log("first"), 60, 0.2, "the runs to be queued")
+        time.sleep(4)  # into the runs
+        assert first.poll() is None
+        procs.kill("first", signal.SIGKILL)
+        again = procs.start("again", [str(BIN / "swarmevo"), *ARGS, "--out", str(out)])
+        assert again.wait(timeout=600) == 0, procs.log("again")
+    finally:
+        procs.stop()
+    assert "queued" not in procs.log("again")  # nothing submitted twice: the runs were resumed
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["table"]) == {"composite-F2", "single-a-F2", "single-b-F2", "scripted reference"}
+    assert len(summary["table"]["composite-F2"]["trials"]) == 2
+    readme = (out / "README.md").read_text()
+    assert "| composite-F2 |" in readme and "hours on 64 cores" in readme
+    for png in ("fitness.png", "subtasks.png", "results.png", "snapshots.png"):
+        assert (out / png).stat().st_size > 2000, png

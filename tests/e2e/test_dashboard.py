@@ -1,0 +1,80 @@
+"""The dashboard in a real headless Chromium (Debian's, driven by Playwright) against a real server:
+load the page, submit a smoke run from it, watch it complete, open a replay, check the canvas is drawn."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.e2e.processes import BIN, Processes, free_port, wait_until
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
+def test_submit_watch_and_replay_in_the_browser(tmp_path):
+    from playwright.sync_api import expect, sync_playwright
+
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    procs = Processes(tmp_path)
+    try:
+        procs.start("serve", [str(BIN / "swarmevo"), "serve", "--database-url", f"sqlite:///{tmp_path / 'd.db'}",
+                              "--port", str(port), "--workers", "1"])
+        import httpx
+
+        wait_until(lambda: _ok(httpx, base), 60, 0.3, "the server")
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            errors = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(base + "/")
+            expect(page.locator("h1")).to_have_text("swarmevo")
+            page.select_option("#submit-form select[name=experiment]", "composite")
+            page.fill("#submit-form input[name=seed]", "4")
+            page.click("#submit-run")
+            page.wait_for_url("**/#/runs/*")
+            expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
+            expect(page.locator("#charts figure")).to_have_count(4, timeout=30_000)  # a curve per stage
+            expect(page.locator("#run-champions tbody tr")).to_have_count(4, timeout=30_000)
+            page.screenshot(path=str(tmp_path / "run.png"))
+
+            page.click("#nav-champions")
+            expect(page.locator("#champions-table tbody tr").first).to_be_visible()
+            page.select_option("#champion-filter select[name=task]", "allocation")
+            expect(page.locator("#champions-table tbody tr")).to_have_count(1)
+            page.click("#champions-table .replay-link")
+            page.fill("#replay-form input[name=seed]", "7")
+            page.fill("#replay-form input[name=steps]", "300")
+            page.click("#replay-run")
+            expect(page.locator("#replay-status")).to_contain_text("t =", timeout=60_000)
+            # Not blank: many pixels differ from the background, and the robots' colours are there.
+            stats = page.evaluate("""() => {
+                const c = document.querySelector('#arena'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let drawn = 0; const colours = new Set();
+                for (let i = 0; i < d.length; i += 4) {
+                    if (!(d[i] === 250 && d[i+1] === 250 && d[i+2] === 247)) drawn++;
+                    colours.add(d[i] + ',' + d[i+1] + ',' + d[i+2]);
+                }
+                return {drawn, colours: colours.size, frames: Number(c.dataset.frames)};
+            }""")
+            assert stats["drawn"] > 20_000 and stats["colours"] > 5 and stats["frames"] == 31, stats
+            page.screenshot(path=str(tmp_path / "replay.png"))
+            page.goto(base + "/#/champions")
+            page.wait_for_timeout(500)
+            page.screenshot(path=str(tmp_path / "champions.png"))
+            browser.close()
+        assert not errors, errors
+    finally:
+        procs.stop()
+
+
+def _ok(httpx, base):
+    try:
+        return httpx.get(f"{base}/api/v1/health", timeout=2).status_code == 200
+    except httpx.HTTPError:
+        return False
