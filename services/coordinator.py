@@ -36,8 +36,9 @@ def spec_of(run: RunRecord) -> ExperimentSpec:
 
 class Coordinator:
     def __init__(self, repo: Repository, evaluator: Evaluator, owner: str | None = None, lease_seconds: float = 30.0,
-                 poll_seconds: float = 1.0, max_runs: int = 2) -> None:
+                 poll_seconds: float = 1.0, max_runs: int = 2, artefact_dir=None) -> None:
         self.repo = repo
+        self.artefact_dir = artefact_dir
         self.evaluator = evaluator
         self.owner = owner or f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
         self.lease_seconds = lease_seconds
@@ -81,7 +82,7 @@ class Coordinator:
         beat.start()
         try:
             spec = spec_of(run)
-            checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost)
+            checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost, self.artefact_dir)
             run_experiment(spec, self.evaluator, run_id=run.id, checkpoint=checkpoint)
             self.repo.finish_run(run.id, self.owner, SUCCEEDED)
             log.info("run %s succeeded", run.id)

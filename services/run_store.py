@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
 import threading
+from pathlib import Path
 
 import numpy as np
 
@@ -28,8 +30,9 @@ def _clean(x: float) -> float | None:
 
 class RepositoryCheckpoint:
     def __init__(self, repo: Repository, run_id: str, owner: str, spec: ExperimentSpec,
-                 lease_lost: threading.Event | None = None) -> None:
+                 lease_lost: threading.Event | None = None, artefact_dir: Path | None = None) -> None:
         self.repo = repo
+        self.artefact_dir = artefact_dir
         self.run_id = run_id
         self.owner = owner
         self.spec = spec
@@ -96,3 +99,10 @@ class RepositoryCheckpoint:
             }
             self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(state), metrics,
                                         progress, champion)
+        if champion is not None and self.artefact_dir is not None:
+            # A copy beside the database, for tools that read files; the database stays the source.
+            folder = self.artefact_dir / self.run_id
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{stage}.json.tmp"
+            tmp.write_text(champion.artefact_document, encoding="utf-8")
+            os.replace(tmp, folder / f"{stage}.json")

@@ -26,6 +26,6 @@ def build_coordinator(settings: Settings | None = None, **flags) -> Coordinator:
     settings = settings or settings_from(**flags)
     repo = open_repository(settings)
     coordinator = Coordinator(repo, make_evaluator(settings), lease_seconds=settings.lease_seconds,
-                              max_runs=settings.max_runs)
+                              max_runs=settings.max_runs, artefact_dir=settings.artefact_dir)
     coordinator.settings = settings
     return coordinator

@@ -36,7 +36,7 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         bad = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--set", "lam=0")
         assert bad.returncode == 2 and "lam" in bad.stderr
         procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
-                                    "--exit-when-idle"])
+                                    "--exit-when-idle"], env=environment(SWARMEVO_ARTEFACT_DIR=str(tmp_path / "art")))
         wait_until(lambda: "SUCCEEDED" in cli("status", run_id, "--server", server).stdout, 180, 0.5, "the run")
         assert run_id in cli("runs", "--server", server, "--status", "SUCCEEDED").stdout
         champs = json.loads(cli("champions", "--server", server, "--task", "single-b", "--json").stdout)
@@ -45,6 +45,7 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         got = cli("download", str(champs["data"][0]["id"]), "--server", server, "--out", str(target))
         assert got.returncode == 0, got.stderr
         assert art.load(target).task == "single-b"
+        assert art.load(tmp_path / "art" / run_id / "single-b.json") == art.load(target)  # the file copy
         missing = cli("download", "9999", "--server", server, "--out", str(tmp_path / "x.json"))
         assert missing.returncode == 2 and "404" in missing.stderr
     finally:
