@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import threading
 import time
 from typing import Protocol
 
@@ -74,7 +75,12 @@ def connect_ray(workers: int | None = None, address: str | None = None, node_ip:
 
 
 class RayEvaluator:
-    def __init__(self, workers: int | None = None, max_attempts: int = 3, chunk_seconds: float = 0.25) -> None:
+    """Evaluates on Ray. Thread-safe: several runs (or the two middle stages of one) may call it at once,
+    and then share the workers fairly: each batch keeps at most its share of the workers busy, so a large
+    batch submitted first cannot hold the cluster until it is done."""
+
+    def __init__(self, workers: int | None = None, max_attempts: int = 3, chunk_seconds: float = 0.25,
+                 task_timeout: float | None = None) -> None:
         import ray
 
         if not ray.is_initialized():
@@ -83,9 +89,13 @@ class RayEvaluator:
         self.workers = int(workers or ray.cluster_resources().get("CPU", 1))
         self.max_attempts = max_attempts
         self.chunk_seconds = chunk_seconds
+        self.task_timeout = task_timeout
+        """Seconds one task may run; None: 20× its estimated cost plus a minute."""
         self.compute_seconds = 0.0
         self.placements: set[str] = set()
-        self._spec_cache: tuple[EvalSpec, object] | None = None
+        self._lock = threading.Lock()
+        self._active = 0
+        self._spec_refs: dict[int, tuple[EvalSpec, object]] = {}
 
     def chunk_size(self, n_candidates: int, spec: EvalSpec, episodes: int) -> int:
         per_candidate = spec.steps * episodes * STEP_SECONDS_ESTIMATE
@@ -93,9 +103,18 @@ class RayEvaluator:
         return max(1, min(want, math.ceil(n_candidates / self.workers)))
 
     def _spec_ref(self, spec: EvalSpec):
-        if self._spec_cache is None or self._spec_cache[0] is not spec:
-            self._spec_cache = (spec, self._ray.put(spec))
-        return self._spec_cache[1]
+        with self._lock:
+            cached = self._spec_refs.get(id(spec))
+            if cached is None or cached[0] is not spec:
+                cached = (spec, self._ray.put(spec))
+                self._spec_refs[id(spec)] = cached
+                if len(self._spec_refs) > 16:
+                    self._spec_refs.pop(next(iter(self._spec_refs)))
+            return cached[1]
+
+    def _share(self) -> int:
+        with self._lock:
+            return max(1, self.workers // max(1, self._active))
 
     def evaluate_batch(self, genomes, spec, seeds):
         from worker.ray_tasks import evaluate_chunk
@@ -105,6 +124,7 @@ class RayEvaluator:
         seeds = np.asarray(seeds)
         k = len(genomes)
         size = self.chunk_size(k, spec, seeds.shape[-1])
+        timeout = self.task_timeout or 20 * size * spec.steps * seeds.shape[-1] * STEP_SECONDS_ESTIMATE + 60
         spec_ref = self._spec_ref(spec)
         task = evaluate_chunk.options(max_retries=0)
 
@@ -113,31 +133,53 @@ class RayEvaluator:
             part = seeds[start:stop] if seeds.ndim == 2 else seeds
             return task.remote(spec_ref, genomes[start:stop], part, start)
 
-        pending = {submit(s): (s, 1) for s in range(0, k, size)}
+        waiting = [(s, 1) for s in range(0, k, size)]  # (start, attempt), in order
+        pending: dict = {}
         results: list[CandidateResult | None] = [None] * k
         nodes: set[str] = set()
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            ref = ready[0]
-            start, attempt = pending.pop(ref)
-            try:
-                s, chunk, seconds, where = ray.get(ref)
-            except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: no point resubmitting
-                self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
-                continue
-            except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost: resubmit
-                log.warning("chunk at %d lost (attempt %d): %s", start, attempt, type(exc).__name__)
-                if attempt < self.max_attempts:
-                    pending[submit(start)] = (start, attempt + 1)
-                else:
-                    self._fail(results, start, min(start + size, k), f"worker lost {attempt} times: {exc}")
-                continue
-            self.compute_seconds += seconds
-            self.placements.add(where)
-            results[s:s + len(chunk)] = chunk
-            nodes.add(where.split(":", 1)[0])
+        with self._lock:
+            self._active += 1
+        try:
+            while waiting or pending:
+                while waiting and len(pending) < self._share():
+                    start, attempt = waiting.pop(0)
+                    pending[submit(start)] = (start, attempt, time.monotonic())
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+                now = time.monotonic()
+                for ref, (start, attempt, since) in list(pending.items()):
+                    if ref not in ready and now - since > timeout:
+                        ray.cancel(ref, force=True)
+                        pending.pop(ref)
+                        self._retry(waiting, results, start, attempt, min(start + size, k),
+                                    f"timed out after {timeout:.0f} s")
+                for ref in ready:
+                    start, attempt, _ = pending.pop(ref)
+                    try:
+                        s, chunk, seconds, where = ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
+                        self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
+                        continue
+                    except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost
+                        log.warning("chunk at %d lost (attempt %d): %s", start, attempt, type(exc).__name__)
+                        self._retry(waiting, results, start, attempt, min(start + size, k),
+                                    f"worker lost {attempt} times: {type(exc).__name__}")
+                        continue
+                    with self._lock:
+                        self.compute_seconds += seconds
+                        self.placements.add(where)
+                    results[s:s + len(chunk)] = chunk
+                    nodes.add(where.split(":", 1)[0])
+        finally:
+            with self._lock:
+                self._active -= 1
         log.info("batch of %d candidates in %d tasks on nodes %s", k, math.ceil(k / size), ",".join(sorted(nodes)))
         return results  # type: ignore[return-value]
+
+    def _retry(self, waiting, results, start, attempt, stop, reason):
+        if attempt < self.max_attempts:
+            waiting.insert(0, (start, attempt + 1))
+        else:
+            self._fail(results, start, stop, reason)
 
     @staticmethod
     def _fail(results, start, stop, message):

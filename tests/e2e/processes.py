@@ -81,3 +81,13 @@ def wait_until(predicate, timeout: float, interval: float = 0.25, what: str = "c
             return value
         time.sleep(interval)
     raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+
+
+def api_healthy(base: str) -> bool:
+    """Whether the api at ``base`` (…/api/v1) answers its health check."""
+    import httpx
+
+    try:
+        return httpx.get(f"{base}/health", timeout=2).status_code == 200
+    except httpx.HTTPError:
+        return False

@@ -18,7 +18,7 @@ import yaml
 from services.evaluators import LocalEvaluator
 from services.experiment import ExperimentSpec
 from services.pipeline import run_experiment
-from tests.e2e.processes import BIN, ROOT, Processes, environment, free_port, wait_until
+from tests.e2e.processes import BIN, ROOT, Processes, api_healthy, environment, free_port, wait_until
 from worker.controllers import artefact as art
 
 OVERRIDES = {"generations": 4, "lam": 6, "steps_subtask": 300, "steps_full": 400}
@@ -66,7 +66,7 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         procs.start("api", _compose_command("api", **{"/data/": data, "0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
                     env=environment(SWARMEVO_API_TOKEN=TOKEN))
         base = f"http://127.0.0.1:{api_port}/api/v1"
-        wait_until(lambda: _healthy(base), 60, 0.5, "the api")
+        wait_until(lambda: api_healthy(base), 60, 0.5, "the api")
         procs.start("coordinator", _compose_command("coordinator", **{
             "/data/": data, "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
             env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **CLUSTER))
@@ -100,13 +100,6 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         stored = art.loads(repo.artefact(repo.champion_of(run["id"], stage).artefact_sha256))
         assert np.array_equal(stored.genome, outcome.champion.genome), stage
         assert stored.provenance["heldout"] == outcome.heldout
-
-
-def _healthy(base: str) -> bool:
-    try:
-        return httpx.get(f"{base}/health", timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False
 
 
 def _finished(base: str, run_id: str):

@@ -6,7 +6,7 @@ import threading
 import httpx
 import pytest
 
-from tests.e2e.processes import BIN, Processes, environment, free_port, wait_until
+from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
 OVERRIDES = {"generations": 40, "lam": 4, "steps_subtask": 60, "steps_full": 60, "heldout": 1}
 
@@ -21,7 +21,7 @@ def test_reads_during_writes_are_consistent(tmp_path):
     reads = [0]
     try:
         procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)])
-        wait_until(lambda: _ok(base), 60, 0.3, "the api")
+        wait_until(lambda: api_healthy(base), 60, 0.3, "the api")
         run = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
                                                "seed": 2, "overrides": OVERRIDES}).json()
         procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
@@ -62,9 +62,3 @@ def test_reads_during_writes_are_consistent(tmp_path):
     assert reads[0] >= 1000
     assert "locked" not in procs.log("api") + procs.log("coordinator")
 
-
-def _ok(base):
-    try:
-        return httpx.get(f"{base}/health", timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False

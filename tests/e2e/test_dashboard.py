@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.processes import BIN, Processes, free_port, wait_until
+from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -24,9 +24,7 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
     try:
         procs.start("serve", [str(BIN / "swarmevo"), "serve", "--database-url", f"sqlite:///{tmp_path / 'd.db'}",
                               "--port", str(port), "--workers", "1"])
-        import httpx
-
-        wait_until(lambda: _ok(httpx, base), 60, 0.3, "the server")
+        wait_until(lambda: api_healthy(base + "/api/v1"), 60, 0.3, "the server")
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
             page = browser.new_page(viewport={"width": 1280, "height": 900})
@@ -72,9 +70,3 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
     finally:
         procs.stop()
 
-
-def _ok(httpx, base):
-    try:
-        return httpx.get(f"{base}/api/v1/health", timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False

@@ -48,3 +48,42 @@ def test_chunks_grow_when_episodes_are_short():
     long_spec = type(spec)(spec.stage, spec.fitness, 6000, spec.world, spec.frozen)
     assert ev.chunk_size(100, long_spec, 5) == 1
     assert ev.chunk_size(3, spec, 1) <= 2
+
+
+@pytest.mark.ray
+def test_an_evaluation_past_its_timeout_is_retried_then_failed(local_ray):
+    local_ray(2)
+    genomes, spec, seeds = _generation()
+    slow = type(spec)(spec.stage, spec.fitness, 20_000, spec.world, spec.frozen)  # seconds per candidate
+    ev = RayEvaluator(2, max_attempts=2, task_timeout=0.5)
+    results = ev.evaluate_batch(genomes[:2], slow, seeds)
+    assert all(np.isnan(r.fitness) and "timed out" in r.error for r in results)
+
+
+@pytest.mark.ray
+def test_concurrent_batches_share_the_workers(local_ray):
+    import threading
+    import time
+
+    local_ray(2)
+    genomes, short, seeds = _generation()
+    spec = type(short)(short.stage, short.fitness, 3000, short.world, short.frozen)  # one candidate per task
+    ev = RayEvaluator(2)
+    ev.evaluate_batch(genomes[:2], short, seeds)  # warm both workers
+    big = np.vstack([genomes] * 3)  # 18 candidates
+    done = {}
+    t0 = time.monotonic()
+
+    def batch(name, g):
+        ev.evaluate_batch(g, spec, seeds)
+        done[name] = time.monotonic() - t0
+
+    first = threading.Thread(target=batch, args=("big", big))
+    second = threading.Thread(target=batch, args=("small", genomes))
+    first.start()
+    time.sleep(0.2)
+    second.start()
+    first.join()
+    second.join()
+    # Fair sharing: the small batch, submitted later, does not wait for the whole big one.
+    assert done["small"] < 0.8 * done["big"], done
