@@ -165,7 +165,8 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id):
     sigmas = np.append(state.sigmas, state.best_sigma)
     seeds = heldout_seeds(spec.seed, plan)
     results = evaluator.evaluate_batch(candidates, evaluation, seeds)
-    fitness = np.where(np.isfinite(_fitness(results)), _fitness(results), -np.inf)
+    fitness = _fitness(results)
+    fitness = np.where(np.isfinite(fitness), fitness, -np.inf)
     best = int(np.argmax(fitness))
     heldout = {"seeds": [int(s) for s in seeds], "fitness": float(results[best].fitness),
                "episode_fitness": list(results[best].episode_fitness), **results[best].mean_metrics()}

@@ -39,8 +39,7 @@ def simulate(request: EpisodeRequest, config: WorldConfig | None = None) -> tupl
     world = World(config)
     if request.controller is None:
         task = None
-        controller = ScriptedController(world)
-        controller.seed = request.seed
+        controller = ScriptedController(world, request.seed)
     else:
         art = artefacts.load(request.controller)
         task = art.task

@@ -32,10 +32,10 @@ def run_episode(world: World, controller: SwarmController, seed: int, steps: int
 class ScriptedController:
     """The reference policy behind the SwarmController interface; its own stream of the episode seed."""
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, seed: int) -> None:
         self.world = world
+        self.seed = seed
         self._policy: ScriptedPolicy | None = None
-        self.seed = 0
 
     def reset(self) -> None:
         self._policy = ScriptedPolicy(self.world, generator(self.seed, POLICY_STREAM))
@@ -45,6 +45,5 @@ class ScriptedController:
 
 
 def run_scripted(world: World, seed: int, steps: int, trajectory: Trajectory | None = None) -> EpisodeResult:
-    controller = ScriptedController(world)
-    controller.seed = seed
-    return run_episode(world, controller, seed, steps, trajectory)
+    return run_episode(world, ScriptedController(world, seed), seed, steps, trajectory)
+

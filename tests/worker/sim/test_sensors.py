@@ -17,8 +17,7 @@ def _snapshots(seeds=(0, 1, 2), stops=(0, 150, 400, 900, 1600)):
     """Worlds at moments where robots crowd the nest, the barrier, packages and walls."""
     w = World()
     for seed in seeds:
-        ctl = ScriptedController(w)
-        ctl.seed = seed
+        ctl = ScriptedController(w, seed)
         obs = w.reset(seed)
         ctl.reset()
         for step in range(max(stops) + 1):
