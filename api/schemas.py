@@ -151,3 +151,4 @@ class Problem(BaseModel):
 UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
 NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
+BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}

@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from api.deps import Authorized, RepoDep
-from api.schemas import NOT_FOUND, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.schemas import BAD_BODY, NOT_FOUND, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
 from api.views import generation_public, run_public
 from services.experiment import ExperimentSpec
 from services.runs import submit
@@ -29,7 +29,7 @@ def _get(repo, run_id: str):
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized],
-             responses=UNAUTHORIZED)
+             responses={**UNAUTHORIZED, **BAD_BODY})
 def create_run(body: RunCreate, repo: RepoDep) -> RunPublic:
     try:
         spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())

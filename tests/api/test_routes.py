@@ -108,3 +108,8 @@ def test_mutating_routes_need_the_token_when_configured(token_client):
 def test_metrics_are_prometheus_text(client):
     text = client.get(f"{V1}/metrics").text
     assert 'swarmevo_runs{status="SUCCEEDED"}' in text and "swarmevo_queue_depth" in text
+
+
+def test_a_body_that_is_not_utf8_is_a_400(client):
+    r = client.post(f"{V1}/runs", content=b"\x9a,S", headers={"content-type": "application/json"})
+    assert r.status_code == 400
