@@ -30,7 +30,7 @@ def list_champions(repo: RepoDep,
                    fitness: Annotated[Literal["F1", "F2"] | None, Query()] = None,
                    task: Annotated[Task | None, Query()] = None,
                    limit: Annotated[int, Query(ge=1, le=500)] = 50,
-                   offset: Annotated[int, Query(ge=0)] = 0) -> ChampionsPublic:
+                   offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> ChampionsPublic:
     """Ordered by held-out fitness, best first."""
     rows, count = repo.champions(experiment=experiment, final_fitness=fitness, stage=task, limit=limit, offset=offset)
     return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)

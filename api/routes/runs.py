@@ -43,7 +43,7 @@ def create_run(body: RunCreate, repo: RepoDep) -> RunPublic:
 @router.get("", response_model=RunsPublic)
 def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
               experiment: Annotated[Literal["composite", "single-a", "single-b"] | None, Query()] = None,
-              limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0)] = 0) -> RunsPublic:
+              limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> RunsPublic:
     runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
     return RunsPublic(data=[run_public(r) for r in runs], count=count)
 
@@ -61,7 +61,7 @@ def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
 
 
 @router.get("/{run_id}/generations", response_model=GenerationsPublic, responses=NOT_FOUND)
-def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1)] = -1,
+def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1, le=2**31)] = -1,
                 limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> GenerationsPublic:
     _get(repo, run_id)
     rows = repo.generations(run_id, after=after, limit=limit)
@@ -79,8 +79,10 @@ async def events(run_id: str, request: Request, repo: RepoDep,
     await run_in_threadpool(_get, repo, run_id)
     try:
         after = int(last_event_id) if last_event_id not in (None, "") else -1
+        if not -1 <= after <= 2**31:
+            raise ValueError
     except ValueError:
-        raise HTTPException(status.HTTP_400_BAD_REQUEST, "Last-Event-ID must be an integer") from None
+        raise HTTPException(status.HTTP_400_BAD_REQUEST, "Last-Event-ID must be an integer in -1..2**31") from None
 
     async def stream():
         nonlocal after

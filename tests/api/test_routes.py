@@ -113,3 +113,10 @@ def test_metrics_are_prometheus_text(client):
 def test_a_body_that_is_not_utf8_is_a_400(client):
     r = client.post(f"{V1}/runs", content=b"\x9a,S", headers={"content-type": "application/json"})
     assert r.status_code == 400
+
+
+def test_huge_offsets_are_refused_not_crashed_on(client):
+    # found by schemathesis: SQLite cannot bind integers of 2**63 and more
+    assert client.get(f"{V1}/runs", params={"offset": 2**63}).status_code == 422
+    assert client.get(f"{V1}/champions", params={"offset": 2**63}).status_code == 422
+    assert client.get(f"{V1}/runs/x/generations", params={"after": 2**63}).status_code == 422

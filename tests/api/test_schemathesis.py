@@ -37,7 +37,8 @@ schema = schemathesis.openapi.from_asgi("/api/v1/openapi.json", app).exclude(pat
 
 
 @schema.parametrize()
-@settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
+# Derandomized: CI sees the same cases each time (seeds 1–6 were also run clean by hand).
+@settings(max_examples=50, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
 def test_api_conforms_to_its_schema(case):
     # With the token: schemathesis checks on its own that leaving it out is refused.
     case.call_and_validate(headers={"Authorization": f"Bearer {TOKEN}"}, excluded_checks=[positive_data_acceptance])
