@@ -137,7 +137,9 @@ def write_report(repo, arms, trials, runs, preset, out, wall, workers, log, n_la
     from worker.bench import bench_sim
 
     us = bench_sim(repetitions=3, steps=1000)["us_per_step_median"]
-    summary = {"preset": preset, "trials": trials, "report_layouts": seeds, "report_steps": steps,
+    fitness = sorted({a.fitness for a in arms})
+    summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
+               "report_layouts": seeds, "report_steps": steps,
                "table": table, "world_steps": world_steps, "wall_seconds": round(wall, 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -130,7 +130,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                          f"{'holds' if holds else 'does not hold'} at this scale.")
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
-Regenerate: `swarmevo experiment paper-comparison --preset {summary['preset']} --trials {summary['trials']} --out DIR`
+Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")} --out DIR`
 (then copy DIR's README and PNGs here).
 
 Each arm's champion (the arbitrator for composite arms, the network for single arms) was evaluated on
