@@ -8,7 +8,7 @@ import pytest
 
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
-OVERRIDES = {"generations": 40, "lam": 4, "steps_subtask": 60, "steps_full": 60, "heldout": 1}
+OVERRIDES = {"generations": 300, "lam": 4, "steps_subtask": 60, "steps_full": 60, "heldout": 1}
 
 
 @pytest.mark.slow
@@ -58,7 +58,8 @@ def test_reads_during_writes_are_consistent(tmp_path):
             t.join()
     finally:
         procs.stop()
+    print(f"{reads[0]} reads during the run")  # shown with pytest -s
     assert not errors, errors[:5]
-    assert reads[0] >= 1000
+    assert reads[0] >= 3000
     assert "locked" not in procs.log("api") + procs.log("coordinator")
 
