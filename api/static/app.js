@@ -141,7 +141,7 @@ function showChampions() {
     const f = new FormData($("#champion-filter"));
     const q = new URLSearchParams([...f.entries()].filter(([, v]) => v));
     const page = await api(`/champions?limit=200&${q}`);
-    $("#champions-table tbody").innerHTML = page.data.map(championRow).join("");
+    $("#champions-table").innerHTML = championTable(page.data);
   };
   $("#champion-filter", view).addEventListener("change", load);
   load();
