@@ -41,11 +41,7 @@ def state_to_row(state: es.ESState) -> dict:
 
 
 def state_from_row(row: dict, params: es.ESParams) -> es.ESState:
-    def frozen(a):
-        a = np.array(a)
-        a.setflags(write=False)
-        return a
-
+    frozen = es.frozen_array
     best = row["best_fitness"]
     return es.ESState(row["generation"], frozen(genome_from(row["parents"]).reshape(params.mu, params.n)),
                       frozen(genome_from(row["sigmas"])), frozen(genome_from(row["best_genome"])),

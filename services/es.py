@@ -42,7 +42,8 @@ class ESParams:
         return 1.0 / math.sqrt(2.0 * self.n)
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def frozen_array(a) -> np.ndarray:
+    """A read-only float64 copy: the state's arrays cannot be changed behind its back."""
     a = np.array(a, dtype=np.float64)
     a.setflags(write=False)
     return a
@@ -80,7 +81,7 @@ class Offspring:
 def init(params: ESParams, rng: np.random.Generator) -> ESState:
     """Initial parents: genes uniform in [lower, upper], σ = σ0."""
     parents = rng.uniform(params.lower, params.upper, size=(params.mu, params.n))
-    return ESState(0, _frozen(parents), _frozen(np.full(params.mu, params.sigma0)), _frozen(parents[0]),
+    return ESState(0, frozen_array(parents), frozen_array(np.full(params.mu, params.sigma0)), frozen_array(parents[0]),
                    params.sigma0, -math.inf, -1)
 
 
@@ -91,7 +92,7 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator) -> Offspring
     sigma = np.clip(sigma, params.sigma_min, params.sigma_max)
     genes = state.parents[parent] + sigma[:, None] * rng.standard_normal((params.lam, params.n))
     np.clip(genes, params.lower, params.upper, out=genes)
-    return Offspring(_frozen(genes), _frozen(sigma), parent)
+    return Offspring(frozen_array(genes), frozen_array(sigma), parent)
 
 
 def tell(state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
@@ -106,9 +107,9 @@ def tell(state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESS
     improved = ranked[best] > state.best_fitness
     return ESState(
         generation=state.generation + 1,
-        parents=_frozen(offspring.genomes[keep]),
-        sigmas=_frozen(offspring.sigmas[keep]),
-        best_genome=_frozen(offspring.genomes[best]) if improved else state.best_genome,
+        parents=frozen_array(offspring.genomes[keep]),
+        sigmas=frozen_array(offspring.sigmas[keep]),
+        best_genome=frozen_array(offspring.genomes[best]) if improved else state.best_genome,
         best_sigma=float(offspring.sigmas[best]) if improved else state.best_sigma,
         best_fitness=float(ranked[best]) if improved else state.best_fitness,
         best_generation=state.generation if improved else state.best_generation,

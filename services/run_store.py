@@ -7,8 +7,6 @@ import os
 import threading
 from pathlib import Path
 
-import numpy as np
-
 from services import es
 from services.checkpoint import (Cancelled, artefact_from, artefact_sha, episodes_to_json, genome_bytes,
                                  result_from_row, state_from_row, state_to_row)
@@ -46,20 +44,21 @@ class RepositoryCheckpoint:
         if self.repo.get_run(self.run_id).cancel_requested:
             raise Cancelled(f"run {self.run_id} was cancelled")
 
+    def _history(self, stage: str) -> list[GenerationRecord]:
+        return [_record(g.metrics) for g in self.repo.generations(self.run_id, limit=1_000_000) if g.stage == stage]
+
     def completed(self, stage):
         champ = self.repo.champion_of(self.run_id, stage)
         if champ is None:
             return None
-        history = [_record(g.metrics) for g in self.repo.generations(self.run_id) if g.stage == stage]
         return StageOutcome(stage, artefact_from(self.repo.artefact(champ.artefact_sha256)), champ.heldout,
-                            tuple(history))
+                            tuple(self._history(stage)))
 
     def resume(self, stage, params: es.ESParams):
         last = self.repo.last_generation(self.run_id, stage)
         if last is None:
             return None
-        history = [_record(g.metrics) for g in self.repo.generations(self.run_id) if g.stage == stage]
-        return last.index + 1, state_from_row(last.state, params), history
+        return last.index + 1, state_from_row(last.state, params), self._history(stage)
 
     def offspring(self, stage, generation, offspring):
         rows = [(i, genome_bytes(g), float(s)) for i, (g, s) in enumerate(zip(offspring.genomes, offspring.sigmas))]

@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from tests.worker.sim.helpers import idle, small_world, steer_to
 from worker.seeding import generator
