@@ -25,6 +25,8 @@ class Overrides(BaseModel):
     steps_subtask: int | None = Field(default=None, ge=1, le=MAX_STEPS)
     steps_full: int | None = Field(default=None, ge=1, le=MAX_STEPS)
     common_layouts: bool | None = None
+    collision_weight: float | None = Field(default=None, ge=0.0, le=100.0, allow_inf_nan=False)
+    """w in F_ex = ΣP_s/M − w·C (paper: 1)."""
 
     def given(self) -> dict:
         return {k: v for k, v in self.model_dump().items() if v is not None}

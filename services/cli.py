@@ -69,7 +69,7 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
                         "with RAY_ADDRESS set, the cluster there")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
-                        "steps_full, common_layouts); repeatable")
+                        "steps_full, common_layouts, collision_weight); repeatable")
     p.set_defaults(func=_cmd_evolve)
 
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:
@@ -130,6 +130,11 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     c.add_argument("--fitness", choices=("F1", "F2", "both"), default="both", help="which arms (default: all six)")
     c.add_argument("--report-layouts", type=_positive, default=20, help="layouts of the report's evaluation")
     c.add_argument("--report-steps", type=_positive, default=6000, help="episode length of the report's evaluation")
+    c.add_argument("--arms", type=lambda v: tuple(x for x in v.split(",") if x), metavar="ARM[,ARM]",
+                   help="only these arms, e.g. composite-F2 (default: every arm of --fitness)")
+    c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a preset value for every arm, as for evolve (e.g. collision_weight=0.0333); "
+                        "a folder keeps the settings it was started with")
     c.set_defaults(func=_cmd_comparison)
 
     p = sub.add_parser("bench", help="benchmarks")
@@ -157,10 +162,12 @@ def _parse_overrides(items: list[str]) -> dict:
 
 
 def _int_or_text(value: str):
-    try:
-        return int(value)
-    except ValueError:
-        return value
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value
 
 
 def _cmd_evolve(args: argparse.Namespace) -> int:
@@ -295,7 +302,8 @@ def _cmd_comparison(args) -> int:
     logging.basicConfig(level=logging.WARNING)
     fitness = ("F1", "F2") if args.fitness == "both" else (args.fitness,)
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
-                   report_layouts=args.report_layouts, report_steps=args.report_steps)
+                   report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
+                   overrides=_parse_overrides(args.set))
     return 0
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from services.runs import submit
 from storage.engine import ensure_schema, make_engine
 from storage.records import SUCCEEDED
 from storage.repository import SqlRepository
+from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
 from worker.seeding import generator
@@ -54,29 +54,50 @@ def report_seeds(n: int = REPORT_LAYOUTS) -> list[int]:
     return [int(s) for s in rng.integers(0, 2**31, n)]
 
 
-def arms_for(fitness: tuple[str, ...]) -> list[Arm]:
-    return [Arm(e, f) for e, f in ARMS if f in fitness]
+def arms_for(fitness: tuple[str, ...], names: tuple[str, ...] | None = None) -> list[Arm]:
+    """The arms of ``fitness``; with ``names``, only those (each must be one of the six)."""
+    arms = [Arm(e, f) for e, f in ARMS if f in fitness]
+    if names is None:
+        return arms
+    known = {a.name for a in arms}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConfigError("arms", f"{unknown} are not among the arms of fitness {list(fitness)}: {sorted(known)}")
+    return [a for a in arms if a.name in names]
+
+
+def _queue(repo, arms, trials, preset, overrides, log) -> dict[tuple[str, int], str]:
+    """Run ids by (arm, trial), submitting those not in the file yet; a run there with another spec is an error."""
+    existing = {r.name: r for r in repo.list_runs(limit=10_000)[0]}
+    runs = {}
+    for arm in arms:
+        for t in range(trials):
+            name = f"{arm.name}-trial{t}"
+            spec = ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
+            if name in existing:
+                if existing[name].spec != spec.as_dict():
+                    raise ConfigError("out", f"{name} in this folder was run as {existing[name].spec}, not as "
+                                      f"{spec.as_dict()}; give another --out for other settings")
+            else:
+                existing[name] = submit(repo, spec, name)
+                log(f"queued {name}: {spec.world_steps():,} world steps")
+            runs[(arm.name, t)] = existing[name].id
+    return runs
 
 
 def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = ("F1", "F2"),
-                   log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS) -> dict:
+                   log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
+                   arms: tuple[str, ...] | None = None, overrides: dict | None = None) -> dict:
+    overrides = dict(overrides or {})
+    chosen = arms_for(fitness, arms)
+    for arm in chosen:  # bad settings fail here, before anything is written
+        ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000, overrides)
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url)
     ensure_schema(engine, url)
     repo = SqlRepository(engine)
-    arms = arms_for(fitness)
-    existing = {r.name: r for r in repo.list_runs(limit=10_000)[0]}
-    runs: dict[tuple[str, int], str] = {}
-    for arm in arms:
-        for t in range(trials):
-            name = f"{arm.name}-trial{t}"
-            if name not in existing:
-                spec = ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t)
-                existing[name] = submit(repo, spec, name)
-                log(f"queued {name}: {spec.world_steps():,} world steps")
-            runs[(arm.name, t)] = existing[name].id
-    t0 = time.perf_counter()
+    runs = _queue(repo, chosen, trials, preset, overrides, log)
     if workers > 1 or os.environ.get("RAY_ADDRESS"):
         connect_ray(workers)
         evaluator = RayEvaluator(workers)
@@ -86,11 +107,11 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1)
     coordinator.serve(exit_when_idle=True)
     coordinator.join()
-    wall = time.perf_counter() - t0
     failed = [n for (n, t), rid in runs.items() if repo.get_run(rid).status != SUCCEEDED]
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
-    return write_report(repo, arms, trials, runs, preset, out, wall, workers, log, report_layouts, report_steps)
+    return write_report(repo, chosen, trials, runs, preset, out, workers, log, report_layouts, report_steps,
+                        overrides, arms_subset=arms is not None)
 
 
 def _evaluate(artefact, seeds, steps) -> list[dict]:
@@ -103,7 +124,18 @@ def _mean_sd(values: list[float]) -> tuple[float, float]:
     return (float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0)
 
 
-def write_report(repo, arms, trials, runs, preset, out, wall, workers, log, n_layouts, steps) -> dict:
+def _run_seconds(repo, run_ids) -> float:
+    """Wall time of the runs, each from its first claim to its last commit, over every invocation."""
+    total = 0.0
+    for rid in run_ids:
+        r = repo.get_run(rid)
+        if r.started_at is not None:
+            total += (r.updated_at - r.started_at).total_seconds()
+    return total
+
+
+def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts, steps, overrides=None,
+                 arms_subset=False) -> dict:
     from services.comparison_report import render_report
 
     seeds = report_seeds(n_layouts)
@@ -139,8 +171,9 @@ def write_report(repo, arms, trials, runs, preset, out, wall, workers, log, n_la
     us = bench_sim(repetitions=3, steps=1000)["us_per_step_median"]
     fitness = sorted({a.fitness for a in arms})
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
-               "report_layouts": seeds, "report_steps": steps,
-               "table": table, "world_steps": world_steps, "wall_seconds": round(wall, 1), "workers": workers,
+               "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
+               "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
+               "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)

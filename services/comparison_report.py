@@ -128,11 +128,17 @@ def _write_readme(summary, out: Path, snapshot) -> None:
             facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
                          f"(best single arm {best_single_u:.2f}): the expectation "
                          f"{'holds' if holds else 'does not hold'} at this scale.")
+    overrides = summary.get("overrides") or {}
+    flags = "".join(f" --set {k}={v!r}" for k, v in sorted(overrides.items()))
+    arms_flag = f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else ""
+    settings = (f"Preset `{summary['preset']}` with overrides: "
+                + ", ".join(f"`{k} = {v!r}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
-Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")} --out DIR`
+Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flag}{flags} --out DIR`
 (then copy DIR's README and PNGs here).
 
+{settings}
 Each arm's champion (the arbitrator for composite arms, the network for single arms) was evaluated on
 {len(summary['report_layouts'])} report layouts that no run saw in training or selection, for
 {summary['report_steps']} steps (the paper's episode length is 6000); mean ± sd over {summary['trials']} trial(s)
@@ -159,6 +165,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 * world steps: {summary['world_steps']:,} (training and held-out selection; the report's evaluation adds
   {len(summary['report_layouts']) * summary['report_steps'] * (len(t)):,})
 * wall time: {summary['wall_seconds']:.0f} s with {summary['workers']} worker(s) on {summary['cores']} core(s)
+  (the runs' own time, from each run's first claim to its last commit, summed over invocations)
 
 ## What the paper preset would cost
 

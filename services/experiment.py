@@ -9,6 +9,7 @@ import numpy as np
 
 from services.presets import Budget, Preset, resolve
 from worker.errors import ConfigError
+from worker.fitness import PAPER_COLLISION_WEIGHT
 from worker.protocols import NEEDS, STAGES
 
 EXPERIMENTS = ("composite", "single-a", "single-b")
@@ -28,6 +29,8 @@ class StagePlan:
     steps: int
     needs: tuple[str, ...]
     common_layouts: bool
+    collision_weight: float = PAPER_COLLISION_WEIGHT
+    """w of F_ex; the paper's 1 for every stage that does not use F_ex."""
 
     @property
     def key(self) -> int:
@@ -65,7 +68,8 @@ class ExperimentSpec:
     def stages(self) -> list[StagePlan]:
         p = self.resolved()
         if self.experiment == "composite":
-            plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts)
+            plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
+                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else PAPER_COLLISION_WEIGHT)
                      for s in ("exploration", "decomposition", "transportation")]
             plans.append(StagePlan("allocation", self.fitness, p.composite, p.steps_full, NEEDS["allocation"],
                                    p.common_layouts))

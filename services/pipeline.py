@@ -78,7 +78,8 @@ def genome_length(stage: str) -> int:
 
 
 def eval_spec(plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig) -> EvalSpec:
-    return EvalSpec(plan.stage, plan.fitness, plan.steps, world, tuple((n, frozen[n]) for n in plan.needs))
+    return EvalSpec(plan.stage, plan.fitness, plan.steps, world, tuple((n, frozen[n]) for n in plan.needs),
+                    collision_weight=plan.collision_weight)
 
 
 def _fitness(results: list[CandidateResult]) -> np.ndarray:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 from worker.errors import ConfigError
+from worker.fitness import PAPER_COLLISION_WEIGHT
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,8 @@ class Preset:
     """M for allocation and the single controllers."""
     common_layouts: bool = True
     """All offspring of a generation meet the same layouts (common random numbers)."""
+    collision_weight: float = PAPER_COLLISION_WEIGHT
+    """w in F_ex = ΣP_s/M − w·C (paper: 1); 1/30 counts collisions per robot (docs/results/small)."""
 
 
 PRESETS: dict[str, Preset] = {
@@ -39,7 +43,7 @@ PRESETS: dict[str, Preset] = {
     "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
 }
 
-# Overrides a user can give (HTTP body, CLI): name → (what it sets, bounds).
+# Overrides a user can give (HTTP body, CLI): name → bounds (integers), None (true/false) or a float range.
 OVERRIDES = {
     "mu": (1, 10_000),
     "lam": (1, 100_000),
@@ -49,6 +53,7 @@ OVERRIDES = {
     "steps_subtask": (1, 1_000_000),
     "steps_full": (1, 1_000_000),
     "common_layouts": None,
+    "collision_weight": (0.0, 100.0),
 }
 
 
@@ -65,10 +70,14 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
         if bounds is None:
             if not isinstance(value, bool):
                 raise ConfigError(f"overrides.{name}", f"must be true or false, got {value!r}")
+        elif isinstance(bounds[0], float):
+            if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                    or not bounds[0] <= value <= bounds[1]):
+                raise ConfigError(f"overrides.{name}", f"must be a number in {bounds[0]}..{bounds[1]}, got {value!r}")
         elif isinstance(value, bool) or not isinstance(value, int) or not bounds[0] <= value <= bounds[1]:
             raise ConfigError(f"overrides.{name}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {value!r}")
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
-    rest = {k: v for k, v in overrides.items() if k not in budget_fields}
+    rest = {k: float(v) if k == "collision_weight" else v for k, v in overrides.items() if k not in budget_fields}
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/experiment.py).
     return replace(p, composite=replace(p.composite, **budget), single=replace(p.single, **budget), **rest)

@@ -13,7 +13,7 @@ import numpy as np
 
 from worker.controllers.artefact import Artefact
 from worker.episode import run_episode
-from worker.fitness import FITNESS
+from worker.fitness import FITNESS, PAPER_COLLISION_WEIGHT, fitness_function
 from worker.protocols import NEEDS, STAGES, candidate_artefact, protocol
 from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
@@ -32,12 +32,17 @@ class EvalSpec:
     """Champions the stage's protocol runs beside its candidate, by stage name."""
     hidden: int | None = None
     """Hidden units of the candidate network; None: the SPEC §3 size."""
+    collision_weight: float = PAPER_COLLISION_WEIGHT
+    """w of F_ex = ΣP_s/M − w·C (worker/fitness.py); only F_ex has a C term."""
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
             raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
         if self.fitness not in FITNESS:
             raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {self.fitness!r}")
+        fitness_function(self.fitness, self.collision_weight)  # validates the weight
+        if self.fitness != "F_ex" and self.collision_weight != PAPER_COLLISION_WEIGHT:
+            raise ValueError(f"collision_weight applies to F_ex only, not to {self.fitness}")
         if self.steps < 1:
             raise ValueError(f"steps must be at least 1, got {self.steps}")
         missing = set(NEEDS[self.stage]) - dict(self.frozen).keys()
@@ -75,7 +80,7 @@ def evaluate(genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[Can
         raise ValueError(f"seeds of shape {seeds.shape} do not fit {len(genomes)} candidates")
     frozen = dict(spec.frozen)
     world = World(spec.world)
-    score = FITNESS[spec.fitness]
+    score = fitness_function(spec.fitness, spec.collision_weight)
     out = []
     for genome, row in zip(genomes, per_candidate):
         candidate = candidate_artefact(spec.stage, genome, 0.05, frozen, spec.hidden)

@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+import math
+from functools import partial
 from typing import Callable
 
 from worker.sim.metrics import EpisodeResult
 
+PAPER_COLLISION_WEIGHT = 1.0
 
-def f_exploration(r: EpisodeResult) -> float:
-    """Eq. 1: F_ex = ΣP_s / M − C."""
-    return r.coverage - r.collisions
+
+def f_exploration(r: EpisodeResult, collision_weight: float = PAPER_COLLISION_WEIGHT) -> float:
+    """Eq. 1: F_ex = ΣP_s / M − w·C, with w = 1 in the paper.
+
+    C counts the collisions of the whole swarm, so with 30 robots starting packed in the nest it outgrows
+    ΣP_s/M (at most 100) as soon as the swarm moves; w < 1 (1/30: per robot) is the calibration a user may try.
+    """
+    return r.coverage - collision_weight * r.collisions
 
 
 def f_decomposition(r: EpisodeResult) -> float:
@@ -39,3 +47,14 @@ FITNESS: dict[str, Callable[[EpisodeResult], float]] = {
     "F1": f1,
     "F2": f2,
 }
+
+
+def fitness_function(name: str, collision_weight: float = PAPER_COLLISION_WEIGHT) -> Callable[[EpisodeResult], float]:
+    """The named fitness; ``collision_weight`` is the w of F_ex (the others have no C term)."""
+    if name not in FITNESS:
+        raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {name!r}")
+    if not (isinstance(collision_weight, (int, float)) and math.isfinite(collision_weight) and collision_weight >= 0):
+        raise ValueError(f"collision_weight must be a finite number ≥ 0, got {collision_weight!r}")
+    if name == "F_ex":
+        return partial(f_exploration, collision_weight=float(collision_weight))
+    return FITNESS[name]

@@ -77,11 +77,19 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     ({"experiment": "composite", "fitness": "F1", "overrides": {"mu": 9}}, "lam"),
     ({"experiment": "composite", "fitness": "F1", "overrides": {"lamda": 9}}, "lamda"),
     ({"experiment": "composite", "fitness": "F1", "colour": "red"}, "colour"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": -0.5}}, "collision_weight"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": "0.1"}}, "collision_weight"),
 ])
 def test_bad_bodies_get_422_naming_the_field(client, body, field):
     r = client.post(f"{V1}/runs", json=body)
     assert r.status_code == 422
     assert field in json.dumps(r.json()["detail"])
+
+
+def test_collision_weight_reaches_the_exploration_stage_only(client):
+    body = {"experiment": "composite", "fitness": "F2", "overrides": {"collision_weight": 0.25}}
+    run = client.post(f"{V1}/runs", json=body).json()
+    assert run["overrides"] == {"collision_weight": 0.25}
 
 
 def test_bad_ids_and_params_are_4xx(client):
