@@ -66,23 +66,19 @@ def arms_for(fitness: tuple[str, ...], names: tuple[str, ...] | None = None) -> 
     return [a for a in arms if a.name in names]
 
 
-def _queue(repo, arms, trials, preset, overrides, log) -> dict[tuple[str, int], str]:
+def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tuple[str, int], str]:
     """Run ids by (arm, trial), submitting those not in the file yet; a run there with another spec is an error."""
     existing = {r.name: r for r in repo.list_runs(limit=10_000)[0]}
-    runs = {}
-    for arm in arms:
-        for t in range(trials):
-            name = f"{arm.name}-trial{t}"
-            spec = ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
-            if name in existing:
-                if existing[name].spec != spec.as_dict():
-                    raise ConfigError("out", f"{name} in this folder was run as {existing[name].spec}, not as "
-                                      f"{spec.as_dict()}; give another --out for other settings")
-            else:
-                existing[name] = submit(repo, spec, name)
-                log(f"queued {name}: {spec.world_steps():,} world steps")
-            runs[(arm.name, t)] = existing[name].id
-    return runs
+    names = {key: f"{key[0]}-trial{key[1]}" for key in specs}
+    for key, name in names.items():  # all checked before anything is submitted
+        if name in existing and existing[name].spec != specs[key].as_dict():
+            raise ConfigError("out", f"{name} in this folder was run as {existing[name].spec}, not as "
+                              f"{specs[key].as_dict()}; give another --out for other settings")
+    for key, name in names.items():
+        if name not in existing:
+            existing[name] = submit(repo, specs[key], name)
+            log(f"queued {name}: {specs[key].world_steps():,} world steps")
+    return {key: existing[name].id for key, name in names.items()}
 
 
 def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = ("F1", "F2"),
@@ -90,14 +86,15 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None) -> dict:
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
-    for arm in chosen:  # bad settings fail here, before anything is written
-        ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000, overrides)
+    # Built (and so validated) before anything is written: bad settings leave no folder behind.
+    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
+             for arm in chosen for t in range(trials)}
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url)
     ensure_schema(engine, url)
     repo = SqlRepository(engine)
-    runs = _queue(repo, chosen, trials, preset, overrides, log)
+    runs = _queue(repo, specs, log)
     if workers > 1 or os.environ.get("RAY_ADDRESS"):
         connect_ray(workers)
         evaluator = RayEvaluator(workers)

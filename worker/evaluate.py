@@ -13,7 +13,7 @@ import numpy as np
 
 from worker.controllers.artefact import Artefact
 from worker.episode import run_episode
-from worker.fitness import FITNESS, PAPER_COLLISION_WEIGHT, fitness_function
+from worker.fitness import PAPER_COLLISION_WEIGHT, fitness_function
 from worker.protocols import NEEDS, STAGES, candidate_artefact, protocol
 from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
@@ -38,9 +38,7 @@ class EvalSpec:
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
             raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
-        if self.fitness not in FITNESS:
-            raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {self.fitness!r}")
-        fitness_function(self.fitness, self.collision_weight)  # validates the weight
+        fitness_function(self.fitness, self.collision_weight)  # validates the name and the weight
         if self.fitness != "F_ex" and self.collision_weight != PAPER_COLLISION_WEIGHT:
             raise ValueError(f"collision_weight applies to F_ex only, not to {self.fitness}")
         if self.steps < 1:

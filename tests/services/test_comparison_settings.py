@@ -5,6 +5,8 @@ import json
 import pytest
 
 from services.comparison import run_comparison
+from storage.engine import make_engine
+from storage.repository import SqlRepository
 from worker.errors import ConfigError
 
 TINY = {"generations": 1, "lam": 2, "mu": 1, "steps_subtask": 40, "steps_full": 40, "heldout": 1,
@@ -30,7 +32,9 @@ def test_one_arm_with_overrides_is_run_and_reported_with_them(tmp_path):
 def test_a_folder_keeps_its_settings_and_bad_arms_are_named(tmp_path):
     _run(tmp_path)
     with pytest.raises(ConfigError, match="another --out"):
-        _run(tmp_path, overrides={**TINY, "collision_weight": 1.0})
+        _run(tmp_path, trials=2, overrides={**TINY, "collision_weight": 1.0})
+    repo = SqlRepository(make_engine(f"sqlite:///{tmp_path / 'comparison.db'}"))
+    assert [r.name for r in repo.list_runs()[0]] == ["composite-F2-trial0"]  # trial 1 was not queued either
     with pytest.raises(ConfigError, match="arms"):
         _run(tmp_path / "other", arms=("composite-F3",))
     with pytest.raises(ConfigError, match="overrides.collision_weight"):
