@@ -86,9 +86,10 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None) -> dict:
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
-    # Built (and so validated) before anything is written: bad settings leave no folder behind.
+    # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
+    # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
     specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
-             for arm in chosen for t in range(trials)}
+             for t in range(trials) for arm in chosen}
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url)
