@@ -22,7 +22,7 @@ from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.experiment import ExperimentSpec
 from services.runs import submit
 from storage.engine import ensure_schema, make_engine
-from storage.records import SUCCEEDED
+from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
@@ -105,7 +105,8 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1)
     coordinator.serve(exit_when_idle=True)
     coordinator.join()
-    failed = [n for (n, t), rid in runs.items() if repo.get_run(rid).status != SUCCEEDED]
+    status = {key: repo.get_run(rid).status for key, rid in runs.items()}
+    failed = [f"{a}-trial{t}" for (a, t), st in status.items() if st not in (SUCCEEDED, CANCELLED)]
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
     return write_report(repo, chosen, trials, runs, preset, out, workers, log, report_layouts, report_steps,
@@ -140,10 +141,13 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
     table = {}
     histories = {}
     best_composite = None
+    # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
+    finished = {key: rid for key, rid in runs.items() if repo.get_run(rid).status == SUCCEEDED}
+    left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
     for arm in arms:
         top = "allocation" if arm.experiment == "composite" else arm.experiment
         per_trial = []
-        for t in range(trials):
+        for t in (t for t in range(trials) if (arm.name, t) in finished):
             rid = runs[(arm.name, t)]
             champ = repo.champion_of(rid, top)
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
@@ -155,6 +159,8 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
                 best_composite = (collected, artefact, arm.name, t)
             histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
             log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")
+        if not per_trial:
+            continue
         table[arm.name] = {"trials": per_trial,
                            "collected": _mean_sd([x["collected"] for x in per_trial]),
                            "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
@@ -170,6 +176,7 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
     fitness = sorted({a.fitness for a in arms})
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
+               "left_out": left_out,
                "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}

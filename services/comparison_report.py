@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib
@@ -115,7 +116,8 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         p = f"{paper[0]:.2f} | {paper[1]:.2f}" if paper else "– | –"
         if arm.startswith("single") and paper:
             p = "about 10 | 0"
-        rows.append(f"| {arm} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
+        n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
+        rows.append(f"| {arm} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
     composite = [a for a in t if a.startswith("composite")]
     single = [a for a in t if a.startswith("single")]
     facts = []
@@ -129,10 +131,12 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                          f"(best single arm {best_single_u:.2f}): the expectation "
                          f"{'holds' if holds else 'does not hold'} at this scale.")
     overrides = summary.get("overrides") or {}
-    flags = "".join(f" --set {k}={v!r}" for k, v in sorted(overrides.items()))
+    flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     arms_flag = f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else ""
     settings = (f"Preset `{summary['preset']}` with overrides: "
-                + ", ".join(f"`{k} = {v!r}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
+                + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
+    left_out = (f"\nLeft out, cancelled before they finished: {', '.join(summary['left_out'])}.\n"
+                if summary.get("left_out") else "")
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
 Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flag}{flags} --out DIR`
@@ -141,13 +145,13 @@ Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} -
 {settings}
 Each arm's champion (the arbitrator for composite arms, the network for single arms) was evaluated on
 {len(summary['report_layouts'])} report layouts that no run saw in training or selection, for
-{summary['report_steps']} steps (the paper's episode length is 6000); mean ± sd over {summary['trials']} trial(s)
+{summary['report_steps']} steps (the paper's episode length is 6000); mean ± sd over an arm's trials
 of the per-trial mean over those layouts. The scripted reference policy ran on the same layouts (sd over layouts).
 
-| arm | resources collected | packages unpacked | paper: collected | paper: unpacked |
-| --- | --- | --- | --- | --- |
+| arm | trials | resources collected | packages unpacked | paper: collected | paper: unpacked |
+| --- | --- | --- | --- | --- | --- |
 {chr(10).join(rows)}
-
+{left_out}
 ![resources collected and packages unpacked per arm](results.png)
 
 ## Fitness trajectories

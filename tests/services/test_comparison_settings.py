@@ -5,7 +5,9 @@ import json
 import pytest
 
 from services.comparison import run_comparison
-from storage.engine import make_engine
+from services.experiment import ExperimentSpec
+from services.runs import submit
+from storage.engine import ensure_schema, make_engine
 from storage.repository import SqlRepository
 from worker.errors import ConfigError
 
@@ -40,3 +42,17 @@ def test_a_folder_keeps_its_settings_and_bad_arms_are_named(tmp_path):
     with pytest.raises(ConfigError, match="overrides.collision_weight"):
         _run(tmp_path / "other", overrides={"collision_weight": -1})
     assert not (tmp_path / "other").exists()  # nothing written for settings that cannot run
+
+
+def test_a_cancelled_run_is_left_out_of_its_arm_and_named(tmp_path):
+    tmp_path.mkdir(exist_ok=True)
+    url = f"sqlite:///{tmp_path / 'comparison.db'}"
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    repo = SqlRepository(engine)
+    spec = ExperimentSpec.make("composite", "F2", "smoke", 1001, TINY)  # trial 1, as the comparison names it
+    repo.request_cancel(submit(repo, spec, "composite-F2-trial1").id)
+    summary = _run(tmp_path, trials=2)
+    assert len(summary["table"]["composite-F2"]["trials"]) == 1 and summary["left_out"] == ["composite-F2-trial1"]
+    readme = (tmp_path / "README.md").read_text()
+    assert "| composite-F2 | 1 |" in readme and "cancelled before they finished: composite-F2-trial1" in readme
