@@ -89,7 +89,8 @@ function showRun(id) {
   const byStage = {};
   let total = {};
   const update = (r) => {
-    $("#run-title").textContent = `${r.name} — ${r.experiment} ${r.fitness} (${r.preset}, seed ${r.seed})`;
+    const changed = Object.entries(r.overrides || {}).map(([k, v]) => `${k} ${v}`).join(", ");
+    $("#run-title").textContent = `${r.name} — ${r.experiment} ${r.fitness} (${r.preset}${changed ? `: ${changed}` : ""}, seed ${r.seed})`;
     $("#run-summary").innerHTML = `<span class="status status-${r.status}">${r.status}</span> ${r.reason ? esc(r.reason) : ""}
       · stage ${r.stage || "–"} · best ${fmt(r.best_fitness)} · mean ${fmt(r.mean_fitness)} · ${fmt(r.evals_per_second, 1)} eval/s`;
     const frac = r.world_steps_total ? r.world_steps_done / r.world_steps_total : 0;

@@ -4,6 +4,7 @@ load the page, submit a smoke run from it, watch it complete, open a replay, che
 import shutil
 from pathlib import Path
 
+import httpx
 import pytest
 
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
@@ -65,6 +66,12 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
             page.goto(base + "/#/champions")
             page.wait_for_timeout(500)
             page.screenshot(path=str(tmp_path / "champions.png"))
+            # A run's page names the preset values it overrides.
+            body = {"experiment": "single-a", "fitness": "F1", "seed": 5,
+                    "overrides": {"generations": 1, "lam": 2, "mu": 1, "collision_weight": 0.5}}
+            run = httpx.post(base + "/api/v1/runs", json=body).json()
+            page.goto(base + f"/#/runs/{run['id']}")
+            expect(page.locator("#run-title")).to_contain_text("(smoke: collision_weight 0.5, generations 1")
             browser.close()
         assert not errors, errors
     finally:
