@@ -27,6 +27,7 @@ from storage.repository import SqlRepository
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
+from worker.protocols import RuleAllocation
 from worker.seeding import generator
 from worker.sim.world import World
 
@@ -113,10 +114,21 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                         overrides, arms_subset=arms is not None)
 
 
-def _evaluate(artefact, seeds, steps) -> list[dict]:
+def _evaluate(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
     world = World()
-    ctl = controller_from_artefact(artefact, world.config.n_robots)
+    n = world.config.n_robots
+    ctl = RuleAllocation(artefact, n) if rule_allocation else controller_from_artefact(artefact, n)
     return [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
+
+
+def rule_row(arm: str) -> str:
+    """The reference row of a composite arm: its evolved leaves under the hand-written allocation."""
+    return f"rule allocation over {arm}'s leaves"
+
+
+def _score(episodes: list[dict]) -> tuple[float, float]:
+    return (float(np.mean([e["resources_collected"] for e in episodes])),
+            float(np.mean([e["packages_unpacked"] for e in episodes])))
 
 
 def _mean_sd(values: list[float]) -> tuple[float, float]:
@@ -151,10 +163,11 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
             rid = runs[(arm.name, t)]
             champ = repo.champion_of(rid, top)
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
-            episodes = _evaluate(artefact, seeds, steps)
-            collected = float(np.mean([e["resources_collected"] for e in episodes]))
-            unpacked = float(np.mean([e["packages_unpacked"] for e in episodes]))
+            collected, unpacked = _score(_evaluate(artefact, seeds, steps))
             per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked})
+            if arm.experiment == "composite":
+                c, u = _score(_evaluate(artefact, seeds, steps, rule_allocation=True))
+                per_trial[-1].update(rule_collected=c, rule_unpacked=u)
             if arm.experiment == "composite" and (best_composite is None or collected > best_composite[0]):
                 best_composite = (collected, artefact, arm.name, t)
             histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
@@ -164,12 +177,17 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
         table[arm.name] = {"trials": per_trial,
                            "collected": _mean_sd([x["collected"] for x in per_trial]),
                            "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
+        if arm.experiment == "composite":
+            table[rule_row(arm.name)] = {"trials": per_trial,
+                                         "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
+                                         "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
     world = World()
     scripted = [run_scripted(world, s, steps).as_dict() for s in seeds]
     table["scripted reference"] = {
         "collected": _mean_sd([e["resources_collected"] for e in scripted]),
         "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
     world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
+    report_steps = sum(len(v.get("trials", [None])) for v in table.values()) * len(seeds) * steps
     from worker.bench import bench_sim
 
     us = bench_sim(repetitions=3, steps=1000)["us_per_step_median"]
@@ -178,6 +196,7 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
                "left_out": left_out,
                "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
+               "report_world_steps": report_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

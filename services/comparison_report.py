@@ -137,6 +137,11 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
     left_out = (f"\nLeft out, cancelled before they finished: {', '.join(summary['left_out'])}.\n"
                 if summary.get("left_out") else "")
+    rule_note = ("\nA row *rule allocation over …'s leaves* runs that arm's three evolved leaves under a hand-written "
+                 "arbitrator (a resource at hand → transportation, else a package in view → decomposition, else "
+                 "exploration; `worker/protocols.py::RuleAllocation`). It is not the paper's method but a "
+                 "yardstick: it tells how good the leaves are apart from how well the evolved arbitrator "
+                 "allocates them.\n" if any(a.startswith("rule allocation") for a in t) else "")
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
 Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flag}{flags} --out DIR`
@@ -151,7 +156,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 | arm | trials | resources collected | packages unpacked | paper: collected | paper: unpacked |
 | --- | --- | --- | --- | --- | --- |
 {chr(10).join(rows)}
-{left_out}
+{left_out}{rule_note}
 ![resources collected and packages unpacked per arm](results.png)
 
 ## Fitness trajectories
@@ -167,7 +172,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 ## Compute
 
 * world steps: {summary['world_steps']:,} (training and held-out selection; the report's evaluation adds
-  {len(summary['report_layouts']) * summary['report_steps'] * (len(t)):,})
+  {summary['report_world_steps']:,})
 * wall time: {summary['wall_seconds']:.0f} s with {summary['workers']} worker(s) on {summary['cores']} core(s)
   (the runs' own time, from each run's first claim to its last commit, summed over invocations)
 

@@ -29,32 +29,75 @@ NEEDS = {
 """The champions each stage's protocol runs beside its candidate."""
 
 
-class RuleProtocol:
+def package_in_view(obs: np.ndarray) -> np.ndarray:
+    return obs[:, ob.N_PACKAGES] > 0
+
+
+def resource_at_hand(obs: np.ndarray) -> np.ndarray:
+    return (obs[:, ob.HOLDING] > 0) | (obs[:, ob.N_RESOURCES] > 0)
+
+
+RULES = {"decomposition": package_in_view, "transportation": resource_at_hand}
+"""Where the training protocol of a stage hands the robot to its candidate (SPEC §4)."""
+
+
+class _Swarm:
+    def __init__(self, n: int) -> None:
+        self.wheels = np.zeros((n, 2))
+        self.gripper = np.zeros(n, dtype=np.bool_)
+        self.subtask = np.zeros(n, dtype=np.int64)
+
+    def drive(self, leaf: Leaf, obs: np.ndarray, mask: np.ndarray) -> None:
+        if mask.any():
+            leaf.run(obs, mask, self.wheels, self.gripper, self.subtask)
+
+
+class RuleProtocol(_Swarm):
     """The training rule of decomposition and transportation: candidate where the rule fires, else the
     exploration champion."""
 
     def __init__(self, stage: str, candidate: Artefact, explorer: Artefact, n: int) -> None:
-        self.stage = stage
+        super().__init__(n)
+        self.rule = RULES[stage]
         self.candidate = Leaf(candidate, n)
         self.explorer = Leaf(explorer, n)
-        self.wheels = np.zeros((n, 2))
-        self.gripper = np.zeros(n, dtype=np.bool_)
-        self.subtask = np.zeros(n, dtype=np.int64)
 
     def reset(self) -> None:
         self.candidate.reset()
         self.explorer.reset()
 
     def act(self, obs: np.ndarray):
-        if self.stage == "decomposition":
-            fire = obs[:, ob.N_PACKAGES] > 0
-        else:
-            fire = (obs[:, ob.HOLDING] > 0) | (obs[:, ob.N_RESOURCES] > 0)
-        if fire.any():
-            self.candidate.run(obs, fire, self.wheels, self.gripper, self.subtask)
-        rest = ~fire
-        if rest.any():
-            self.explorer.run(obs, rest, self.wheels, self.gripper, self.subtask)
+        fire = self.rule(obs)
+        self.drive(self.candidate, obs, fire)
+        self.drive(self.explorer, obs, ~fire)
+        return self.wheels, self.gripper, self.subtask
+
+
+class RuleAllocation(_Swarm):
+    """A hand-written arbitrator over a composite controller's three leaves, from the training rules:
+    a resource at hand → transportation, else a package in view → decomposition, else exploration.
+
+    Not the paper's method: the comparison runs it to tell how good the evolved leaves are apart from
+    how well the evolved arbitrator allocates them.
+    """
+
+    def __init__(self, composite: Artefact, n: int) -> None:
+        super().__init__(n)
+        tasks = [c.task for c in composite.children]
+        if composite.kind != "composite" or tasks != list(NEEDS["allocation"]):
+            raise ValueError(f"needs a composite over {NEEDS['allocation']}, got {composite.kind} over {tasks}")
+        self.explorer, self.decomposer, self.transporter = (Leaf(c, n) for c in composite.children)
+
+    def reset(self) -> None:
+        for leaf in (self.explorer, self.decomposer, self.transporter):
+            leaf.reset()
+
+    def act(self, obs: np.ndarray):
+        transport = resource_at_hand(obs)
+        decompose = package_in_view(obs) & ~transport
+        self.drive(self.transporter, obs, transport)
+        self.drive(self.decomposer, obs, decompose)
+        self.drive(self.explorer, obs, ~(transport | decompose))
         return self.wheels, self.gripper, self.subtask
 
 

@@ -28,7 +28,8 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
         procs.stop()
     assert "queued" not in procs.log("again")  # nothing submitted twice: the runs were resumed
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["table"]) == {"composite-F2", "single-a-F2", "single-b-F2", "scripted reference"}
+    assert set(summary["table"]) == {"composite-F2", "single-a-F2", "single-b-F2", "scripted reference",
+                                     "rule allocation over composite-F2's leaves"}
     assert len(summary["table"]["composite-F2"]["trials"]) == 2
     readme = (out / "README.md").read_text()
     assert "| composite-F2 |" in readme and "hours on 64 cores" in readme

@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 
 from tests.worker.sim.helpers import small_world
-from worker.controllers.artefact import elman_artefact
+from worker.controllers.artefact import composite_artefact, elman_artefact
+from worker.controllers.elman import ElmanShape
+from worker.controllers.tasks import allocation_inputs
 from worker.fitness import FITNESS
-from worker.protocols import protocol
+from worker.protocols import RuleAllocation, protocol
 from worker.sim import observation as ob
 from worker.sim.metrics import EpisodeResult
 
@@ -65,3 +67,21 @@ def test_transportation_protocol_grips_only_while_the_candidate_drives():
     _, gripper, subtask = ctl.act(obs)
     assert list(subtask) == [ob.TRANSPORTATION, ob.EXPLORATION]
     assert list(gripper) == [True, False]
+
+
+def test_rule_allocation_gives_each_robot_the_leaf_its_situation_calls_for():
+    # robot 0 sees a resource and a package (transport first), 1 a package only, 2 nothing
+    robots = [(30.0, 20.0, 0.0), (40.0, 10.0, 0.0), (20.0, 35.0, 0.0)]
+    w, obs = small_world(robots, resources=[(33.0, 21.5)], packages=[(35.0, 16.0, 0.0)])
+    leaves = [_net("exploration", 232), _net("decomposition", 262), _net("transportation", 252)]
+    genes = ElmanShape(len(allocation_inputs(3)), 10, 3).n_genes
+    composite = composite_artefact(np.zeros(genes), 0.05, leaves)
+    ctl = RuleAllocation(composite, 3)
+    ctl.reset()
+    assert obs[0, ob.N_RESOURCES] > 0 and obs[0, ob.N_PACKAGES] > 0 and obs[1, ob.N_PACKAGES] > 0
+    assert obs[1, ob.N_RESOURCES] == 0 and obs[2, ob.N_PACKAGES] == obs[2, ob.N_RESOURCES] == 0
+    _, gripper, subtask = ctl.act(obs)
+    assert list(subtask) == [ob.TRANSPORTATION, ob.DECOMPOSITION, ob.EXPLORATION]
+    assert list(gripper) == [True, False, False]
+    with pytest.raises(ValueError, match="composite"):
+        RuleAllocation(leaves[0], 3)
