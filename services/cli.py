@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -30,6 +31,16 @@ def _positive(text: str) -> int:
     value = _non_negative(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
 
 
@@ -135,6 +146,9 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a preset value for every arm, as for evolve (e.g. collision_weight=0.0333); "
                         "a folder keeps the settings it was started with")
+    c.add_argument("--step-us", type=_positive_float, metavar="µS",
+                   help="µs per world step for the paper preset's cost (default: measured during the report; "
+                        "give `swarmevo bench sim`'s figure from a quiet machine)")
     c.set_defaults(func=_cmd_comparison)
 
     p = sub.add_parser("bench", help="benchmarks")
@@ -303,7 +317,7 @@ def _cmd_comparison(args) -> int:
     fitness = ("F1", "F2") if args.fitness == "both" else (args.fitness,)
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
                    report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
-                   overrides=_parse_overrides(args.set))
+                   overrides=_parse_overrides(args.set), step_us=args.step_us)
     return 0
 
 

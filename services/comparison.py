@@ -84,7 +84,8 @@ def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tupl
 
 def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = ("F1", "F2"),
                    log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
-                   arms: tuple[str, ...] | None = None, overrides: dict | None = None) -> dict:
+                   arms: tuple[str, ...] | None = None, overrides: dict | None = None,
+                   step_us: float | None = None) -> dict:
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
@@ -111,7 +112,7 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
     return write_report(repo, chosen, trials, runs, preset, out, workers, log, report_layouts, report_steps,
-                        overrides, arms_subset=arms is not None)
+                        overrides, arms_subset=arms is not None, step_us=step_us)
 
 
 def _evaluate(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -146,7 +147,7 @@ def _run_seconds(repo, run_ids) -> float:
 
 
 def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts, steps, overrides=None,
-                 arms_subset=False) -> dict:
+                 arms_subset=False, step_us: float | None = None) -> dict:
     from services.comparison_report import render_report
 
     seeds = report_seeds(n_layouts)
@@ -188,9 +189,12 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
         "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
     world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
     report_steps = sum(len(v.get("trials", [None])) for v in table.values()) * len(seeds) * steps
-    from worker.bench import bench_sim
+    if step_us is None:
+        from worker.bench import bench_sim
 
-    us = bench_sim(repetitions=3, steps=1000)["us_per_step_median"]
+        us, measured = bench_sim(repetitions=3, steps=1000)["us_per_step_median"], True
+    else:
+        us, measured = step_us, False
     fitness = sorted({a.fitness for a in arms})
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
@@ -198,7 +202,8 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
                "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
                "report_world_steps": report_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
-               "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "arms": paper_cost(us * 1e-6)}}
+               "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
+                                                      "arms": paper_cost(us * 1e-6)}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary

@@ -178,8 +178,8 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 ## What the paper preset would cost
 
-At {summary['paper_cost']['us_per_step']:.0f} µs per world step (`swarmevo bench sim`, measured on this machine
-during the report), ten trials per arm as in the paper:
+At {summary['paper_cost']['us_per_step']:.0f} µs per world step ({"`swarmevo bench sim`, measured on this machine during the report" if summary['paper_cost'].get('measured', True) else "given with `--step-us`"}),
+ten trials per arm as in the paper:
 
 | arm | world steps | core-hours | hours on 64 cores |
 | --- | --- | --- | --- |

@@ -23,13 +23,15 @@ def _run(out, **kw):
 
 
 def test_one_arm_with_overrides_is_run_and_reported_with_them(tmp_path):
-    summary = _run(tmp_path)
+    summary = _run(tmp_path, step_us=80.0)
+    assert summary["paper_cost"]["us_per_step"] == 80.0 and not summary["paper_cost"]["measured"]
     assert set(summary["table"]) == {"composite-F2", rule_row("composite-F2"), "scripted reference"}
     assert summary["report_world_steps"] == 3 * 1 * 40  # the arm, its leaves under the rules, the scripted policy
     assert summary["overrides"] == TINY and summary["wall_seconds"] > 0
     readme = (tmp_path / "README.md").read_text()
     assert "--arms composite-F2" in readme and "--set collision_weight=0.5" in readme
     assert "| rule allocation over composite-F2's leaves | 1 |" in readme and "RuleAllocation" in readme
+    assert "At 80 µs per world step (given with `--step-us`)" in readme
     assert json.loads((tmp_path / "summary.json").read_text())["arms"] == ["composite-F2"]
 
 
