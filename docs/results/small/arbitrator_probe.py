@@ -1,0 +1,52 @@
+"""Probe: does the arbitrator learn to allocate good leaves when it is given more generations?
+
+Takes the calibrated composite-F2 trial 0 of `calibrated/` (its three leaves, evolved with
+collision_weight = 1/30), evolves the allocation stage again with the small preset's budget but
+GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
+comparison's 20 report layouts, beside the same leaves under the rule allocation.
+
+    python docs/results/small/arbitrator_probe.py [GENERATIONS] [OUT.json]
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from services.comparison import _evaluate, _score, report_seeds
+from services.evaluators import LocalEvaluator
+from services.experiment import ExperimentSpec
+from services.pipeline import run_stage
+from worker.controllers import artefact as art
+
+HERE = Path(__file__).resolve().parent
+
+
+def main(generations: int, out: Path) -> dict:
+    composite = art.load(HERE / "calibrated" / "composite-F2-trial0.json")
+    frozen = {c.task: c for c in composite.children}
+    spec = ExperimentSpec.make("composite", "F2", "small", 1000,
+                               {"collision_weight": 1 / 30, "generations": generations})
+    plan = spec.stages()[-1]
+    t0 = time.perf_counter()
+    history = []
+
+    def show(g):
+        history.append(g.as_dict())
+        print(f"generation {g.generation + 1}/{g.generations}: best {g.best:.2f} mean {g.mean:.2f}", flush=True)
+
+    outcome = run_stage(spec, plan, frozen, LocalEvaluator(), on_generation=show)
+    seeds = report_seeds()
+    collected, unpacked = _score(_evaluate(outcome.champion, seeds, 6000))
+    rule = _score(_evaluate(outcome.champion, seeds, 6000, rule_allocation=True))
+    result = {"generations": generations, "seconds": round(time.perf_counter() - t0),
+              "heldout": outcome.heldout, "report": {"collected": collected, "unpacked": unpacked},
+              "rule_allocation": {"collected": rule[0], "unpacked": rule[1]}, "history": history}
+    out.write_text(json.dumps(result, indent=2))
+    print(json.dumps({k: result[k] for k in ("generations", "seconds", "report", "rule_allocation")}))
+    return result
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 60,
+         Path(sys.argv[2]) if len(sys.argv) > 2 else HERE / "arbitrator_probe.json")
