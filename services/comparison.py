@@ -115,7 +115,8 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                         overrides, arms_subset=arms is not None, step_us=step_us)
 
 
-def _evaluate(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
+def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
+    """Episode metrics of a champion on ``seeds``; a composite under the rule allocation if asked."""
     world = World()
     n = world.config.n_robots
     ctl = RuleAllocation(artefact, n) if rule_allocation else controller_from_artefact(artefact, n)
@@ -127,7 +128,7 @@ def rule_row(arm: str) -> str:
     return f"rule allocation over {arm}'s leaves"
 
 
-def _score(episodes: list[dict]) -> tuple[float, float]:
+def collected_and_unpacked(episodes: list[dict]) -> tuple[float, float]:
     return (float(np.mean([e["resources_collected"] for e in episodes])),
             float(np.mean([e["packages_unpacked"] for e in episodes])))
 
@@ -164,10 +165,10 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
             rid = runs[(arm.name, t)]
             champ = repo.champion_of(rid, top)
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
-            collected, unpacked = _score(_evaluate(artefact, seeds, steps))
+            collected, unpacked = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps))
             per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked})
             if arm.experiment == "composite":
-                c, u = _score(_evaluate(artefact, seeds, steps, rule_allocation=True))
+                c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
                 per_trial[-1].update(rule_collected=c, rule_unpacked=u)
             if arm.experiment == "composite" and (best_composite is None or collected > best_composite[0]):
                 best_composite = (collected, artefact, arm.name, t)

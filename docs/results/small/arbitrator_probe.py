@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from services.comparison import _evaluate, _score, report_seeds
+from services.comparison import collected_and_unpacked, evaluate_on_layouts, report_seeds
 from services.evaluators import LocalEvaluator
 from services.experiment import ExperimentSpec
 from services.pipeline import run_stage
@@ -37,8 +37,8 @@ def main(generations: int, out: Path) -> dict:
 
     outcome = run_stage(spec, plan, frozen, LocalEvaluator(), on_generation=show)
     seeds = report_seeds()
-    collected, unpacked = _score(_evaluate(outcome.champion, seeds, 6000))
-    rule = _score(_evaluate(outcome.champion, seeds, 6000, rule_allocation=True))
+    collected, unpacked = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000))
+    rule = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000, rule_allocation=True))
     result = {"generations": generations, "seconds": round(time.perf_counter() - t0),
               "heldout": outcome.heldout, "report": {"collected": collected, "unpacked": unpacked},
               "rule_allocation": {"collected": rule[0], "unpacked": rule[1]}, "history": history}
