@@ -170,8 +170,8 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
             if arm.experiment == "composite":
                 c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
                 per_trial[-1].update(rule_collected=c, rule_unpacked=u)
-            if arm.experiment == "composite" and (best_composite is None or collected > best_composite[0]):
-                best_composite = (collected, artefact, arm.name, t)
+                if best_composite is None or collected > best_composite[0]:
+                    best_composite = (collected, artefact, arm.name, t)
             histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
             log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")
         if not per_trial:

@@ -5,7 +5,9 @@ collision_weight = 1/30), evolves the allocation stage again with the small pres
 GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
 comparison's 20 report layouts, beside the same leaves under the rule allocation.
 
-    python docs/results/small/arbitrator_probe.py [GENERATIONS] [OUT.json]
+    python docs/results/small/arbitrator_probe.py [GENERATIONS] [OUT.json] [WORKERS]
+
+WORKERS > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
 """
 
 import json
@@ -14,7 +16,7 @@ import time
 from pathlib import Path
 
 from services.comparison import collected_and_unpacked, evaluate_on_layouts, report_seeds
-from services.evaluators import LocalEvaluator
+from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.experiment import ExperimentSpec
 from services.pipeline import run_stage
 from worker.controllers import artefact as art
@@ -22,7 +24,7 @@ from worker.controllers import artefact as art
 HERE = Path(__file__).resolve().parent
 
 
-def main(generations: int, out: Path) -> dict:
+def main(generations: int, out: Path, workers: int = 1) -> dict:
     composite = art.load(HERE / "calibrated" / "composite-F2-trial0.json")
     frozen = {c.task: c for c in composite.children}
     spec = ExperimentSpec.make("composite", "F2", "small", 1000,
@@ -35,7 +37,10 @@ def main(generations: int, out: Path) -> dict:
         history.append(g.as_dict())
         print(f"generation {g.generation + 1}/{g.generations}: best {g.best:.2f} mean {g.mean:.2f}", flush=True)
 
-    outcome = run_stage(spec, plan, frozen, LocalEvaluator(), on_generation=show)
+    if workers > 1:
+        connect_ray(workers)
+    evaluator = RayEvaluator(workers) if workers > 1 else LocalEvaluator()
+    outcome = run_stage(spec, plan, frozen, evaluator, on_generation=show)
     seeds = report_seeds()
     collected, unpacked = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000))
     rule = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000, rule_allocation=True))
@@ -49,4 +54,5 @@ def main(generations: int, out: Path) -> dict:
 
 if __name__ == "__main__":
     main(int(sys.argv[1]) if len(sys.argv) > 1 else 60,
-         Path(sys.argv[2]) if len(sys.argv) > 2 else HERE / "arbitrator_probe.json")
+         Path(sys.argv[2]) if len(sys.argv) > 2 else HERE / "arbitrator_probe.json",
+         int(sys.argv[3]) if len(sys.argv) > 3 else 1)
