@@ -111,8 +111,9 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     failed = [f"{a}-trial{t}" for (a, t), st in status.items() if st not in (SUCCEEDED, CANCELLED)]
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
-    return write_report(repo, chosen, trials, runs, preset, out, workers, log, report_layouts, report_steps,
-                        overrides, arms_subset=arms is not None, step_us=step_us)
+    finished = {key for key, st in status.items() if st == SUCCEEDED}
+    return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, report_layouts,
+                        report_steps, overrides, arms_subset=arms is not None, step_us=step_us)
 
 
 def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -147,8 +148,9 @@ def _run_seconds(repo, run_ids) -> float:
     return total
 
 
-def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts, steps, overrides=None,
+def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, n_layouts, steps, overrides=None,
                  arms_subset=False, step_us: float | None = None) -> dict:
+    """The report over the ``finished`` (arm, trial) runs; the other runs were cancelled by their user."""
     from services.comparison_report import render_report
 
     seeds = report_seeds(n_layouts)
@@ -156,7 +158,6 @@ def write_report(repo, arms, trials, runs, preset, out, workers, log, n_layouts,
     histories = {}
     best_composite = None
     # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
-    finished = {key: rid for key, rid in runs.items() if repo.get_run(rid).status == SUCCEEDED}
     left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
     for arm in arms:
         top = "allocation" if arm.experiment == "composite" else arm.experiment
