@@ -57,6 +57,12 @@ OVERRIDES = {
 }
 
 
+def _is_number(name: str) -> bool:
+    """An override with a float range takes any finite number in it, stored as a float (1 → 1.0)."""
+    bounds = OVERRIDES[name]
+    return bounds is not None and isinstance(bounds[0], float)
+
+
 def resolve(preset: str, overrides: dict | None = None) -> Preset:
     """The named preset with ``overrides`` applied; an unknown name or a bad value names the field."""
     if preset not in PRESETS:
@@ -70,7 +76,7 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
         if bounds is None:
             if not isinstance(value, bool):
                 raise ConfigError(f"overrides.{name}", f"must be true or false, got {value!r}")
-        elif isinstance(bounds[0], float):
+        elif _is_number(name):
             if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
                     or not bounds[0] <= value <= bounds[1]):
                 raise ConfigError(f"overrides.{name}", f"must be a number in {bounds[0]}..{bounds[1]}, got {value!r}")
@@ -78,6 +84,6 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
             raise ConfigError(f"overrides.{name}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {value!r}")
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
-    rest = {k: float(v) if k == "collision_weight" else v for k, v in overrides.items() if k not in budget_fields}
+    rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items() if k not in budget_fields}
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/experiment.py).
     return replace(p, composite=replace(p.composite, **budget), single=replace(p.single, **budget), **rest)
