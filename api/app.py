@@ -13,6 +13,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from api.routes import champions, ops, runs
 from services.settings import Settings
 from storage.records import StorageError
+from worker.errors import SensorVersionError
 from storage.repository import Repository
 
 STATIC = Path(__file__).resolve().parent / "static"
@@ -48,6 +49,11 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     @app.exception_handler(StorageError)
     async def _storage_error(_request: Request, exc: StorageError):
         return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE)
+
+    @app.exception_handler(SensorVersionError)
+    async def _sensor_version(_request: Request, exc: SensorVersionError):
+        # A champion stored under SPEC v1: the request is fine, the stored controller no longer fits.
+        return JSONResponse({"detail": str(exc)}, status_code=status.HTTP_409_CONFLICT)
 
     @app.exception_handler(ValueError)
     async def _value_error(_request: Request, exc: ValueError):

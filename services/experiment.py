@@ -9,7 +9,6 @@ import numpy as np
 
 from services.presets import Budget, Preset, resolve
 from worker.errors import ConfigError
-from worker.fitness import PAPER_COLLISION_WEIGHT
 from worker.protocols import NEEDS, STAGES
 
 EXPERIMENTS = ("composite", "single-a", "single-b")
@@ -29,8 +28,8 @@ class StagePlan:
     steps: int
     needs: tuple[str, ...]
     common_layouts: bool
-    collision_weight: float = PAPER_COLLISION_WEIGHT
-    """w of F_ex; the paper's 1 for every stage that does not use F_ex."""
+    collision_weight: float | None = None
+    """w of F_ex; None for the default 1/N (SPEC v2), and for every stage that does not use F_ex."""
 
     @property
     def key(self) -> int:
@@ -53,10 +52,12 @@ class ExperimentSpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
             raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {self.seed!r}")
         p = self.resolved()  # validates preset and overrides
-        b, label = (p.composite, "composite") if self.experiment == "composite" else (p.single, "single-network")
-        if b.lam < b.mu:
-            raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} stages "
-                              f"of preset {self.preset!r}; set both")
+        budgets = ({"subtask": p.composite, "allocation": p.allocation} if self.experiment == "composite"
+                   else {"single-network": p.single})
+        for label, b in budgets.items():
+            if b.lam < b.mu:
+                raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} "
+                                  f"stages of preset {self.preset!r}; set both")
 
     @staticmethod
     def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> "ExperimentSpec":
@@ -69,9 +70,9 @@ class ExperimentSpec:
         p = self.resolved()
         if self.experiment == "composite":
             plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
-                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else PAPER_COLLISION_WEIGHT)
+                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None)
                      for s in ("exploration", "decomposition", "transportation")]
-            plans.append(StagePlan("allocation", self.fitness, p.composite, p.steps_full, NEEDS["allocation"],
+            plans.append(StagePlan("allocation", self.fitness, p.allocation, p.steps_full, NEEDS["allocation"],
                                    p.common_layouts))
             return plans
         return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts)]

@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from worker.errors import ConfigError
-from worker.fitness import PAPER_COLLISION_WEIGHT
 
 
 @dataclass(frozen=True)
@@ -26,6 +25,9 @@ class Budget:
 class Preset:
     name: str
     composite: Budget
+    """The three subtask stages (exploration, decomposition, transportation)."""
+    allocation: Budget
+    """The arbitrator's stage."""
     single: Budget
     steps_subtask: int
     """M for exploration, decomposition, transportation."""
@@ -33,14 +35,18 @@ class Preset:
     """M for allocation and the single controllers."""
     common_layouts: bool = True
     """All offspring of a generation meet the same layouts (common random numbers)."""
-    collision_weight: float = PAPER_COLLISION_WEIGHT
-    """w in F_ex = ΣP_s/M − w·C (paper: 1); 1/30 counts collisions per robot (docs/results/small)."""
+    collision_weight: float | None = None
+    """w in F_ex = ΣP_s/M − w·C; None: 1/N, collisions per robot (SPEC v2); 1 is SPEC v1's swarm total."""
 
 
 PRESETS: dict[str, Preset] = {
-    "paper": Preset("paper", Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20), 3000, 6000),
-    "small": Preset("small", Budget(5, 30, 20, 2, 10), Budget(20, 120, 20, 2, 10), 1500, 3000),
-    "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
+    "paper": Preset("paper", Budget(15, 100, 500, 5, 20), Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20),
+                    3000, 6000),
+    # v2: the arbitrator and the single networks train on the paper's 6000 steps, since no package is
+    # unpacked within 3000 and a shorter episode selects against decomposition (SPEC §7).
+    "small": Preset("small", Budget(5, 30, 20, 2, 10), Budget(10, 50, 20, 2, 10), Budget(20, 120, 20, 2, 10),
+                    1500, 6000),
+    "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
 }
 
 # Overrides a user can give (HTTP body, CLI): name → bounds (integers), None (true/false) or a float range.
@@ -86,4 +92,5 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
     rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items() if k not in budget_fields}
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/experiment.py).
-    return replace(p, composite=replace(p.composite, **budget), single=replace(p.single, **budget), **rest)
+    return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **budget),
+                   single=replace(p.single, **budget), **rest)

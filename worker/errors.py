@@ -4,6 +4,7 @@
     ├── ConfigError               a configuration value is impossible; ``field`` names it
     ├── PlacementError            a layout cannot be placed within the attempt budget (a ConfigError)
     └── ArtefactError             a controller artefact is malformed; ``field`` names the bad entry
+        └── SensorVersionError    it was evolved on another SPEC version's observation (v1)
 
 Errors carry the offending field so that CLIs and HTTP routes can report it without parsing messages.
 """
@@ -37,3 +38,7 @@ class PlacementError(ConfigError):
 
 class ArtefactError(_FieldError):
     """A controller artefact does not follow the swarmevo.controller/1 format."""
+
+
+class SensorVersionError(ArtefactError):
+    """The artefact was evolved on the observation of SPEC v1, which v2 changed (SPEC §2)."""

@@ -13,7 +13,7 @@ import numpy as np
 
 from worker.controllers.artefact import Artefact
 from worker.episode import run_episode
-from worker.fitness import PAPER_COLLISION_WEIGHT, fitness_function
+from worker.fitness import fitness_function
 from worker.protocols import NEEDS, STAGES, candidate_artefact, protocol
 from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
@@ -32,14 +32,15 @@ class EvalSpec:
     """Champions the stage's protocol runs beside its candidate, by stage name."""
     hidden: int | None = None
     """Hidden units of the candidate network; None: the SPEC §3 size."""
-    collision_weight: float = PAPER_COLLISION_WEIGHT
-    """w of F_ex = ΣP_s/M − w·C (worker/fitness.py); only F_ex has a C term."""
+    collision_weight: float | None = None
+    """w of F_ex = ΣP_s/M − w·C (worker/fitness.py); None: 1/N, collisions per robot (SPEC v2). Only F_ex
+    has a C term."""
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
             raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
-        fitness_function(self.fitness, self.collision_weight)  # validates the name and the weight
-        if self.fitness != "F_ex" and self.collision_weight != PAPER_COLLISION_WEIGHT:
+        fitness_function(self.fitness, self.collision_weight, self.world.n_robots)  # validates name and weight
+        if self.fitness != "F_ex" and self.collision_weight is not None:
             raise ValueError(f"collision_weight applies to F_ex only, not to {self.fitness}")
         if self.steps < 1:
             raise ValueError(f"steps must be at least 1, got {self.steps}")
@@ -78,7 +79,7 @@ def evaluate(genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[Can
         raise ValueError(f"seeds of shape {seeds.shape} do not fit {len(genomes)} candidates")
     frozen = dict(spec.frozen)
     world = World(spec.world)
-    score = fitness_function(spec.fitness, spec.collision_weight)
+    score = fitness_function(spec.fitness, spec.collision_weight, spec.world.n_robots)
     out = []
     for genome, row in zip(genomes, per_candidate):
         candidate = candidate_artefact(spec.stage, genome, 0.05, frozen, spec.hidden)

@@ -8,14 +8,22 @@ from typing import Callable
 
 from worker.sim.metrics import EpisodeResult
 
-PAPER_COLLISION_WEIGHT = 1.0
+V1_COLLISION_WEIGHT = 1.0
+"""SPEC v1's reading of Eq. 1: C is the swarm's total."""
+PAPER_ROBOTS = 30
 
 
-def f_exploration(r: EpisodeResult, collision_weight: float = PAPER_COLLISION_WEIGHT) -> float:
-    """Eq. 1: F_ex = ΣP_s / M − w·C, with w = 1 in the paper.
+def per_robot_weight(n_robots: int) -> float:
+    """SPEC v2's reading of Eq. 1: C counted per robot, w = 1/N."""
+    return 1.0 / n_robots
 
-    C counts the collisions of the whole swarm, so with 30 robots starting packed in the nest it outgrows
-    ΣP_s/M (at most 100) as soon as the swarm moves; w < 1 (1/30: per robot) is the calibration a user may try.
+
+def f_exploration(r: EpisodeResult, collision_weight: float) -> float:
+    """Eq. 1: F_ex = ΣP_s / M − w·C.
+
+    The paper does not say whether C is the swarm's total or per robot. With the total (w = 1, SPEC v1) a
+    swarm of 30 that moves collides hundreds of times an episode while ΣP_s/M is at most 100, so standing
+    still wins; SPEC v2 counts collisions per robot (w = 1/N), which keeps the pressure to avoid them.
     """
     return r.coverage - collision_weight * r.collisions
 
@@ -41,7 +49,7 @@ def f2(r: EpisodeResult) -> float:
 
 
 FITNESS: dict[str, Callable[[EpisodeResult], float]] = {
-    "F_ex": f_exploration,
+    "F_ex": partial(f_exploration, collision_weight=per_robot_weight(PAPER_ROBOTS)),
     "F_de": f_decomposition,
     "F_tr": f_transportation,
     "F1": f1,
@@ -49,11 +57,16 @@ FITNESS: dict[str, Callable[[EpisodeResult], float]] = {
 }
 
 
-def fitness_function(name: str, collision_weight: float = PAPER_COLLISION_WEIGHT) -> Callable[[EpisodeResult], float]:
-    """The named fitness; ``collision_weight`` is the w of F_ex (the others have no C term)."""
+def fitness_function(name: str, collision_weight: float | None = None,
+                     n_robots: int = PAPER_ROBOTS) -> Callable[[EpisodeResult], float]:
+    """The named fitness; ``collision_weight`` is the w of F_ex (the others have no C term), None for the
+    default 1/N of a swarm of ``n_robots``."""
     if name not in FITNESS:
         raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {name!r}")
-    if not (isinstance(collision_weight, (int, float)) and math.isfinite(collision_weight) and collision_weight >= 0):
+    if collision_weight is None:
+        collision_weight = per_robot_weight(n_robots)
+    if (isinstance(collision_weight, bool) or not isinstance(collision_weight, (int, float))
+            or not math.isfinite(collision_weight) or collision_weight < 0):
         raise ValueError(f"collision_weight must be a finite number ≥ 0, got {collision_weight!r}")
     if name == "F_ex":
         return partial(f_exploration, collision_weight=float(collision_weight))

@@ -73,12 +73,18 @@ class RuleProtocol(_Swarm):
         return self.wheels, self.gripper, self.subtask
 
 
+def resource_in_view(obs: np.ndarray) -> np.ndarray:
+    """A resource in the camera, the held one included (SPEC v2): what an arbitrator can see."""
+    return obs[:, ob.N_RESOURCES] > 0
+
+
 class RuleAllocation(_Swarm):
-    """A hand-written arbitrator over a composite controller's three leaves, from the training rules:
-    a resource at hand → transportation, else a package in view → decomposition, else exploration.
+    """A hand-written arbitrator over a composite controller's three leaves, from the training rules, and
+    from the arbitrator's own inputs only (the counts): a resource in view (the held one counts) →
+    transportation, else a package in view → decomposition, else exploration.
 
     Not the paper's method: the comparison runs it to tell how good the evolved leaves are apart from
-    how well the evolved arbitrator allocates them.
+    how well the evolved arbitrator allocates them; it sees no more than an evolved arbitrator does.
     """
 
     def __init__(self, composite: Artefact, n: int) -> None:
@@ -93,7 +99,7 @@ class RuleAllocation(_Swarm):
             leaf.reset()
 
     def act(self, obs: np.ndarray):
-        transport = resource_at_hand(obs)
+        transport = resource_in_view(obs)
         decompose = package_in_view(obs) & ~transport
         self.drive(self.transporter, obs, transport)
         self.drive(self.decomposer, obs, decompose)

@@ -42,7 +42,9 @@ def test_simulate_runs_an_artefact(tmp_path):
 
 @pytest.mark.parametrize("content, needle", [
     ("not json", "JSON"),
-    ('{"format": "swarmevo.controller/1", "kind": "elman", "task": "flying"}', "task"),
+    ('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "flying"}', "task"),
+    # an artefact of SPEC v1 (no sensors field) is refused, with the reason, not reinterpreted
+    ('{"format": "swarmevo.controller/1", "kind": "elman", "task": "exploration"}', "SPEC v1"),
     ('{"format": "other"}', "format"),
 ])
 def test_malformed_controller_file_gives_one_line_and_exit_2(tmp_path, content, needle):

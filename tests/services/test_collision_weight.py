@@ -21,10 +21,11 @@ def _result(coverage=30.0, collisions=60):
                          steps_exploration=0, steps_decomposition=0, steps_transportation=0)
 
 
-def test_the_weight_scales_c_in_f_ex_and_the_paper_weight_is_one():
+def test_the_weight_scales_c_in_f_ex_and_the_default_counts_collisions_per_robot():
     r = _result()
-    assert fitness_function("F_ex")(r) == 30.0 - 60
-    assert fitness_function("F_ex", 1 / 30)(r) == pytest.approx(30.0 - 2.0)
+    assert fitness_function("F_ex")(r) == pytest.approx(30.0 - 2.0)  # SPEC v2: w = 1/N, N = 30
+    assert fitness_function("F_ex", None, n_robots=60)(r) == pytest.approx(30.0 - 1.0)
+    assert fitness_function("F_ex", 1.0)(r) == 30.0 - 60  # SPEC v1: the swarm's total
     assert fitness_function("F_ex", 0)(r) == 30.0
     assert fitness_function("F2", 1.0)(r) == pytest.approx(3.0)
     for bad in (-1.0, float("nan"), float("inf"), "1"):
@@ -46,9 +47,11 @@ def test_the_override_is_validated_and_named(value, ok):
 def test_only_the_stage_scored_by_f_ex_gets_the_weight():
     spec = ExperimentSpec.make("composite", "F2", "smoke", 1, {"collision_weight": 0.2})
     weights = {p.stage: p.collision_weight for p in spec.stages()}
-    assert weights == {"exploration": 0.2, "decomposition": 1.0, "transportation": 1.0, "allocation": 1.0}
+    assert weights == {"exploration": 0.2, "decomposition": None, "transportation": None, "allocation": None}
     single = ExperimentSpec.make("single-a", "F1", "smoke", 1, {"collision_weight": 0.2})
-    assert [p.collision_weight for p in single.stages()] == [1.0]
+    assert [p.collision_weight for p in single.stages()] == [None]
+    default = ExperimentSpec.make("composite", "F2", "smoke", 1).stages()[0]
+    assert default.collision_weight is None  # resolved by the worker to 1/N of its world
     with pytest.raises(ValueError, match="F_ex only"):
         EvalSpec("transportation", "F_tr", 10, collision_weight=0.5)
 

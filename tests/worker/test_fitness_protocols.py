@@ -23,7 +23,7 @@ def _result(**kw):
 
 def test_fitness_functions_follow_equations_1_to_5():
     r = _result()
-    assert FITNESS["F_ex"](r) == 30.0 - 4
+    assert FITNESS["F_ex"](r) == pytest.approx(30.0 - 4 / 30)  # v2: collisions per robot of the paper's 30
     assert FITNESS["F_de"](r) == 6.0 + 40
     assert FITNESS["F_tr"](r) == 12.5 + 10
     assert FITNESS["F1"](r) == 12.5
@@ -83,5 +83,10 @@ def test_rule_allocation_gives_each_robot_the_leaf_its_situation_calls_for():
     _, gripper, subtask = ctl.act(obs)
     assert list(subtask) == [ob.TRANSPORTATION, ob.DECOMPOSITION, ob.EXPLORATION]
     assert list(gripper) == [True, False, False]
+    # it decides from the counts alone: the holding flag, which no arbitrator sees, changes nothing
+    blind = obs.copy()
+    blind[:, ob.HOLDING] = [0.0, 1.0, 1.0]
+    _, _, subtask = ctl.act(blind)
+    assert list(subtask) == [ob.TRANSPORTATION, ob.DECOMPOSITION, ob.EXPLORATION]
     with pytest.raises(ValueError, match="composite"):
         RuleAllocation(leaves[0], 3)

@@ -17,9 +17,13 @@ import numpy as np
 
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
-from worker.errors import ArtefactError
+from worker.errors import ArtefactError, SensorVersionError
 
 FORMAT = "swarmevo.controller/1"
+SENSORS = 2
+"""The SPEC version of the observation a controller was evolved on. v2 counts the held resource and squashes
+counts by tanh (SPEC §2), so a v1 network reads other numbers than it was evolved on; SPEC §8's format
+is unchanged, and this field, absent from every v1 artefact, tells them apart."""
 KINDS = ("elman", "composite")
 MAX_DEPTH = 8
 
@@ -43,6 +47,7 @@ class Artefact:
     def to_dict(self) -> dict[str, Any]:
         doc: dict[str, Any] = {
             "format": FORMAT,
+            "sensors": SENSORS,
             "kind": self.kind,
             "task": self.task,
             "inputs": list(self.inputs),
@@ -69,7 +74,7 @@ def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict
                    hidden: int | None = None) -> Artefact:
     spec = TASKS[task]
     return from_dict({
-        "format": FORMAT, "kind": "elman", "task": task, "inputs": list(spec.inputs),
+        "format": FORMAT, "sensors": SENSORS, "kind": "elman", "task": task, "inputs": list(spec.inputs),
         "hidden": hidden if hidden is not None else spec.hidden, "outputs": spec.outputs,
         "genome": [float(g) for g in genome], "sigma": float(sigma), "provenance": provenance or {},
     })
@@ -78,7 +83,7 @@ def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict
 def composite_artefact(genome: np.ndarray, sigma: float, children: list[Artefact],
                        provenance: dict | None = None, hidden: int = 10) -> Artefact:
     return from_dict({
-        "format": FORMAT, "kind": "composite", "task": "allocation",
+        "format": FORMAT, "sensors": SENSORS, "kind": "composite", "task": "allocation",
         "inputs": list(allocation_inputs(len(children))), "hidden": hidden, "outputs": len(children),
         "genome": [float(g) for g in genome], "sigma": float(sigma),
         "children": [c.to_dict() for c in children], "provenance": provenance or {},
@@ -124,6 +129,13 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
         raise err("document", f"must be a JSON object, got {type(doc).__name__}")
     if doc.get("format") != FORMAT:
         raise err("format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
+    if "sensors" not in doc:
+        raise SensorVersionError(f"{where}sensors", "this controller was evolved under SPEC v1 sensors (the held "
+                                 "resource not counted, counts as min(n, 10)/10); under v2 it would read other "
+                                 "inputs than it was evolved on, so its behaviour and stored metrics do not carry "
+                                 "over. Evolve it again with this version")
+    if doc["sensors"] != SENSORS:
+        raise err("sensors", f"must be {SENSORS} (the SPEC version of the observation), got {doc['sensors']!r}")
     kind = doc.get("kind")
     if kind not in KINDS:
         raise err("kind", f"must be one of {KINDS}, got {kind!r}")

@@ -57,8 +57,10 @@ class WorldConfig:
     """Length of each IR ray, measured from the robot's surface (paper)."""
     camera_range: float = 8.0
     """Omni-camera range from the robot's centre (paper)."""
-    count_cap: int = 10
-    """Counts enter the network as min(count, cap) / cap (chosen)."""
+    robot_count_scale: float = 5.0
+    """Counts enter the network squashed: n_resources = tanh(count), n_packages = tanh(count),
+    n_robots = tanh(count / this) (chosen, SPEC v2): one object coming into view moves an input by 0.76,
+    where v1's min(count, 10)/10 moved it by 0.1, too little for a random arbitrator to notice."""
     nest_center: tuple[float, float] = (5.0, 20.0)
     """The point the nest bearing aims at."""
 
@@ -160,17 +162,17 @@ def _validate(c: WorldConfig) -> None:
         value = getattr(c, f.name)
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f.name, f"must be finite, got {value!r}")
-    for name in ("n_robots", "n_resources", "n_packages", "resources_per_package", "count_cap",
+    for name in ("n_robots", "n_resources", "n_packages", "resources_per_package",
                  "coverage_samples", "placement_attempts", "solver_iterations", "ir_count"):
         non_negative_int(name)
     for name in ("dt", "arena_width", "arena_height", "wall_thickness", "nest_width", "bollard_radius",
                  "bollard_spacing", "decomp_radius", "robot_radius", "robot_mass", "wheel_base",
-                 "max_wheel_speed", "drive_force", "drive_torque", "ir_range", "camera_range",
+                 "max_wheel_speed", "drive_force", "drive_torque", "ir_range", "camera_range", "robot_count_scale",
                  "grip_distance", "grip_half_angle", "resource_radius", "resource_mass",
                  "resource_ground_force", "resource_ground_torque", "package_side", "package_mass",
                  "package_ground_force", "package_ground_torque", "collision_slop"):
         positive(name)
-    for name in ("n_robots", "count_cap", "ir_count", "solver_iterations", "placement_attempts"):
+    for name in ("n_robots", "ir_count", "solver_iterations", "placement_attempts"):
         if getattr(c, name) < 1:
             raise ConfigError(name, f"must be at least 1, got {getattr(c, name)}")
     for name in ("robot_friction", "resource_friction", "package_friction", "wall_friction",

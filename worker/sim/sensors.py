@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from worker.controllers.fastmath import tanh
 from worker.jit import kernel
 
 from worker.sim import observation as ob
@@ -16,7 +17,7 @@ from worker.sim.config import WorldConfig
 from worker.sim.raycast import NO_HIT, ray_arena, ray_box, ray_circle
 
 # Indices into the geometry vector handed to the kernel (one array keeps the call cheap).
-G_ROBOT_R, G_RES_R, G_PKG_HALF, G_WIDTH, G_HEIGHT, G_IR_RANGE, G_CAM_RANGE, G_COUNT_CAP = range(8)
+G_ROBOT_R, G_RES_R, G_PKG_HALF, G_WIDTH, G_HEIGHT, G_IR_RANGE, G_CAM_RANGE, G_ROBOT_COUNT_SCALE = range(8)
 G_NEST_X, G_NEST_Y, G_DEC_X, G_DEC_Y, G_BOL_X, G_BOL_R, G_BOL_SPACING, G_IR_COUNT = range(8, 16)
 N_GEOMETRY = 16
 
@@ -30,7 +31,7 @@ def geometry_vector(config: WorldConfig) -> np.ndarray:
     g[G_HEIGHT] = config.arena_height
     g[G_IR_RANGE] = config.ir_range
     g[G_CAM_RANGE] = config.camera_range
-    g[G_COUNT_CAP] = config.count_cap
+    g[G_ROBOT_COUNT_SCALE] = config.robot_count_scale
     g[G_NEST_X], g[G_NEST_Y] = config.nest_center
     g[G_DEC_X], g[G_DEC_Y] = config.decomp_center
     g[G_BOL_X] = config.nest_width
@@ -62,7 +63,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     ir_range = g[G_IR_RANGE]
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
-    cap = g[G_COUNT_CAP]
+    robot_scale = g[G_ROBOT_COUNT_SCALE]
     n_ir = int(g[G_IR_COUNT])
     reach = rr + ir_range  # a ray ends this far from the robot's centre
     pkg_bound = half * math.sqrt(2.0)
@@ -118,7 +119,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         else:
             obs[i, ob.ROBOT_DIST] = 1.0
             obs[i, ob.ROBOT_BEARING] = 0.0
-        obs[i, ob.N_ROBOTS] = min(count, cap) / cap
+        obs[i, ob.N_ROBOTS] = tanh(count / robot_scale)
 
         nres = 0
         best = cam2
@@ -145,7 +146,10 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         else:
             obs[i, ob.RESOURCE_DIST] = 1.0
             obs[i, ob.RESOURCE_BEARING] = 0.0
-        obs[i, ob.N_RESOURCES] = min(count, cap) / cap
+        # v2: the held resource rides in front of the camera and is counted (SPEC §2)
+        if holding[i] >= 0:
+            count += 1
+        obs[i, ob.N_RESOURCES] = tanh(count)
 
         npk = 0
         best = cam2
@@ -172,7 +176,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         else:
             obs[i, ob.PACKAGE_DIST] = 1.0
             obs[i, ob.PACKAGE_BEARING] = 0.0
-        obs[i, ob.N_PACKAGES] = min(count, cap) / cap
+        obs[i, ob.N_PACKAGES] = tanh(count)
 
         obs[i, ob.NEST_BEARING] = bearing(g[G_NEST_X] - px, g[G_NEST_Y] - py, th)
         obs[i, ob.DECOMP_BEARING] = bearing(g[G_DEC_X] - px, g[G_DEC_Y] - py, th)

@@ -6,14 +6,14 @@ from hypothesis import given, settings, strategies as st
 
 from worker.controllers import artefact as art
 from worker.controllers.tasks import TASKS
-from worker.errors import ArtefactError
+from worker.errors import ArtefactError, SensorVersionError
 
 
 def _doc(base="exploration", **changes):
     task = base
     spec = TASKS[task]
     n = art.ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes
-    doc = {"format": art.FORMAT, "kind": "elman", "task": task, "inputs": list(spec.inputs),
+    doc = {"format": art.FORMAT, "sensors": art.SENSORS, "kind": "elman", "task": task, "inputs": list(spec.inputs),
            "hidden": spec.hidden, "outputs": spec.outputs, "genome": [0.1] * n, "sigma": 0.05,
            "provenance": {"run_id": "r1"}}
     doc.update(changes)
@@ -23,7 +23,7 @@ def _doc(base="exploration", **changes):
 def _composite():
     children = [_doc(base=t) for t in ("exploration", "decomposition", "transportation")]
     n = art.ElmanShape(6, 10, 3).n_genes
-    return {"format": art.FORMAT, "kind": "composite", "task": "allocation",
+    return {"format": art.FORMAT, "sensors": art.SENSORS, "kind": "composite", "task": "allocation",
             "inputs": ["n_resources", "n_packages", "n_robots", "prev_out0", "prev_out1", "prev_out2"],
             "hidden": 10, "outputs": 3, "genome": [0.0] * n, "sigma": 0.05, "children": children,
             "provenance": {}}
@@ -31,6 +31,7 @@ def _composite():
 
 @pytest.mark.parametrize("changes, field", [
     ({"format": "swarmevo.controller/2"}, "format"),
+    ({"sensors": 1}, "sensors"),
     ({"kind": "lstm"}, "kind"),
     ({"task": "flying"}, "task"),
     ({"genome": [0.1] * 231}, "genome"),
@@ -46,6 +47,22 @@ def test_malformed_artefacts_name_the_field(changes, field):
     with pytest.raises(ArtefactError) as info:
         art.from_dict(_doc(**changes))
     assert info.value.field == field
+
+
+def test_a_v1_artefact_is_refused_with_the_reason():
+    """SPEC v2 changed the observation; a v1 controller (no ``sensors`` field) must not be silently reinterpreted."""
+    for doc in (_doc(), _composite()):
+        v1 = dict(doc)
+        del v1["sensors"]
+        with pytest.raises(SensorVersionError, match="SPEC v1") as info:
+            art.from_dict(v1)
+        assert info.value.field == "sensors"
+    nested = _composite()
+    del nested["children"][1]["sensors"]
+    with pytest.raises(SensorVersionError) as info:
+        art.from_dict(nested)
+    assert info.value.field == "children[1].sensors"
+    assert json.loads(art.from_dict(_doc()).to_json())["sensors"] == 2
 
 
 def test_nan_in_the_json_text_is_refused():

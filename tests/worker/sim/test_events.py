@@ -28,7 +28,7 @@ def test_package_entering_the_area_becomes_seven_resources_in_the_same_step():
     assert len(born) == 7
     assert np.allclose(np.hypot(*(w.res_pos[born] - last).T), c.unpack_ring_radius)
     # already visible to the pushers' cameras in that step, and as physical bodies in the space
-    assert obs[0, ob.N_RESOURCES] == pytest.approx(0.7)
+    assert obs[0, ob.N_RESOURCES] == pytest.approx(math.tanh(7))
     assert len(w.space.bodies) == 3 * 2 + 7
     result = w.result()
     assert result.packages_unpacked == 1

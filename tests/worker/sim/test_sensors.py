@@ -70,6 +70,7 @@ def _bearing(dx, dy, heading):
 
 def test_camera_and_global_cues_match_brute_force():
     checked = 0
+    holders = 0
     for world, obs in _snapshots(seeds=(3,), stops=(0, 300, 1200)):
         c = world.config
         free = world.res_pos[world.res_state == ob.FREE]
@@ -84,7 +85,10 @@ def test_camera_and_global_cues_match_brute_force():
             ):
                 d = [math.dist(p, q) for q in objs]
                 in_range = [k for k, v in enumerate(d) if v <= c.camera_range]
-                assert obs[i, count_col] == pytest.approx(min(len(in_range), c.count_cap) / c.count_cap)
+                # v2 (SPEC §2): counts squashed by tanh; the resource a robot holds counts in its own camera
+                held = int(world.holding[i] >= 0) if count_col == ob.N_RESOURCES else 0
+                scale = c.robot_count_scale if count_col == ob.N_ROBOTS else 1.0
+                assert obs[i, count_col] == pytest.approx(math.tanh((len(in_range) + held) / scale), abs=1e-13)
                 if in_range:
                     k = min(in_range, key=lambda k: d[k])
                     assert obs[i, dist_col] == pytest.approx(d[k] / c.camera_range, abs=1e-12)
@@ -97,5 +101,7 @@ def test_camera_and_global_cues_match_brute_force():
             assert obs[i, ob.NEST_BEARING] == pytest.approx(_bearing(nx - p[0], ny - p[1], th), abs=1e-12)
             assert obs[i, ob.DECOMP_BEARING] == pytest.approx(_bearing(dx - p[0], dy - p[1], th), abs=1e-12)
             assert obs[i, ob.HOLDING] == float(world.holding[i] >= 0)
+            holders += int(world.holding[i] >= 0)
             checked += 1
     assert checked == 90
+    assert holders > 0  # the held resource's count was checked too
