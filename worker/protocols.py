@@ -14,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from worker.controllers.artefact import Artefact, composite_artefact, elman_artefact
-from worker.controllers.swarm import SingleController, SwarmController, TreeController, Leaf
-from worker.sim import observation as ob
+from worker.controllers.program import RULE, RULE_ALLOCATION, RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, Node
+from worker.controllers.swarm import (ProgramController, SingleController, SwarmController, TreeController,
+                                      network_node)
 
 STAGES = ("exploration", "decomposition", "transportation", "allocation", "single-a", "single-b")
 NEEDS = {
@@ -29,56 +30,16 @@ NEEDS = {
 """The champions each stage's protocol runs beside its candidate."""
 
 
-def package_in_view(obs: np.ndarray) -> np.ndarray:
-    return obs[:, ob.N_PACKAGES] > 0
-
-
-def resource_at_hand(obs: np.ndarray) -> np.ndarray:
-    return (obs[:, ob.HOLDING] > 0) | (obs[:, ob.N_RESOURCES] > 0)
-
-
-RULES = {"decomposition": package_in_view, "transportation": resource_at_hand}
-"""Where the training protocol of a stage hands the robot to its candidate (SPEC §4)."""
-
-
-class _Swarm:
-    def __init__(self, n: int) -> None:
-        self.wheels = np.zeros((n, 2))
-        self.gripper = np.zeros(n, dtype=np.bool_)
-        self.subtask = np.zeros(n, dtype=np.int64)
-
-    def drive(self, leaf: Leaf, obs: np.ndarray, mask: np.ndarray) -> None:
-        if mask.any():
-            leaf.run(obs, mask, self.wheels, self.gripper, self.subtask)
-
-
-class RuleProtocol(_Swarm):
-    """The training rule of decomposition and transportation: candidate where the rule fires, else the
-    exploration champion."""
+class RuleProtocol(ProgramController):
+    """The training rule of decomposition and transportation: candidate where the rule fires (a package
+    in view; holding or seeing a resource), else the exploration champion."""
 
     def __init__(self, stage: str, candidate: Artefact, explorer: Artefact, n: int) -> None:
-        super().__init__(n)
-        self.rule = RULES[stage]
-        self.candidate = Leaf(candidate, n)
-        self.explorer = Leaf(explorer, n)
-
-    def reset(self) -> None:
-        self.candidate.reset()
-        self.explorer.reset()
-
-    def act(self, obs: np.ndarray):
-        fire = self.rule(obs)
-        self.drive(self.candidate, obs, fire)
-        self.drive(self.explorer, obs, ~fire)
-        return self.wheels, self.gripper, self.subtask
+        rule = {"decomposition": RULE_PACKAGE_IN_VIEW, "transportation": RULE_RESOURCE_AT_HAND}[stage]
+        super().__init__(Node(RULE, (network_node(candidate), network_node(explorer)), rule=rule), n)
 
 
-def resource_in_view(obs: np.ndarray) -> np.ndarray:
-    """A resource in the camera, the held one included (SPEC v2): what an arbitrator can see."""
-    return obs[:, ob.N_RESOURCES] > 0
-
-
-class RuleAllocation(_Swarm):
+class RuleAllocation(ProgramController):
     """A hand-written arbitrator over a composite controller's three leaves, from the training rules, and
     from the arbitrator's own inputs only (the counts): a resource in view (the held one counts) →
     transportation, else a package in view → decomposition, else exploration.
@@ -88,23 +49,11 @@ class RuleAllocation(_Swarm):
     """
 
     def __init__(self, composite: Artefact, n: int) -> None:
-        super().__init__(n)
         tasks = [c.task for c in composite.children]
         if composite.kind != "composite" or tasks != list(NEEDS["allocation"]):
             raise ValueError(f"needs a composite over {NEEDS['allocation']}, got {composite.kind} over {tasks}")
-        self.explorer, self.decomposer, self.transporter = (Leaf(c, n) for c in composite.children)
-
-    def reset(self) -> None:
-        for leaf in (self.explorer, self.decomposer, self.transporter):
-            leaf.reset()
-
-    def act(self, obs: np.ndarray):
-        transport = resource_in_view(obs)
-        decompose = package_in_view(obs) & ~transport
-        self.drive(self.transporter, obs, transport)
-        self.drive(self.decomposer, obs, decompose)
-        self.drive(self.explorer, obs, ~(transport | decompose))
-        return self.wheels, self.gripper, self.subtask
+        leaves = tuple(network_node(c) for c in composite.children)
+        super().__init__(Node(RULE, leaves, rule=RULE_ALLOCATION), n)
 
 
 def candidate_artefact(stage: str, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],

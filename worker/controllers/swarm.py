@@ -3,7 +3,7 @@
 A composite controller is a tree (paper Sect. 3.2): every step the root arbitrator runs for every robot,
 the child with the highest output is activated, recursively, until a leaf drives the robot. A network's
 hidden state advances only on the steps it is active. The gripper is on exactly while the transportation
-leaf drives (SPEC §3).
+leaf drives (SPEC §3). Every controller here compiles to one ``Program`` (``program.py``).
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from typing import Protocol
 import numpy as np
 
 from worker.controllers.artefact import Artefact
-from worker.controllers.elman import SwarmElman
+from worker.controllers.program import (ARBITRATOR, GRIP_OFF, GRIP_ON, GRIP_OUTPUT, LEAF, Node,
+                                        Program)
 from worker.controllers.tasks import PRIMITIVES
 from worker.sim import observation as ob
 
-MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
 SINGLE = 3
 """Subtask label of a robot driven by a single network, which has no subtasks."""
 
@@ -37,89 +37,57 @@ def input_columns(names: tuple[str, ...], extra: tuple[str, ...] = ()) -> np.nda
     return np.array([index[name] for name in names], dtype=np.int64)
 
 
-class Leaf:
-    def __init__(self, artefact: Artefact, n: int) -> None:
-        self.net = SwarmElman(artefact.genome, artefact.shape, input_columns(artefact.inputs), n)
-        self.label = PRIMITIVES.index(artefact.task)
-
-    def reset(self) -> None:
-        self.net.reset()
-
-    def run(self, obs, active, wheels, gripper, subtask) -> None:
-        y = self.net.forward(obs, active)
-        wheels[active] = MOTOR_SCALE * y[active, :2]
-        subtask[active] = self.label
-        gripper[active] = self.label == ob.TRANSPORTATION
+def network_node(artefact: Artefact, kind: int = LEAF, grip: int | None = None, label: int | None = None,
+                 children: tuple[Node, ...] = ()) -> Node:
+    extra = tuple(f"prev_out{i}" for i in range(artefact.outputs)) if kind == ARBITRATOR else ()
+    if label is None:
+        label = PRIMITIVES.index(artefact.task) if artefact.task in PRIMITIVES else 0
+    if grip is None:
+        grip = GRIP_ON if label == ob.TRANSPORTATION else GRIP_OFF
+    return Node(kind, children, artefact.genome, artefact.shape, input_columns(artefact.inputs, extra), label, grip)
 
 
-class Arbitrator:
-    def __init__(self, artefact: Artefact, n: int) -> None:
-        k = artefact.outputs
-        prev = tuple(f"prev_out{i}" for i in range(k))
-        self.net = SwarmElman(artefact.genome, artefact.shape, input_columns(artefact.inputs, prev), n)
-        self.children = [build_node(child, n) for child in artefact.children]
-        self.augmented = np.zeros((n, ob.N_OBS + k))
-
-    def reset(self) -> None:
-        self.net.reset()
-        for child in self.children:
-            child.reset()
-
-    def run(self, obs, active, wheels, gripper, subtask) -> None:
-        aug = self.augmented
-        aug[:, : ob.N_OBS] = obs
-        aug[:, ob.N_OBS:] = self.net.out  # its own outputs at t−1 (kept while inactive)
-        y = self.net.forward(aug, active)
-        choice = np.argmax(y, axis=1)
-        for k, child in enumerate(self.children):
-            mask = active & (choice == k)
-            if mask.any():
-                child.run(obs, mask, wheels, gripper, subtask)
+def tree_node(artefact: Artefact) -> Node:
+    """A composite artefact as a tree of nodes; a leaf drives with the gripper on exactly while it is the
+    transportation leaf (SPEC §3)."""
+    if artefact.kind == "composite":
+        return network_node(artefact, ARBITRATOR, children=tuple(tree_node(c) for c in artefact.children))
+    return network_node(artefact)
 
 
-def build_node(artefact: Artefact, n: int):
-    return Arbitrator(artefact, n) if artefact.kind == "composite" else Leaf(artefact, n)
+class ProgramController:
+    """A swarm controller compiled into one ``Program``: one call per step, whatever the tree."""
 
-
-class TreeController:
-    """The composite controller: the root arbitrator with its subtree."""
-
-    def __init__(self, artefact: Artefact, n: int) -> None:
-        self.root = build_node(artefact, n)
+    def __init__(self, root: Node, n: int) -> None:
+        self.program = Program(root, n)
         self.wheels = np.zeros((n, 2))
         self.gripper = np.zeros(n, dtype=np.bool_)
         self.subtask = np.zeros(n, dtype=np.int64)
-        self._all = np.ones(n, dtype=np.bool_)
 
     def reset(self) -> None:
-        self.root.reset()
+        self.program.reset()
 
     def act(self, obs):
-        self.root.run(obs, self._all, self.wheels, self.gripper, self.subtask)
+        self.program.run(obs, self.wheels, self.gripper, self.subtask)
         return self.wheels, self.gripper, self.subtask
 
 
-class SingleController:
+class TreeController(ProgramController):
+    """The composite controller: the root arbitrator with its subtree."""
+
+    def __init__(self, artefact: Artefact, n: int) -> None:
+        super().__init__(tree_node(artefact), n)
+
+
+class SingleController(ProgramController):
     """One network for everything: SingleA (gripper always on), SingleB (gripper = output 3 > 0), or an
     exploration network alone (gripper off)."""
 
     def __init__(self, artefact: Artefact, n: int) -> None:
         self.task = artefact.task
-        self.net = SwarmElman(artefact.genome, artefact.shape, input_columns(artefact.inputs), n)
-        self.wheels = np.zeros((n, 2))
-        self.gripper = np.full(n, artefact.task == "single-a", dtype=np.bool_)
+        grip = {"single-a": GRIP_ON, "single-b": GRIP_OUTPUT}.get(artefact.task, GRIP_OFF)
         label = PRIMITIVES.index(artefact.task) if artefact.task in PRIMITIVES else SINGLE
-        self.subtask = np.full(n, label, dtype=np.int64)
-
-    def reset(self) -> None:
-        self.net.reset()
-
-    def act(self, obs):
-        y = self.net.forward(obs)
-        np.multiply(y[:, :2], MOTOR_SCALE, out=self.wheels)
-        if self.task == "single-b":
-            np.greater(y[:, 2], 0.0, out=self.gripper)
-        return self.wheels, self.gripper, self.subtask
+        super().__init__(network_node(artefact, grip=grip, label=label), n)
 
 
 def controller_from_artefact(artefact: Artefact, n: int) -> SwarmController:

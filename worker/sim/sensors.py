@@ -1,7 +1,10 @@
 """All robots' sensors in one compiled pass (SPEC §2): IR rays, omni-camera, global bearings, coverage.
 
-One call per step computes the whole observation matrix. Each robot first gathers the objects within IR
-reach (the same distance pass feeds the camera), so a ray is tested against a handful of shapes, not all.
+One call per step computes the whole observation matrix. Robot pairs are visited once each (the distance of
+a pair is the same from either side, to the bit), and that one visit feeds both robots' cameras and tests
+each one's rays against the other. Rays are tested only against shapes that can reach them; every filter
+that skips a shape is either the exact one the results were recorded with, or conservative by a margin
+far above rounding, so the observation is bit-identical to testing every shape (tests/worker/test_golden.py).
 """
 
 from __future__ import annotations
@@ -41,18 +44,71 @@ def geometry_vector(config: WorldConfig) -> np.ndarray:
     return g
 
 
+MARGIN = 1e-9
+"""Slack of the conservative filters, in metres: many orders above the rounding of the exact tests."""
+
+
+@kernel(inline=True)
+def wrap_pi(a):
+    """``(a + π) % 2π − π``, Python's float modulo, bit for bit: fmod is slow, and for |a| < 3π (nearly
+    always) one conditional add or subtract gives exactly what it gives."""
+    x = a + math.pi
+    m = 2.0 * math.pi
+    if 0.0 <= x < m:
+        r = x
+    elif -m <= x < 0.0:
+        r = x + m  # Python's modulo adds m to fmod's negative remainder, which is x itself here
+    elif m <= x < 2.0 * m:
+        r = x - m  # exact (Sterbenz): what fmod returns
+    else:
+        r = x % m
+    return r - math.pi
+
+
 @kernel(inline=True)
 def bearing(dx, dy, heading):
     """Direction of (dx, dy) relative to ``heading``, divided by π, in [−1, 1]."""
-    a = math.atan2(dy, dx) - heading
-    a = (a + math.pi) % (2.0 * math.pi) - math.pi
-    return a / math.pi
+    return wrap_pi(math.atan2(dy, dx) - heading) / math.pi
+
+
+@kernel(inline=True)
+def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
+    """Robot i's rays against a disc centred at (cx, cy), which is (dx, dy) from robot i's centre.
+
+    The filter is the one the recorded results used: a disc farther than its radius from a ray's line, or
+    (``behind``: its centre, else its whole extent) before the ray's start, or past its end, is not tested.
+    """
+    for k in range(rays.shape[1]):
+        ux = rays[i, k, 0]
+        uy = rays[i, k, 1]
+        along = dx * ux + dy * uy
+        perp = dx * uy - dy * ux
+        if abs(perp) > radius or along - radius > reach:
+            continue
+        if behind:
+            if along < 0.0:
+                continue
+        elif along + radius < 0.0:
+            continue
+        tt = ray_circle(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], cx, cy, radius)
+        if tt < ir[i, k]:
+            ir[i, k] = tt
+
+
+@kernel(inline=True)
+def _may_reach(dx, dy, ux, uy, bound, start, reach):
+    """Conservative: False only if a shape within ``bound`` of (dx, dy) cannot touch the ray at all."""
+    perp = dx * uy - dy * ux
+    if abs(perp) > bound + MARGIN:
+        return False
+    along = dx * ux + dy * uy
+    return along + bound >= start - MARGIN and along - bound <= reach + MARGIN
 
 
 @kernel
 def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive,
           bollard_y, g, obs):
-    """Fill ``obs`` (n_robots × N_OBS) from the current state. Returns nothing; allocation-free per robot."""
+    """Fill ``obs`` (n_robots × N_OBS) from the current state. Returns nothing."""
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -60,6 +116,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     rr = g[G_ROBOT_R]
     res_r = g[G_RES_R]
     half = g[G_PKG_HALF]
+    width = g[G_WIDTH]
+    height = g[G_HEIGHT]
     ir_range = g[G_IR_RANGE]
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
@@ -71,15 +129,68 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     bol_r = g[G_BOL_R]
     spacing = g[G_BOL_SPACING]
 
-    cand_robot = np.empty(n, np.int64)
-    cand_res = np.empty(n_res, np.int64)
-    cand_pkg = np.empty(n_pkg, np.int64)
-    # Ray directions relative to the heading, rotated per robot with two products instead of cos/sin.
+    # Each robot's rays: direction (relative to the heading, rotated with two products instead of cos/sin),
+    # start on its surface and end; and each ray's first hit so far, starting with the walls.
     ray_c = np.empty(n_ir)
     ray_s = np.empty(n_ir)
     for k in range(n_ir):
         ray_c[k] = math.cos(k * (2.0 * math.pi / n_ir))
         ray_s[k] = math.sin(k * (2.0 * math.pi / n_ir))
+    rays = np.empty((n, n_ir, 6))
+    ir = np.empty((n, n_ir))
+    for i in range(n):
+        px = robot_pos[i, 0]
+        py = robot_pos[i, 1]
+        th = robot_angle[i]
+        cth = math.cos(th)
+        sth = math.sin(th)
+        for k in range(n_ir):
+            ux = cth * ray_c[k] - sth * ray_s[k]
+            uy = sth * ray_c[k] + cth * ray_s[k]
+            ax = px + rr * ux
+            ay = py + rr * uy
+            bx = px + reach * ux
+            by = py + reach * uy
+            rays[i, k, 0] = ux
+            rays[i, k, 1] = uy
+            rays[i, k, 2] = ax
+            rays[i, k, 3] = ay
+            rays[i, k, 4] = bx
+            rays[i, k, 5] = by
+            # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall
+            # cannot reach a wall: each wall's t would exceed 1 by far more than rounding.
+            if (0.0 < ax < width and 0.0 < ay < height and 1e-6 < bx < width - 1e-6
+                    and 1e-6 < by < height - 1e-6):
+                ir[i, k] = NO_HIT
+            else:
+                ir[i, k] = ray_arena(ax, ay, bx, by, width, height)
+
+    # Robot pairs, each once: both cameras, and each robot's rays against the other. A robot's partners
+    # arrive in increasing index order, as in a per-robot scan, so the nearest keeps the same tie-break.
+    r_count = np.zeros(n, np.int64)
+    r_best = np.full(n, cam2)
+    r_best_j = np.full(n, -1, np.int64)
+    lim = (reach + rr) * (reach + rr)
+    for i in range(n):
+        px = robot_pos[i, 0]
+        py = robot_pos[i, 1]
+        for j in range(i + 1, n):
+            dx = robot_pos[j, 0] - px
+            dy = robot_pos[j, 1] - py
+            d2 = dx * dx + dy * dy
+            if d2 < lim:
+                _ray_hits_disc(ir, i, rays, dx, dy, rr, True, reach, robot_pos[j, 0], robot_pos[j, 1])
+                _ray_hits_disc(ir, j, rays, -dx, -dy, rr, True, reach, px, py)
+            if d2 <= cam2:
+                r_count[i] += 1
+                r_count[j] += 1
+                if d2 < r_best[i] or r_best_j[i] < 0:
+                    r_best[i] = d2
+                    r_best_j[i] = j
+                if d2 < r_best[j] or r_best_j[j] < 0:
+                    r_best[j] = d2
+                    r_best_j[j] = i
+
     pkg_cos = np.empty(n_pkg)
     pkg_sin = np.empty(n_pkg)
     for j in range(n_pkg):
@@ -90,38 +201,16 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
         th = robot_angle[i]
-        cth = math.cos(th)
-        sth = math.sin(th)
 
-        # Camera and IR candidates share one distance pass.
-        nr = 0
-        best = cam2
-        best_j = -1
-        count = 0
-        lim = (reach + rr) * (reach + rr)
-        for j in range(n):
-            if j == i:
-                continue
-            dx = robot_pos[j, 0] - px
-            dy = robot_pos[j, 1] - py
-            d2 = dx * dx + dy * dy
-            if d2 < lim:
-                cand_robot[nr] = j
-                nr += 1
-            if d2 <= cam2:
-                count += 1
-                if d2 < best or best_j < 0:
-                    best = d2
-                    best_j = j
+        best_j = r_best_j[i]
         if best_j >= 0:
-            obs[i, ob.ROBOT_DIST] = math.sqrt(best) / cam
+            obs[i, ob.ROBOT_DIST] = math.sqrt(r_best[i]) / cam
             obs[i, ob.ROBOT_BEARING] = bearing(robot_pos[best_j, 0] - px, robot_pos[best_j, 1] - py, th)
         else:
             obs[i, ob.ROBOT_DIST] = 1.0
             obs[i, ob.ROBOT_BEARING] = 0.0
-        obs[i, ob.N_ROBOTS] = tanh(count / robot_scale)
+        obs[i, ob.N_ROBOTS] = tanh(r_count[i] / robot_scale)
 
-        nres = 0
         best = cam2
         best_j = -1
         count = 0
@@ -133,8 +222,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             dy = res_pos[j, 1] - py
             d2 = dx * dx + dy * dy
             if d2 < lim:
-                cand_res[nres] = j
-                nres += 1
+                _ray_hits_disc(ir, i, rays, dx, dy, res_r, False, reach, res_pos[j, 0], res_pos[j, 1])
             if d2 <= cam2:
                 count += 1
                 if d2 < best or best_j < 0:
@@ -151,7 +239,6 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             count += 1
         obs[i, ob.N_RESOURCES] = tanh(count)
 
-        npk = 0
         best = cam2
         best_j = -1
         count = 0
@@ -163,8 +250,13 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             dy = pkg_pos[j, 1] - py
             d2 = dx * dx + dy * dy
             if d2 < lim:
-                cand_pkg[npk] = j
-                npk += 1
+                for k in range(n_ir):
+                    if not _may_reach(dx, dy, rays[i, k, 0], rays[i, k, 1], pkg_bound, rr, reach):
+                        continue
+                    tt = ray_box(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], pkg_pos[j, 0],
+                                 pkg_pos[j, 1], pkg_cos[j], pkg_sin[j], half)
+                    if tt < ir[i, k]:
+                        ir[i, k] = tt
             if d2 <= cam2:
                 count += 1
                 if d2 < best or best_j < 0:
@@ -183,65 +275,53 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         obs[i, ob.HOLDING] = 1.0 if holding[i] >= 0 else 0.0
 
         # Bollards within reach of this robot, as an index range along the barrier.
-        k_lo = 0
-        k_hi = -1
         if abs(px - bol_x) < reach + bol_r:
             k_lo = max(0, int(math.floor((py - reach - bol_r) / spacing - 0.5)))
             k_hi = min(n_bol - 1, int(math.ceil((py + reach + bol_r) / spacing - 0.5)))
+            for kb in range(k_lo, k_hi + 1):
+                dx = bol_x - px
+                dy = bollard_y[kb] - py
+                for k in range(n_ir):
+                    if not _may_reach(dx, dy, rays[i, k, 0], rays[i, k, 1], bol_r, rr, reach):
+                        continue
+                    tt = ray_circle(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], bol_x,
+                                    bollard_y[kb], bol_r)
+                    if tt < ir[i, k]:
+                        ir[i, k] = tt
 
         for k in range(n_ir):
-            ux = cth * ray_c[k] - sth * ray_s[k]
-            uy = sth * ray_c[k] + cth * ray_s[k]
-            ax = px + rr * ux
-            ay = py + rr * uy
-            bx = px + reach * ux
-            by = py + reach * uy
-            t = ray_arena(ax, ay, bx, by, g[G_WIDTH], g[G_HEIGHT])
-            # A disc whose centre is farther than its radius from the ray's line, or wholly before or
-            # behind the segment, cannot be hit; only the rest go through the exact (Chipmunk) test.
-            for c in range(nr):
-                j = cand_robot[c]
-                dx = robot_pos[j, 0] - px
-                dy = robot_pos[j, 1] - py
-                along = dx * ux + dy * uy
-                perp = dx * uy - dy * ux
-                if abs(perp) > rr or along < 0.0 or along - rr > reach:
-                    continue
-                tt = ray_circle(ax, ay, bx, by, robot_pos[j, 0], robot_pos[j, 1], rr)
-                if tt < t:
-                    t = tt
-            for c in range(nres):
-                j = cand_res[c]
-                dx = res_pos[j, 0] - px
-                dy = res_pos[j, 1] - py
-                along = dx * ux + dy * uy
-                perp = dx * uy - dy * ux
-                if abs(perp) > res_r or along + res_r < 0.0 or along - res_r > reach:
-                    continue
-                tt = ray_circle(ax, ay, bx, by, res_pos[j, 0], res_pos[j, 1], res_r)
-                if tt < t:
-                    t = tt
-            for c in range(npk):
-                j = cand_pkg[c]
-                tt = ray_box(ax, ay, bx, by, pkg_pos[j, 0], pkg_pos[j, 1], pkg_cos[j], pkg_sin[j], half)
-                if tt < t:
-                    t = tt
-            for kb in range(k_lo, k_hi + 1):
-                tt = ray_circle(ax, ay, bx, by, bol_x, bollard_y[kb], bol_r)
-                if tt < t:
-                    t = tt
+            t = ir[i, k]
             obs[i, ob.IR0 + k] = t if t < NO_HIT else 1.0
 
 
 @kernel
 def coverage(robot_pos, samples, cam):
-    """P_s (SPEC §5): how many sample points lie within camera range of at least one robot."""
+    """P_s (SPEC §5): how many sample points lie within camera range of at least one robot.
+
+    A sample farther than the camera's range (plus a margin) outside the box around all robots is
+    uncovered without looking at each robot; the rest are tested against every robot, as before.
+    """
     cam2 = cam * cam
+    n = robot_pos.shape[0]
+    if n == 0:
+        return 0
+    x_lo = robot_pos[0, 0]
+    x_hi = x_lo
+    y_lo = robot_pos[0, 1]
+    y_hi = y_lo
+    for i in range(1, n):
+        x_lo = min(x_lo, robot_pos[i, 0])
+        x_hi = max(x_hi, robot_pos[i, 0])
+        y_lo = min(y_lo, robot_pos[i, 1])
+        y_hi = max(y_hi, robot_pos[i, 1])
+    pad = cam + MARGIN
     covered = 0
     for s in range(samples.shape[0]):
         sx = samples[s, 0]
         sy = samples[s, 1]
-        for i in range(robot_pos.shape[0]):
+        if sx < x_lo - pad or sx > x_hi + pad or sy < y_lo - pad or sy > y_hi + pad:
+            continue
+        for i in range(n):
             dx = robot_pos[i, 0] - sx
             dy = robot_pos[i, 1] - sy
             if dx * dx + dy * dy <= cam2:

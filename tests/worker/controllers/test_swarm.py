@@ -33,9 +33,10 @@ def test_only_the_active_leaf_advances_its_hidden_state():
     ctl = TreeController(_tree([0.5, -0.5, -0.5]), 2)
     obs = np.random.default_rng(0).uniform(-1, 1, (2, ob.N_OBS))
     ctl.act(obs)
-    explore, decompose, transport = ctl.root.children
-    assert np.any(explore.net.hidden_t != 0)
-    assert np.all(decompose.net.hidden_t == 0) and np.all(transport.net.hidden_t == 0)
+    program = ctl.program  # pre-order: the arbitrator, then exploration, decomposition, transportation
+    explore, decompose, transport = (program.hidden(q) for q in (1, 2, 3))
+    assert np.any(explore != 0)
+    assert np.all(decompose == 0) and np.all(transport == 0)
 
 
 def test_single_a_grips_always_and_single_b_by_its_third_output():
@@ -45,5 +46,62 @@ def test_single_a_grips_always_and_single_b_by_its_third_output():
     assert np.all(a.act(obs)[1])
     b = SingleController(art.elman_artefact("single-b", rng.uniform(-1, 1, 883), 0.05), 6)
     wheels, gripper, _ = b.act(obs)
-    assert np.array_equal(gripper, b.net.out[:, 2] > 0)
-    assert np.array_equal(wheels, 5.0 * b.net.out[:, :2])
+    out = b.program.outputs(0)
+    assert np.array_equal(gripper, out[:, 2] > 0)
+    assert np.array_equal(wheels, 5.0 * out[:, :2])
+
+
+def test_the_compiled_tree_equals_the_per_network_reference_to_the_bit():
+    """Program (one call per step) against SwarmElman (one call per network), on a tree with an inner
+    arbitrator, random weights and a random walk of observations: same hidden states, outputs and drive."""
+    from worker.controllers.elman import SwarmElman
+    from worker.controllers.swarm import input_columns
+
+    rng = np.random.default_rng(1)
+    doc = _composite()
+    inner = _composite()
+    doc["children"][1] = inner  # decomposition replaced by a nested arbitrator over the three leaves
+    for node in (doc, inner, *doc["children"], *inner["children"]):
+        node["genome"] = list(rng.uniform(-1, 1, len(node["genome"])))
+    tree = art.from_dict(doc)
+    n = 7
+    ctl = TreeController(tree, n)
+
+    def nets(a):  # reference networks in pre-order, each with its own arrays
+        prev = tuple(f"prev_out{i}" for i in range(a.outputs)) if a.kind == "composite" else ()
+        out = [(a, SwarmElman(a.genome, a.shape, input_columns(a.inputs, prev), n))]
+        for c in a.children:
+            out += nets(c)
+        return out
+
+    ref = nets(tree)
+
+    def step(q, obs, active, wheels, gripper, subtask):
+        a, net = ref[q]
+        if a.kind == "composite":
+            y = net.forward(np.hstack([obs, net.out]), active)
+            choice = np.argmax(y, axis=1)
+            q_child = q + 1
+            for k, child in enumerate(a.children):
+                mask = active & (choice == k)
+                if mask.any():
+                    step(q_child, obs, mask, wheels, gripper, subtask)
+                q_child += len(nets(child))
+        else:
+            y = net.forward(obs, active)
+            wheels[active] = 5.0 * y[active, :2]
+            subtask[active] = ("exploration", "decomposition", "transportation").index(a.task)
+            gripper[active] = a.task == "transportation"
+
+    wheels, gripper, subtask = np.zeros((n, 2)), np.zeros(n, bool), np.zeros(n, np.int64)
+    obs = rng.uniform(-1, 1, (n, ob.N_OBS))
+    used = set()
+    for _ in range(200):
+        obs = np.clip(obs + rng.normal(0, 0.3, obs.shape), -1, 1)
+        w, g, s = ctl.act(obs)
+        step(0, obs, np.ones(n, bool), wheels, gripper, subtask)
+        assert np.array_equal(w, wheels) and np.array_equal(g, gripper) and np.array_equal(s, subtask)
+        used |= set(s.tolist())
+    for q, (_, net) in enumerate(ref):
+        assert np.array_equal(ctl.program.hidden(q), net.hidden_t) and np.array_equal(ctl.program.outputs(q), net.out)
+    assert used == {0, 1, 2}

@@ -1,0 +1,272 @@
+"""A whole swarm controller as one compiled call per step: a tree of nodes flattened in pre-order.
+
+Every controller of SPEC §3–4 is such a tree. A leaf is an Elman network that drives its robots; an
+arbitrator is an Elman network whose highest output picks the child (paper Sect. 3.2); a rule node picks
+the child from the counts (the training protocols of SPEC §4 and the rule allocation). A node runs for
+the robots its parent handed it; a network's hidden state advances only for those (SPEC §3). A single
+network is a tree of one leaf.
+
+Results equal the per-network reference (``worker.controllers.elman.elman_forward``) to the bit: each
+robot's sums are formed in the same order (bias, then inputs, then the recurrent terms, one after the
+other). Only the loop shape differs: robots are the SIMD lanes, padded to a multiple of four, and four
+terms are added per pass over a row, so the row is loaded and stored a quarter as often.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.controllers.elman import ElmanShape, split_genome
+from worker.controllers.fastmath import tanh
+from worker.jit import kernel
+from worker.sim import observation as ob
+
+LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar remainder
+MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
+
+# Node kinds.
+LEAF, ARBITRATOR, RULE = 0, 1, 2
+# Gripper of a leaf's robots: off, on, or on while the network's third output is positive (SingleB).
+GRIP_OFF, GRIP_ON, GRIP_OUTPUT = 0, 1, 2
+# Rules (SPEC §4): child 0 where the rule holds, else child 1; the allocation rule picks among three.
+RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, RULE_ALLOCATION = 0, 1, 2
+
+# Columns of the node table.
+(T_KIND, T_INPUTS, T_HIDDEN, T_OUTPUTS, T_WEIGHTS, T_STATE, T_COLS, T_PARENT, T_INDEX, T_LABEL, T_GRIP,
+ T_RULE) = range(12)
+N_TABLE = 12
+
+
+@dataclass(frozen=True)
+class Node:
+    """One node before flattening. ``genome``/``shape``/``cols`` for networks; ``children`` for inner nodes."""
+
+    kind: int
+    children: tuple["Node", ...] = ()
+    genome: np.ndarray | None = None
+    shape: ElmanShape | None = None
+    cols: np.ndarray | None = None
+    """Observation columns the network reads; N_OBS + k is the arbitrator's own output k at t−1."""
+    label: int = 0
+    grip: int = GRIP_OFF
+    rule: int = 0
+
+
+class Program:
+    """The flattened tree, its weights and the state of every network, ready for ``run``."""
+
+    def __init__(self, root: Node, n_robots: int) -> None:
+        nodes: list[tuple[Node, int, int]] = []  # pre-order, with (parent, index among its siblings)
+
+        def visit(node: Node, parent: int, index: int) -> None:
+            nodes.append((node, parent, index))
+            me = len(nodes) - 1
+            for k, child in enumerate(node.children):
+                visit(child, me, k)
+
+        visit(root, -1, 0)
+        self.n = n_robots
+        self.pad = -(-n_robots // LANES) * LANES
+        table = np.zeros((len(nodes), N_TABLE), dtype=np.int64)
+        weights: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        w_used = s_used = c_used = 0
+        widest = 1
+        for q, (node, parent, index) in enumerate(nodes):
+            t = table[q]
+            t[T_KIND], t[T_PARENT], t[T_INDEX] = node.kind, parent, index
+            t[T_LABEL], t[T_GRIP], t[T_RULE] = node.label, node.grip, node.rule
+            if node.kind == RULE:
+                continue
+            shape = node.shape
+            w_in, w_rec, b_h, w_out, b_out = split_genome(np.asarray(node.genome, dtype=np.float64), shape)
+            # [W_in | W_rec] side by side: one row per hidden unit, terms in the order they are summed
+            packed = np.concatenate([np.hstack([w_in, w_rec]).ravel(), b_h, w_out.ravel(), b_out])
+            t[T_INPUTS], t[T_HIDDEN], t[T_OUTPUTS] = shape.n_inputs, shape.n_hidden, shape.n_outputs
+            t[T_WEIGHTS], t[T_STATE], t[T_COLS] = w_used, s_used, c_used
+            weights.append(packed)
+            cols.append(np.asarray(node.cols, dtype=np.int64))
+            w_used += packed.size
+            s_used += (shape.n_hidden + shape.n_outputs) * self.pad
+            c_used += shape.n_inputs
+            widest = max(widest, shape.n_inputs + shape.n_hidden, shape.n_outputs)
+        self.table = table
+        self.weights = np.concatenate(weights) if weights else np.zeros(1)
+        self.cols = np.concatenate(cols) if cols else np.zeros(1, dtype=np.int64)
+        self.state = np.zeros(max(s_used, 1))
+        self.inputs = np.zeros((widest, self.pad))  # scratch: one network's inputs, then its hidden state
+        self.acc = np.zeros((widest, self.pad))  # scratch: sums before the squashing
+        self.active = np.zeros((len(nodes), self.pad), dtype=np.bool_)
+        self.choice = np.zeros((len(nodes), self.pad), dtype=np.int64)
+
+    def reset(self) -> None:
+        self.state[:] = 0.0
+
+    def hidden(self, q: int) -> np.ndarray:
+        """Node q's hidden state, one column per robot (a view)."""
+        t = self.table[q]
+        return self.state[t[T_STATE]:t[T_STATE] + t[T_HIDDEN] * self.pad].reshape(t[T_HIDDEN], self.pad)[:, :self.n]
+
+    def outputs(self, q: int) -> np.ndarray:
+        """Node q's last outputs, one row per robot (a view)."""
+        t = self.table[q]
+        o = t[T_STATE] + t[T_HIDDEN] * self.pad
+        return self.state[o:o + t[T_OUTPUTS] * self.pad].reshape(t[T_OUTPUTS], self.pad)[:, :self.n].T
+
+    def run(self, obs: np.ndarray, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray) -> None:
+        run_program(obs, self.table, self.weights, self.cols, self.state, self.inputs, self.acc, self.active,
+                    self.choice, wheels, gripper, subtask)
+
+
+@kernel(inline=True)
+def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
+    """acc[j] = bias[j] + Σ_k w[first + j·stride + k]·inputs[k], summed term by term in k order.
+
+    Four terms per pass over the row: ``a + w0·x0 + w1·x1 + …`` is evaluated left to right, so every
+    robot's sum is the same sequence of roundings as adding one term at a time.
+    """
+    pad = acc.shape[1]
+    for j in range(n_rows):
+        a = acc[j]
+        b = w[bias + j]
+        for r in range(pad):
+            a[r] = b
+        row = first + j * stride
+        k = 0
+        while k + 4 <= n_terms:
+            w0 = w[row + k]
+            w1 = w[row + k + 1]
+            w2 = w[row + k + 2]
+            w3 = w[row + k + 3]
+            x0 = inputs[k]
+            x1 = inputs[k + 1]
+            x2 = inputs[k + 2]
+            x3 = inputs[k + 3]
+            for r in range(pad):
+                a[r] = a[r] + w0 * x0[r] + w1 * x1[r] + w2 * x2[r] + w3 * x3[r]
+            k += 4
+        while k < n_terms:
+            w0 = w[row + k]
+            x0 = inputs[k]
+            for r in range(pad):
+                a[r] = a[r] + w0 * x0[r]
+            k += 1
+
+
+@kernel
+def run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
+    """One step of the whole tree for every robot: wheels, gripper and subtask of each robot."""
+    n = obs.shape[0]
+    pad = acc.shape[1]
+    n_obs = obs.shape[1]
+    for q in range(table.shape[0]):
+        kind = table[q, T_KIND]
+        parent = table[q, T_PARENT]
+        act = active[q]
+        if parent < 0:
+            for r in range(n):
+                act[r] = True
+        else:
+            idx = table[q, T_INDEX]
+            up = active[parent]
+            picked = choice[parent]
+            for r in range(n):
+                act[r] = up[r] and picked[r] == idx
+        if kind == RULE:
+            rule = table[q, T_RULE]
+            pick = choice[q]
+            for r in range(n):
+                if rule == RULE_PACKAGE_IN_VIEW:
+                    pick[r] = 0 if obs[r, ob.N_PACKAGES] > 0 else 1
+                elif rule == RULE_RESOURCE_AT_HAND:
+                    pick[r] = 0 if (obs[r, ob.HOLDING] > 0 or obs[r, ob.N_RESOURCES] > 0) else 1
+                else:  # the allocation rule from the counts: transportation, decomposition, exploration
+                    if obs[r, ob.N_RESOURCES] > 0:
+                        pick[r] = 2
+                    elif obs[r, ob.N_PACKAGES] > 0:
+                        pick[r] = 1
+                    else:
+                        pick[r] = 0
+            continue
+        any_active = False
+        for r in range(n):
+            if act[r]:
+                any_active = True
+                break
+        if not any_active:
+            continue  # a network nobody runs this step keeps its state untouched
+        n_i = table[q, T_INPUTS]
+        n_h = table[q, T_HIDDEN]
+        n_o = table[q, T_OUTPUTS]
+        w0 = table[q, T_WEIGHTS]
+        s0 = table[q, T_STATE]
+        c0 = table[q, T_COLS]
+        hid = state[s0:s0 + n_h * pad].reshape((n_h, pad))
+        out = state[s0 + n_h * pad:s0 + (n_h + n_o) * pad].reshape((n_o, pad))
+        # inputs: the observation columns (an arbitrator's own last outputs past N_OBS), then h_{t−1}
+        for k in range(n_i):
+            c = cols[c0 + k]
+            x = inputs[k]
+            if c < n_obs:
+                for r in range(n):
+                    x[r] = obs[r, c]
+            else:
+                prev = out[c - n_obs]
+                for r in range(n):
+                    x[r] = prev[r]
+        for k in range(n_h):
+            x = inputs[n_i + k]
+            h = hid[k]
+            for r in range(pad):
+                x[r] = h[r]
+        o_bh = w0 + n_h * (n_i + n_h)
+        o_out = o_bh + n_h
+        o_bo = o_out + n_o * n_h
+        _rows(acc, inputs, weights, w0, n_h, n_i + n_h, n_i + n_h, o_bh)
+        for j in range(n_h):
+            a = acc[j]
+            h = hid[j]
+            for r in range(pad):
+                a[r] = tanh(a[r])  # unconditional, so the loop vectorises
+            for r in range(n):
+                if act[r]:
+                    h[r] = a[r]
+        _rows(acc, hid, weights, o_out, n_o, n_h, n_h, o_bo)
+        for j in range(n_o):
+            a = acc[j]
+            y = out[j]
+            for r in range(pad):
+                a[r] = tanh(a[r])
+            for r in range(n):
+                if act[r]:
+                    y[r] = a[r]
+        if kind == ARBITRATOR:
+            pick = choice[q]
+            for r in range(n):
+                # numpy's argmax: the first highest output, or the first NaN
+                best = out[0, r]
+                bi = 0
+                if best == best:
+                    for k in range(1, n_o):
+                        v = out[k, r]
+                        if v != v:
+                            bi = k
+                            break
+                        if v > best:
+                            best = v
+                            bi = k
+                pick[r] = bi
+        else:
+            label = table[q, T_LABEL]
+            grip = table[q, T_GRIP]
+            for r in range(n):
+                if act[r]:
+                    wheels[r, 0] = MOTOR_SCALE * out[0, r]
+                    wheels[r, 1] = MOTOR_SCALE * out[1, r]
+                    subtask[r] = label
+                    if grip == GRIP_OUTPUT:
+                        gripper[r] = out[2, r] > 0.0
+                    else:
+                        gripper[r] = grip == GRIP_ON
