@@ -157,6 +157,7 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.add_argument("--repetitions", type=_positive, default=5)
     b.add_argument("--steps", type=_positive, default=3000)
+    b.add_argument("--robots", type=_positive, default=30, help="swarm size in the same arena (default 30)")
     b.set_defaults(func=_cmd_bench_sim)
     b = bench.add_parser("evolve", help="evaluations per second, local and on Ray; dispatch efficiency; ES cost")
     b.add_argument("--json", action="store_true")
@@ -234,13 +235,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
     from worker.bench import bench_sim
 
-    report = bench_sim(repetitions=args.repetitions, steps=args.steps)
+    report = bench_sim(repetitions=args.repetitions, steps=args.steps, robots=args.robots)
     if args.json:
         print(json.dumps(report))
     else:
+        print(f"{report['robots']} robots")
         print(f"full step  {report['us_per_step_median']:8.1f} µs (median of {args.repetitions})")
         print(f"Space.step {report['us_space_step_median']:8.1f} µs")
         print(f"ratio      {report['ratio']:8.2f}")
+        for part, us in report["us_parts_median"].items():
+            print(f"  {part:24s} {us:8.1f} µs")
     return 0
 
 

@@ -83,3 +83,15 @@ def test_bench_sim_reports_medians_and_the_ratio():
     assert report["repetitions"] == 2 and len(report["us_per_step_runs"]) == 2
     assert report["us_per_step_median"] > report["us_space_step_median"] > 0
     assert report["ratio"] == pytest.approx(report["us_per_step_median"] / report["us_space_step_median"], rel=1e-2)
+    parts = report["us_parts_median"]
+    assert set(parts) == {"controller", "sensors_and_accounting", "drive_and_gripper", "body_io", "physics"}
+    assert parts["physics"] == report["us_space_step_median"] and all(v > 0 for v in parts.values())
+    # the parts are parts of the step: together no more than an instrumented step can take
+    assert sum(parts.values()) < 3 * report["us_per_step_median"]
+
+
+def test_bench_sim_runs_other_swarm_sizes():
+    out = swarmevo("bench", "sim", "--json", "--repetitions", "1", "--steps", "50", "--robots", "60")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["robots"] == 60
+    assert swarmevo("bench", "sim", "--robots", "0").returncode == 2

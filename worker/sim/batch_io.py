@@ -52,6 +52,9 @@ class BodyIO:
         size = pb.ffi.sizeof("cpFloat") * arr.num
         self.records = np.frombuffer(pb.ffi.buffer(arr.arr, size), dtype=np.float64).reshape(n_bodies, RECORD_WIDTH)
         self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiters)
+        self._arbiter_ints = self._arbiters._int_arr
+        self._arbiter_storage = None  # (pointer, capacity) the view below was made for
+        self._arbiter_view = NO_ARBITERS
         self._each_arbiter = pb.lib.cpSpaceEachCachedArbiter
         self._arbiter_fn = pb.ffi.addressof(pb.lib, "pmSpaceArbiterIteratorFuncBatched")
 
@@ -80,12 +83,22 @@ class BodyIO:
         arr.num = arr.max
 
     def arbiters(self) -> np.ndarray:
-        """Flat (body A id, body B id, first contact) triples of the space's arbiters."""
-        buf = self._arbiters
-        buf.clear()
+        """Flat (body A id, body B id, first contact) triples of the space's arbiters.
+
+        A view of pymunk's own storage, remade only when pymunk has grown it, and valid until the next
+        call: making a buffer object and an array from it every step cost more than the read.
+        """
+        ints = self._arbiter_ints
+        ints.num = 0
         self._each_arbiter(self._space, self._arbiter_fn, self._arbiter_req)
-        raw = buf.int_buf()
-        return np.frombuffer(raw, dtype=np.int64) if len(raw) else _NO_ARBITERS
+        if ints.num == 0:
+            return NO_ARBITERS
+        storage = (int(pb.ffi.cast("uintptr_t", ints.arr)), ints.max)
+        if storage != self._arbiter_storage:
+            size = pb.ffi.sizeof("uintptr_t") * ints.max
+            self._arbiter_view = np.frombuffer(pb.ffi.buffer(ints.arr, size), dtype=np.int64)
+            self._arbiter_storage = storage
+        return self._arbiter_view[:ints.num]
 
 
-_NO_ARBITERS = np.zeros(0, dtype=np.int64)
+NO_ARBITERS = np.zeros(0, dtype=np.int64)

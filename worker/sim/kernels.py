@@ -93,17 +93,19 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
 @kernel
 def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos,
                pkg_angle, pkg_alive, subtask, subtask_steps, k, collected_free, unpacked, samples,
-               bollard_y, geo, obs, vel):
+               bollard_y, geo, obs, vel, arbiters, robot_ids):
     """Everything between one physics step and the next controller call.
 
+    0. the contacts that began in this step and involve a robot (C, SPEC §5), from the arbiters;
     1. scatter the body records into the entity arrays, keeping every velocity for the next write
        (a held resource is a parked ghost: its position is its robot's, not its body's);
     2. held resources follow their robots and count the moment they are inside the nest (SPEC §1);
        free ones inside the nest are collected; a package inside the area is unpacked into a ring of
        resources (their arrays filled here, their bodies made by the caller);
     3. coverage P_s and the observation matrix.
-    Returns (held collected, free collected, packages unpacked, P_s).
+    Returns (held collected, free collected, packages unpacked, P_s, collisions begun).
     """
+    collisions = count_robot_begins(arbiters, robot_ids)
     n_robots = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     res0 = 2 * n_robots
@@ -175,10 +177,10 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
 
     ps = coverage(robot_pos, samples, k[K_CAM])
     sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, geo, obs)
-    return n_held, n_free, n_unpack, ps
+    return n_held, n_free, n_unpack, ps, collisions
 
 
-@kernel
+@kernel(inline=True)
 def count_robot_begins(arbiters, robot_ids):
     """Arbiter records (body A id, body B id, first-contact flag): count new contacts involving a robot."""
     count = 0

@@ -96,6 +96,19 @@ def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
 
 
 @kernel(inline=True)
+def _camera_update(d2, q, cam2, count, best, best_j):
+    """Object q at squared distances ``d2`` from each robot: count it where in range, and make it the
+    nearest where it is closer than the nearest so far (or the first in range). Element-wise, branch-free."""
+    for j in range(d2.shape[0]):
+        d = d2[j]
+        inside = d <= cam2
+        count[j] += 1 if inside else 0
+        closer = inside and (d < best[j] or best_j[j] < 0)
+        best[j] = d if closer else best[j]
+        best_j[j] = q if closer else best_j[j]
+
+
+@kernel(inline=True)
 def _may_reach(dx, dy, ux, uy, bound, start, reach):
     """Conservative: False only if a shape within ``bound`` of (dx, dy) cannot touch the ray at all."""
     perp = dx * uy - dy * ux
@@ -165,111 +178,129 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             else:
                 ir[i, k] = ray_arena(ax, ay, bx, by, width, height)
 
-    # Robot pairs, each once: both cameras, and each robot's rays against the other. A robot's partners
-    # arrive in increasing index order, as in a per-robot scan, so the nearest keeps the same tie-break.
-    r_count = np.zeros(n, np.int64)
-    r_best = np.full(n, cam2)
-    r_best_j = np.full(n, -1, np.int64)
+    # The camera as passes over one object at a time, updating every robot's count and nearest at once:
+    # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
+    # index order, as in a per-robot scan, so the nearest keeps the same tie-break (the first of equals).
+    # Objects within IR reach are kept in a short list per robot for the rays.
+    xs = np.empty(n)
+    ys = np.empty(n)
+    for j in range(n):
+        xs[j] = robot_pos[j, 0]
+        ys[j] = robot_pos[j, 1]
+    d2 = np.empty(n)
+    near = np.empty((n, max(n, 1)), np.int64)  # per robot: the objects within IR reach
+    n_near = np.zeros(n, np.int64)
+
+    count = np.zeros(n, np.int64)
+    best = np.full(n, cam2)
+    best_j = np.full(n, -1, np.int64)
     lim = (reach + rr) * (reach + rr)
-    for i in range(n):
-        px = robot_pos[i, 0]
-        py = robot_pos[i, 1]
-        for j in range(i + 1, n):
-            dx = robot_pos[j, 0] - px
-            dy = robot_pos[j, 1] - py
-            d2 = dx * dx + dy * dy
-            if d2 < lim:
-                _ray_hits_disc(ir, i, rays, dx, dy, rr, True, reach, robot_pos[j, 0], robot_pos[j, 1])
-                _ray_hits_disc(ir, j, rays, -dx, -dy, rr, True, reach, px, py)
-            if d2 <= cam2:
-                r_count[i] += 1
-                r_count[j] += 1
-                if d2 < r_best[i] or r_best_j[i] < 0:
-                    r_best[i] = d2
-                    r_best_j[i] = j
-                if d2 < r_best[j] or r_best_j[j] < 0:
-                    r_best[j] = d2
-                    r_best_j[j] = i
-
-    pkg_cos = np.empty(n_pkg)
-    pkg_sin = np.empty(n_pkg)
-    for j in range(n_pkg):
-        pkg_cos[j] = math.cos(pkg_angle[j])
-        pkg_sin[j] = math.sin(pkg_angle[j])
-
-    for i in range(n):
-        px = robot_pos[i, 0]
-        py = robot_pos[i, 1]
-        th = robot_angle[i]
-
-        best_j = r_best_j[i]
-        if best_j >= 0:
-            obs[i, ob.ROBOT_DIST] = math.sqrt(r_best[i]) / cam
-            obs[i, ob.ROBOT_BEARING] = bearing(robot_pos[best_j, 0] - px, robot_pos[best_j, 1] - py, th)
+    for q in range(n):  # robot q as the object every other robot j sees
+        qx = xs[q]
+        qy = ys[q]
+        for j in range(n):
+            dx = qx - xs[j]
+            dy = qy - ys[j]
+            d2[j] = dx * dx + dy * dy
+        d2[q] = np.inf  # not itself
+        _camera_update(d2, q, cam2, count, best, best_j)
+        for j in range(n):
+            if d2[j] < lim:
+                near[j, n_near[j]] = q
+                n_near[j] += 1
+    for j in range(n):
+        for c in range(n_near[j]):
+            q = near[j, c]
+            _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
+        if best_j[j] >= 0:
+            obs[j, ob.ROBOT_DIST] = math.sqrt(best[j]) / cam
+            obs[j, ob.ROBOT_BEARING] = bearing(xs[best_j[j]] - xs[j], ys[best_j[j]] - ys[j], robot_angle[j])
         else:
-            obs[i, ob.ROBOT_DIST] = 1.0
-            obs[i, ob.ROBOT_BEARING] = 0.0
-        obs[i, ob.N_ROBOTS] = tanh(r_count[i] / robot_scale)
+            obs[j, ob.ROBOT_DIST] = 1.0
+            obs[j, ob.ROBOT_BEARING] = 0.0
+        obs[j, ob.N_ROBOTS] = tanh(count[j] / robot_scale)
 
-        best = cam2
-        best_j = -1
-        count = 0
-        lim = (reach + res_r) * (reach + res_r)
-        for j in range(n_res):
-            if res_state[j] != ob.FREE:
-                continue
-            dx = res_pos[j, 0] - px
-            dy = res_pos[j, 1] - py
-            d2 = dx * dx + dy * dy
-            if d2 < lim:
-                _ray_hits_disc(ir, i, rays, dx, dy, res_r, False, reach, res_pos[j, 0], res_pos[j, 1])
-            if d2 <= cam2:
-                count += 1
-                if d2 < best or best_j < 0:
-                    best = d2
-                    best_j = j
-        if best_j >= 0:
-            obs[i, ob.RESOURCE_DIST] = math.sqrt(best) / cam
-            obs[i, ob.RESOURCE_BEARING] = bearing(res_pos[best_j, 0] - px, res_pos[best_j, 1] - py, th)
+    count[:] = 0
+    best[:] = cam2
+    best_j[:] = -1
+    n_near[:] = 0
+    lim = (reach + res_r) * (reach + res_r)
+    for q in range(n_res):
+        if res_state[q] != ob.FREE:
+            continue
+        qx = res_pos[q, 0]
+        qy = res_pos[q, 1]
+        for j in range(n):
+            dx = qx - xs[j]
+            dy = qy - ys[j]
+            d2[j] = dx * dx + dy * dy
+        _camera_update(d2, q, cam2, count, best, best_j)
+        for j in range(n):
+            if d2[j] < lim:
+                if n_near[j] < near.shape[1]:
+                    near[j, n_near[j]] = q
+                n_near[j] += 1
+    for j in range(n):
+        if n_near[j] > near.shape[1]:  # more resources within reach than the list holds: test them all
+            for q in range(n_res):
+                if res_state[q] == ob.FREE:
+                    _ray_hits_disc(ir, j, rays, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], res_r, False,
+                                   reach, res_pos[q, 0], res_pos[q, 1])
         else:
-            obs[i, ob.RESOURCE_DIST] = 1.0
-            obs[i, ob.RESOURCE_BEARING] = 0.0
+            for c in range(n_near[j]):
+                q = near[j, c]
+                _ray_hits_disc(ir, j, rays, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], res_r, False, reach,
+                               res_pos[q, 0], res_pos[q, 1])
+        if best_j[j] >= 0:
+            q = best_j[j]
+            obs[j, ob.RESOURCE_DIST] = math.sqrt(best[j]) / cam
+            obs[j, ob.RESOURCE_BEARING] = bearing(res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], robot_angle[j])
+        else:
+            obs[j, ob.RESOURCE_DIST] = 1.0
+            obs[j, ob.RESOURCE_BEARING] = 0.0
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
-        if holding[i] >= 0:
-            count += 1
-        obs[i, ob.N_RESOURCES] = tanh(count)
+        obs[j, ob.N_RESOURCES] = tanh(count[j] + (1 if holding[j] >= 0 else 0))
 
-        best = cam2
-        best_j = -1
-        count = 0
+    count[:] = 0
+    best[:] = cam2
+    best_j[:] = -1
+    for q in range(n_pkg):
+        if not pkg_alive[q]:
+            continue
+        qx = pkg_pos[q, 0]
+        qy = pkg_pos[q, 1]
+        for j in range(n):
+            dx = qx - xs[j]
+            dy = qy - ys[j]
+            d2[j] = dx * dx + dy * dy
+        _camera_update(d2, q, cam2, count, best, best_j)
+        c = math.cos(pkg_angle[q])
+        s = math.sin(pkg_angle[q])
         lim = (reach + pkg_bound) * (reach + pkg_bound)
-        for j in range(n_pkg):
-            if not pkg_alive[j]:
-                continue
-            dx = pkg_pos[j, 0] - px
-            dy = pkg_pos[j, 1] - py
-            d2 = dx * dx + dy * dy
-            if d2 < lim:
+        for j in range(n):
+            if d2[j] < lim:
+                dx = qx - xs[j]
+                dy = qy - ys[j]
                 for k in range(n_ir):
-                    if not _may_reach(dx, dy, rays[i, k, 0], rays[i, k, 1], pkg_bound, rr, reach):
+                    if not _may_reach(dx, dy, rays[j, k, 0], rays[j, k, 1], pkg_bound, rr, reach):
                         continue
-                    tt = ray_box(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], pkg_pos[j, 0],
-                                 pkg_pos[j, 1], pkg_cos[j], pkg_sin[j], half)
-                    if tt < ir[i, k]:
-                        ir[i, k] = tt
-            if d2 <= cam2:
-                count += 1
-                if d2 < best or best_j < 0:
-                    best = d2
-                    best_j = j
-        if best_j >= 0:
-            obs[i, ob.PACKAGE_DIST] = math.sqrt(best) / cam
-            obs[i, ob.PACKAGE_BEARING] = bearing(pkg_pos[best_j, 0] - px, pkg_pos[best_j, 1] - py, th)
+                    tt = ray_box(rays[j, k, 2], rays[j, k, 3], rays[j, k, 4], rays[j, k, 5], qx, qy, c, s, half)
+                    if tt < ir[j, k]:
+                        ir[j, k] = tt
+    for j in range(n):
+        if best_j[j] >= 0:
+            q = best_j[j]
+            obs[j, ob.PACKAGE_DIST] = math.sqrt(best[j]) / cam
+            obs[j, ob.PACKAGE_BEARING] = bearing(pkg_pos[q, 0] - xs[j], pkg_pos[q, 1] - ys[j], robot_angle[j])
         else:
-            obs[i, ob.PACKAGE_DIST] = 1.0
-            obs[i, ob.PACKAGE_BEARING] = 0.0
-        obs[i, ob.N_PACKAGES] = tanh(count)
+            obs[j, ob.PACKAGE_DIST] = 1.0
+            obs[j, ob.PACKAGE_BEARING] = 0.0
+        obs[j, ob.N_PACKAGES] = tanh(count[j])
 
+    for i in range(n):
+        px = xs[i]
+        py = ys[i]
+        th = robot_angle[i]
         obs[i, ob.NEST_BEARING] = bearing(g[G_NEST_X] - px, g[G_NEST_Y] - py, th)
         obs[i, ob.DECOMP_BEARING] = bearing(g[G_DEC_X] - px, g[G_DEC_Y] - py, th)
         obs[i, ob.HOLDING] = 1.0 if holding[i] >= 0 else 0.0

@@ -15,7 +15,7 @@ import pymunk
 from worker.seeding import COVERAGE_STREAM, LAYOUT_STREAM, generator
 from worker.sim import kernels, space_builder
 from worker.sim import observation as ob
-from worker.sim.batch_io import BodyIO, body_ids
+from worker.sim.batch_io import NO_ARBITERS, BodyIO, body_ids
 from worker.sim.config import WorldConfig
 from worker.sim.layout import Layout, sample_layout
 from worker.sim.metrics import EpisodeResult
@@ -119,7 +119,7 @@ class World:
         self._collisions = 0
         self._samples_start, self._samples_end = 0, -1
         self._remap()
-        self._after_step(self._idle, count=False)
+        self._after_step(self._idle, NO_ARBITERS, count=False)
         self._subtask_steps[:] = 0  # the reset's own pass is no step
         return self.obs
 
@@ -134,10 +134,7 @@ class World:
         io.write()
         self.space.step(self.config.dt)
         self.step_count += 1
-        arbiters = io.arbiters()
-        if arbiters.shape[0]:
-            self._collisions += kernels.count_robot_begins(arbiters, self._robot_ids)
-        self._after_step(subtask)
+        self._after_step(subtask, io.arbiters())
         return self.obs
 
     def result(self) -> EpisodeResult:
@@ -166,16 +163,17 @@ class World:
         )
 
     # ------------------------------------------------------------------------------------------------
-    def _after_step(self, subtask: np.ndarray, count: bool = True) -> None:
+    def _after_step(self, subtask: np.ndarray, arbiters: np.ndarray, count: bool = True) -> None:
         if self.step_count > self._samples_end:
             self._draw_samples()
         rec = self._io.read()
-        n_held, n_free, n_unpack, ps = kernels.after_step(
+        n_held, n_free, n_unpack, ps, collisions = kernels.after_step(
             rec, self._rec_slot, self.robot_pos, self.robot_angle, self.holding, self.res_pos,
             self.res_state, self._res_e0, self.pkg_pos, self.pkg_angle, self.pkg_alive, subtask,
             self._subtask_steps, self._k, self._collected, self._unpacked,
             self._samples[self.step_count - self._samples_start], self._bollard_y, self._geo, self.obs,
-            self._io.velocities)
+            self._io.velocities, arbiters, self._robot_ids)
+        self._collisions += collisions
         if count:
             self._sum_ps += ps
         if n_held or n_free or n_unpack:
