@@ -30,15 +30,19 @@ def _small_generation(lam: int | None = None):
     return offspring.genomes, eval_spec(plan, {}, WorldConfig()), training_seeds(0, plan, 0)
 
 
-def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20) -> float:
+def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20, drawn_ahead: bool = False) -> float:
+    """Median ms of one ask + tell. ``drawn_ahead``: with the random numbers already drawn, as the stage
+    loop has them (it draws generation g+1's while generation g is evaluated); else drawing included."""
     params = es.ESParams(min(60, lam), lam, n)
     rng = np.random.default_rng(0)
     state = es.init(params, rng)
     times = []
     for _ in range(repeats):
+        source = es.draw(params, rng) if drawn_ahead else rng
+        fitness = rng.normal(size=lam)
         t0 = time.perf_counter()
-        off = es.ask(state, params, rng)
-        state = es.tell(state, params, off, rng.normal(size=lam))
+        off = es.ask(state, params, source)
+        state = es.tell(state, params, off, fitness)
         times.append(time.perf_counter() - t0)
     return statistics.median(times) * 1e3
 
@@ -71,4 +75,5 @@ def bench_evolve(workers: int | None = None, local_candidates: int = 6) -> dict:
         "ray_wall_seconds": round(ray_wall, 3),
         "dispatch_efficiency": round(ray_ev.compute_seconds / (ray_wall * workers), 3),
         "es_ask_tell_ms_lambda400_n883": round(es_overhead_ms(), 3),
+        "es_ask_tell_ms_lambda400_n883_drawn_ahead": round(es_overhead_ms(drawn_ahead=True), 3),
     }

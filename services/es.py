@@ -49,6 +49,12 @@ def frozen_array(a) -> np.ndarray:
     return a
 
 
+def owned_frozen(a: np.ndarray) -> np.ndarray:
+    """Read-only without a copy: for an array just made here, that nothing else holds."""
+    a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True, eq=False)
 class ESState:
     generation: int
@@ -85,14 +91,36 @@ def init(params: ESParams, rng: np.random.Generator) -> ESState:
                    params.sigma0, -math.inf, -1)
 
 
-def ask(state: ESState, params: ESParams, rng: np.random.Generator) -> Offspring:
-    """λ offspring: pick a parent, mutate its σ log-normally, then its genes with the new σ."""
+@dataclass(frozen=True, eq=False)
+class Draws:
+    """The random numbers of one ``ask``. They do not depend on the state, so a coordinator may draw the
+    next generation's while the current one is evaluated: drawing λ·n normals is most of ask's cost."""
+
+    parent: np.ndarray  # (λ,) parent indices
+    z_sigma: np.ndarray  # (λ,) standard normals for σ
+    z_genes: np.ndarray  # (λ, n) standard normals for the genes
+
+
+def draw(params: ESParams, rng: np.random.Generator) -> Draws:
     parent = rng.integers(0, params.mu, size=params.lam)
-    sigma = state.sigmas[parent] * np.exp(params.tau * rng.standard_normal(params.lam))
+    z_sigma = rng.standard_normal(params.lam)
+    return Draws(parent, z_sigma, rng.standard_normal((params.lam, params.n)))
+
+
+def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> Offspring:
+    """λ offspring: pick a parent, mutate its σ log-normally, then its genes with the new σ.
+
+    ``rng`` may be the generator, or what ``draw`` took from it (the same offspring either way).
+    """
+    d = rng if isinstance(rng, Draws) else draw(params, rng)
+    parent = d.parent
+    sigma = state.sigmas[parent] * np.exp(params.tau * d.z_sigma)
     sigma = np.clip(sigma, params.sigma_min, params.sigma_max)
-    genes = state.parents[parent] + sigma[:, None] * rng.standard_normal((params.lam, params.n))
+    # sigma·z + parent, in place: the same two roundings as parent + sigma·z (IEEE + and × commute)
+    genes = np.multiply(d.z_genes, sigma[:, None])
+    genes += state.parents[parent]
     np.clip(genes, params.lower, params.upper, out=genes)
-    return Offspring(frozen_array(genes), frozen_array(sigma), parent)
+    return Offspring(owned_frozen(genes), owned_frozen(sigma), parent)
 
 
 def tell(state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:

@@ -106,6 +106,36 @@ def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attem
     return [results[i][0] for i in range(len(genomes))]
 
 
+class _DrawsAhead:
+    """The ES's random numbers for generation g+1, drawn in a thread while generation g is evaluated.
+
+    Drawing λ·n normals is most of ``ask``'s cost, and numpy draws without holding the GIL, so the
+    coordinator's own work between two evaluations shrinks to ask's arithmetic and tell. The generator is
+    keyed by generation: the same draws whether or not the run was interrupted, and whenever drawn.
+    """
+
+    def __init__(self, seed: int, plan: StagePlan, params: es.ESParams, first: int) -> None:
+        self._seed, self._plan, self._params = seed, plan, params
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"es-draws-{plan.stage}")
+        self._next = (first, self._pool.submit(self._draw, first))
+
+    def _draw(self, g: int) -> es.Draws:
+        return es.draw(self._params, es_generator(self._seed, self._plan, MUTATE, g))
+
+    def take(self, g: int) -> es.Draws:
+        ready, future = self._next
+        d = future.result() if ready == g else self._draw(g)
+        if g + 1 < self._plan.budget.generations:
+            self._next = (g + 1, self._pool.submit(self._draw, g + 1))
+        return d
+
+    def __enter__(self) -> "_DrawsAhead":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
 def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact], evaluator: Evaluator,
               run_id: str = "", world: WorldConfig | None = None,
               on_generation: Callable[[GenerationRecord], None] | None = None,
@@ -124,37 +154,37 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
     else:
         start, state, history = resumed
     outcome = None
-    for g in range(start, b.generations):
-        checkpoint.check()
-        t0 = time.perf_counter()
-        # The same draws whether or not the run was interrupted: the generator is keyed by generation.
-        offspring = es.ask(state, params, es_generator(spec.seed, plan, MUTATE, g))
-        checkpoint.offspring(plan.stage, g, offspring)
-        results = _evaluate_generation(
-            evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
-            checkpoint.known_results(plan.stage, g), max_attempts,
-            lambda batch, g=g: checkpoint.results(plan.stage, g, batch))
-        fitness = _fitness(results)
-        state = es.tell(state, params, offspring, fitness)
-        ok = fitness[np.isfinite(fitness)]
-        record = GenerationRecord(
-            plan.stage, g, b.generations,
-            best=float(ok.max()) if ok.size else float("nan"),
-            mean=float(ok.mean()) if ok.size else float("nan"),
-            median=float(np.median(ok)) if ok.size else float("nan"),
-            worst=float(ok.min()) if ok.size else float("nan"),
-            best_so_far=state.best_fitness, sigma_mean=float(state.sigmas.mean()),
-            evaluations=len(results), failed=int((~np.isfinite(fitness)).sum()),
-            seconds=time.perf_counter() - t0)
-        history.append(record)
-        outcome = None
-        if g == b.generations - 1:
-            # The champion is committed with the last generation, in the same transaction.
-            champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
-            outcome = StageOutcome(plan.stage, champion, heldout, tuple(history))
-        checkpoint.commit(plan.stage, g, state, record, outcome)
-        if on_generation:
-            on_generation(record)
+    with _DrawsAhead(spec.seed, plan, params, start) as draws:
+        for g in range(start, b.generations):
+            checkpoint.check()
+            t0 = time.perf_counter()
+            offspring = es.ask(state, params, draws.take(g))
+            checkpoint.offspring(plan.stage, g, offspring)
+            results = _evaluate_generation(
+                evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
+                checkpoint.known_results(plan.stage, g), max_attempts,
+                lambda batch, g=g: checkpoint.results(plan.stage, g, batch))
+            fitness = _fitness(results)
+            state = es.tell(state, params, offspring, fitness)
+            ok = fitness[np.isfinite(fitness)]
+            record = GenerationRecord(
+                plan.stage, g, b.generations,
+                best=float(ok.max()) if ok.size else float("nan"),
+                mean=float(ok.mean()) if ok.size else float("nan"),
+                median=float(np.median(ok)) if ok.size else float("nan"),
+                worst=float(ok.min()) if ok.size else float("nan"),
+                best_so_far=state.best_fitness, sigma_mean=float(state.sigmas.mean()),
+                evaluations=len(results), failed=int((~np.isfinite(fitness)).sum()),
+                seconds=time.perf_counter() - t0)
+            history.append(record)
+            outcome = None
+            if g == b.generations - 1:
+                # The champion is committed with the last generation, in the same transaction.
+                champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
+                outcome = StageOutcome(plan.stage, champion, heldout, tuple(history))
+            checkpoint.commit(plan.stage, g, state, record, outcome)
+            if on_generation:
+                on_generation(record)
     if outcome is None:  # the last generation commits the champion, so completed() caught this case
         raise RuntimeError(f"stage {plan.stage} has every generation but no champion")
     return outcome

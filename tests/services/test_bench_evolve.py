@@ -5,6 +5,7 @@ from services.bench_evolve import bench_evolve, es_overhead_ms
 
 def test_es_overhead_is_measured():
     assert 0 < es_overhead_ms(lam=40, n=50, repeats=3) < 1000
+    assert 0 < es_overhead_ms(lam=40, n=50, repeats=3, drawn_ahead=True) < 1000
 
 
 @pytest.mark.ray

@@ -101,3 +101,20 @@ def test_bad_params_are_refused():
     state = es.init(es.ESParams(2, 4, 3), _gen(0))
     with pytest.raises(ValueError, match="fitness"):
         es.tell(state, es.ESParams(2, 4, 3), es.ask(state, es.ESParams(2, 4, 3), _gen(1)), [1.0])
+
+
+def test_ask_from_draws_made_ahead_equals_ask_from_the_generator_and_the_reference_formula():
+    """The stage loop draws generation g+1's numbers while g is evaluated; the offspring must not change."""
+    params = es.ESParams(5, 40, 30)
+    state = es.init(params, _gen(3))
+    direct = es.ask(state, params, _gen(4))
+    ahead = es.ask(state, params, es.draw(params, _gen(4)))
+    # the formula as first written (parent + σ·z, then clipped), from the same generator
+    rng = _gen(4)
+    parent = rng.integers(0, params.mu, size=params.lam)
+    sigma = np.clip(state.sigmas[parent] * np.exp(params.tau * rng.standard_normal(params.lam)),
+                    params.sigma_min, params.sigma_max)
+    genes = np.clip(state.parents[parent] + sigma[:, None] * rng.standard_normal((params.lam, params.n)), -1, 1)
+    for off in (direct, ahead):
+        assert np.array_equal(off.genomes, genes) and np.array_equal(off.sigmas, sigma)
+        assert np.array_equal(off.parent, parent) and not off.genomes.flags.writeable
