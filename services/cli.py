@@ -159,6 +159,10 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     b.add_argument("--steps", type=_positive, default=3000)
     b.add_argument("--robots", type=_positive, default=30, help="swarm size in the same arena (default 30)")
     b.set_defaults(func=_cmd_bench_sim)
+    b = bench.add_parser("granularity", help="simulated efficiency of the task cut at cluster scale (λ, workers)")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--sampled", type=_positive, default=16, help="episodes timed for the spread (default 16)")
+    b.set_defaults(func=_cmd_bench_granularity)
     b = bench.add_parser("evolve", help="evaluations per second, local and on Ray; dispatch efficiency; ES cost")
     b.add_argument("--json", action="store_true")
     b.add_argument("--workers", type=_positive, default=os.cpu_count() or 1)
@@ -245,6 +249,24 @@ def _cmd_bench_sim(args: argparse.Namespace) -> int:
         print(f"ratio      {report['ratio']:8.2f}")
         for part, us in report["us_parts_median"].items():
             print(f"  {part:24s} {us:8.1f} µs")
+    return 0
+
+
+def _cmd_bench_granularity(args: argparse.Namespace) -> int:
+    from services.granularity import efficiency_table, measured_durations
+
+    per_step = measured_durations(args.sampled)
+    rows = efficiency_table(per_step)
+    spread = {"us_per_step_mean": round(float(per_step.mean()) * 1e6, 2),
+              "cv": round(float(per_step.std() / per_step.mean()), 3)}
+    if args.json:
+        print(json.dumps({"benchmark": "granularity", "episode_steps": 3000, "measured": spread, "rows": rows}))
+        return 0
+    print(f"episodes of 3000 steps at {spread['us_per_step_mean']} µs/step (spread cv {spread['cv']})")
+    print(f"{'λ':>5} {'E':>2} {'workers':>8} {'per candidate':>14} {'chosen cut':>28} {'tasks':>6} {'efficiency':>10}")
+    for r in rows:
+        print(f"{r['lam']:>5} {r['episodes']:>2} {r['workers']:>8} {r['one_task_per_candidate']:>14} "
+              f"{r['chosen']:>28} {r['tasks']:>6} {r['chosen_efficiency']:>10}")
     return 0
 
 

@@ -1,10 +1,11 @@
 """The Evaluator seam: one call evaluates a batch of genomes; Local and Ray return identical results.
 
 ``RayEvaluator`` puts the spec in the object store once per batch (one batch is one generation), cuts the
-batch into chunks sized so that short episodes still make tasks worth dispatching, collects with
-``ray.wait`` and puts results back in index order. A chunk whose worker died is resubmitted, up to
-``max_attempts``; a chunk that keeps failing comes back as failed candidates (NaN fitness, with the error),
-which the ES never selects.
+batch into tasks (chunks of candidates when episodes are short, single episodes when the candidates are
+too few to fill the workers: ``services/granularity.py``), collects with ``ray.wait`` and puts results
+back in index and episode order. A task whose worker died is resubmitted, up to ``max_attempts``; one
+that keeps failing comes back as failed candidates (NaN fitness, with the error), which the ES never
+selects.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from typing import Protocol
 import numpy as np
 
 import services.loopback  # noqa: F401  (before anything imports ray)
-from worker.evaluate import CandidateResult, EvalSpec, evaluate
+from services.granularity import TaskPlan, plan_tasks
+from worker.evaluate import CandidateResult, EvalSpec, evaluate, merge
 
 log = logging.getLogger("swarmevo.evaluators")
 
@@ -80,7 +82,7 @@ class RayEvaluator:
     batch submitted first cannot hold the cluster until it is done."""
 
     def __init__(self, workers: int | None = None, max_attempts: int = 3, chunk_seconds: float = 0.25,
-                 task_timeout: float | None = None) -> None:
+                 task_timeout: float | None = None, episodes_per_task: int | None = None) -> None:
         import ray
 
         if not ray.is_initialized():
@@ -91,6 +93,8 @@ class RayEvaluator:
         self.chunk_seconds = chunk_seconds
         self.task_timeout = task_timeout
         """Seconds one task may run; None: 20× its estimated cost plus a minute."""
+        self.episodes_per_task = episodes_per_task
+        """Fix the cut to one candidate and this many episodes per task; None: ``plan_tasks`` chooses."""
         self.compute_seconds = 0.0
         self.placements: set[str] = set()
         self._lock = threading.Lock()
@@ -98,9 +102,15 @@ class RayEvaluator:
         self._spec_refs: dict[int, tuple[EvalSpec, object]] = {}
 
     def chunk_size(self, n_candidates: int, spec: EvalSpec, episodes: int) -> int:
-        per_candidate = spec.steps * episodes * STEP_SECONDS_ESTIMATE
-        want = math.ceil(self.chunk_seconds / per_candidate)
-        return max(1, min(want, math.ceil(n_candidates / self.workers)))
+        return self.task_plan(n_candidates, spec, episodes).candidates_per_task
+
+    def task_plan(self, n_candidates: int, spec: EvalSpec, episodes: int) -> TaskPlan:
+        """How this batch is cut into tasks, for the workers this batch may use now."""
+        if self.episodes_per_task is not None:  # fixed by the caller (tests of the cut's invariance)
+            e = self.episodes_per_task
+            return TaskPlan(1, e, n_candidates * math.ceil(episodes / e), 0.0)
+        return plan_tasks(n_candidates, episodes, self._share(), spec.steps * STEP_SECONDS_ESTIMATE,
+                          self.chunk_seconds)
 
     def _spec_ref(self, spec: EvalSpec):
         with self._lock:
@@ -123,65 +133,72 @@ class RayEvaluator:
         genomes = np.asarray(genomes, dtype=np.float64)
         seeds = np.asarray(seeds)
         k = len(genomes)
-        size = self.chunk_size(k, spec, seeds.shape[-1])
-        timeout = self.task_timeout or 20 * size * spec.steps * seeds.shape[-1] * STEP_SECONDS_ESTIMATE + 60
+        n_ep = seeds.shape[-1]
+        with self._lock:
+            self._active += 1
+        plan = self.task_plan(k, spec, n_ep)
+        size, per = plan.candidates_per_task, plan.episodes_per_task
+        timeout = self.task_timeout or 20 * size * spec.steps * per * STEP_SECONDS_ESTIMATE + 60
         spec_ref = self._spec_ref(spec)
         task = evaluate_chunk.options(max_retries=0)
 
-        def submit(start: int):
+        def submit(unit):
+            start, first = unit
             stop = min(start + size, k)
-            part = seeds[start:stop] if seeds.ndim == 2 else seeds
+            part = seeds[start:stop, first:first + per] if seeds.ndim == 2 else seeds[first:first + per]
             return task.remote(spec_ref, genomes[start:stop], part, start)
 
-        waiting = [(s, 1) for s in range(0, k, size)]  # (start, attempt), in order
+        # A unit is (first candidate, first episode); parts[i][e] is candidate i's result for its episodes
+        # from e on, merged in episode order at the end.
+        waiting = [((s, e), 1) for s in range(0, k, size) for e in range(0, n_ep, per)]
         pending: dict = {}
-        results: list[CandidateResult | None] = [None] * k
+        parts: list[dict[int, CandidateResult]] = [{} for _ in range(k)]
         nodes: set[str] = set()
-        with self._lock:
-            self._active += 1
         try:
             while waiting or pending:
                 while waiting and len(pending) < self._share():
-                    start, attempt = waiting.pop(0)
-                    pending[submit(start)] = (start, attempt, time.monotonic())
+                    unit, attempt = waiting.pop(0)
+                    pending[submit(unit)] = (unit, attempt, time.monotonic())
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
                 now = time.monotonic()
-                for ref, (start, attempt, since) in list(pending.items()):
+                for ref, (unit, attempt, since) in list(pending.items()):
                     if ref not in ready and now - since > timeout:
                         ray.cancel(ref, force=True)
                         pending.pop(ref)
-                        self._retry(waiting, results, start, attempt, min(start + size, k),
-                                    f"timed out after {timeout:.0f} s")
+                        self._retry(waiting, parts, unit, attempt, size, f"timed out after {timeout:.0f} s")
                 for ref in ready:
-                    start, attempt, _ = pending.pop(ref)
+                    unit, attempt, _ = pending.pop(ref)
                     try:
                         s, chunk, seconds, where = ray.get(ref)
                     except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
-                        self._fail(results, start, min(start + size, k), str(exc.cause if exc.cause else exc))
+                        self._fail(parts, unit, size, str(exc.cause if exc.cause else exc))
                         continue
                     except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost
-                        log.warning("chunk at %d lost (attempt %d): %s", start, attempt, type(exc).__name__)
-                        self._retry(waiting, results, start, attempt, min(start + size, k),
+                        log.warning("task at %s lost (attempt %d): %s", unit, attempt, type(exc).__name__)
+                        self._retry(waiting, parts, unit, attempt, size,
                                     f"worker lost {attempt} times: {type(exc).__name__}")
                         continue
                     with self._lock:
                         self.compute_seconds += seconds
                         self.placements.add(where)
-                    results[s:s + len(chunk)] = chunk
+                    for i, result in enumerate(chunk):
+                        parts[s + i][unit[1]] = result
                     nodes.add(where.split(":", 1)[0])
         finally:
             with self._lock:
                 self._active -= 1
-        log.info("batch of %d candidates in %d tasks on nodes %s", k, math.ceil(k / size), ",".join(sorted(nodes)))
-        return results  # type: ignore[return-value]
+        log.info("batch of %d candidates in %d tasks (%d candidates × %d episodes each) on nodes %s",
+                 k, plan.tasks, size, per, ",".join(sorted(nodes)))
+        return [merge([p[e] for e in sorted(p)]) for p in parts]
 
-    def _retry(self, waiting, results, start, attempt, stop, reason):
+    def _retry(self, waiting, parts, unit, attempt, size, reason):
         if attempt < self.max_attempts:
-            waiting.insert(0, (start, attempt + 1))
+            waiting.insert(0, (unit, attempt + 1))
         else:
-            self._fail(results, start, stop, reason)
+            self._fail(parts, unit, size, reason)
 
     @staticmethod
-    def _fail(results, start, stop, message):
-        for i in range(start, stop):
-            results[i] = CandidateResult(math.nan, (), (), error=message)
+    def _fail(parts, unit, size, message):
+        start, first = unit
+        for i in range(start, min(start + size, len(parts))):
+            parts[i][first] = CandidateResult(math.nan, (), (), error=message)

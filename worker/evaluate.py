@@ -89,3 +89,17 @@ def evaluate(genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[Can
         mean = float(np.mean(values))
         out.append(CandidateResult(mean if math.isfinite(mean) else math.nan, values, episodes))
     return out
+
+
+def merge(parts: list[CandidateResult]) -> CandidateResult:
+    """One candidate's result from the results of its episodes evaluated in parts, given in episode order:
+    bit for bit what ``evaluate`` gives for all episodes at once (each episode is independent, and the
+    fitness is the same mean over the same values)."""
+    if len(parts) == 1:
+        return parts[0]
+    for p in parts:
+        if p.error is not None or not p.episodes:
+            return CandidateResult(math.nan, (), (), error=p.error or "an episode part came back empty")
+    values = tuple(v for p in parts for v in p.episode_fitness)
+    mean = float(np.mean(values))
+    return CandidateResult(mean if math.isfinite(mean) else math.nan, values, tuple(e for p in parts for e in p.episodes))

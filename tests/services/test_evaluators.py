@@ -25,9 +25,15 @@ def test_local_ray_one_worker_and_ray_two_workers_give_bit_identical_fitness(loc
     local_ray(2)
     two_ev = RayEvaluator(2)
     two = two_ev.evaluate_batch(genomes, spec, seeds)
+    # one task per episode instead of per candidate: the cut changes nothing either
+    split = RayEvaluator(2, episodes_per_task=1).evaluate_batch(genomes, spec, np.tile(seeds, 3))
+    whole = LocalEvaluator().evaluate_batch(genomes, spec, np.tile(seeds, 3))
     for a, b, c in zip(local, one, two):
         assert a.fitness == b.fitness == c.fitness
         assert a.episodes == b.episodes == c.episodes
+    for a, b in zip(whole, split):
+        assert len(a.episodes) == 3 * len(seeds)
+        assert a.fitness == b.fitness and a.episode_fitness == b.episode_fitness and a.episodes == b.episodes
     assert len({p.rsplit(":", 1)[1] for p in two_ev.placements}) == 2  # both worker processes computed
 
 
@@ -41,8 +47,11 @@ def test_a_failing_evaluation_comes_back_failed_not_raised(local_ray):
 
 
 def test_chunks_grow_when_episodes_are_short():
+    import threading
+
     ev = RayEvaluator.__new__(RayEvaluator)
-    ev.workers, ev.chunk_seconds = 2, 0.25
+    ev.workers, ev.chunk_seconds, ev.episodes_per_task = 2, 0.25, None
+    ev._lock, ev._active = threading.Lock(), 0
     _, spec, _ = _generation()
     assert ev.chunk_size(100, spec, 1) > 1
     long_spec = type(spec)(spec.stage, spec.fitness, 6000, spec.world, spec.frozen)

@@ -1,0 +1,47 @@
+"""How a generation is cut into tasks (services/granularity.py): the paper's case, short episodes, and
+the simulation the README's efficiency table comes from."""
+
+import numpy as np
+import pytest
+
+from services.granularity import TaskPlan, plan_tasks, simulate
+
+
+def test_the_papers_composite_stage_on_64_workers_is_cut_into_episodes():
+    whole = TaskPlan(1, 5, 100, 0.0)
+    assert simulate(whole, 100, 5, 64, np.ones((100, 5)), overhead=0.0) == pytest.approx(100 / 128)
+    plan = plan_tasks(100, 5, 64, episode_seconds=0.3)  # 3000 steps at ~100 µs
+    assert (plan.candidates_per_task, plan.episodes_per_task, plan.tasks) == (1, 1, 500)
+    assert simulate(plan, 100, 5, 64, np.ones((100, 5)), overhead=0.0) == pytest.approx(500 / 512)
+    assert plan.predicted_efficiency > 0.95 > 100 / 128  # with 5 ms of dispatch per task
+
+
+def test_many_candidates_stay_whole_and_short_ones_are_grouped():
+    assert plan_tasks(128, 5, 64, episode_seconds=0.3).episodes_per_task == 5  # two full waves: no idle worker
+    assert plan_tasks(400, 5, 64, episode_seconds=0.3).episodes_per_task == 1  # 7 waves of 64 would idle 48
+    short = plan_tasks(120, 2, 2, episode_seconds=0.01)
+    assert short.episodes_per_task == 2 and short.candidates_per_task > 1
+    assert short.candidates_per_task <= 60  # never more than the workers' share
+
+
+def test_simulation_equals_the_prediction_for_equal_durations_and_spreads_lower_it():
+    plan = plan_tasks(100, 5, 256, episode_seconds=0.3)
+    equal = simulate(plan, 100, 5, 256, np.full((100, 5), 0.3))
+    assert equal == pytest.approx(plan.predicted_efficiency, rel=1e-9)
+    spread = np.random.default_rng(0).lognormal(np.log(0.3), 0.3, (100, 5))
+    assert simulate(plan, 100, 5, 256, spread) < equal
+
+
+def test_bad_sizes_are_refused():
+    with pytest.raises(ValueError, match="at least one"):
+        plan_tasks(0, 5, 4, 0.1)
+
+
+def test_the_efficiency_table_compares_the_chosen_cut_with_one_task_per_candidate():
+    from services.granularity import efficiency_table
+
+    rows = efficiency_table(np.full(4, 100e-6), generations=2)
+    assert [(r["lam"], r["workers"]) for r in rows] == [(100, 64), (100, 256), (400, 64), (400, 256)]
+    for r in rows:
+        assert r["chosen_efficiency"] >= r["one_task_per_candidate"]
+    assert rows[0]["one_task_per_candidate"] == pytest.approx(100 / 128, abs=0.01)
