@@ -1,9 +1,11 @@
 """``swarmevo bench evolve``: evaluations per second in process and on Ray, dispatch efficiency, and the
 cost of the ES itself.
 
-The generation measured is the first stage of the small preset (exploration: λ = 30, 2 episodes of 1500
-steps). Dispatch efficiency is the sum of the seconds tasks spent computing divided by wall seconds ×
-workers; 1.0 would mean no time lost to scheduling, transfer or idle workers.
+The generations measured are the first stage of the small preset (exploration: λ = 30, 2 episodes of 1500
+steps) and its allocation stage (λ = 50, 2 episodes of 6000 steps, over random leaves). Dispatch
+efficiency is the sum of the seconds tasks spent computing divided by wall seconds × workers; 1.0 would
+mean no time lost to scheduling, transfer or idle workers. For the allocation stage the loss is split
+into the workers' idle time at the generation's end (the barrier) and the rest.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import os
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,16 +21,52 @@ from services import es
 from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.experiment import ExperimentSpec, training_seeds
 from services.pipeline import eval_spec, genome_length
+from worker.controllers.artefact import elman_artefact
 from worker.sim.config import WorldConfig
 
 
-def _small_generation(lam: int | None = None):
+def _small_generation(lam: int | None = None, stage: str = "exploration", steps: int | None = None):
+    """A first generation of ``stage`` at the small preset; the allocation stage over random leaves."""
     spec = ExperimentSpec.make("composite", "F2", "small", 0)
-    plan = spec.stages()[0]
+    plan = next(p for p in spec.stages() if p.stage == stage)
+    if steps is not None:
+        plan = replace(plan, steps=steps)
     params = es.ESParams(plan.budget.mu, lam or plan.budget.lam, genome_length(plan.stage))
     state = es.init(params, np.random.default_rng(0))
     offspring = es.ask(state, params, np.random.default_rng(1))
-    return offspring.genomes, eval_spec(plan, {}, WorldConfig()), training_seeds(0, plan, 0)
+    rng = np.random.default_rng(2)
+    frozen = {name: elman_artefact(name, rng.uniform(-1, 1, genome_length(name)), 0.05) for name in plan.needs}
+    return offspring.genomes, eval_spec(plan, frozen, WorldConfig()), training_seeds(0, plan, 0)
+
+
+def dispatch_efficiency(workers: int, stage: str = "allocation", lam: int | None = None,
+                        steps: int | None = None) -> dict:
+    """One generation of ``stage`` on a local Ray of ``workers`` (warmed first), and where the time that
+    was not computing went: idle at the generation's end (workers done before the last task) or the rest
+    (dispatch, argument and result transfer between tasks)."""
+    genomes, spec, seeds = _small_generation(lam, stage, steps)
+    connect_ray(workers)
+    ray_ev = RayEvaluator(workers)
+    ray_ev.evaluate_batch(genomes[:workers], spec, seeds[:1])  # start and warm every worker
+    ray_ev.compute_seconds, ray_ev.busy, ray_ev.last_end = 0.0, {}, {}
+    plan = ray_ev.task_plan(len(genomes), spec, len(seeds))
+    t0 = time.perf_counter()
+    ray_ev.evaluate_batch(genomes, spec, seeds)
+    wall = time.perf_counter() - t0
+    end = time.time()
+    import ray
+
+    ray.shutdown()
+    capacity = wall * workers
+    barrier = sum(max(0.0, end - t) for t in ray_ev.last_end.values()) + (workers - len(ray_ev.last_end)) * wall
+    return {
+        "generation": f"small preset, {stage}: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
+        "tasks": plan.tasks, "cut": f"{plan.candidates_per_task} candidate(s) × {plan.episodes_per_task} episode(s)",
+        "wall_seconds": round(wall, 3),
+        "dispatch_efficiency": round(ray_ev.compute_seconds / capacity, 4),
+        "lost_idle_at_generation_end": round(barrier / capacity, 4),
+        "lost_dispatch_and_transfer": round(max(0.0, capacity - ray_ev.compute_seconds - barrier) / capacity, 4),
+    }
 
 
 def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20, drawn_ahead: bool = False) -> float:
@@ -47,7 +86,8 @@ def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20, drawn_ahead:
     return statistics.median(times) * 1e3
 
 
-def bench_evolve(workers: int | None = None, local_candidates: int = 6) -> dict:
+def bench_evolve(workers: int | None = None, local_candidates: int = 6, allocation_lam: int | None = None,
+                 allocation_steps: int | None = None) -> dict:
     workers = workers or os.cpu_count() or 1
     genomes, spec, seeds = _small_generation()
     local = LocalEvaluator()
@@ -63,9 +103,7 @@ def bench_evolve(workers: int | None = None, local_candidates: int = 6) -> dict:
     t0 = time.perf_counter()
     ray_ev.evaluate_batch(genomes, spec, seeds)
     ray_wall = time.perf_counter() - t0
-    import ray
-
-    ray.shutdown()
+    allocation = dispatch_efficiency(workers, "allocation", lam=allocation_lam, steps=allocation_steps)
     return {
         "benchmark": "evolve",
         "generation": f"small preset, exploration: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
@@ -76,4 +114,5 @@ def bench_evolve(workers: int | None = None, local_candidates: int = 6) -> dict:
         "dispatch_efficiency": round(ray_ev.compute_seconds / (ray_wall * workers), 3),
         "es_ask_tell_ms_lambda400_n883": round(es_overhead_ms(), 3),
         "es_ask_tell_ms_lambda400_n883_drawn_ahead": round(es_overhead_ms(drawn_ahead=True), 3),
+        "allocation": allocation,
     }

@@ -97,6 +97,9 @@ class RayEvaluator:
         """Fix the cut to one candidate and this many episodes per task; None: ``plan_tasks`` chooses."""
         self.compute_seconds = 0.0
         self.placements: set[str] = set()
+        self.busy: dict[str, float] = {}
+        """Compute seconds per worker process, and the wall-clock end of its last task (for the bench)."""
+        self.last_end: dict[str, float] = {}
         self._lock = threading.Lock()
         self._active = 0
         self._spec_refs: dict[int, tuple[EvalSpec, object]] = {}
@@ -169,7 +172,7 @@ class RayEvaluator:
                 for ref in ready:
                     unit, attempt, _ = pending.pop(ref)
                     try:
-                        s, chunk, seconds, where = ray.get(ref)
+                        s, chunk, seconds, where, ended = ray.get(ref)
                     except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
                         self._fail(parts, unit, size, str(exc.cause if exc.cause else exc))
                         continue
@@ -181,6 +184,8 @@ class RayEvaluator:
                     with self._lock:
                         self.compute_seconds += seconds
                         self.placements.add(where)
+                        self.busy[where] = self.busy.get(where, 0.0) + seconds
+                        self.last_end[where] = max(self.last_end.get(where, 0.0), ended)
                     for i, result in enumerate(chunk):
                         parts[s + i][unit[1]] = result
                     nodes.add(where.split(":", 1)[0])

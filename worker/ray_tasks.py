@@ -13,8 +13,8 @@ from worker.evaluate import EvalSpec, evaluate
 
 @ray.remote(num_cpus=1)
 def evaluate_chunk(spec: EvalSpec, genomes, seeds, start: int):
-    """Evaluate one chunk; returns (start, results, compute seconds, where it ran)."""
+    """Evaluate one chunk; returns (start, results, compute seconds, where it ran, wall-clock end)."""
     t0 = time.perf_counter()
     results = evaluate(genomes, spec, seeds)
     where = f"{ray.util.get_node_ip_address()}:{socket.gethostname()}:{os.getpid()}"
-    return start, results, time.perf_counter() - t0, where
+    return start, results, time.perf_counter() - t0, where, time.time()
