@@ -5,7 +5,7 @@ collision_weight = 1/30), evolves the allocation stage again with the small pres
 GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
 comparison's 20 report layouts, beside the same leaves under the rule allocation.
 
-    python docs/results/small/arbitrator_probe.py [GENERATIONS] [OUT.json] [WORKERS]
+    python docs/results/small/v1/arbitrator_probe.py [GENERATIONS] [OUT.json] [WORKERS]
 
 WORKERS > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
 """
