@@ -1,5 +1,9 @@
 # A swarmevo cluster: a Ray head, scalable Ray workers, one coordinator and the api.
-#   SWARMEVO_API_TOKEN=... docker compose up --scale ray-worker=4
+#   export RAY_AUTH_TOKEN=$(python3 -c "import secrets; print(secrets.token_hex(32))")
+#   export SWARMEVO_API_TOKEN=$(python3 -c "import secrets; print(secrets.token_urlsafe(32))")
+#   docker compose up --scale ray-worker=4
+# Every Ray node and the coordinator (a Ray driver) share RAY_AUTH_TOKEN: Ray refuses a node or a
+# driver without the cluster's token.
 # Ray's ports stay on the compose network (nothing is published but the api); the SQLite file and the
 # artefacts live on one named volume shared by the coordinator and the api.
 # tests/e2e/test_cluster.py starts these same commands as plain processes on loopback.
@@ -12,9 +16,14 @@ x-swarmevo: &swarmevo
     SWARMEVO_DATABASE_URL: sqlite:////data/swarmevo.db
     SWARMEVO_ARTEFACT_DIR: /data/artefacts
 
+x-ray-token: &ray_token "${RAY_AUTH_TOKEN:?set RAY_AUTH_TOKEN, the Ray cluster's shared token: export RAY_AUTH_TOKEN=$(python3 -c 'import secrets; print(secrets.token_hex(32))')}"
+
 services:
   ray-head:
     <<: *swarmevo
+    environment:
+      <<: *env
+      RAY_AUTH_TOKEN: *ray_token
     command: ray start --head --node-ip-address=ray-head --port=6379 --num-cpus=1 --include-dashboard=false --disable-usage-stats --block
     shm_size: 2gb
     healthcheck:
@@ -25,6 +34,9 @@ services:
 
   ray-worker:
     <<: *swarmevo
+    environment:
+      <<: *env
+      RAY_AUTH_TOKEN: *ray_token
     command: ray start --address=ray-head:6379 --disable-usage-stats --block
     shm_size: 2gb
     depends_on:
@@ -45,6 +57,7 @@ services:
     environment:
       <<: *env
       RAY_ADDRESS: ray-head:6379
+      RAY_AUTH_TOKEN: *ray_token
     volumes:
       - swarmevo-data:/data
     depends_on:

@@ -1,14 +1,20 @@
 """docker-compose.yml without Docker: its commands as plain processes on loopback addresses.
 
 A Ray head on 127.0.0.2 and a second node on 127.0.0.3, the coordinator and the api each started with the
-command the compose file gives them; a smoke experiment submitted over HTTP runs on both nodes; then the
-second node is killed mid-generation, and the run still ends with exactly the champions of an
-uninterrupted in-process run with the same seed.
+command the compose file gives them; a smoke experiment submitted over HTTP runs on both nodes; a node and
+a driver with the wrong Ray token are refused while it runs; then the second node is killed
+mid-generation, and the run still ends with exactly the champions of an uninterrupted in-process run with
+the same seed.
+
+Every process runs with its own empty HOME and the cluster's token in RAY_AUTH_TOKEN, as the compose file
+gives it, so nothing depends on a ~/.ray/auth_token that an earlier local Ray may have left on the machine.
 """
 
+import secrets
 import shlex
 import signal
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import numpy as np
@@ -39,9 +45,9 @@ def _compose_command(service: str, **replace: str) -> list[str]:
 CLUSTER = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "1"}
 
 
-def _ray_nodes(address: str) -> int:
+def _ray_nodes(address: str, ray_env: dict) -> int:
     out = subprocess.run([str(BIN / "ray"), "status", f"--address={address}"], capture_output=True, text=True,
-                         env=environment(**CLUSTER), timeout=60)
+                         env=environment(**ray_env), timeout=60)
     active = out.stdout.split("Active:")[-1].split("Pending:")[0] if "Active:" in out.stdout else ""
     return sum(1 for line in active.splitlines() if line.strip().startswith("1 node_"))
 
@@ -53,15 +59,18 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
     head = f"127.0.0.2:{port}"
     api_port = free_port()
     data = f"{tmp_path}/"
+    home = tmp_path / "home"  # no ~/.ray in it: the token comes from the environment only
+    home.mkdir()
+    ray_env = {**CLUSTER, "HOME": str(home), "RAY_AUTH_TOKEN": secrets.token_hex(32)}
     procs = Processes(tmp_path)
     try:
         procs.start("ray-head", _compose_command("ray-head", **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2",
                                                                "--port=6379": f"--port={port}"}),
-                    env=environment(**CLUSTER))
-        wait_until(lambda: _ray_nodes(head) >= 1, 90, 1.0, "the Ray head")
+                    env=environment(**ray_env))
+        wait_until(lambda: _ray_nodes(head, ray_env) >= 1, 90, 1.0, "the Ray head")
         worker = _compose_command("ray-worker", **{"ray-head:6379": head})
-        procs.start("ray-worker", [*worker, "--node-ip-address=127.0.0.3", "--num-cpus=1"], env=environment(**CLUSTER))
-        wait_until(lambda: _ray_nodes(head) >= 2, 90, 1.0, "the second Ray node")
+        procs.start("ray-worker", [*worker, "--node-ip-address=127.0.0.3", "--num-cpus=1"], env=environment(**ray_env))
+        wait_until(lambda: _ray_nodes(head, ray_env) >= 2, 90, 1.0, "the second Ray node")
 
         procs.start("api", _compose_command("api", **{"/data/": data, "0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
                     env=environment(SWARMEVO_API_TOKEN=TOKEN))
@@ -69,7 +78,7 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         wait_until(lambda: api_healthy(base), 60, 0.5, "the api")
         procs.start("coordinator", _compose_command("coordinator", **{
             "/data/": data, "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
-            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **CLUSTER))
+            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **ray_env))
 
         auth = {"Authorization": f"Bearer {TOKEN}"}
         body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 13, "overrides": OVERRIDES}
@@ -78,6 +87,15 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
 
         # Tasks ran on both nodes …
         wait_until(lambda: "127.0.0.2,127.0.0.3" in procs.log("coordinator"), 240, 0.5, "a batch on both nodes")
+        # A node and a driver with another token try to join while the run goes on; they must be refused,
+        # and the run must end as an uninterrupted one would (checked below).
+        wrong = environment(**{**ray_env, "RAY_AUTH_TOKEN": secrets.token_hex(32)})
+        intruders = ThreadPoolExecutor(max_workers=2)
+        node = intruders.submit(subprocess.run, [str(BIN / "ray"), "start", f"--address={head}",
+                                                 "--node-ip-address=127.0.0.5", "--num-cpus=1", "--disable-usage-stats"],
+                                capture_output=True, text=True, env=wrong, timeout=120)
+        driver = intruders.submit(subprocess.run, [str(BIN / "python"), "-c", f"import ray; ray.init(address='{head}')"],
+                                  capture_output=True, text=True, env=wrong, timeout=120)
         # … then the second node dies in the middle of a generation.
         done = httpx.get(f"{base}/runs/{run['id']}").json()["generation"]
         wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["generation"] > done, 120, 0.2,
@@ -88,6 +106,9 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
 
         final = wait_until(lambda: _finished(base, run["id"]), 600, 1.0, "the run to finish")
         assert final["status"] == "SUCCEEDED", procs.log("coordinator")[-3000:]
+        for refused in (node.result(), driver.result()):
+            assert refused.returncode != 0 and "InvalidAuthToken" in refused.stdout + refused.stderr, refused.stderr
+        intruders.shutdown()
     finally:
         procs.stop()
 
