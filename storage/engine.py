@@ -19,10 +19,34 @@ from sqlalchemy import create_engine, event, inspect
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session
 
-from storage.records import SchemaOutOfDate
+from storage.records import SchemaOutOfDate, StorageError
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 BUSY_TIMEOUT_MS = 30_000
+NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "ncpfs", "afs", "glusterfs", "ceph",
+                       "fuse.sshfs", "fuse.glusterfs", "fuse.cephfs", "9p", "lustre", "gpfs", "beegfs")
+"""Filesystems on which SQLite's WAL cannot work: it needs shared memory between the processes of one host,
+and their locking is unreliable."""
+
+
+def network_filesystem(path: str | Path, mounts: str | None = None) -> str | None:
+    """The type of the network filesystem ``path`` lies on, or None for a local one (``/proc/self/mounts``)."""
+    if mounts is None:
+        try:
+            mounts = Path("/proc/self/mounts").read_text()
+        except OSError:
+            return None  # not Linux: nothing to tell
+    target = str(Path(path).resolve())
+    best, fstype = "", None
+    for line in mounts.splitlines():
+        fields = line.split()
+        if len(fields) < 3:
+            continue
+        point = fields[1].replace("\\040", " ")
+        inside = target == point or target.startswith(point.rstrip("/") + "/")
+        if inside and len(point) >= len(best):
+            best, fstype = point, fields[2]
+    return fstype if fstype in NETWORK_FILESYSTEMS else None
 
 
 def make_engine(url: str) -> Engine:
@@ -31,13 +55,22 @@ def make_engine(url: str) -> Engine:
     path = url.split("///", 1)[1] if "///" in url else ""
     if path and path != ":memory:":
         Path(path).parent.mkdir(parents=True, exist_ok=True)
+        remote = network_filesystem(Path(path).parent)
+        if remote:
+            raise StorageError(f"the database {path} is on a {remote} network filesystem, where SQLite's WAL "
+                               "cannot work (it needs shared memory on one host) and locking is unreliable; "
+                               "put it on a local disk of the host that runs the coordinator and the api")
     engine = create_engine(url, connect_args={"timeout": BUSY_TIMEOUT_MS / 1000, "check_same_thread": False})
 
     @event.listens_for(engine, "connect")
     def _pragmas(dbapi_conn, _record):
         dbapi_conn.isolation_level = None  # let the begin event below issue BEGIN
         cur = dbapi_conn.cursor()
-        cur.execute("PRAGMA journal_mode=WAL")
+        mode = cur.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+        if mode not in ("wal", "memory"):
+            cur.close()
+            raise StorageError(f"the database {path or url} cannot use WAL (its journal mode stays {mode!r}); "
+                               "put it on a local disk where this process can create its -wal and -shm files")
         cur.execute("PRAGMA synchronous=NORMAL")
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
