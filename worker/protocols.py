@@ -40,8 +40,8 @@ class RuleProtocol(ProgramController):
 
 
 class RuleAllocation(ProgramController):
-    """A hand-written arbitrator over a composite controller's three leaves, from the training rules, and
-    from the arbitrator's own inputs only (the counts): a resource in view (the held one counts) →
+    """A hand-written arbitrator over a composite controller's three leaves, after the training rules, and
+    reading only what an arbitrator reads (the counts): a resource in view (the held one counts) →
     transportation, else a package in view → decomposition, else exploration.
 
     Not the paper's method: the comparison runs it to tell how good the evolved leaves are apart from
