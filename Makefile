@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-stamp
 export RAY_USAGE_STATS_ENABLED := 0
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: run test bench clean browser compose
+.PHONY: run test bench clean browser compose docker image
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,7 +33,18 @@ compose:
 	@command -v docker-compose >/dev/null 2>&1 || { apt-get update -qq && \
 		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends docker-compose; }
 
-test: $(STAMP) browser compose
+# The container test (tests/e2e/test_containers.py) starts a Docker daemon of its own (no bridge, host
+# networking on loopback) and builds the image itself; it needs Debian's docker.io and debootstrap.
+docker:
+	@{ command -v dockerd && command -v debootstrap; } >/dev/null 2>&1 || { apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends docker.io debootstrap; }
+
+# The image of the Dockerfile, built on that daemon (the base image made from Debian's packages when no
+# registry answers).
+image: $(STAMP) docker
+	$(BIN)/python -m tests.e2e.docker_host image
+
+test: $(STAMP) browser compose docker
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
