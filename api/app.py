@@ -5,18 +5,23 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request, status
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from api.guards import RequestGuards
 from api.routes import champions, ops, runs
+from api.schemas import GUARDED
 from services.settings import Settings
 from storage.records import StorageError
 from worker.errors import SensorVersionError
 from storage.repository import Repository
 
 STATIC = Path(__file__).resolve().parent / "static"
+MAX_ERRORS = 20
 PREFIX = "/api/v1"
 
 
@@ -26,11 +31,12 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
 
         repo = open_repository(settings)
     app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",
-                  docs_url=f"{PREFIX}/docs", redoc_url=None,
+                  docs_url=f"{PREFIX}/docs", redoc_url=None, responses=GUARDED,
                   description="Distributed evolution of swarm controllers: task partitioning with evolved "
                               "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
     app.state.settings = settings
     app.state.repo = repo
+    app.add_middleware(RequestGuards, settings=settings)
     for router in (runs.router, champions.router, ops.router):
         app.include_router(router, prefix=PREFIX)
 
@@ -49,6 +55,16 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     @app.exception_handler(StorageError)
     async def _storage_error(_request: Request, exc: StorageError):
         return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_request: Request, exc: RequestValidationError):
+        # Name what is wrong without echoing it back: an error per field of a huge body was a huge reply.
+        errors = exc.errors()
+        shown = [{k: v for k, v in e.items() if k not in ("input", "url", "ctx")} for e in errors[:MAX_ERRORS]]
+        detail = jsonable_encoder(shown)
+        if len(errors) > MAX_ERRORS:
+            detail.append({"loc": ["body"], "msg": f"… and {len(errors) - MAX_ERRORS} more errors", "type": "value_error"})
+        return JSONResponse({"detail": detail}, status_code=422)
 
     @app.exception_handler(SensorVersionError)
     async def _sensor_version(_request: Request, exc: SensorVersionError):

@@ -39,3 +39,15 @@ def require_token(settings: SettingsDep,
 
 
 Authorized = Depends(require_token)
+
+
+def require_json(request: Request) -> None:
+    """A mutating route takes ``Content-Type: application/json`` only: an HTML form on another site can post
+    only form encodings, so it cannot submit or cancel runs (cross-site request forgery)."""
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if kind != "application/json":
+        raise HTTPException(status.HTTP_415_UNSUPPORTED_MEDIA_TYPE,
+                            f"{request.method} needs Content-Type: application/json, got {kind or 'none'}")
+
+
+JsonBody = Depends(require_json)

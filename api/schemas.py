@@ -5,13 +5,15 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 # Limits on what one HTTP request may ask the service to compute (the paper preset fits inside).
 MAX_GENERATIONS = 1000
 MAX_LAMBDA = 1000
 MAX_EPISODES = 20
 MAX_STEPS = 12_000
+MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
+MAX_REPLAY_FRAMES = 600
 MAX_HELDOUT = 100
 
 
@@ -128,8 +130,17 @@ class ChampionsPublic(BaseModel):
 class ReplayCreate(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
     seed: int = Field(ge=0, lt=2**63)
-    steps: int | None = Field(default=None, ge=1, le=MAX_STEPS)
+    steps: int | None = Field(default=None, ge=1, le=MAX_REPLAY_STEPS)
+    """Default: the champion's own episode length (at most 6000)."""
     every: int = Field(default=20, ge=1, le=1000)
+
+    @model_validator(mode="after")
+    def _bounded_frames(self):
+        frames = (self.steps or MAX_REPLAY_STEPS) // self.every
+        if frames > MAX_REPLAY_FRAMES:
+            raise ValueError(f"every: {self.steps or MAX_REPLAY_STEPS} steps at every={self.every} are {frames} "
+                             f"frames; at most {MAX_REPLAY_FRAMES} (raise every)")
+        return self
 
 
 class ReplayPublic(BaseModel):
@@ -154,3 +165,9 @@ UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer 
 NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
 BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
+GUARDED = {
+    400: {"model": Problem, "description": "An unreadable body, or a Host that is not loopback on a server without a token"},
+    413: {"model": Problem, "description": "The body is larger than SWARMEVO_MAX_BODY_BYTES"},
+}
+"""What api/guards.py may answer to any request, before a route sees it."""
+NOT_JSON = {415: {"model": Problem, "description": "A mutating request without Content-Type: application/json"}}

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import AliasChoices, Field, SecretStr, field_validator
+from pydantic import AliasChoices, Field, SecretStr, ValidationError, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from worker.errors import ConfigError
 
 
 class Settings(BaseSettings):
@@ -33,6 +35,19 @@ class Settings(BaseSettings):
     """How long a coordinator's claim on a run lasts without a heartbeat."""
     max_runs: int = Field(default=2, ge=1)
     """Runs one coordinator executes at once."""
+    max_body_bytes: int = Field(default=1_048_576, ge=1024)
+    """Largest request body the api reads; a larger one gets 413 before it is parsed."""
+    max_run_world_steps: int = Field(default=20_000_000_000, ge=1)
+    """Most world steps one submitted run may take (training and held-out); the paper preset's largest
+    trial, a single network, is 6.0·10⁹."""
+
+    @field_validator("api_token")
+    @classmethod
+    def _not_blank(cls, v: SecretStr | None) -> SecretStr | None:
+        if v is not None and not v.get_secret_value().strip():
+            raise ValueError("is blank: set a real token (python3 -c 'import secrets; print(secrets.token_urlsafe(32))') "
+                             "or leave SWARMEVO_API_TOKEN unset")
+        return v
 
     @field_validator("database_url")
     @classmethod
@@ -43,5 +58,13 @@ class Settings(BaseSettings):
 
 
 def settings_from(**flags) -> Settings:
-    """Settings from the environment with the given flags (None: not given) on top."""
-    return Settings(**{k: v for k, v in flags.items() if v is not None})
+    """Settings from the environment with the given flags (None: not given) on top; a bad value is one
+    ConfigError naming the setting (as its environment variable) and what is wrong, never echoing it."""
+    try:
+        return Settings(**{k: v for k, v in flags.items() if v is not None})
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        name = ".".join(str(p) for p in first["loc"]) or "settings"
+        message = first["msg"].removeprefix("Value error, ")
+        more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+        raise ConfigError(f"{name} (SWARMEVO_{name.upper()})", message + more) from None

@@ -10,8 +10,8 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from api.deps import Authorized, RepoDep
-from api.schemas import BAD_BODY, NOT_FOUND, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.deps import Authorized, JsonBody, RepoDep, SettingsDep
+from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
 from api.views import generation_public, run_public
 from services.experiment import ExperimentSpec
 from services.runs import submit
@@ -28,15 +28,20 @@ def _get(repo, run_id: str):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id!r} not found") from None
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized],
-             responses={**UNAUTHORIZED, **BAD_BODY})
-def create_run(body: RunCreate, repo: RepoDep) -> RunPublic:
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized, JsonBody],
+             responses={**UNAUTHORIZED, **BAD_BODY, **NOT_JSON})
+def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPublic:
     try:
         spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())
     except ConfigError as exc:
         loc = ["body", *exc.field.split(".")]
         raise HTTPException(422,
                             [{"loc": loc, "msg": exc.message, "type": "value_error"}]) from None
+    steps = spec.world_steps()
+    if steps > settings.max_run_world_steps:
+        raise HTTPException(422, [{"loc": ["body", "overrides"], "type": "value_error",
+                                   "msg": f"this run takes {steps:.3g} world steps, more than this server's "
+                                          f"SWARMEVO_MAX_RUN_WORLD_STEPS ({settings.max_run_world_steps:.3g})"}])
     return run_public(submit(repo, spec, body.name))
 
 
@@ -53,8 +58,8 @@ def get_run(run_id: str, repo: RepoDep) -> RunPublic:
     return run_public(_get(repo, run_id))
 
 
-@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized],
-             responses={**UNAUTHORIZED, **NOT_FOUND})
+@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized, JsonBody],
+             responses={**UNAUTHORIZED, **NOT_FOUND, **NOT_JSON})
 def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
     _get(repo, run_id)
     return run_public(repo.request_cancel(run_id))

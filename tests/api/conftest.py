@@ -10,6 +10,8 @@ from services.settings import Settings
 from storage.engine import ensure_schema, make_engine
 from storage.repository import SqlRepository
 
+LOOPBACK = "http://127.0.0.1"  # a server without a token answers loopback Host names only
+
 
 @pytest.fixture(scope="session")
 def finished(tmp_path_factory):
@@ -28,12 +30,12 @@ def finished(tmp_path_factory):
 @pytest.fixture
 def client(finished):
     url, repo, _ = finished
-    with TestClient(create_app(Settings(database_url=url), repo)) as c:
+    with TestClient(create_app(Settings(database_url=url), repo), base_url=LOOPBACK) as c:
         yield c
 
 
 @pytest.fixture
 def token_client(finished):
     url, repo, _ = finished
-    with TestClient(create_app(Settings(database_url=url, api_token="s3cret"), repo)) as c:
+    with TestClient(create_app(Settings(database_url=url, api_token="s3cret"), repo), base_url=LOOPBACK) as c:
         yield c

@@ -22,7 +22,7 @@ def test_create_list_get_and_cancel_a_run(client):
     listed = client.get(f"{V1}/runs", params={"experiment": "single-b"}).json()
     assert listed["count"] >= 1 and any(x["id"] == run["id"] for x in listed["data"])
     assert client.get(f"{V1}/runs/{run['id']}").json()["name"] == "mine"
-    cancelled = client.post(f"{V1}/runs/{run['id']}/cancel").json()
+    cancelled = client.post(f"{V1}/runs/{run['id']}/cancel", json={}).json()
     assert cancelled["status"] == "CANCELLED"
 
 
@@ -94,7 +94,7 @@ def test_collision_weight_reaches_the_exploration_stage_only(client):
 
 def test_bad_ids_and_params_are_4xx(client):
     assert client.get(f"{V1}/runs/does-not-exist").status_code == 404
-    assert client.post(f"{V1}/runs/does-not-exist/cancel").status_code == 404
+    assert client.post(f"{V1}/runs/does-not-exist/cancel", json={}).status_code == 404
     assert client.get(f"{V1}/champions/999999").status_code == 404
     assert client.get(f"{V1}/champions/abc").status_code == 422
     assert client.get(f"{V1}/champions/0").status_code == 422
@@ -110,7 +110,7 @@ def test_mutating_routes_need_the_token_when_configured(token_client):
     ok = token_client.post(f"{V1}/runs", json=body, headers={"Authorization": "Bearer s3cret"})
     assert ok.status_code == 201
     assert token_client.get(f"{V1}/runs").status_code == 200  # reading needs no token
-    assert token_client.post(f"{V1}/runs/{ok.json()['id']}/cancel").status_code == 401
+    assert token_client.post(f"{V1}/runs/{ok.json()['id']}/cancel", json={}).status_code == 401
 
 
 def test_metrics_are_prometheus_text(client):

@@ -37,7 +37,7 @@ def test_a_v1_champion_downloads_as_stored_and_its_replay_is_refused_with_the_re
         for sha, document in conn.execute(sa.text("SELECT sha256, document FROM artefacts")).all():
             v1 = json.dumps(_strip_sensors(json.loads(document)))
             conn.execute(sa.text("UPDATE artefacts SET document = :d WHERE sha256 = :s"), {"d": v1, "s": sha})
-    with TestClient(create_app(Settings(database_url=url), repo)) as client:
+    with TestClient(create_app(Settings(database_url=url), repo), base_url="http://127.0.0.1") as client:
         champion = client.get(f"{V1}/champions", params={"task": "single-b"}).json()["data"][0]
         download = client.get(champion["artefact_url"])
         assert download.status_code == 200 and "sensors" not in download.json()

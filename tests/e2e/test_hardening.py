@@ -1,0 +1,116 @@
+"""Bad and hostile requests against a real ``swarmevo api`` (uvicorn) on loopback: each case a regression
+check of the hardening issue, with what the server must answer."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+
+import httpx
+import pytest
+
+from tests.e2e.processes import BIN, Processes, api_healthy, environment, free_port, wait_until
+
+TOKEN = "hardening-token"
+
+
+@pytest.fixture(scope="module")
+def servers(tmp_path_factory):
+    """Two apis on one database: one without a token, one with."""
+    tmp = tmp_path_factory.mktemp("hardening")
+    url = f"sqlite:///{tmp / 'h.db'}"
+    subprocess.run([str(BIN / "swarmevo"), "db", "upgrade", "--database-url", url], check=True, env=environment())
+    procs = Processes(tmp)
+    bases = {}
+    try:
+        for name, env in (("open", environment()), ("guarded", environment(SWARMEVO_API_TOKEN=TOKEN))):
+            port = free_port()
+            procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)], env=env)
+            bases[name] = f"http://127.0.0.1:{port}/api/v1"
+        for base in bases.values():
+            wait_until(lambda: api_healthy(base), 60, 0.25, "the api")
+        yield bases
+    finally:
+        procs.stop()
+
+
+RUN = {"experiment": "single-b", "fitness": "F2", "preset": "smoke", "seed": 1}
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+def test_a_tokenless_server_answers_loopback_host_names_only(servers):
+    base = servers["open"]
+    assert httpx.get(f"{base}/health", headers={"Host": "attacker.example"}).status_code == 400
+    r = httpx.post(f"{base}/runs", json=RUN, headers={"Host": "attacker.example"})
+    assert r.status_code == 400 and "loopback" in r.json()["detail"]
+    for host in ("localhost", "127.0.0.1:8000", "[::1]:8000"):
+        assert httpx.get(f"{base}/health", headers={"Host": host}).status_code == 200, host
+    # with a token the server may be reached under any name (it listens beyond loopback then)
+    assert httpx.get(f"{servers['guarded']}/health", headers={"Host": "swarmevo.example"}).status_code == 200
+
+
+def test_a_cross_site_form_cannot_submit_or_cancel(servers):
+    base = servers["open"]
+    form = {"Content-Type": "application/x-www-form-urlencoded"}
+    r = httpx.post(f"{base}/runs", content="experiment=composite&fitness=F1", headers=form)
+    assert r.status_code == 415 and "application/json" in r.json()["detail"]
+    run = httpx.post(f"{base}/runs", json=RUN).json()
+    assert httpx.post(f"{base}/runs/{run['id']}/cancel", headers=form).status_code == 415
+    assert httpx.post(f"{base}/runs/{run['id']}/cancel").status_code == 415  # no content type at all
+    assert httpx.post(f"{base}/runs/{run['id']}/cancel", json={}).json()["status"] == "CANCELLED"
+
+
+def test_a_large_body_gets_413_at_once_and_the_server_stays_responsive(servers):
+    base = servers["guarded"]
+    huge = json.dumps({f"k{i}": i for i in range(300_000)})  # 4.9 MB, as the probe sent
+    t0 = time.monotonic()
+    r = httpx.post(f"{base}/champions/1/replays", content=huge, headers={"Content-Type": "application/json"})
+    assert r.status_code == 413 and time.monotonic() - t0 < 2.0
+    assert len(r.content) < 1000
+
+    def chunks():  # no Content-Length: counted while read
+        for _ in range(40):
+            yield b" " * 65536
+
+    r = httpx.post(f"{base}/runs", content=chunks(), headers={**AUTH, "Content-Type": "application/json"})
+    assert r.status_code == 413
+    assert httpx.get(f"{base}/health", timeout=2).status_code == 200
+
+
+def test_validation_errors_name_the_fields_without_echoing_the_input(servers):
+    base = servers["guarded"]
+    body = {"experiment": "x" * 100_000, "fitness": "y" * 100_000, **{f"extra{i}": "z" * 1000 for i in range(200)}}
+    r = httpx.post(f"{base}/runs", json=body, headers=AUTH)
+    assert r.status_code == 422
+    assert len(r.content) < 10_000 and "xxxxxxxx" not in r.text
+    detail = r.json()["detail"]
+    assert any(e["loc"][-1] == "experiment" for e in detail) and "more errors" in detail[-1]["msg"]
+
+
+def test_replays_need_the_token_and_are_bounded(servers):
+    base = servers["guarded"]
+    r = httpx.post(f"{base}/champions/1/replays", json={"seed": 1, "steps": 100})
+    assert r.status_code == 401
+    for body, field in (({"seed": 1, "steps": 12_000, "every": 20}, "steps"),
+                        ({"seed": 1, "steps": 6000, "every": 1}, "every"),
+                        ({"seed": 1, "every": 5}, "every")):
+        r = httpx.post(f"{base}/champions/1/replays", json=body, headers=AUTH)
+        assert r.status_code == 422 and field in r.text, (body, r.text)
+
+
+def test_a_run_beyond_the_world_step_cap_is_refused_naming_the_setting(servers):
+    body = {**RUN, "preset": "paper", "overrides": {"lam": 1000, "generations": 1000, "episodes": 20}}
+    r = httpx.post(f"{servers['guarded']}/runs", json=body, headers=AUTH)
+    assert r.status_code == 422 and "SWARMEVO_MAX_RUN_WORLD_STEPS" in r.text
+    assert httpx.post(f"{servers['guarded']}/runs", json={**RUN, "preset": "paper"}, headers=AUTH).status_code == 201
+
+
+@pytest.mark.parametrize("token", ["", " ", "\t\n"])
+def test_a_blank_token_is_refused_in_one_line(token, tmp_path):
+    out = subprocess.run([str(BIN / "swarmevo"), "api", "--host", "0.0.0.0", "--database-url",
+                          f"sqlite:///{tmp_path / 'b.db'}"], capture_output=True, text=True, timeout=60,
+                         env=environment(SWARMEVO_API_TOKEN=token))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "SWARMEVO_API_TOKEN" in lines[0] and "blank" in lines[0], out.stderr
