@@ -153,7 +153,8 @@ class ReplayPublic(BaseModel):
 
 class Health(BaseModel):
     status: Literal["ok"]
-    database: str
+    database: Literal["sqlite", "memory"]
+    """The kind of database; never its path."""
     schema_revision: str
 
 

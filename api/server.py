@@ -10,6 +10,7 @@ import socket
 import threading
 
 from services.settings import Settings
+from worker.errors import ConfigError
 
 
 def is_loopback(host: str) -> bool:
@@ -33,6 +34,19 @@ DEMO_OVERRIDES = {"generations": 25, "lam": 8, "steps_subtask": 600, "steps_full
 """A composite F2 run that takes a few minutes on two cores: long enough to watch, short enough to finish."""
 
 
+def bind(host: str, port: int) -> socket.socket:
+    """The listening socket, made before anything is queued or claimed: a port in use must fail first."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise ConfigError("port", f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    return sock
+
+
 def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = False) -> None:
     import uvicorn
 
@@ -40,6 +54,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     from services.runtime import build_coordinator, open_repository
 
     check_listen(settings)
+    sock = bind(settings.host, settings.port)
     repo = open_repository(settings)
     app = create_app(settings, repo)
     log = logging.getLogger("swarmevo")
@@ -57,7 +72,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     server = uvicorn.Server(config)
     log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)
     try:
-        server.run()
+        server.run(sockets=[sock])
     finally:
         if coordinator is not None:
             coordinator.stop.set()

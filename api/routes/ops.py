@@ -2,25 +2,31 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import APIRouter, HTTPException, Response, status
 
-from api.deps import RepoDep, SettingsDep
+from api.deps import RepoDep
 from api.schemas import UNAVAILABLE, Health
 from storage.records import STATUSES
 
 router = APIRouter(tags=["operations"])
+log = logging.getLogger("swarmevo.api")
 
 
 @router.get("/health", response_model=Health, responses=UNAVAILABLE)
-def health(repo: RepoDep, settings: SettingsDep) -> Health:
+def health(repo: RepoDep) -> Health:
+    """Whether the database answers, and its schema revision. No path or URL: the reply is public."""
     from storage.engine import current_revision
 
     engine = getattr(repo, "engine", None)
     try:
         revision = current_revision(engine) if engine is not None else "memory"
-    except Exception as exc:  # the database is unreachable: say so instead of a 500
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"database unavailable: {exc}") from None
-    return Health(status="ok", database=settings.database_url, schema_revision=revision or "none")
+    except Exception:  # the database is unreachable: say so instead of a 500, and log where and why
+        log.exception("health check: the database does not answer")
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
+                            "database unavailable (the server's log says why)") from None
+    return Health(status="ok", database="sqlite" if engine is not None else "memory", schema_revision=revision or "none")
 
 
 @router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})

@@ -7,8 +7,11 @@ from worker.controllers import artefact as art
 V1 = "/api/v1"
 
 
-def test_health_and_openapi(client):
-    assert client.get(f"{V1}/health").json()["status"] == "ok"
+def test_health_and_openapi(client, finished):
+    health = client.get(f"{V1}/health").json()
+    assert health["status"] == "ok" and health["database"] == "sqlite"
+    url = finished[0]
+    assert url.split("///", 1)[1] not in client.get(f"{V1}/health").text  # no path in a public reply
     spec = client.get(f"{V1}/openapi.json").json()
     assert f"{V1}/runs" in spec["paths"] and f"{V1}/champions/{{champion_id}}/artefact" in spec["paths"]
 

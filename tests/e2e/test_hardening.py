@@ -114,3 +114,26 @@ def test_a_blank_token_is_refused_in_one_line(token, tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "SWARMEVO_API_TOKEN" in lines[0] and "blank" in lines[0], out.stderr
+
+
+def test_serve_on_a_port_in_use_fails_before_it_queues_anything(tmp_path):
+    import socket as sockets
+
+    busy = sockets.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    try:
+        out = subprocess.run([str(BIN / "swarmevo"), "serve", "--demo", "--workers", "1", "--database-url", url,
+                              "--port", str(busy.getsockname()[1])],
+                             capture_output=True, text=True, timeout=120, env=environment())
+    finally:
+        busy.close()
+    assert out.returncode == 2 and "cannot listen on 127.0.0.1" in out.stderr, out.stderr
+    from storage.engine import make_engine
+    from storage.repository import SqlRepository
+
+    engine = make_engine(url)
+    with engine.connect() as conn:  # nothing was queued: no schema, or no run in it
+        tables = conn.exec_driver_sql("SELECT name FROM sqlite_master WHERE type='table'").scalars().all()
+    assert "runs" not in tables or SqlRepository(engine).list_runs(limit=10)[1] == 0

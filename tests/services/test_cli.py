@@ -95,3 +95,36 @@ def test_bench_sim_runs_other_swarm_sizes():
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["robots"] == 60
     assert swarmevo("bench", "sim", "--robots", "0").returncode == 2
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda p: p.write_text("[" * 5000 + "]" * 5000), "nested too deeply"),
+    (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", '
+                            '"inputs": [], "hidden": 10, "outputs": 2, "genome": [1' + "0" * 400 + '], "sigma": 0.05}'),
+     "inputs"),
+    (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": ["x"]}'),
+     "task"),
+    (lambda p: os.mkfifo(p), "not a regular file"),
+    (lambda p: p.mkdir(), "not a regular file"),
+])
+def test_hostile_controller_files_give_one_line_and_exit_2(tmp_path, make, needle):
+    path = tmp_path / "bad.json"
+    make(path)
+    out = swarmevo("simulate", "--controller", str(path), "--seed", "1")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], out.stderr
+
+
+def test_device_files_and_huge_integers_are_refused(tmp_path):
+    out = swarmevo("simulate", "--controller", "/dev/zero", "--seed", "1")
+    assert out.returncode == 2 and "not a regular file" in out.stderr
+    from worker.controllers import artefact as art
+    from worker.errors import ArtefactError
+
+    spec_genes = 232
+    doc = ('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", "inputs": '
+           '["ir0","ir1","ir2","ir3","ir4","ir5","ir6","ir7","robot_dist","robot_bearing"], "hidden": 10, '
+           '"outputs": 2, "genome": [' + ",".join(["0.1"] * (spec_genes - 1) + ["1" + "0" * 400]) + '], "sigma": 0.05}')
+    with pytest.raises(ArtefactError, match="too large"):
+        art.loads(doc)

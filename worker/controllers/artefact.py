@@ -20,6 +20,8 @@ from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.errors import ArtefactError, SensorVersionError
 
 FORMAT = "swarmevo.controller/1"
+MAX_BYTES = 16 * 1024 * 1024
+"""Largest artefact file read (a paper-sized composite is about 20 KB)."""
 SENSORS = 2
 """The SPEC version of the observation a controller was evolved on. v2 counts the held resource and squashes
 counts by tanh (SPEC §2), so a v1 network reads other numbers than it was evolved on; SPEC §8's format
@@ -95,11 +97,17 @@ def _reject_constant(name: str) -> None:
 
 
 def loads(text: str) -> Artefact:
+    if len(text) > MAX_BYTES:
+        raise ArtefactError("document", f"has {len(text)} characters, more than an artefact may ({MAX_BYTES})")
     try:
         doc = json.loads(text, parse_constant=_reject_constant)
     except ArtefactError:
         raise
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ArtefactError("document", f"not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ArtefactError("document", "is nested too deeply to be an artefact") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
         raise ArtefactError("document", f"not valid JSON ({exc})") from None
     return from_dict(doc)
 
@@ -107,9 +115,15 @@ def loads(text: str) -> Artefact:
 def load(path: str | Path) -> Artefact:
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        if not p.is_file():  # a FIFO would block, /dev/zero never ends, a directory is not a file
+            raise ArtefactError("file", f"{p} is not a regular file" if p.exists() else f"cannot read {p}: "
+                                "No such file or directory")
+        with p.open("rb") as f:
+            raw = f.read(MAX_BYTES + 1)
     except OSError as exc:
         raise ArtefactError("file", f"cannot read {p}: {exc.strerror}") from None
+    if len(raw) > MAX_BYTES:
+        raise ArtefactError("file", f"{p} is larger than an artefact may be ({MAX_BYTES} bytes)")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -127,6 +141,9 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
 
     if not isinstance(doc, dict):
         raise err("document", f"must be a JSON object, got {type(doc).__name__}")
+    for name in ("format", "kind", "task"):
+        if name in doc and not isinstance(doc[name], str):
+            raise err(name, f"must be a string, got {type(doc[name]).__name__}")
     if doc.get("format") != FORMAT:
         raise err("format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
     if "sensors" not in doc:
@@ -188,7 +205,10 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
                   f"{shape.n_genes}")
     if not all(isinstance(g, (int, float)) and not isinstance(g, bool) for g in genome):
         raise err("genome", "must contain numbers only")
-    values = np.array(genome, dtype=np.float64)
+    try:
+        values = np.array(genome, dtype=np.float64)
+    except OverflowError:
+        raise err("genome", "contains an integer too large for a weight") from None
     if not np.all(np.isfinite(values)):
         raise err("genome", "contains NaN or infinite values")
     if np.any(np.abs(values) > 1.0):
@@ -196,7 +216,8 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     values.setflags(write=False)
 
     sigma = doc.get("sigma")
-    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not math.isfinite(sigma) or sigma <= 0:
+    if (isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or abs(sigma) > 1e300
+            or not math.isfinite(sigma) or sigma <= 0):
         raise err("sigma", f"must be a positive finite number, got {sigma!r}")
     provenance = doc.get("provenance", {})
     if not isinstance(provenance, dict):
