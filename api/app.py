@@ -36,6 +36,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
                               "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
     app.state.settings = settings
     app.state.repo = repo
+    app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)
     app.add_middleware(RequestGuards, settings=settings)
     for router in (runs.router, champions.router, ops.router):
         app.include_router(router, prefix=PREFIX)

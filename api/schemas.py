@@ -165,6 +165,8 @@ class Problem(BaseModel):
 UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
 NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
+STREAMS_FULL = {503: {"model": Problem, "description": "As many event streams are open as the server keeps; "
+                                                       "see Retry-After"}}
 BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
 GUARDED = {
     400: {"model": Problem, "description": "An unreadable body, or a Host that is not loopback on a server without a token"},

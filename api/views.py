@@ -6,7 +6,7 @@ import math
 from datetime import datetime, timezone
 
 from api.schemas import ChampionPublic, GenerationPublic, RunPublic
-from storage.records import ChampionRecord, GenerationRow, RunRecord
+from storage.records import ChampionRecord, GenerationMetrics, RunRecord
 from storage.repository import utcnow
 
 
@@ -40,7 +40,7 @@ def run_public(r: RunRecord) -> RunPublic:
         created_at=_utc(r.created_at), updated_at=_utc(r.updated_at))
 
 
-def generation_public(g: GenerationRow) -> GenerationPublic:
+def generation_public(g: GenerationMetrics) -> GenerationPublic:
     m = g.metrics
     return GenerationPublic(seq=g.seq, stage=g.stage, index=g.index, best=_finite(m.get("best")),
                             mean=_finite(m.get("mean")), median=_finite(m.get("median")), worst=_finite(m.get("worst")),

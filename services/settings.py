@@ -35,6 +35,8 @@ class Settings(BaseSettings):
     """How long a coordinator's claim on a run lasts without a heartbeat."""
     max_runs: int = Field(default=2, ge=1)
     """Runs one coordinator executes at once."""
+    max_streams: int = Field(default=64, ge=1)
+    """Server-Sent Event streams open at once; one more gets 503 with Retry-After."""
     max_body_bytes: int = Field(default=1_048_576, ge=1024)
     """Largest request body the api reads; a larger one gets 413 before it is parsed."""
     max_run_world_steps: int = Field(default=20_000_000_000, ge=1)

@@ -8,8 +8,8 @@ import uuid
 from dataclasses import replace
 from datetime import timedelta
 
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationRow,
-                             LeaseLost, NotFound, RunRecord)
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationMetrics,
+                             GenerationRow, LeaseLost, NotFound, RunRecord)
 from storage.repository import utcnow
 
 
@@ -140,6 +140,10 @@ class MemoryRepository:
         with self._lock:
             rows = [g for g in self._generations.get(run_id, []) if g.seq > after]
         return rows[:limit]
+
+    def generation_metrics(self, run_id, after=-1, limit=1000):
+        return [GenerationMetrics(g.run_id, g.stage, g.index, g.seq, dict(g.metrics), g.committed_at)
+                for g in self.generations(run_id, after, limit)]
 
     def champion_of(self, run_id, stage):
         with self._lock:

@@ -54,6 +54,19 @@ class GenerationRow:
 
 
 @dataclass(frozen=True)
+class GenerationMetrics:
+    """A committed generation without its ES state: what progress views send (the state of a paper-sized
+    run is hundreds of KB a row, its metrics a few hundred bytes)."""
+
+    run_id: str
+    stage: str
+    index: int
+    seq: int
+    metrics: dict
+    committed_at: datetime
+
+
+@dataclass(frozen=True)
 class CandidateRow:
     run_id: str
     stage: str

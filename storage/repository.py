@@ -18,8 +18,8 @@ from sqlalchemy.engine import Engine
 
 from storage import models as m
 from storage.engine import read_session, write_session
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationRow,
-                             LeaseLost, NotFound, RunRecord)
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationMetrics,
+                             GenerationRow, LeaseLost, NotFound, RunRecord)
 
 
 def utcnow() -> datetime:
@@ -65,6 +65,7 @@ class Repository(Protocol):
                           progress: dict, champion: NewChampion | None = None) -> GenerationRow: ...
     def last_generation(self, run_id: str, stage: str) -> GenerationRow | None: ...
     def generations(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationRow]: ...
+    def generation_metrics(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationMetrics]: ...
     def champion_of(self, run_id: str, stage: str) -> ChampionRecord | None: ...
     def champions(self, experiment: str | None = None, final_fitness: str | None = None, stage: str | None = None,
                   limit: int = 50, offset: int = 0) -> tuple[list[ChampionRecord], int]: ...
@@ -254,6 +255,14 @@ class SqlRepository:
             rows = s.scalars(select(m.Generation).where(m.Generation.run_id == run_id, m.Generation.seq > after)
                              .order_by(m.Generation.seq).limit(limit)).all()
             return [_generation(g) for g in rows]
+
+    def generation_metrics(self, run_id, after=-1, limit=1000):
+        # Only the columns a progress view sends: the ES state (parents, σ, best genome) stays on disk.
+        g = m.Generation
+        with read_session(self.engine) as s:
+            rows = s.execute(select(g.run_id, g.stage, g.index, g.seq, g.metrics, g.committed_at)
+                             .where(g.run_id == run_id, g.seq > after).order_by(g.seq).limit(limit)).all()
+            return [GenerationMetrics(r.run_id, r.stage, r.index, r.seq, dict(r.metrics), r.committed_at) for r in rows]
 
     # --- champions ----------------------------------------------------------------------------------
     def champion_of(self, run_id, stage):

@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from api.deps import Authorized, JsonBody, RepoDep, SettingsDep
-from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
 from api.views import generation_public, run_public
 from services.experiment import ExperimentSpec
 from services.runs import submit
@@ -69,18 +69,19 @@ def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
 def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1, le=2**31)] = -1,
                 limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> GenerationsPublic:
     _get(repo, run_id)
-    rows = repo.generations(run_id, after=after, limit=limit)
+    rows = repo.generation_metrics(run_id, after=after, limit=limit)
     return GenerationsPublic(data=[generation_public(g) for g in rows], count=len(rows))
 
 
 @router.get("/{run_id}/events", response_class=StreamingResponse,
             responses={200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"},
-                       400: {"description": "Last-Event-ID is not an integer"}, **NOT_FOUND})
-async def events(run_id: str, request: Request, repo: RepoDep,
+                       400: {"description": "Last-Event-ID is not an integer"}, **NOT_FOUND, **STREAMS_FULL})
+async def events(run_id: str, request: Request, repo: RepoDep, settings: SettingsDep,
                  last_event_id: Annotated[str | None, Header()] = None,
                  poll: Annotated[float, Query(ge=0.05, le=10)] = 0.5) -> StreamingResponse:
     """``generation`` events (id = the generation's seq, so ``Last-Event-ID`` resumes), ``status`` events
-    when the run's status changes, and a final ``end`` event once the run is over."""
+    when the run's status changes, and a final ``end`` event once the run is over. At most
+    ``SWARMEVO_MAX_STREAMS`` streams are open at once; past that, 503 with Retry-After."""
     await run_in_threadpool(_get, repo, run_id)
     try:
         after = int(last_event_id) if last_event_id not in (None, "") else -1
@@ -89,11 +90,25 @@ async def events(run_id: str, request: Request, repo: RepoDep,
     except ValueError:
         raise HTTPException(status.HTTP_400_BAD_REQUEST, "Last-Event-ID must be an integer in -1..2**31") from None
 
+    open_streams = request.app.state.open_streams
+    if open_streams[0] >= settings.max_streams:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
+                            f"{open_streams[0]} event streams are open, the most this server keeps "
+                            "(SWARMEVO_MAX_STREAMS); poll /generations or retry later", headers={"Retry-After": "5"})
+    open_streams[0] += 1  # the event loop is one thread: no lock needed
+
     async def stream():
+        try:
+            async for chunk in _events():
+                yield chunk
+        finally:
+            open_streams[0] -= 1
+
+    async def _events():
         nonlocal after
         last_status = None
         while True:
-            rows = await run_in_threadpool(repo.generations, run_id, after, 500)
+            rows = await run_in_threadpool(repo.generation_metrics, run_id, after, 500)
             for g in rows:
                 after = g.seq
                 yield f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"

@@ -24,7 +24,8 @@ def servers(tmp_path_factory):
     procs = Processes(tmp)
     bases = {}
     try:
-        for name, env in (("open", environment()), ("guarded", environment(SWARMEVO_API_TOKEN=TOKEN))):
+        for name, env in (("open", environment(SWARMEVO_MAX_STREAMS="2")),
+                          ("guarded", environment(SWARMEVO_API_TOKEN=TOKEN))):
             port = free_port()
             procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)], env=env)
             bases[name] = f"http://127.0.0.1:{port}/api/v1"
@@ -137,3 +138,24 @@ def test_serve_on_a_port_in_use_fails_before_it_queues_anything(tmp_path):
     with engine.connect() as conn:  # nothing was queued: no schema, or no run in it
         tables = conn.exec_driver_sql("SELECT name FROM sqlite_master WHERE type='table'").scalars().all()
     assert "runs" not in tables or SqlRepository(engine).list_runs(limit=10)[1] == 0
+
+
+def test_event_streams_are_capped_with_503_and_retry_after(servers):
+    base = servers["open"]
+    run = httpx.post(f"{base}/runs", json=RUN).json()  # queued, never run here: its stream never ends
+    url = f"{base}/runs/{run['id']}/events"
+    with httpx.Client(timeout=10) as a, httpx.Client(timeout=10) as b, httpx.Client(timeout=10) as c:
+        with a.stream("GET", url) as first, b.stream("GET", url) as second:
+            assert first.status_code == second.status_code == 200
+            third = c.get(url)
+            assert third.status_code == 503 and third.headers["retry-after"] == "5"
+            assert "SWARMEVO_MAX_STREAMS" in third.json()["detail"]
+            assert c.get(f"{base}/runs", timeout=5).status_code == 200  # the rest of the api still answers
+        # both closed: a stream opens again (the count went down when the clients left)
+        again = wait_until(lambda: _opens(url), 20, 0.5, "a stream after the others closed")
+        assert again
+
+
+def _opens(url: str) -> bool:
+    with httpx.Client(timeout=10) as client, client.stream("GET", url) as r:
+        return r.status_code == 200

@@ -72,6 +72,11 @@ def test_candidates_results_and_generations_are_idempotent(repo):
     assert repo.last_generation(run.id, "exploration").index == 1
     assert [g.index for g in repo.generations(run.id, after=0)] == [1]
     assert repo.get_run(run.id).generations_done == 2
+    # the progress view's rows: the same generations, metrics and times, without the ES state
+    light = repo.generation_metrics(run.id, after=-1)
+    assert [(x.stage, x.index, x.seq, x.metrics, x.committed_at) for x in light] == \
+        [(g.stage, g.index, g.seq, g.metrics, g.committed_at) for g in repo.generations(run.id)]
+    assert not hasattr(light[0], "state") and [x.seq for x in repo.generation_metrics(run.id, after=0)] == [1]
 
 
 def test_champions_are_committed_with_their_generation_and_queried(repo):
