@@ -28,6 +28,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     from services.settings import settings_from
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.getLogger("alembic").setLevel(logging.WARNING)  # its plugin set-up is no news to a user
     settings = settings_from(database_url=args.database_url, host=args.host, port=args.port,
                              workers=getattr(args, "workers", None))
     run_api(settings, with_coordinator=args.with_coordinator, demo=getattr(args, "demo", False))

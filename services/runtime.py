@@ -5,13 +5,22 @@ from __future__ import annotations
 from services.coordinator import Coordinator
 from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.settings import Settings, settings_from
-from storage.engine import ensure_schema, make_engine
+from sqlalchemy.exc import SQLAlchemyError
+
+from storage.engine import check_database, ensure_schema, make_engine
+from storage.records import StorageError
 from storage.repository import SqlRepository
 
 
 def open_repository(settings: Settings) -> SqlRepository:
-    engine = make_engine(settings.database_url)
-    ensure_schema(engine, settings.database_url)
+    """The service's repository; any problem with the database is one StorageError that says what it is."""
+    url = settings.database_url
+    check_database(url)
+    try:
+        engine = make_engine(url)
+        ensure_schema(engine, url)
+    except SQLAlchemyError as exc:
+        raise StorageError(f"cannot open the database {url}: {getattr(exc, 'orig', None) or exc}") from None
     return SqlRepository(engine)
 
 

@@ -8,6 +8,7 @@ failing half-way with "database is locked"), readers a plain ``BEGIN`` (WAL read
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -47,6 +48,51 @@ def network_filesystem(path: str | Path, mounts: str | None = None) -> str | Non
         if inside and len(point) >= len(best):
             best, fstype = point, fields[2]
     return fstype if fstype in NETWORK_FILESYSTEMS else None
+
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def check_database(url: str) -> None:
+    """Before a service opens ``url``: a file (not ``:memory:``, not a directory), SQLite if it exists, not
+    locked by another process, and intact (``PRAGMA quick_check``). Each failure is one StorageError."""
+    import sqlite3
+
+    path = url.split("///", 1)[1] if "///" in url else ""
+    if not path or path == ":memory:" or path.startswith("file::memory:"):
+        raise StorageError(f"{url} is an in-memory database, which vanishes with the process and cannot be shared "
+                           "with the coordinator; give a file, e.g. sqlite:///var/swarmevo.db")
+    p = Path(path)
+    if p.is_dir():
+        raise StorageError(f"the database {path} is a directory; give a file path inside it")
+    if p.exists():
+        if not p.is_file():
+            raise StorageError(f"the database {path} is not a regular file")
+        try:
+            with p.open("rb") as f:
+                head = f.read(len(SQLITE_MAGIC))
+        except OSError as exc:
+            raise StorageError(f"cannot read the database {path}: {exc.strerror}") from None
+        if head and head != SQLITE_MAGIC:
+            raise StorageError(f"{path} is not a SQLite database (its first bytes say otherwise)")
+        if not head:
+            return  # an empty file: SQLite makes it a database
+        try:
+            conn = sqlite3.connect(f"file:{p}?mode=ro", uri=True, timeout=2.0)
+            try:
+                result = conn.execute("PRAGMA quick_check").fetchone()[0]
+            finally:
+                conn.close()
+        except sqlite3.OperationalError as exc:
+            if "locked" in str(exc):
+                raise StorageError(f"the database {path} is locked by another process") from None
+            raise StorageError(f"cannot read the database {path}: {exc}") from None
+        except sqlite3.DatabaseError as exc:
+            raise StorageError(f"the database {path} is corrupted ({exc}); restore it from a backup") from None
+        if result != "ok":
+            raise StorageError(f"the database {path} is corrupted (quick_check: {result}); restore it from a backup")
+    elif not os.access(p.parent if p.parent.exists() else Path.cwd(), os.W_OK):
+        raise StorageError(f"cannot create the database {path}: its directory is not writable")
 
 
 def make_engine(url: str) -> Engine:
