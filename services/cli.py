@@ -13,6 +13,8 @@ import sys
 from pathlib import Path
 
 import services.loopback  # noqa: F401  (before anything imports ray)
+from sqlalchemy.exc import SQLAlchemyError
+
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
 
@@ -34,6 +36,37 @@ def _positive(text: str) -> int:
     return value
 
 
+MAX_EPISODE_STEPS = 1_000_000  # the presets' bound on an episode (services/presets.py)
+
+
+def _episode_steps(text: str) -> int:
+    value = _positive(text)
+    if value > MAX_EPISODE_STEPS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_EPISODE_STEPS} steps, got {value}")
+    return value
+
+
+def _writable_file(text: str) -> Path:
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the folder {path.parent} does not exist")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder, not a file")
+    return path
+
+
+def _server(text: str) -> str:
+    import httpx
+
+    try:
+        url = httpx.URL(text)
+    except (httpx.InvalidURL, ValueError, TypeError) as exc:
+        raise argparse.ArgumentTypeError(f"not a URL: {text!r} ({exc})") from None
+    if url.scheme not in ("http", "https") or not url.host:
+        raise argparse.ArgumentTypeError(f"expected http://HOST[:PORT] or https://…, got {text!r}")
+    return text
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -49,7 +82,7 @@ def _add_controller_choice(p: argparse.ArgumentParser) -> None:
     which.add_argument("--controller", type=Path, metavar="FILE", help="a controller artefact (SPEC §8)")
     which.add_argument("--scripted", action="store_true", help="the hand-written reference policy")
     p.add_argument("--seed", type=_non_negative, required=True, help="layout seed")
-    p.add_argument("--steps", type=_positive, help="episode length (default: 3000 for a sub-controller, else 6000)")
+    p.add_argument("--steps", type=_episode_steps, help="episode length (default: 3000 for a sub-controller, else 6000)")
 
 
 def build_parser(extend=None) -> argparse.ArgumentParser:
@@ -65,7 +98,7 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
 
     p = sub.add_parser("replay", help="draw an episode top-down, like the paper's Fig. 7")
     _add_controller_choice(p)
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.png|FILE.gif")
+    p.add_argument("--out", type=_writable_file, required=True, metavar="FILE.png|FILE.gif")
     p.add_argument("--every", type=_positive, default=25, help="record a frame every N steps (default 25)")
     p.set_defaults(func=_cmd_replay)
 
@@ -85,7 +118,7 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
 
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
-        p.add_argument("--server", default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
+        p.add_argument("--server", type=_server, default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
                        help="the api's URL (env SWARMEVO_SERVER)")
         p.add_argument("--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)")
         p.add_argument("--json", action="store_true")
@@ -352,7 +385,11 @@ def _cmd_db_upgrade(args: argparse.Namespace) -> int:
     from storage.engine import upgrade
 
     settings = settings_from(database_url=args.database_url)
-    print(f"{settings.database_url} is at schema revision {upgrade(settings.database_url)}")
+    try:
+        revision = upgrade(settings.database_url)
+    except SQLAlchemyError as exc:
+        raise StorageError(f"cannot upgrade {settings.database_url}: {getattr(exc, 'orig', None) or exc}") from None
+    print(f"{settings.database_url} is at schema revision {revision}")
     return 0
 
 
@@ -381,6 +418,13 @@ def main(argv: list[str] | None = None, extend=None) -> int:
         return args.func(args)
     except (SwarmEvoError, StorageError, ValueError) as exc:
         print(f"swarmevo {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or folder that cannot be read or written: say which, in one line
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"swarmevo {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except SQLAlchemyError as exc:
+        print(f"swarmevo {args.command}: error: the database: {getattr(exc, 'orig', None) or exc}", file=sys.stderr)
         return 2
 
 

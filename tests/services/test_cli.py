@@ -128,3 +128,16 @@ def test_device_files_and_huge_integers_are_refused(tmp_path):
            '"outputs": 2, "genome": [' + ",".join(["0.1"] * (spec_genes - 1) + ["1" + "0" * 400]) + '], "sigma": 0.05}')
     with pytest.raises(ArtefactError, match="too large"):
         art.loads(doc)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("replay", "--scripted", "--seed", "1", "--out", "/nonexistent/dir/x.png"), "does not exist"),
+    (("status", "abc", "--server", "notaurl"), "--server"),
+    (("status", "abc", "--server", "http://[::1"), "not a URL"),
+    (("db", "upgrade", "--database-url", "sqlite:////proc/swarmevo.db"), "cannot upgrade sqlite:////proc/swarmevo.db"),
+    (("simulate", "--scripted", "--seed", "1", "--steps", "99999999999"), "at most 1000000"),
+])
+def test_bad_cli_input_is_an_error_line_and_exit_2_never_a_traceback(args, needle):
+    out = swarmevo(*args)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    assert needle in out.stderr.strip().splitlines()[-1], out.stderr
