@@ -15,7 +15,7 @@ import math
 import os
 import threading
 import time
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -32,22 +32,34 @@ STEP_SECONDS_ESTIMATE = 120e-6
 class Evaluator(Protocol):
     workers: int
 
-    def evaluate_batch(self, genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[CandidateResult]: ...
+    def evaluate_batch(self, genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray,
+                       stop: Callable[[], None] | None = None) -> list[CandidateResult]:
+        """``stop`` is called every second or so while the batch runs; what it raises (the run was
+        cancelled, its lease lost) ends the batch at once, its tasks cancelled, and propagates."""
+        ...
 
 
 class LocalEvaluator:
-    """In this process, one candidate after the other."""
+    """In this process, one candidate after the other (``stop`` is called between candidates)."""
 
     workers = 1
 
     def __init__(self) -> None:
         self.compute_seconds = 0.0
 
-    def evaluate_batch(self, genomes, spec, seeds):
+    def evaluate_batch(self, genomes, spec, seeds, stop=None):
         t0 = time.perf_counter()
-        out = evaluate(genomes, spec, seeds)
-        self.compute_seconds += time.perf_counter() - t0
-        return out
+        try:
+            if stop is None:
+                return evaluate(genomes, spec, seeds)
+            seeds = np.asarray(seeds)
+            out = []
+            for i in range(len(genomes)):
+                stop()
+                out += evaluate(genomes[i:i + 1], spec, seeds[i:i + 1] if seeds.ndim == 2 else seeds)
+            return out
+        finally:
+            self.compute_seconds += time.perf_counter() - t0
 
 
 def ray_environment() -> None:
@@ -129,7 +141,7 @@ class RayEvaluator:
         with self._lock:
             return max(1, self.workers // max(1, self._active))
 
-    def evaluate_batch(self, genomes, spec, seeds):
+    def evaluate_batch(self, genomes, spec, seeds, stop=None):
         from worker.ray_tasks import evaluate_chunk
 
         ray = self._ray
@@ -159,6 +171,13 @@ class RayEvaluator:
         nodes: set[str] = set()
         try:
             while waiting or pending:
+                if stop is not None:
+                    try:
+                        stop()
+                    except BaseException:
+                        for ref in pending:  # the workers are released now, not when the tasks end
+                            ray.cancel(ref, force=True)
+                        raise
                 while waiting and len(pending) < self._share():
                     unit, attempt = waiting.pop(0)
                     pending[submit(unit)] = (unit, attempt, time.monotonic())

@@ -90,7 +90,7 @@ MAX_ATTEMPTS = 3
 """A failed evaluation is retried until it has been tried this often; then it stays failed (NaN)."""
 
 
-def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attempts, on_results):
+def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attempts, on_results, stop=None):
     """Results for every offspring: those already known, the rest evaluated (failures retried)."""
     results = dict(known)
     for _ in range(max_attempts):
@@ -99,7 +99,7 @@ def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attem
         if not todo:
             break
         part = seeds[todo] if seeds.ndim == 2 else seeds
-        fresh = evaluator.evaluate_batch(genomes[todo], evaluation, part)
+        fresh = evaluator.evaluate_batch(genomes[todo], evaluation, part, stop=stop)
         batch = {i: (r, results.get(i, (None, 0))[1] + 1) for i, r in zip(todo, fresh)}
         on_results(batch)
         results.update(batch)
@@ -163,7 +163,7 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
             results = _evaluate_generation(
                 evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
                 checkpoint.known_results(plan.stage, g), max_attempts,
-                lambda batch, g=g: checkpoint.results(plan.stage, g, batch))
+                lambda batch, g=g: checkpoint.results(plan.stage, g, batch), stop=checkpoint.check)
             fitness = _fitness(results)
             state = es.tell(state, params, offspring, fitness)
             ok = fitness[np.isfinite(fitness)]
@@ -180,7 +180,8 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
             outcome = None
             if g == b.generations - 1:
                 # The champion is committed with the last generation, in the same transaction.
-                champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id)
+                champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id,
+                                                    stop=checkpoint.check)
                 outcome = StageOutcome(plan.stage, champion, heldout, tuple(history))
             checkpoint.commit(plan.stage, g, state, record, outcome)
             if on_generation:
@@ -190,12 +191,12 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
     return outcome
 
 
-def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id):
+def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, stop=None):
     """Final parents and the run's best offspring, re-evaluated on held-out layouts; best mean wins."""
     candidates = np.vstack([state.parents, state.best_genome[None]])
     sigmas = np.append(state.sigmas, state.best_sigma)
     seeds = heldout_seeds(spec.seed, plan)
-    results = evaluator.evaluate_batch(candidates, evaluation, seeds)
+    results = evaluator.evaluate_batch(candidates, evaluation, seeds, stop=stop)
     fitness = _fitness(results)
     fitness = np.where(np.isfinite(fitness), fitness, -np.inf)
     best = int(np.argmax(fitness))
