@@ -96,6 +96,27 @@ def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
 
 
 @kernel(inline=True)
+def _squared_distances(qx, qy, xs, ys, d2):
+    """d2[j] = |q − robot j|², with q − robot j as each robot's own scan computed it (element-wise)."""
+    for j in range(xs.shape[0]):
+        dx = qx - xs[j]
+        dy = qy - ys[j]
+        d2[j] = dx * dx + dy * dy
+
+
+@kernel(inline=True)
+def _nearest_to_obs(obs, j, dist_col, bearing_col, best, best_j, pos, xs, ys, heading, cam):
+    """The camera's distance and bearing of robot j's nearest object of one kind (``pos`` its positions)."""
+    q = best_j[j]
+    if q >= 0:
+        obs[j, dist_col] = math.sqrt(best[j]) / cam
+        obs[j, bearing_col] = bearing(pos[q, 0] - xs[j], pos[q, 1] - ys[j], heading)
+    else:
+        obs[j, dist_col] = 1.0
+        obs[j, bearing_col] = 0.0
+
+
+@kernel(inline=True)
 def _camera_update(d2, q, cam2, count, best, best_j):
     """Object q at squared distances ``d2`` from each robot: count it where in range, and make it the
     nearest where it is closer than the nearest so far (or the first in range). Element-wise, branch-free."""
@@ -196,12 +217,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     best_j = np.full(n, -1, np.int64)
     lim = (reach + rr) * (reach + rr)
     for q in range(n):  # robot q as the object every other robot j sees
-        qx = xs[q]
-        qy = ys[q]
-        for j in range(n):
-            dx = qx - xs[j]
-            dy = qy - ys[j]
-            d2[j] = dx * dx + dy * dy
+        _squared_distances(xs[q], ys[q], xs, ys, d2)
         d2[q] = np.inf  # not itself
         _camera_update(d2, q, cam2, count, best, best_j)
         for j in range(n):
@@ -212,12 +228,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         for c in range(n_near[j]):
             q = near[j, c]
             _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
-        if best_j[j] >= 0:
-            obs[j, ob.ROBOT_DIST] = math.sqrt(best[j]) / cam
-            obs[j, ob.ROBOT_BEARING] = bearing(xs[best_j[j]] - xs[j], ys[best_j[j]] - ys[j], robot_angle[j])
-        else:
-            obs[j, ob.ROBOT_DIST] = 1.0
-            obs[j, ob.ROBOT_BEARING] = 0.0
+        _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
+                        robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh(count[j] / robot_scale)
 
     count[:] = 0
@@ -228,12 +240,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     for q in range(n_res):
         if res_state[q] != ob.FREE:
             continue
-        qx = res_pos[q, 0]
-        qy = res_pos[q, 1]
-        for j in range(n):
-            dx = qx - xs[j]
-            dy = qy - ys[j]
-            d2[j] = dx * dx + dy * dy
+        _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
         _camera_update(d2, q, cam2, count, best, best_j)
         for j in range(n):
             if d2[j] < lim:
@@ -251,13 +258,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
                 q = near[j, c]
                 _ray_hits_disc(ir, j, rays, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], res_r, False, reach,
                                res_pos[q, 0], res_pos[q, 1])
-        if best_j[j] >= 0:
-            q = best_j[j]
-            obs[j, ob.RESOURCE_DIST] = math.sqrt(best[j]) / cam
-            obs[j, ob.RESOURCE_BEARING] = bearing(res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], robot_angle[j])
-        else:
-            obs[j, ob.RESOURCE_DIST] = 1.0
-            obs[j, ob.RESOURCE_BEARING] = 0.0
+        _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
+                        robot_angle[j], cam)
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
         obs[j, ob.N_RESOURCES] = tanh(count[j] + (1 if holding[j] >= 0 else 0))
 
@@ -269,10 +271,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             continue
         qx = pkg_pos[q, 0]
         qy = pkg_pos[q, 1]
-        for j in range(n):
-            dx = qx - xs[j]
-            dy = qy - ys[j]
-            d2[j] = dx * dx + dy * dy
+        _squared_distances(qx, qy, xs, ys, d2)
         _camera_update(d2, q, cam2, count, best, best_j)
         c = math.cos(pkg_angle[q])
         s = math.sin(pkg_angle[q])
@@ -288,13 +287,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
                     if tt < ir[j, k]:
                         ir[j, k] = tt
     for j in range(n):
-        if best_j[j] >= 0:
-            q = best_j[j]
-            obs[j, ob.PACKAGE_DIST] = math.sqrt(best[j]) / cam
-            obs[j, ob.PACKAGE_BEARING] = bearing(pkg_pos[q, 0] - xs[j], pkg_pos[q, 1] - ys[j], robot_angle[j])
-        else:
-            obs[j, ob.PACKAGE_DIST] = 1.0
-            obs[j, ob.PACKAGE_BEARING] = 0.0
+        _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys,
+                        robot_angle[j], cam)
         obs[j, ob.N_PACKAGES] = tanh(count[j])
 
     for i in range(n):
