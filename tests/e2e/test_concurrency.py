@@ -8,7 +8,9 @@ import pytest
 
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
-OVERRIDES = {"generations": 300, "lam": 4, "steps_subtask": 60, "steps_full": 60, "heldout": 1}
+OVERRIDES = {"generations": 300, "lam": 4, "steps_subtask": 60, "steps_full": 200, "heldout": 1}
+# Long enough (about a minute here) that 3,000+ reads land while the coordinator writes; the world got faster,
+# so the episodes are longer than they were.
 
 
 @pytest.mark.slow
