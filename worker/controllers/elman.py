@@ -1,4 +1,8 @@
-"""Elman networks for a whole swarm at once (SPEC §3).
+"""Elman networks for a whole swarm at once (SPEC §3): the genome layout, and one network per call.
+
+The swarm controllers run through ``program.py``, which compiles a whole tree into one call per step;
+``SwarmElman``/``elman_forward`` stay as the plain reference it is tested against, bit for bit
+(tests/worker/controllers/test_swarm.py).
 
 ``h_t = tanh(W_in x_t + W_rec h_{t−1} + b_h)``, ``y_t = tanh(W_out h_t + b_out)``, ``h_0 = 0``.
 The genome layout is normative (it is also the artefact layout): W_in (H×I, row-major), W_rec (H×H),
