@@ -151,25 +151,25 @@ class RayEvaluator:
         n_ep = seeds.shape[-1]
         with self._lock:
             self._active += 1
-        plan = self.task_plan(k, spec, n_ep)
-        size, per = plan.candidates_per_task, plan.episodes_per_task
-        timeout = self.task_timeout or 20 * size * spec.steps * per * STEP_SECONDS_ESTIMATE + 60
-        spec_ref = self._spec_ref(spec)
-        task = evaluate_chunk.options(max_retries=0)
+        try:  # from here on this batch holds a share of the workers
+            plan = self.task_plan(k, spec, n_ep)
+            size, per = plan.candidates_per_task, plan.episodes_per_task
+            timeout = self.task_timeout or 20 * size * spec.steps * per * STEP_SECONDS_ESTIMATE + 60
+            spec_ref = self._spec_ref(spec)
+            task = evaluate_chunk.options(max_retries=0)
 
-        def submit(unit):
-            start, first = unit
-            stop = min(start + size, k)
-            part = seeds[start:stop, first:first + per] if seeds.ndim == 2 else seeds[first:first + per]
-            return task.remote(spec_ref, genomes[start:stop], part, start)
+            def submit(unit):
+                start, first = unit
+                end = min(start + size, k)
+                part = seeds[start:end, first:first + per] if seeds.ndim == 2 else seeds[first:first + per]
+                return task.remote(spec_ref, genomes[start:end], part, start)
 
-        # A unit is (first candidate, first episode); parts[i][e] is candidate i's result for its episodes
-        # from e on, merged in episode order at the end.
-        waiting = [((s, e), 1) for s in range(0, k, size) for e in range(0, n_ep, per)]
-        pending: dict = {}
-        parts: list[dict[int, CandidateResult]] = [{} for _ in range(k)]
-        nodes: set[str] = set()
-        try:
+            # A unit is (first candidate, first episode); parts[i][e] is candidate i's result for its episodes
+            # from e on, merged in episode order at the end.
+            waiting = [((s, e), 1) for s in range(0, k, size) for e in range(0, n_ep, per)]
+            pending: dict = {}
+            parts: list[dict[int, CandidateResult]] = [{} for _ in range(k)]
+            nodes: set[str] = set()
             while waiting or pending:
                 if stop is not None:
                     try:
