@@ -8,9 +8,11 @@ import pytest
 
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
-OVERRIDES = {"generations": 300, "lam": 4, "steps_subtask": 60, "steps_full": 200, "heldout": 1}
-# Long enough (about a minute here) that 3,000+ reads land while the coordinator writes; the world got faster,
-# so the episodes are longer than they were.
+OVERRIDES = {"generations": 1000, "lam": 4, "steps_subtask": 60, "steps_full": 200, "heldout": 1}
+# Far longer than the test waits: the readers stop once 3,000 reads and 20 new generations have landed while
+# the run was RUNNING, and then the run is cancelled, so the test holds however fast the world is.
+READS = 3000
+NEW_GENERATIONS = 20
 
 
 @pytest.mark.slow
@@ -21,11 +23,14 @@ def test_reads_during_writes_are_consistent(tmp_path):
     procs = Processes(tmp_path)
     errors: list[str] = []
     reads = [0]
+    generations = [-1, -1]  # the first and the latest count a reader saw
     try:
         procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)])
         wait_until(lambda: api_healthy(base), 60, 0.3, "the api")
-        run = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
-                                               "seed": 2, "overrides": OVERRIDES}).json()
+        posted = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
+                                                  "seed": 2, "overrides": OVERRIDES})
+        assert posted.status_code == 201, posted.text
+        run = posted.json()
         procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
                                     "--exit-when-idle"])
         stop = threading.Event()
@@ -33,7 +38,7 @@ def test_reads_during_writes_are_consistent(tmp_path):
         def reader(k: int) -> None:
             seen = -1
             with httpx.Client(base_url=base, timeout=30) as client:
-                while not stop.is_set() and reads[0] < 4000:
+                while not stop.is_set():
                     r = client.get(f"/runs/{run['id']}/generations")
                     g = client.get(f"/runs/{run['id']}")
                     reads[0] += 2
@@ -50,18 +55,29 @@ def test_reads_during_writes_are_consistent(tmp_path):
                     seen = len(rows)
                     if g.json()["generation"] < len(rows) - 1:
                         errors.append("run progress behind its generations")
+                    if g.json()["status"] != "RUNNING":
+                        continue
+                    if generations[0] < 0:
+                        generations[0] = len(rows)
+                    generations[1] = max(generations[1], len(rows))
+                    if reads[0] >= READS and generations[1] - generations[0] >= NEW_GENERATIONS:
+                        stop.set()
 
         threads = [threading.Thread(target=reader, args=(k,)) for k in range(4)]
         for t in threads:
             t.start()
-        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["status"] == "SUCCEEDED", 300, 0.5, "the run")
-        stop.set()
-        for t in threads:
-            t.join()
+        try:
+            wait_until(stop.is_set, 400, 0.5, "3,000 reads during the run")
+        finally:
+            stop.set()
+            for t in threads:
+                t.join()
+        assert httpx.post(f"{base}/runs/{run['id']}/cancel", json={}).status_code == 200
+        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["status"] == "CANCELLED", 60, 0.5,
+                   "the cancelled run")
     finally:
         procs.stop()
-    print(f"{reads[0]} reads during the run")  # shown with pytest -s
+    print(f"{reads[0]} reads during generations {generations[0]}..{generations[1]}")  # shown with pytest -s
     assert not errors, errors[:5]
-    assert reads[0] >= 3000
     assert "locked" not in procs.log("api") + procs.log("coordinator")
 
