@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from fastapi import FastAPI, Request, status
@@ -16,20 +17,24 @@ from api.guards import RequestGuards
 from api.routes import champions, ops, runs
 from api.schemas import GUARDED
 from services.settings import Settings
-from storage.records import StorageError
-from worker.errors import SensorVersionError
+from storage.records import StorageError, StorageUnavailable
+from worker.errors import SwarmEvoError
 from storage.repository import Repository
 
 STATIC = Path(__file__).resolve().parent / "static"
 MAX_ERRORS = 20
 PREFIX = "/api/v1"
+BUSY_TIMEOUT_MS = 5_000
+"""How long a request waits for another process's lock on the database before it is answered 503: the
+coordinator's writes take milliseconds, so only a foreign lock lasts this long."""
+log = logging.getLogger("swarmevo.api")
 
 
 def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     if repo is None:
         from services.runtime import open_repository
 
-        repo = open_repository(settings)
+        repo = open_repository(settings, BUSY_TIMEOUT_MS)
     app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",
                   docs_url=f"{PREFIX}/docs", redoc_url=None, responses=GUARDED,
                   description="Distributed evolution of swarm controllers: task partitioning with evolved "
@@ -55,7 +60,9 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
 
     @app.exception_handler(StorageError)
     async def _storage_error(_request: Request, exc: StorageError):
-        return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE)
+        headers = {"Retry-After": "5"} if isinstance(exc, StorageUnavailable) else None
+        return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE,
+                            headers=headers)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError):
@@ -67,14 +74,18 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
             detail.append({"loc": ["body"], "msg": f"… and {len(errors) - MAX_ERRORS} more errors", "type": "value_error"})
         return JSONResponse({"detail": detail}, status_code=422)
 
-    @app.exception_handler(SensorVersionError)
-    async def _sensor_version(_request: Request, exc: SensorVersionError):
-        # A champion stored under SPEC v1: the request is fine, the stored controller no longer fits.
+    @app.exception_handler(SwarmEvoError)
+    async def _stored_data_conflict(_request: Request, exc: SwarmEvoError):
+        # The request was valid (its body is checked before any route runs); what is stored does not fit
+        # it: a champion evolved under SPEC v1, a malformed stored artefact, a companion champion missing.
         return JSONResponse({"detail": str(exc)}, status_code=status.HTTP_409_CONFLICT)
 
-    @app.exception_handler(ValueError)
-    async def _value_error(_request: Request, exc: ValueError):
-        return JSONResponse({"detail": str(exc)}, status_code=422)
+    @app.exception_handler(Exception)
+    async def _bug(request: Request, exc: Exception):
+        # Anything not raised on purpose is the server's fault: a 500 that says so, with the cause in the log.
+        log.error("%s %s failed", request.method, request.url.path, exc_info=exc)
+        return JSONResponse({"detail": "internal server error (the server's log has the cause)"},
+                            status_code=status.HTTP_500_INTERNAL_SERVER_ERROR)
 
     if STATIC.is_dir():
         app.mount("/", StaticFiles(directory=STATIC, html=True), name="dashboard")

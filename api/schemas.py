@@ -167,10 +167,14 @@ NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
 STREAMS_FULL = {503: {"model": Problem, "description": "As many event streams are open as the server keeps; "
                                                        "see Retry-After"}}
+CONFLICT = {409: {"model": Problem, "description": "The stored champion cannot be replayed: evolved under "
+                                                  "SPEC v1, a malformed artefact, or its exploration champion missing"}}
 BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
 GUARDED = {
     400: {"model": Problem, "description": "An unreadable body, or a Host that is not loopback on a server without a token"},
     413: {"model": Problem, "description": "The body is larger than SWARMEVO_MAX_BODY_BYTES"},
+    503: {"model": Problem, "description": "The database is unavailable (e.g. locked by another process); "
+                                           "see Retry-After"},
 }
 """What api/guards.py may answer to any request, before a route sees it."""
 NOT_JSON = {415: {"model": Problem, "description": "A mutating request without Content-Type: application/json"}}

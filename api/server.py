@@ -50,12 +50,12 @@ def bind(host: str, port: int) -> socket.socket:
 def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = False) -> None:
     import uvicorn
 
-    from api.app import create_app
+    from api.app import BUSY_TIMEOUT_MS, create_app
     from services.runtime import build_coordinator, open_repository
 
     check_listen(settings)
     sock = bind(settings.host, settings.port)
-    repo = open_repository(settings)
+    repo = open_repository(settings, BUSY_TIMEOUT_MS)  # the coordinator thread has its own, patient engine
     app = create_app(settings, repo)
     log = logging.getLogger("swarmevo")
     if demo:

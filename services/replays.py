@@ -7,6 +7,7 @@ import threading
 from services.simulation import default_steps
 from worker.controllers import artefact as artefacts
 from worker.controllers.swarm import controller_from_artefact
+from worker.errors import ReplayError
 from worker.episode import run_episode
 from worker.protocols import RuleProtocol
 from worker.sim.trajectory import Trajectory
@@ -25,7 +26,7 @@ def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
     n = world.config.n_robots
     if art.task in ("decomposition", "transportation"):
         if explorer_document is None:
-            raise ValueError(f"a {art.task} champion replays beside its run's exploration champion, which is missing")
+            raise ReplayError(f"a {art.task} champion replays beside its run's exploration champion, which is missing")
         controller = RuleProtocol(art.task, art, artefacts.loads(explorer_document), n)
     else:
         controller = controller_from_artefact(art, n)

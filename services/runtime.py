@@ -7,17 +7,17 @@ from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.settings import Settings, settings_from
 from sqlalchemy.exc import SQLAlchemyError
 
-from storage.engine import check_database, ensure_schema, make_engine
+from storage.engine import BUSY_TIMEOUT_MS, check_database, ensure_schema, make_engine
 from storage.records import StorageError
 from storage.repository import SqlRepository
 
 
-def open_repository(settings: Settings) -> SqlRepository:
+def open_repository(settings: Settings, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> SqlRepository:
     """The service's repository; any problem with the database is one StorageError that says what it is."""
     url = settings.database_url
     check_database(url)
     try:
-        engine = make_engine(url)
+        engine = make_engine(url, busy_timeout_ms)
         ensure_schema(engine, url)
     except SQLAlchemyError as exc:
         raise StorageError(f"cannot open the database {url}: {getattr(exc, 'orig', None) or exc}") from None

@@ -18,9 +18,10 @@ from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 from sqlalchemy import create_engine, event, inspect
 from sqlalchemy.engine import Engine
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
-from storage.records import SchemaOutOfDate, StorageError
+from storage.records import SchemaOutOfDate, StorageError, StorageUnavailable
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 BUSY_TIMEOUT_MS = 30_000
@@ -95,7 +96,9 @@ def check_database(url: str) -> None:
         raise StorageError(f"cannot create the database {path}: its directory is not writable")
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
+    """``busy_timeout_ms``: how long a statement waits for another process's lock before it fails; the
+    coordinator waits long (its writes must land), the api short (a request should not hang)."""
     if not url.startswith("sqlite"):
         raise ValueError(f"only SQLite database URLs are supported, got {url!r}")
     path = url.split("///", 1)[1] if "///" in url else ""
@@ -106,7 +109,7 @@ def make_engine(url: str) -> Engine:
             raise StorageError(f"the database {path} is on a {remote} network filesystem, where SQLite's WAL "
                                "cannot work (it needs shared memory on one host) and locking is unreliable; "
                                "put it on a local disk of the host that runs the coordinator and the api")
-    engine = create_engine(url, connect_args={"timeout": BUSY_TIMEOUT_MS / 1000, "check_same_thread": False})
+    engine = create_engine(url, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False})
 
     @event.listens_for(engine, "connect")
     def _pragmas(dbapi_conn, _record):
@@ -119,7 +122,7 @@ def make_engine(url: str) -> Engine:
                                "put it on a local disk where this process can create its -wal and -shm files")
         cur.execute("PRAGMA synchronous=NORMAL")
         cur.execute("PRAGMA foreign_keys=ON")
-        cur.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
+        cur.execute(f"PRAGMA busy_timeout={int(busy_timeout_ms)}")
         cur.close()
 
     @event.listens_for(engine, "begin")
@@ -132,16 +135,28 @@ def make_engine(url: str) -> Engine:
 @contextmanager
 def write_session(engine: Engine):
     """A session whose transaction starts with BEGIN IMMEDIATE; commits on success, rolls back on error."""
-    with Session(engine.execution_options(writer=True), expire_on_commit=False) as session:
+    with _unavailable_as_storage_error(), Session(engine.execution_options(writer=True),
+                                                  expire_on_commit=False) as session:
         with session.begin():
             yield session
 
 
 @contextmanager
 def read_session(engine: Engine):
-    with Session(engine, expire_on_commit=False) as session:
+    with _unavailable_as_storage_error(), Session(engine, expire_on_commit=False) as session:
         with session.begin():
             yield session
+
+
+@contextmanager
+def _unavailable_as_storage_error():
+    """SQLite's operational failures (a lock held past the busy timeout, an unreadable or vanished file) as
+    one StorageUnavailable that names the cause; the transaction was rolled back, so nothing half-written stays."""
+    try:
+        yield
+    except OperationalError as exc:
+        cause = str(getattr(exc, "orig", None) or exc).splitlines()[0]
+        raise StorageUnavailable(f"the database is unavailable ({cause}); nothing was changed, retry later") from exc
 
 
 def alembic_config(url: str) -> Config:

@@ -109,3 +109,8 @@ class LeaseLost(StorageError):
 
 class SchemaOutOfDate(StorageError):
     pass
+
+
+class StorageUnavailable(StorageError):
+    """The database cannot be used right now (locked by another process past the busy timeout, unreadable,
+    or gone): nothing was changed, and the same call may work later."""

@@ -3,8 +3,9 @@
     SwarmEvoError                 root: catch this to catch anything swarmevo raises on purpose
     ├── ConfigError               a configuration value is impossible; ``field`` names it
     ├── PlacementError            a layout cannot be placed within the attempt budget (a ConfigError)
-    └── ArtefactError             a controller artefact is malformed; ``field`` names the bad entry
-        └── SensorVersionError    it was evolved on another SPEC version's observation (v1)
+    ├── ArtefactError             a controller artefact is malformed; ``field`` names the bad entry
+    │   └── SensorVersionError    it was evolved on another SPEC version's observation (v1)
+    └── ReplayError               a stored champion cannot be replayed (a champion it needs is missing)
 
 Errors carry the offending field so that CLIs and HTTP routes can report it without parsing messages.
 """
@@ -42,3 +43,7 @@ class ArtefactError(_FieldError):
 
 class SensorVersionError(ArtefactError):
     """The artefact was evolved on the observation of SPEC v1, which v2 changed (SPEC §2)."""
+
+
+class ReplayError(SwarmEvoError):
+    """A stored champion cannot be replayed as it is: what it replays beside is not stored."""

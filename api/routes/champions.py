@@ -8,7 +8,7 @@ from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, sta
 from fastapi.concurrency import run_in_threadpool
 
 from api.deps import Authorized, JsonBody, RepoDep
-from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
+from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.views import champion_public
 from services.replays import replay
 from storage.records import NotFound
@@ -56,7 +56,7 @@ def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
 
 
 @router.post("/{champion_id}/replays", response_model=ReplayPublic, dependencies=[Authorized, JsonBody],
-             responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON})
+             responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT})
 async def create_replay(champion_id: Annotated[int, Path(ge=1, lt=2**63)], body: ReplayCreate,
                         repo: RepoDep) -> ReplayPublic:
     """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""

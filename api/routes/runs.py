@@ -109,9 +109,11 @@ async def events(run_id: str, request: Request, repo: RepoDep, settings: Setting
         last_status = None
         while True:
             rows = await run_in_threadpool(repo.generation_metrics, run_id, after, 500)
-            for g in rows:
-                after = g.seq
-                yield f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"
+            if rows:
+                after = rows[-1].seq
+                # one write for the whole batch: a send per event cost more than the event itself
+                yield "".join(f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"
+                              for g in rows)
             run = await run_in_threadpool(repo.get_run, run_id)
             if run.status != last_status:
                 last_status = run.status

@@ -1,7 +1,11 @@
 import json
 
 import pytest
+from fastapi.testclient import TestClient
 
+from api.app import create_app
+from services.settings import Settings
+from tests.api.conftest import LOOPBACK
 from worker.controllers import artefact as art
 
 V1 = "/api/v1"
@@ -131,3 +135,26 @@ def test_huge_offsets_are_refused_not_crashed_on(client):
     assert client.get(f"{V1}/runs", params={"offset": 2**63}).status_code == 422
     assert client.get(f"{V1}/champions", params={"offset": 2**63}).status_code == 422
     assert client.get(f"{V1}/runs/x/generations", params={"after": 2**63}).status_code == 422
+
+
+class _BrokenRepository:
+    """A repository with a bug: what a server bug looks like to the routes."""
+
+    def __init__(self, repo):
+        self._repo = repo
+
+    def __getattr__(self, name):
+        return getattr(self._repo, name)
+
+    def list_runs(self, **_kwargs):
+        raise ValueError("a bug, not the client's fault")
+
+
+def test_a_server_bug_is_a_logged_500_not_a_client_error(finished, caplog):
+    url, repo, run_id = finished
+    app = create_app(Settings(database_url=url), _BrokenRepository(repo))
+    with TestClient(app, base_url=LOOPBACK, raise_server_exceptions=False) as c:
+        r = c.get(f"{V1}/runs")
+        assert c.get(f"{V1}/runs/{run_id}").status_code == 200  # the rest still works
+    assert r.status_code == 500 and "bug" not in r.text and "log" in r.json()["detail"]
+    assert any("GET /api/v1/runs failed" in m.getMessage() for m in caplog.records)
