@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import json
+from functools import partial
 from typing import Annotated, Literal
+
+import anyio
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request, status
 from fastapi.concurrency import run_in_threadpool
@@ -19,6 +22,14 @@ from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError
 
 router = APIRouter(prefix="/runs", tags=["runs"])
+STREAM_THREADS = 4
+"""Threads the open event streams share for their reads: however many streams are open, the other routes
+keep the rest of the thread pool (with every stream in the common pool, /runs waited seconds behind them)."""
+_stream_reads = anyio.CapacityLimiter(STREAM_THREADS)
+
+
+async def _stream_read(fn, *args):
+    return await anyio.to_thread.run_sync(partial(fn, *args), limiter=_stream_reads)
 
 
 def _get(repo, run_id: str):
@@ -108,13 +119,13 @@ async def events(run_id: str, request: Request, repo: RepoDep, settings: Setting
         nonlocal after
         last_status = None
         while True:
-            rows = await run_in_threadpool(repo.generation_metrics, run_id, after, 500)
+            rows = await _stream_read(repo.generation_metrics, run_id, after, 500)
             if rows:
                 after = rows[-1].seq
                 # one write for the whole batch: a send per event cost more than the event itself
                 yield "".join(f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"
                               for g in rows)
-            run = await run_in_threadpool(repo.get_run, run_id)
+            run = await _stream_read(repo.get_run, run_id)
             if run.status != last_status:
                 last_status = run.status
                 yield f"event: status\ndata: {run_public(run).model_dump_json()}\n\n"
