@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-stamp
 export RAY_USAGE_STATS_ENABLED := 0
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: run test bench clean browser compose docker image
+.PHONY: run test test-fast bench clean browser compose docker image
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,10 @@ image: $(STAMP) docker
 
 test: $(STAMP) browser compose docker
 	$(BIN)/python -m pytest
+
+# The inner loop: everything but the tests marked slow (end-to-end servers, clusters, containers, browsers).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/swarmevo bench sim --json

@@ -5,33 +5,35 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-# Limits on what one HTTP request may ask the service to compute (the paper preset fits inside).
-MAX_GENERATIONS = 1000
-MAX_LAMBDA = 1000
-MAX_EPISODES = 20
-MAX_STEPS = 12_000
+from services.presets import OVERRIDE_HELP, OVERRIDES
+
+# Limits on what one replay may ask the api to compute (a run's are services.presets.OVERRIDES).
 MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
 MAX_REPLAY_FRAMES = 600
-MAX_HELDOUT = 100
 
 
-class Overrides(BaseModel):
+class _OverridesBase(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
-    mu: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
-    lam: int | None = Field(default=None, ge=1, le=MAX_LAMBDA)
-    generations: int | None = Field(default=None, ge=1, le=MAX_GENERATIONS)
-    episodes: int | None = Field(default=None, ge=1, le=MAX_EPISODES)
-    heldout: int | None = Field(default=None, ge=1, le=MAX_HELDOUT)
-    steps_subtask: int | None = Field(default=None, ge=1, le=MAX_STEPS)
-    steps_full: int | None = Field(default=None, ge=1, le=MAX_STEPS)
-    common_layouts: bool | None = None
-    collision_weight: float | None = Field(default=None, ge=0.0, le=100.0, allow_inf_nan=False)
-    """w in F_ex = ΣP_s/M − w·C (paper: 1)."""
 
     def given(self) -> dict:
         return {k: v for k, v in self.model_dump().items() if v is not None}
+
+
+def _override_field(name: str, bounds) -> tuple:
+    help_ = OVERRIDE_HELP.get(name)
+    if bounds is None:
+        return bool | None, Field(default=None, description=help_)
+    low, high = bounds
+    if isinstance(low, float):
+        return float | None, Field(default=None, ge=low, le=high, allow_inf_nan=False, description=help_)
+    return int | None, Field(default=None, ge=low, le=high, description=help_)
+
+
+# The preset overrides of services.presets, with their bounds, as a request body.
+Overrides = create_model("Overrides", __base__=_OverridesBase,
+                         **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()})
 
 
 class RunCreate(BaseModel):

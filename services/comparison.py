@@ -18,7 +18,7 @@ import numpy as np
 
 from services.checkpoint import artefact_from
 from services.coordinator import Coordinator
-from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
+from services.evaluators import evaluator_for
 from services.experiment import ExperimentSpec
 from services.runs import submit
 from storage.engine import ensure_schema, make_engine
@@ -98,11 +98,7 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     ensure_schema(engine, url)
     repo = SqlRepository(engine)
     runs = _queue(repo, specs, log)
-    if workers > 1 or os.environ.get("RAY_ADDRESS"):
-        connect_ray(workers)
-        evaluator = RayEvaluator(workers)
-    else:
-        evaluator = LocalEvaluator()
+    evaluator = evaluator_for(workers)
     # A short lease: after an interrupted invocation, the next one takes the runs over quickly.
     coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1)
     coordinator.serve(exit_when_idle=True)

@@ -19,7 +19,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-import services.loopback  # noqa: F401  (before anything imports ray)
+from services.loopback import keep_ray_on_loopback  # first: before anything imports ray
 from services.granularity import TaskPlan, plan_tasks
 from worker.evaluate import CandidateResult, EvalSpec, evaluate, merge
 
@@ -62,10 +62,13 @@ class LocalEvaluator:
             self.compute_seconds += time.perf_counter() - t0
 
 
-def ray_environment() -> None:
-    """Keep Ray on loopback and quiet (services/loopback.py; repeated in case the variables were unset)."""
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+def evaluator_for(workers: int | None, address: str | None = None, node_ip: str | None = None):
+    """Where candidates are evaluated: on Ray for more than one worker (None: every CPU) or a cluster
+    (``address`` or ``RAY_ADDRESS``), else in this process."""
+    if address or os.environ.get("RAY_ADDRESS") or (workers or 2) > 1:
+        connect_ray(workers, address, node_ip)
+        return RayEvaluator(workers)
+    return LocalEvaluator()
 
 
 def connect_ray(workers: int | None = None, address: str | None = None, node_ip: str | None = None) -> None:
@@ -76,7 +79,7 @@ def connect_ray(workers: int | None = None, address: str | None = None, node_ip:
     """
     import ray
 
-    ray_environment()
+    keep_ray_on_loopback()  # in case the variables were unset since services.loopback was imported
     if ray.is_initialized():
         return
     address = address or os.environ.get("RAY_ADDRESS")

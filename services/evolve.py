@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import sys
 import time
 from pathlib import Path
 from typing import TextIO
 
-from services.evaluators import LocalEvaluator, RayEvaluator
+from rich.console import Console
+from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
+from rich.progress import Progress as RichProgress
+
+from services.evaluators import evaluator_for
 from services.experiment import ExperimentSpec
 from services.pipeline import GenerationRecord, StageOutcome, run_experiment
 from services.plots import fitness_plots
@@ -26,7 +29,8 @@ def measure_step_seconds(steps: int = 300) -> float:
 
 
 class Progress:
-    """One status line on a terminal (a line per generation elsewhere): stage, generation, fitness, ETA."""
+    """Progress of one evolve call: on a terminal, a rich progress bar over the run's world steps with the
+    stage, generation, fitness, evaluation rate and ETA; elsewhere (a log, a pipe) one such line per generation."""
 
     def __init__(self, spec: ExperimentSpec, stream: TextIO = sys.stderr) -> None:
         self.stream = stream
@@ -35,26 +39,33 @@ class Progress:
         self.plans = {p.stage: p for p in spec.stages()}
         self.t0 = time.perf_counter()
         self.tty = stream.isatty()
+        self._bar = None
+        if self.tty:
+            self._bar = RichProgress(BarColumn(bar_width=24), TextColumn("{task.fields[line]}"), TextColumn("ETA"),
+                                     TimeRemainingColumn(), console=Console(file=stream))
+            self._task = self._bar.add_task("evolve", total=self.total, line="starting")
+            self._bar.start()
 
     def update(self, r: GenerationRecord) -> None:
-        plan = self.plans[r.stage]
-        self.done += plan.budget.lam * plan.budget.episodes * plan.steps
+        self.done += self.plans[r.stage].generation_steps()
+        line = (f"{r.stage:<14} gen {r.generation + 1}/{r.generations}  best {r.best:10.3f}  mean {r.mean:10.3f}  "
+                f"{r.evals_per_second:6.1f} eval/s")
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done, line=line)
+            return
         elapsed = time.perf_counter() - self.t0
         eta = elapsed * (self.total - self.done) / self.done if self.done else float("nan")
-        width = 24
-        filled = int(width * self.done / self.total)
-        line = (f"[{'#' * filled}{'.' * (width - filled)}] {r.stage:<14} gen {r.generation + 1}/{r.generations}  "
-                f"best {r.best:10.3f}  mean {r.mean:10.3f}  {r.evals_per_second:6.1f} eval/s  ETA {eta:6.0f} s")
-        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        self.stream.write(f"{line}  ETA {eta:6.0f} s\n")
         self.stream.flush()
 
     def stage_done(self, stage: str) -> None:
-        plan = self.plans[stage]
-        self.done += (plan.budget.mu + 1) * plan.budget.heldout * plan.steps  # the held-out re-evaluation
+        self.done += self.plans[stage].heldout_steps()
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done)
 
     def close(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
+        if self._bar is not None:
+            self._bar.stop()
 
 
 def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.stderr) -> dict:
@@ -65,7 +76,7 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
     stream.write(f"{spec.experiment} {spec.fitness} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
                  f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
                  f"at {step_seconds * 1e6:.0f} µs/step measured here\n")
-    evaluator = RayEvaluator(workers) if workers > 1 or os.environ.get("RAY_ADDRESS") else LocalEvaluator()
+    evaluator = evaluator_for(workers)
     progress = Progress(spec, stream)
     history_path = out / "history.jsonl"
     history: list[dict] = []

@@ -35,6 +35,17 @@ class StagePlan:
     def key(self) -> int:
         return STAGE_ID[self.stage]
 
+    def generation_steps(self) -> int:
+        """World steps of one generation: λ candidates × episodes × M."""
+        return self.budget.lam * self.budget.episodes * self.steps
+
+    def heldout_steps(self) -> int:
+        """World steps of the held-out re-evaluation at the stage's end: μ parents and the best × layouts × M."""
+        return (self.budget.mu + 1) * self.budget.heldout * self.steps
+
+    def world_steps(self) -> int:
+        return self.budget.generations * self.generation_steps() + self.heldout_steps()
+
 
 @dataclass(frozen=True)
 class ExperimentSpec:
@@ -79,12 +90,7 @@ class ExperimentSpec:
 
     def world_steps(self) -> int:
         """World steps the whole run takes: training plus the held-out re-evaluation."""
-        total = 0
-        for plan in self.stages():
-            b = plan.budget
-            total += b.generations * b.lam * b.episodes * plan.steps
-            total += (b.mu + 1) * b.heldout * plan.steps
-        return total
+        return sum(plan.world_steps() for plan in self.stages())
 
     def as_dict(self) -> dict:
         return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,

@@ -1,9 +1,17 @@
 """Keep Ray on loopback and quiet (README, 'Loopback only').
 
-Ray reads these variables when it is imported, so every entry point imports this module first.
+Ray reads these variables when it is imported, so every entry point imports this module first; test helpers
+that start the project's processes give them ``RAY_ENV`` as well.
 """
 
 import os
 
-os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+
+
+def keep_ray_on_loopback() -> None:
+    for name, value in RAY_ENV.items():
+        os.environ.setdefault(name, value)
+
+
+keep_ray_on_loopback()

@@ -49,18 +49,21 @@ PRESETS: dict[str, Preset] = {
     "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
 }
 
-# Overrides a user can give (HTTP body, CLI): name → bounds (integers), None (true/false) or a float range.
+# Overrides a user can give (HTTP body, CLI, comparison --set), defined once: name → (low, high) for an
+# integer or a float (a float range takes any finite number), None for true/false. The bounds limit what
+# one run may ask to compute; the paper preset fits inside, and SWARMEVO_MAX_RUN_WORLD_STEPS caps the product.
 OVERRIDES = {
-    "mu": (1, 10_000),
-    "lam": (1, 100_000),
-    "generations": (1, 100_000),
-    "episodes": (1, 1000),
-    "heldout": (1, 1000),
-    "steps_subtask": (1, 1_000_000),
-    "steps_full": (1, 1_000_000),
+    "mu": (1, 1000),
+    "lam": (1, 1000),
+    "generations": (1, 10_000),
+    "episodes": (1, 20),
+    "heldout": (1, 100),
+    "steps_subtask": (1, 100_000),
+    "steps_full": (1, 100_000),
     "common_layouts": None,
     "collision_weight": (0.0, 100.0),
 }
+OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)"}
 
 
 def _is_number(name: str) -> bool:

@@ -86,12 +86,11 @@ class RepositoryCheckpoint:
         metrics = {k: (_clean(v) if isinstance(v, float) else v) for k, v in record.as_dict().items()}
         with self._lock:
             run = self.repo.get_run(self.run_id)
-            b = plan.budget
             progress = {
                 "generations_done": run.generations_done + 1,
                 "evaluations_done": run.evaluations_done + record.evaluations,
-                "world_steps_done": run.world_steps_done + b.lam * b.episodes * plan.steps
-                + ((b.mu + 1) * b.heldout * plan.steps if outcome is not None else 0),
+                "world_steps_done": run.world_steps_done + plan.generation_steps()
+                + (plan.heldout_steps() if outcome is not None else 0),
                 "best_fitness": _clean(record.best),
                 "mean_fitness": _clean(record.mean),
                 "evals_per_second": _clean(record.evals_per_second),

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from services.coordinator import Coordinator
-from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
+from services.evaluators import evaluator_for
 from services.settings import Settings, settings_from
 from sqlalchemy.exc import SQLAlchemyError
 
@@ -25,10 +25,7 @@ def open_repository(settings: Settings, busy_timeout_ms: int = BUSY_TIMEOUT_MS) 
 
 
 def make_evaluator(settings: Settings):
-    if settings.ray_address or (settings.workers or 2) > 1:
-        connect_ray(settings.workers, settings.ray_address, settings.ray_node_ip)
-        return RayEvaluator(settings.workers)
-    return LocalEvaluator()
+    return evaluator_for(settings.workers, settings.ray_address, settings.ray_node_ip)
 
 
 def build_coordinator(settings: Settings | None = None, **flags) -> Coordinator:

@@ -6,7 +6,8 @@ import copy
 import threading
 import uuid
 from dataclasses import replace
-from datetime import timedelta
+from datetime import datetime, timedelta
+from typing import Callable
 
 from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationMetrics,
                              GenerationRow, LeaseLost, NotFound, RunRecord)
@@ -14,7 +15,8 @@ from storage.repository import utcnow
 
 
 class MemoryRepository:
-    def __init__(self) -> None:
+    def __init__(self, clock: Callable[[], datetime] = utcnow) -> None:
+        self._now = clock  # as SqlRepository's
         self._lock = threading.RLock()
         self._runs: dict[str, RunRecord] = {}
         self._order: list[str] = []
@@ -24,7 +26,7 @@ class MemoryRepository:
         self._artefacts: dict[str, str] = {}
 
     def create_run(self, name, spec, generations_total, world_steps_total):
-        now = utcnow()
+        now = self._now()
         run = RunRecord(str(uuid.uuid4()), name, copy.deepcopy(spec), QUEUED, None, now, now, None, None, None, None, False,
                         None, 0, generations_total, 0, 0, world_steps_total, None, None, None)
         with self._lock:
@@ -47,7 +49,7 @@ class MemoryRepository:
         return runs[offset:offset + limit], len(runs)
 
     def _set(self, run_id, **changes):
-        self._runs[run_id] = replace(self._runs[run_id], updated_at=utcnow(), **changes)
+        self._runs[run_id] = replace(self._runs[run_id], updated_at=self._now(), **changes)
         return self._runs[run_id]
 
     def request_cancel(self, run_id):
@@ -60,7 +62,7 @@ class MemoryRepository:
             return self._set(run_id)
 
     def claim_run(self, owner, lease_seconds):
-        now = utcnow()
+        now = self._now()
         with self._lock:
             for run_id in sorted(self._order, key=lambda i: (self._runs[i].created_at, i)):
                 r = self._runs[run_id]
@@ -75,7 +77,7 @@ class MemoryRepository:
             r = self.get_run(run_id)
             if r.lease_owner != owner or r.status != RUNNING:
                 return False
-            now = utcnow()
+            now = self._now()
             self._set(run_id, lease_expires_at=now + timedelta(seconds=lease_seconds), heartbeat_at=now)
             return True
 
@@ -120,7 +122,7 @@ class MemoryRepository:
             for g in rows:
                 if g.stage == stage and g.index == index:
                     return g
-            g = GenerationRow(run_id, stage, index, len(rows), dict(state), copy.deepcopy(metrics), utcnow())
+            g = GenerationRow(run_id, stage, index, len(rows), dict(state), copy.deepcopy(metrics), self._now())
             rows.append(g)
             self._set(run_id, stage=stage, **progress)
             if champion is not None:
@@ -128,7 +130,7 @@ class MemoryRepository:
                 self._champions.append(ChampionRecord(
                     len(self._champions) + 1, run_id, champion.stage, champion.experiment,
                     champion.fitness_function, champion.final_fitness, champion.heldout_fitness,
-                    copy.deepcopy(champion.heldout), champion.artefact_sha256, utcnow()))
+                    copy.deepcopy(champion.heldout), champion.artefact_sha256, self._now()))
             return g
 
     def last_generation(self, run_id, stage):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
-from typing import Protocol
+from typing import Callable, Protocol
 
 from sqlalchemy import func, or_, select, update
 from sqlalchemy.engine import Engine
@@ -98,12 +98,14 @@ def _champion(c: m.Champion) -> ChampionRecord:
 
 
 class SqlRepository:
-    def __init__(self, engine: Engine) -> None:
+    def __init__(self, engine: Engine, clock: Callable[[], datetime] = utcnow) -> None:
         self.engine = engine
+        self._now = clock
+        """Naive UTC now; the tests give a clock they advance, so that leases expire without sleeping."""
 
     # --- runs ---------------------------------------------------------------------------------------
     def create_run(self, name, spec, generations_total, world_steps_total):
-        now = utcnow()
+        now = self._now()
         row = m.Run(id=str(uuid.uuid4()), name=name, spec=spec, status=QUEUED, created_at=now, updated_at=now,
                     cancel_requested=False, generations_done=0, generations_total=generations_total,
                     evaluations_done=0, world_steps_done=0, world_steps_total=world_steps_total)
@@ -139,12 +141,12 @@ class SqlRepository:
                 row.status, row.reason = CANCELLED, "cancelled before it started"
             elif row.status not in FINAL:
                 row.cancel_requested = True
-            row.updated_at = utcnow()
+            row.updated_at = self._now()
             s.flush()
             return _run(row)
 
     def claim_run(self, owner, lease_seconds):
-        now = utcnow()
+        now = self._now()
         with write_session(self.engine) as s:
             row = s.scalars(
                 select(m.Run)
@@ -162,7 +164,7 @@ class SqlRepository:
             return _run(row)
 
     def renew_lease(self, run_id, owner, lease_seconds):
-        now = utcnow()
+        now = self._now()
         with write_session(self.engine) as s:
             res = s.execute(update(m.Run).where(m.Run.id == run_id, m.Run.lease_owner == owner,
                                                 m.Run.status == RUNNING)
@@ -182,7 +184,7 @@ class SqlRepository:
             row = self._owned(s, run_id, owner)
             row.status, row.reason = status, reason
             row.lease_owner, row.lease_expires_at = None, None
-            row.updated_at = utcnow()
+            row.updated_at = self._now()
 
     # --- candidates and generations -----------------------------------------------------------------
     def save_candidates(self, run_id, owner, stage, generation, rows):
@@ -212,7 +214,7 @@ class SqlRepository:
                 c.fitness, c.episodes, c.attempts, c.error = r.fitness, r.episodes, r.attempts, r.error
 
     def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
-        now = utcnow()
+        now = self._now()
         with write_session(self.engine) as s:
             run = self._owned(s, run_id, owner)
             existing = s.get(m.Generation, (run_id, stage, index))

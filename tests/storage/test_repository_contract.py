@@ -1,28 +1,46 @@
 """One contract, run against the in-memory and the SQLite repository."""
 
 import sqlite3
-import time
+from datetime import timedelta
 
 import pytest
 
 from storage.engine import ensure_schema, make_engine, upgrade
 from storage.memory import MemoryRepository
 from storage.records import CANCELLED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, NotFound, SchemaOutOfDate
-from storage.repository import CandidateResultRow, NewChampion, SqlRepository
+from storage.repository import CandidateResultRow, NewChampion, SqlRepository, utcnow
 
 SPEC = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 1, "overrides": {}}
 STATE = {"generation": 1, "parents": b"\x00" * 16, "sigmas": b"\x00" * 8, "best_genome": b"\x01" * 8,
          "best_sigma": 0.05, "best_fitness": 3.5, "best_generation": 0}
 
 
+class Clock:
+    """Now, advanced by the test instead of by sleeping: a lease expires exactly when the test says."""
+
+    def __init__(self) -> None:
+        self.now = utcnow()
+
+    def __call__(self):
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += timedelta(seconds=seconds)
+
+
+@pytest.fixture
+def clock():
+    return Clock()
+
+
 @pytest.fixture(params=["memory", "sqlite"])
-def repo(request, tmp_path):
+def repo(request, tmp_path, clock):
     if request.param == "memory":
-        return MemoryRepository()
+        return MemoryRepository(clock)
     url = f"sqlite:///{tmp_path / 'db.sqlite'}"
     engine = make_engine(url)
     ensure_schema(engine, url)
-    return SqlRepository(engine)
+    return SqlRepository(engine, clock)
 
 
 def test_runs_are_created_listed_and_filtered(repo):
@@ -37,14 +55,14 @@ def test_runs_are_created_listed_and_filtered(repo):
         repo.get_run("nope")
 
 
-def test_claim_lease_heartbeat_and_takeover(repo):
+def test_claim_lease_heartbeat_and_takeover(repo, clock):
     run = repo.create_run("a", SPEC, 8, 1000)
     claimed = repo.claim_run("c1", lease_seconds=0.3)
     assert claimed.id == run.id and claimed.status == RUNNING and claimed.lease_owner == "c1"
     assert repo.claim_run("c2", 0.3) is None  # leased
     assert repo.renew_lease(run.id, "c1", 0.3)
     assert not repo.renew_lease(run.id, "c2", 0.3)
-    time.sleep(0.4)
+    clock.advance(0.4)
     taken = repo.claim_run("c2", 5)
     assert taken.id == run.id and taken.lease_owner == "c2"
     with pytest.raises(LeaseLost):

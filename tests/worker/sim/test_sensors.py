@@ -105,3 +105,18 @@ def test_camera_and_global_cues_match_brute_force():
             checked += 1
     assert checked == 90
     assert holders > 0  # the held resource's count was checked too
+
+
+def test_the_observation_indices_match_their_names():
+    from worker.sim import observation as ob
+
+    named = {"IR0": "ir0", "ROBOT_DIST": "robot_dist", "ROBOT_BEARING": "robot_bearing",
+             "PACKAGE_DIST": "package_dist", "PACKAGE_BEARING": "package_bearing",
+             "RESOURCE_DIST": "resource_dist", "RESOURCE_BEARING": "resource_bearing",
+             "NEST_BEARING": "nest_bearing", "DECOMP_BEARING": "decomp_bearing", "HOLDING": "holding",
+             "N_RESOURCES": "n_resources", "N_PACKAGES": "n_packages", "N_ROBOTS": "n_robots"}
+    for constant, name in named.items():
+        assert getattr(ob, constant) == ob.OBS_INDEX[name], constant
+    assert [ob.OBS_INDEX[f"ir{k}"] for k in range(8)] == list(range(ob.IR0, ob.IR0 + 8))
+    assert ob.N_OBS == len(ob.OBS_INDEX) == 20
+    assert ob.SUBTASK_NAMES[ob.EXPLORATION] == "exploration" and ob.SUBTASK_NAMES[ob.TRANSPORTATION] == "transportation"
