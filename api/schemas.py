@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-from services.presets import OVERRIDE_HELP, OVERRIDES
+from services.presets import OVERRIDE_HELP, OVERRIDES, is_choice
 
 # Limits on what one replay may ask the api to compute (a run's are services.presets.OVERRIDES).
 MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
@@ -25,6 +25,8 @@ def _override_field(name: str, bounds) -> tuple:
     help_ = OVERRIDE_HELP.get(name)
     if bounds is None:
         return bool | None, Field(default=None, description=help_)
+    if is_choice(bounds):
+        return Literal[bounds] | None, Field(default=None, description=help_)  # type: ignore[valid-type]
     low, high = bounds
     if isinstance(low, float):
         return float | None, Field(default=None, ge=low, le=high, allow_inf_nan=False, description=help_)

@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from services import es
+from services.es.document import StateDocumentError
 from worker.controllers import artefact as artefacts
 from worker.evaluate import CandidateResult
 from worker.sim.metrics import EpisodeResult
@@ -32,20 +33,16 @@ def genome_from(blob: bytes) -> np.ndarray:
     return np.frombuffer(blob, dtype="<f8").astype(np.float64)
 
 
-def state_to_row(state: es.ESState) -> dict:
-    return {"generation": state.generation, "parents": genome_bytes(state.parents.ravel()),
-            "sigmas": genome_bytes(state.sigmas), "best_genome": genome_bytes(state.best_genome),
-            "best_sigma": state.best_sigma,
-            "best_fitness": state.best_fitness if math.isfinite(state.best_fitness) else None,
-            "best_generation": state.best_generation}
+def state_to_row(strategy: str, state: es.ESState) -> dict:
+    """What the repository stores of an ES state: the strategy's name and its document (opaque to storage)."""
+    return {"strategy": strategy, "document": es.strategy(strategy).encode(state)}
 
 
-def state_from_row(row: dict, params: es.ESParams) -> es.ESState:
-    frozen = es.frozen_array
-    best = row["best_fitness"]
-    return es.ESState(row["generation"], frozen(genome_from(row["parents"]).reshape(params.mu, params.n)),
-                      frozen(genome_from(row["sigmas"])), frozen(genome_from(row["best_genome"])),
-                      float(row["best_sigma"]), -math.inf if best is None else float(best), int(row["best_generation"]))
+def state_from_row(row: dict, params: es.ESParams, strategy: str) -> es.ESState:
+    if row["strategy"] != strategy:
+        raise StateDocumentError(f"this stage was evolved with strategy {row['strategy']!r}, but the run's "
+                                 f"settings say {strategy!r}; resume it with strategy={row['strategy']}")
+    return es.strategy(strategy).decode(row["document"], params)
 
 
 class Checkpoint(Protocol):

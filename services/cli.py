@@ -15,6 +15,7 @@ from pathlib import Path
 import services.loopback  # noqa: F401  (before anything imports ray)
 from sqlalchemy.exc import SQLAlchemyError
 
+from services.presets import OVERRIDES
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
 
@@ -112,8 +113,7 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
                    help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
                         "with RAY_ADDRESS set, the cluster there")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a preset value (mu, lam, generations, episodes, heldout, steps_subtask, "
-                        "steps_full, common_layouts, collision_weight); repeatable")
+                   help=f"override a preset value ({', '.join(OVERRIDES)}; e.g. strategy=cma); repeatable")
     p.set_defaults(func=_cmd_evolve)
 
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.es.strategy import DEFAULT_STRATEGY
 from services.presets import Budget, Preset, resolve
 from worker.errors import ConfigError
 from worker.protocols import NEEDS, STAGES
@@ -30,6 +31,8 @@ class StagePlan:
     common_layouts: bool
     collision_weight: float | None = None
     """w of F_ex; None for the default 1/N (SPEC v2), and for every stage that does not use F_ex."""
+    strategy: str = DEFAULT_STRATEGY
+    """The evolution strategy that evolves this stage (services/es)."""
 
     @property
     def key(self) -> int:
@@ -81,12 +84,13 @@ class ExperimentSpec:
         p = self.resolved()
         if self.experiment == "composite":
             plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
-                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None)
+                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy)
                      for s in ("exploration", "decomposition", "transportation")]
             plans.append(StagePlan("allocation", self.fitness, p.allocation, p.steps_full, NEEDS["allocation"],
-                                   p.common_layouts))
+                                   p.common_layouts, strategy=p.strategy))
             return plans
-        return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts)]
+        return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts,
+                          strategy=p.strategy)]
 
     def world_steps(self) -> int:
         """World steps the whole run takes: training plus the held-out re-evaluation."""

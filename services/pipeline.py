@@ -114,15 +114,15 @@ class _DrawsAhead:
     keyed by generation: the same draws whether or not the run was interrupted, and whenever drawn.
     """
 
-    def __init__(self, seed: int, plan: StagePlan, params: es.ESParams, first: int) -> None:
-        self._seed, self._plan, self._params = seed, plan, params
+    def __init__(self, seed: int, plan: StagePlan, params: es.ESParams, first: int, strategy: es.Strategy) -> None:
+        self._seed, self._plan, self._params, self._strategy = seed, plan, params, strategy
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"es-draws-{plan.stage}")
         self._next = (first, self._pool.submit(self._draw, first))
 
-    def _draw(self, g: int) -> es.Draws:
-        return es.draw(self._params, es_generator(self._seed, self._plan, MUTATE, g))
+    def _draw(self, g: int):
+        return self._strategy.draw(self._params, es_generator(self._seed, self._plan, MUTATE, g))
 
-    def take(self, g: int) -> es.Draws:
+    def take(self, g: int):
         ready, future = self._next
         d = future.result() if ready == g else self._draw(g)
         if g + 1 < self._plan.budget.generations:
@@ -147,25 +147,26 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
     world = world or WorldConfig()
     b = plan.budget
     params = es.ESParams(b.mu, b.lam, genome_length(plan.stage))
+    strategy = es.strategy(plan.strategy)
     evaluation = eval_spec(plan, frozen, world)
     resumed = checkpoint.resume(plan.stage, params)
     if resumed is None:
-        start, state, history = 0, es.init(params, es_generator(spec.seed, plan, INIT)), []
+        start, state, history = 0, strategy.init(params, es_generator(spec.seed, plan, INIT)), []
     else:
         start, state, history = resumed
     outcome = None
-    with _DrawsAhead(spec.seed, plan, params, start) as draws:
+    with _DrawsAhead(spec.seed, plan, params, start, strategy) as draws:
         for g in range(start, b.generations):
             checkpoint.check()
             t0 = time.perf_counter()
-            offspring = es.ask(state, params, draws.take(g))
+            offspring = strategy.ask(state, params, draws.take(g))
             checkpoint.offspring(plan.stage, g, offspring)
             results = _evaluate_generation(
                 evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
                 checkpoint.known_results(plan.stage, g), max_attempts,
                 lambda batch, g=g: checkpoint.results(plan.stage, g, batch), stop=checkpoint.check)
             fitness = _fitness(results)
-            state = es.tell(state, params, offspring, fitness)
+            state = strategy.tell(state, params, offspring, fitness)
             ok = fitness[np.isfinite(fitness)]
             record = GenerationRecord(
                 plan.stage, g, b.generations,

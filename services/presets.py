@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from services.es.strategy import DEFAULT_STRATEGY, STRATEGY_NAMES
 from worker.errors import ConfigError
 
 
@@ -37,6 +38,8 @@ class Preset:
     """All offspring of a generation meet the same layouts (common random numbers)."""
     collision_weight: float | None = None
     """w in F_ex = ΣP_s/M − w·C; None: 1/N, collisions per robot (SPEC v2); 1 is SPEC v1's swarm total."""
+    strategy: str = DEFAULT_STRATEGY
+    """The evolution strategy of every stage (services/es): the paper's (μ,λ)-ES, or CMA-ES."""
 
 
 PRESETS: dict[str, Preset] = {
@@ -50,7 +53,8 @@ PRESETS: dict[str, Preset] = {
 }
 
 # Overrides a user can give (HTTP body, CLI, comparison --set), defined once: name → (low, high) for an
-# integer or a float (a float range takes any finite number), None for true/false. The bounds limit what
+# integer or a float (a float range takes any finite number), None for true/false, a tuple of names for a
+# choice. The bounds limit what
 # one run may ask to compute; the paper preset fits inside, and SWARMEVO_MAX_RUN_WORLD_STEPS caps the product.
 OVERRIDES = {
     "mu": (1, 1000),
@@ -62,14 +66,20 @@ OVERRIDES = {
     "steps_full": (1, 100_000),
     "common_layouts": None,
     "collision_weight": (0.0, 100.0),
+    "strategy": STRATEGY_NAMES,
 }
-OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)"}
+OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
+                 "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES"}
+
+
+def is_choice(bounds) -> bool:
+    return isinstance(bounds, tuple) and all(isinstance(b, str) for b in bounds)
 
 
 def _is_number(name: str) -> bool:
     """An override with a float range takes any finite number in it, stored as a float (1 → 1.0)."""
     bounds = OVERRIDES[name]
-    return bounds is not None and isinstance(bounds[0], float)
+    return bounds is not None and not is_choice(bounds) and isinstance(bounds[0], float)
 
 
 def resolve(preset: str, overrides: dict | None = None) -> Preset:
@@ -85,6 +95,9 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
         if bounds is None:
             if not isinstance(value, bool):
                 raise ConfigError(f"overrides.{name}", f"must be true or false, got {value!r}")
+        elif is_choice(bounds):
+            if value not in bounds or not isinstance(value, str):
+                raise ConfigError(f"overrides.{name}", f"must be one of {bounds}, got {value!r}")
         elif _is_number(name):
             if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
                     or not bounds[0] <= value <= bounds[1]):

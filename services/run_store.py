@@ -58,7 +58,7 @@ class RepositoryCheckpoint:
         last = self.repo.last_generation(self.run_id, stage)
         if last is None:
             return None
-        return last.index + 1, state_from_row(last.state, params), self._history(stage)
+        return last.index + 1, state_from_row(last.state, params, self.plans[stage].strategy), self._history(stage)
 
     def offspring(self, stage, generation, offspring):
         rows = [(i, genome_bytes(g), float(s)) for i, (g, s) in enumerate(zip(offspring.genomes, offspring.sigmas))]
@@ -95,7 +95,7 @@ class RepositoryCheckpoint:
                 "mean_fitness": _clean(record.mean),
                 "evals_per_second": _clean(record.evals_per_second),
             }
-            self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(state), metrics,
+            self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(plan.strategy, state), metrics,
                                         progress, champion)
         if champion is not None and self.artefact_dir is not None:
             # A copy beside the database, for tools that read files; the database stays the source.

@@ -51,13 +51,10 @@ class Generation(Base):
     stage: Mapped[str] = mapped_column(String(32), primary_key=True)
     index: Mapped[int] = mapped_column(Integer, primary_key=True)
     seq: Mapped[int] = mapped_column(Integer)
-    es_generation: Mapped[int] = mapped_column(Integer)
-    parents: Mapped[bytes] = mapped_column(LargeBinary)
-    sigmas: Mapped[bytes] = mapped_column(LargeBinary)
-    best_genome: Mapped[bytes] = mapped_column(LargeBinary)
-    best_sigma: Mapped[float] = mapped_column(Float)
-    best_fitness: Mapped[float | None] = mapped_column(Float)  # NULL: -inf, nothing finite yet
-    best_generation: Mapped[int] = mapped_column(Integer)
+    strategy: Mapped[str] = mapped_column(String(32))
+    """The evolution strategy that wrote ``state`` (services/es)."""
+    state: Mapped[bytes] = mapped_column(LargeBinary)
+    """The strategy's state after this generation: an opaque, versioned document."""
     metrics: Mapped[dict] = mapped_column(JSON)
     committed_at: Mapped[datetime] = mapped_column(DateTime)
     __table_args__ = (Index("ix_generations_run_seq", "run_id", "seq", unique=True),)

@@ -48,7 +48,7 @@ class GenerationRow:
     seq: int
     """Commit order within the run (0, 1, …): what SSE and ?after= page by."""
     state: dict
-    """ES state: generation, parents/sigmas/best_genome (little-endian float64 bytes), best_*."""
+    """ES state: ``strategy`` (its name) and ``document`` (bytes only the strategy reads)."""
     metrics: dict
     committed_at: datetime
 

@@ -82,9 +82,8 @@ def _run(r: m.Run) -> RunRecord:
 
 
 def _generation(g: m.Generation) -> GenerationRow:
-    state = {"generation": g.es_generation, "parents": g.parents, "sigmas": g.sigmas, "best_genome": g.best_genome,
-             "best_sigma": g.best_sigma, "best_fitness": g.best_fitness, "best_generation": g.best_generation}
-    return GenerationRow(g.run_id, g.stage, g.index, g.seq, state, dict(g.metrics), g.committed_at)
+    return GenerationRow(g.run_id, g.stage, g.index, g.seq, {"strategy": g.strategy, "document": g.state},
+                         dict(g.metrics), g.committed_at)
 
 
 def _candidate(c: m.Candidate) -> CandidateRow:
@@ -221,10 +220,8 @@ class SqlRepository:
             if existing is not None:  # already committed: a retried commit changes nothing
                 return _generation(existing)
             seq = s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id)) + 1
-            g = m.Generation(run_id=run_id, stage=stage, index=index, seq=seq, es_generation=state["generation"],
-                             parents=state["parents"], sigmas=state["sigmas"], best_genome=state["best_genome"],
-                             best_sigma=state["best_sigma"], best_fitness=state["best_fitness"],
-                             best_generation=state["best_generation"], metrics=metrics, committed_at=now)
+            g = m.Generation(run_id=run_id, stage=stage, index=index, seq=seq, strategy=state["strategy"],
+                             state=state["document"], metrics=metrics, committed_at=now)
             s.add(g)
             stage_row = s.get(m.Stage, (run_id, stage))
             if stage_row is None:

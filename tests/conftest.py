@@ -1,9 +1,6 @@
-import os
-
 import pytest
 
-os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+import services.loopback  # noqa: F401  (Ray on loopback, before any test imports it)
 
 
 @pytest.fixture

@@ -86,6 +86,7 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     ({"experiment": "composite", "fitness": "F1", "colour": "red"}, "colour"),
     ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": -0.5}}, "collision_weight"),
     ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": "0.1"}}, "collision_weight"),
+    ({"experiment": "composite", "fitness": "F1", "overrides": {"strategy": "nelder-mead"}}, "strategy"),
 ])
 def test_bad_bodies_get_422_naming_the_field(client, body, field):
     r = client.post(f"{V1}/runs", json=body)
@@ -97,6 +98,14 @@ def test_collision_weight_reaches_the_exploration_stage_only(client):
     body = {"experiment": "composite", "fitness": "F2", "overrides": {"collision_weight": 0.25}}
     run = client.post(f"{V1}/runs", json=body).json()
     assert run["overrides"] == {"collision_weight": 0.25}
+
+
+def test_the_strategy_is_chosen_in_the_body_and_kept_with_the_run(client):
+    body = {"experiment": "single-a", "fitness": "F2", "overrides": {"strategy": "cma"}}
+    run = client.post(f"{V1}/runs", json=body).json()
+    assert run["overrides"] == {"strategy": "cma"}
+    spec = client.get(f"{V1}/openapi.json").json()["components"]["schemas"]["Overrides"]["properties"]["strategy"]
+    assert "cma" in json.dumps(spec) and "mu-lambda" in json.dumps(spec)
 
 
 def test_bad_ids_and_params_are_4xx(client):

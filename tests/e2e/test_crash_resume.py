@@ -22,8 +22,9 @@ from storage.records import SUCCEEDED
 from storage.repository import SqlRepository
 
 ROOT = Path(__file__).resolve().parents[2]
-SPEC = ExperimentSpec.make("composite", "F2", "smoke", 21,
-                           {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400})
+def _spec(strategy: str) -> ExperimentSpec:
+    return ExperimentSpec.make("composite", "F2", "smoke", 21, {"generations": 6, "lam": 5, "steps_subtask": 300,
+                                                                 "steps_full": 400, "strategy": strategy})
 TIMING = ("seconds", "evals_per_second")
 
 
@@ -35,7 +36,9 @@ def _coordinator(url: str, log) -> subprocess.Popen:
 
 
 @pytest.mark.slow
-def test_sigkilled_coordinator_resumes_to_the_uninterrupted_result(tmp_path):
+@pytest.mark.parametrize("strategy", ["mu-lambda", "cma"])
+def test_sigkilled_coordinator_resumes_to_the_uninterrupted_result(tmp_path, strategy):
+    SPEC = _spec(strategy)
     url = f"sqlite:///{tmp_path / 'runs.db'}"
     engine = make_engine(url)
     ensure_schema(engine, url)

@@ -41,8 +41,10 @@ def test_new_parents_are_exactly_the_best_mu_offspring(params, seed):
     assert np.array_equal(new.parents, off.genomes[best])
     assert np.array_equal(new.sigmas, off.sigmas[best])
     assert new.best_fitness == ranked.max() and new.generation == 1
-    if params.lam - 1 >= params.mu:
-        failed = int(np.flatnonzero(np.isnan(fitness))[0])
+    failed = int(np.flatnonzero(np.isnan(fitness))[0])
+    # (two offspring clipped onto the same corner of a one-gene box are the same genome: no telling them apart)
+    unique = sum(np.array_equal(g, off.genomes[failed]) for g in off.genomes) == 1
+    if params.lam - 1 >= params.mu and unique:
         assert not any(np.array_equal(p, off.genomes[failed]) for p in new.parents)
 
 

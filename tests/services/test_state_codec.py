@@ -19,9 +19,9 @@ def _same(a: es.ESState, b: es.ESState) -> bool:
 def test_a_fresh_state_with_no_finite_best_round_trips():
     params = es.ESParams(mu=3, lam=7, n=11)
     state = es.init(params, generator(5, 1))
-    row = state_to_row(state)
-    assert row["best_fitness"] is None  # −inf is stored as NULL: SQLite's REAL has no infinity in JSON
-    back = state_from_row(row, params)
+    row = state_to_row("mu-lambda", state)
+    assert row["strategy"] == "mu-lambda" and isinstance(row["document"], bytes)
+    back = state_from_row(row, params, "mu-lambda")
     assert _same(state, back) and back.best_fitness == -math.inf
     assert not back.parents.flags.writeable and back.parents.shape == (3, 11)
 
@@ -33,7 +33,6 @@ def test_a_state_after_generations_round_trips_bit_for_bit():
     for _ in range(3):
         offspring = es.ask(state, params, rng)
         state = es.tell(state, params, offspring, rng.normal(size=params.lam))
-    row = state_to_row(state)
-    assert isinstance(row["parents"], bytes) and len(row["parents"]) == 4 * 9 * 8
-    back = state_from_row(row, params)
+    row = state_to_row("mu-lambda", state)
+    back = state_from_row(row, params, "mu-lambda")
     assert _same(state, back) and math.isfinite(back.best_fitness)

@@ -11,8 +11,7 @@ from storage.records import CANCELLED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, No
 from storage.repository import CandidateResultRow, NewChampion, SqlRepository, utcnow
 
 SPEC = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 1, "overrides": {}}
-STATE = {"generation": 1, "parents": b"\x00" * 16, "sigmas": b"\x00" * 8, "best_genome": b"\x01" * 8,
-         "best_sigma": 0.05, "best_fitness": 3.5, "best_generation": 0}
+STATE = {"strategy": "mu-lambda", "document": b"\x00opaque to storage\x01" * 4}
 
 
 class Clock:
@@ -86,7 +85,7 @@ def test_candidates_results_and_generations_are_idempotent(repo):
     again = repo.commit_generation(run.id, "c", "exploration", 0, STATE, {"best": 9.9}, {"generations_done": 1})
     assert again.metrics == {"best": 2.5} and again.seq == g0.seq == 0
     g1 = repo.commit_generation(run.id, "c", "exploration", 1, STATE, {"best": 3.0}, {"generations_done": 2})
-    assert g1.seq == 1 and g1.state["parents"] == STATE["parents"]
+    assert g1.seq == 1 and g1.state["document"] == STATE["document"]
     assert repo.last_generation(run.id, "exploration").index == 1
     assert [g.index for g in repo.generations(run.id, after=0)] == [1]
     assert repo.get_run(run.id).generations_done == 2

@@ -12,76 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class ESParams:
-    mu: int
-    """Parents kept each generation."""
-    lam: int
-    """Offspring per generation (λ ≥ μ: comma selection)."""
-    n: int
-    """Genome length."""
-    sigma0: float = 0.05
-    sigma_min: float = 1e-4
-    sigma_max: float = 0.2
-    lower: float = -1.0
-    upper: float = 1.0
-
-    def __post_init__(self) -> None:
-        for name in ("mu", "lam", "n"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
-        if self.lam < self.mu:
-            raise ValueError(f"lam ({self.lam}) must be at least mu ({self.mu}) for comma selection")
-        if not 0 < self.sigma_min <= self.sigma0 <= self.sigma_max:
-            raise ValueError("need 0 < sigma_min <= sigma0 <= sigma_max")
-
-    @property
-    def tau(self) -> float:
-        return 1.0 / math.sqrt(2.0 * self.n)
-
-
-def frozen_array(a) -> np.ndarray:
-    """A read-only float64 copy: the state's arrays cannot be changed behind its back."""
-    a = np.array(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
-def owned_frozen(a: np.ndarray) -> np.ndarray:
-    """Read-only without a copy: for an array just made here, that nothing else holds."""
-    a.setflags(write=False)
-    return a
-
-
-@dataclass(frozen=True, eq=False)
-class ESState:
-    generation: int
-    """Generations told so far."""
-    parents: np.ndarray  # (μ, n)
-    sigmas: np.ndarray  # (μ,)
-    best_genome: np.ndarray  # the best offspring of the run so far (n,); parents[0] before any tell
-    best_sigma: float
-    best_fitness: float  # -inf before any tell
-    best_generation: int
-
-    def __eq__(self, other: object) -> bool:
-        return (isinstance(other, ESState) and self.generation == other.generation
-                and self.best_sigma == other.best_sigma and self.best_generation == other.best_generation
-                and (self.best_fitness == other.best_fitness
-                     or (math.isnan(self.best_fitness) and math.isnan(other.best_fitness)))
-                and all(np.array_equal(getattr(self, f), getattr(other, f))
-                        for f in ("parents", "sigmas", "best_genome")))
-
-    __hash__ = None  # type: ignore[assignment]
-
-
-@dataclass(frozen=True, eq=False)
-class Offspring:
-    genomes: np.ndarray  # (λ, n)
-    sigmas: np.ndarray  # (λ,)
-    parent: np.ndarray  # (λ,) index of the parent each came from
+from services.es import document
+from services.es.state import ESParams, ESState, Offspring, frozen_array, owned_frozen
 
 
 def init(params: ESParams, rng: np.random.Generator) -> ESState:
@@ -142,3 +74,27 @@ def tell(state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESS
         best_fitness=float(ranked[best]) if improved else state.best_fitness,
         best_generation=state.generation if improved else state.best_generation,
     )
+
+
+class MuLambda:
+    """The paper's (μ,λ)-ES as a Strategy: its state is the common part alone."""
+
+    name = "mu-lambda"
+
+    def init(self, params: ESParams, rng: np.random.Generator) -> ESState:
+        return init(params, rng)
+
+    def draw(self, params: ESParams, rng: np.random.Generator) -> Draws:
+        return draw(params, rng)
+
+    def ask(self, state: ESState, params: ESParams, draws: Draws) -> Offspring:
+        return ask(state, params, draws)
+
+    def tell(self, state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
+        return tell(state, params, offspring, fitness)
+
+    def encode(self, state: ESState) -> bytes:
+        return document.encode(self.name, state)
+
+    def decode(self, blob: bytes, params: ESParams) -> ESState:
+        return document.decode(blob, self.name, params)[0]

@@ -1,0 +1,89 @@
+"""What every strategy shares: its parameters, its state's common part and the offspring of one ask.
+
+The common part is what the pipeline reads (the parents and the best so far, for the champion's choice
+and the progress); ``inner`` is the strategy's own state, opaque to everything but the strategy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ESParams:
+    mu: int
+    """Parents kept each generation."""
+    lam: int
+    """Offspring per generation (λ ≥ μ: comma selection)."""
+    n: int
+    """Genome length."""
+    sigma0: float = 0.05
+    sigma_min: float = 1e-4
+    sigma_max: float = 0.2
+    lower: float = -1.0
+    upper: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("mu", "lam", "n"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if self.lam < self.mu:
+            raise ValueError(f"lam ({self.lam}) must be at least mu ({self.mu}) for comma selection")
+        if not 0 < self.sigma_min <= self.sigma0 <= self.sigma_max:
+            raise ValueError("need 0 < sigma_min <= sigma0 <= sigma_max")
+
+    @property
+    def tau(self) -> float:
+        return 1.0 / math.sqrt(2.0 * self.n)
+
+
+def frozen_array(a) -> np.ndarray:
+    """A read-only float64 copy: the state's arrays cannot be changed behind its back."""
+    a = np.array(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+def owned_frozen(a: np.ndarray) -> np.ndarray:
+    """Read-only without a copy: for an array just made here, that nothing else holds."""
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class ESState:
+    generation: int
+    """Generations told so far."""
+    parents: np.ndarray  # (μ, n)
+    sigmas: np.ndarray  # (μ,)
+    best_genome: np.ndarray  # the best offspring of the run so far (n,); parents[0] before any tell
+    best_sigma: float
+    best_fitness: float  # -inf before any tell
+    best_generation: int
+    inner: object = None
+    """The strategy's own state (None for the (μ,λ)-ES, whose state is the common part)."""
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, ESState) and self.generation == other.generation
+                and self.best_sigma == other.best_sigma and self.best_generation == other.best_generation
+                and (self.best_fitness == other.best_fitness
+                     or (math.isnan(self.best_fitness) and math.isnan(other.best_fitness)))
+                and all(np.array_equal(getattr(self, f), getattr(other, f))
+                        for f in ("parents", "sigmas", "best_genome")))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Offspring:
+    genomes: np.ndarray  # (λ, n)
+    sigmas: np.ndarray  # (λ,)
+    parent: np.ndarray  # (λ,) index of the parent each came from
+    inner: object = None
+    """The strategy's own state after this ask, which its tell continues from (None for the (μ,λ)-ES)."""
+
+
