@@ -21,7 +21,7 @@ from services.coordinator import Coordinator
 from services.evaluators import evaluator_for
 from services.experiment import ExperimentSpec
 from services.runs import submit
-from storage.engine import ensure_schema, make_engine
+from storage.engine import current_revision, ensure_schema, head_revision, make_engine, upgrade
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from worker.errors import ConfigError
@@ -95,6 +95,10 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url)
+    if current_revision(engine) not in (None, head_revision()):
+        # The folder's own database, made by an earlier swarmevo: brought up to date, as resuming it needs.
+        log(f"upgrading {url} from schema {current_revision(engine)} to {head_revision()}")
+        upgrade(url)
     ensure_schema(engine, url)
     repo = SqlRepository(engine)
     runs = _queue(repo, specs, log)
