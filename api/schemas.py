@@ -8,6 +8,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
 from services.presets import OVERRIDE_HELP, OVERRIDES, is_choice
+from worker.names import Experiment, FinalFitness, PresetName
 
 # Limits on what one replay may ask the api to compute (a run's are services.presets.OVERRIDES).
 MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
@@ -40,9 +41,9 @@ Overrides = create_model("Overrides", __base__=_OverridesBase,
 
 class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
-    experiment: Literal["composite", "single-a", "single-b"]
-    fitness: Literal["F1", "F2"]
-    preset: Literal["smoke", "small", "paper"] = "smoke"
+    experiment: Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B]
+    fitness: Literal[FinalFitness.F1, FinalFitness.F2]
+    preset: Literal[PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER] = PresetName.SMOKE
     seed: int = Field(default=0, ge=0, lt=2**63)
     name: str | None = Field(default=None, min_length=1, max_length=200)
     overrides: Overrides = Field(default_factory=Overrides)
@@ -153,6 +154,15 @@ class ReplayPublic(BaseModel):
     steps: int
     metrics: dict
     trajectory: dict
+
+
+class Names(BaseModel):
+    experiments: list[str]
+    fitness: list[str]
+    presets: list[str]
+    tasks: list[str]
+    statuses: list[str]
+    strategies: list[str]
 
 
 class Health(BaseModel):

@@ -11,6 +11,7 @@ import threading
 
 from services.settings import Settings
 from worker.errors import ConfigError
+from worker.names import Experiment, FinalFitness, PresetName
 
 
 def is_loopback(host: str) -> bool:
@@ -62,7 +63,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
         from services.experiment import ExperimentSpec
         from services.runs import submit
 
-        run = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 1, DEMO_OVERRIDES), "demo")
+        run = submit(repo, ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 1, DEMO_OVERRIDES), "demo")
         log.info("demo run %s queued", run.id)
     coordinator = None
     if with_coordinator:

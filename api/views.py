@@ -8,6 +8,7 @@ from datetime import datetime, timezone
 from api.schemas import ChampionPublic, GenerationPublic, RunPublic
 from storage.records import ChampionRecord, GenerationMetrics, RunRecord
 from storage.repository import utcnow
+from storage.records import RunStatus
 
 
 def _utc(t: datetime | None) -> datetime | None:
@@ -22,10 +23,10 @@ def _finite(x):
 def run_public(r: RunRecord) -> RunPublic:
     now = utcnow()
     eta = None
-    if r.status == "RUNNING" and r.started_at and r.world_steps_done > 0:
+    if r.status == RunStatus.RUNNING and r.started_at and r.world_steps_done > 0:
         elapsed = (now - r.started_at).total_seconds()
         eta = elapsed * (r.world_steps_total - r.world_steps_done) / r.world_steps_done
-    elif r.status in ("SUCCEEDED", "FAILED", "CANCELLED"):
+    elif r.status in (RunStatus.SUCCEEDED, RunStatus.FAILED, RunStatus.CANCELLED):
         eta = 0.0
     s = r.spec
     return RunPublic(

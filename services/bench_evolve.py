@@ -23,11 +23,12 @@ from services.experiment import ExperimentSpec, training_seeds
 from services.pipeline import eval_spec, genome_length
 from worker.controllers.artefact import elman_artefact
 from worker.sim.config import WorldConfig
+from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 
-def _small_generation(lam: int | None = None, stage: str = "exploration", steps: int | None = None):
+def _small_generation(lam: int | None = None, stage: str = Stage.EXPLORATION, steps: int | None = None):
     """A first generation of ``stage`` at the small preset; the allocation stage over random leaves."""
-    spec = ExperimentSpec.make("composite", "F2", "small", 0)
+    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMALL, 0)
     plan = next(p for p in spec.stages() if p.stage == stage)
     if steps is not None:
         plan = replace(plan, steps=steps)
@@ -39,7 +40,7 @@ def _small_generation(lam: int | None = None, stage: str = "exploration", steps:
     return offspring.genomes, eval_spec(plan, frozen, WorldConfig()), training_seeds(0, plan, 0)
 
 
-def dispatch_efficiency(workers: int, stage: str = "allocation", lam: int | None = None,
+def dispatch_efficiency(workers: int, stage: str = Stage.ALLOCATION, lam: int | None = None,
                         steps: int | None = None) -> dict:
     """One generation of ``stage`` on a local Ray of ``workers`` (warmed first), and where the time that
     was not computing went: idle at the generation's end (workers done before the last task) or the rest
@@ -103,7 +104,7 @@ def bench_evolve(workers: int | None = None, local_candidates: int = 6, allocati
     t0 = time.perf_counter()
     ray_ev.evaluate_batch(genomes, spec, seeds)
     ray_wall = time.perf_counter() - t0
-    allocation = dispatch_efficiency(workers, "allocation", lam=allocation_lam, steps=allocation_steps)
+    allocation = dispatch_efficiency(workers, Stage.ALLOCATION, lam=allocation_lam, steps=allocation_steps)
     return {
         "benchmark": "evolve",
         "generation": f"small preset, exploration: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
@@ -114,5 +115,5 @@ def bench_evolve(workers: int | None = None, local_candidates: int = 6, allocati
         "dispatch_efficiency": round(ray_ev.compute_seconds / (ray_wall * workers), 3),
         "es_ask_tell_ms_lambda400_n883": round(es_overhead_ms(), 3),
         "es_ask_tell_ms_lambda400_n883_drawn_ahead": round(es_overhead_ms(drawn_ahead=True), 3),
-        "allocation": allocation,
+        Stage.ALLOCATION: allocation,
     }

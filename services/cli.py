@@ -18,6 +18,8 @@ from sqlalchemy.exc import SQLAlchemyError
 from services.presets import OVERRIDES
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
+from worker.names import Experiment, FinalFitness, PresetName, Stage
+from storage.records import RunStatus
 
 
 def _non_negative(text: str) -> int:
@@ -104,9 +106,9 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_replay)
 
     p = sub.add_parser("evolve", help="evolve one experiment on this machine (no server), with a progress bar")
-    p.add_argument("--experiment", required=True, choices=("composite", "single-a", "single-b"))
-    p.add_argument("--fitness", required=True, choices=("F1", "F2"))
-    p.add_argument("--preset", required=True, choices=("smoke", "small", "paper"))
+    p.add_argument("--experiment", required=True, choices=(Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B))
+    p.add_argument("--fitness", required=True, choices=(FinalFitness.F1, FinalFitness.F2))
+    p.add_argument("--preset", required=True, choices=(PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER))
     p.add_argument("--seed", type=_non_negative, required=True)
     p.add_argument("--out", type=Path, required=True, metavar="DIR")
     p.add_argument("--workers", type=_positive, default=os.cpu_count() or 1,
@@ -125,9 +127,9 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
         return p
 
     p = client_parser("submit", "queue a run on a server")
-    p.add_argument("--experiment", required=True, choices=("composite", "single-a", "single-b"))
-    p.add_argument("--fitness", required=True, choices=("F1", "F2"))
-    p.add_argument("--preset", default="smoke", choices=("smoke", "small", "paper"))
+    p.add_argument("--experiment", required=True, choices=(Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B))
+    p.add_argument("--fitness", required=True, choices=(FinalFitness.F1, FinalFitness.F2))
+    p.add_argument("--preset", default=PresetName.SMOKE, choices=(PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER))
     p.add_argument("--seed", type=_non_negative, default=0)
     p.add_argument("--name")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
@@ -136,13 +138,13 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     p.add_argument("run_id")
     p.set_defaults(func=_cmd_status)
     p = client_parser("runs", "list runs")
-    p.add_argument("--status", choices=("QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"))
+    p.add_argument("--status", choices=(RunStatus.QUEUED, RunStatus.RUNNING, RunStatus.SUCCEEDED, RunStatus.FAILED, RunStatus.CANCELLED))
     p.set_defaults(func=_cmd_runs)
     p = client_parser("champions", "stored champions, best held-out fitness first")
-    p.add_argument("--experiment", choices=("composite", "single-a", "single-b"))
-    p.add_argument("--fitness", choices=("F1", "F2"))
-    p.add_argument("--task", choices=("exploration", "decomposition", "transportation", "allocation", "single-a",
-                                      "single-b"))
+    p.add_argument("--experiment", choices=(Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B))
+    p.add_argument("--fitness", choices=(FinalFitness.F1, FinalFitness.F2))
+    p.add_argument("--task", choices=(Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION, Stage.ALLOCATION, Stage.SINGLE_A,
+                                      Stage.SINGLE_B))
     p.set_defaults(func=_cmd_champions)
     p = client_parser("download", "save a champion's controller artefact")
     p.add_argument("champion_id", type=_positive)
@@ -167,11 +169,11 @@ def build_parser(extend=None) -> argparse.ArgumentParser:
     p = sub.add_parser("experiment", help="the paper's experiments")
     ex = p.add_subparsers(dest="experiment_name", required=True)
     c = ex.add_parser("paper-comparison", help="the six arms of Fig. 5 (or the F2 ones), resumable, with a report")
-    c.add_argument("--preset", required=True, choices=("smoke", "small", "paper"))
+    c.add_argument("--preset", required=True, choices=(PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER))
     c.add_argument("--trials", type=_positive, default=1)
     c.add_argument("--out", type=Path, required=True)
     c.add_argument("--workers", type=_positive, default=os.cpu_count() or 1)
-    c.add_argument("--fitness", choices=("F1", "F2", "both"), default="both", help="which arms (default: all six)")
+    c.add_argument("--fitness", choices=(FinalFitness.F1, FinalFitness.F2, "both"), default="both", help="which arms (default: all six)")
     c.add_argument("--report-layouts", type=_positive, default=20, help="layouts of the report's evaluation")
     c.add_argument("--report-steps", type=_positive, default=6000, help="episode length of the report's evaluation")
     c.add_argument("--arms", type=lambda v: tuple(x for x in v.split(",") if x), metavar="ARM[,ARM]",
@@ -373,7 +375,7 @@ def _cmd_comparison(args) -> int:
     from services.comparison import run_comparison
 
     logging.basicConfig(level=logging.WARNING)
-    fitness = ("F1", "F2") if args.fitness == "both" else (args.fitness,)
+    fitness = (FinalFitness.F1, FinalFitness.F2) if args.fitness == "both" else (args.fitness,)
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
                    report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
                    overrides=_parse_overrides(args.set), step_us=args.step_us)

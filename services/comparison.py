@@ -30,10 +30,11 @@ from worker.episode import run_episode, run_scripted
 from worker.protocols import RuleAllocation
 from worker.seeding import generator
 from worker.sim.world import World
+from worker.names import Experiment, FinalFitness, PresetName, Stage
 
-ARMS = (("composite", "F1"), ("composite", "F2"), ("single-a", "F1"), ("single-a", "F2"),
-        ("single-b", "F1"), ("single-b", "F2"))
-PAPER = {("composite", "F1"): (22.96, 2.32), ("composite", "F2"): (25.64, 2.62)}
+ARMS = ((Experiment.COMPOSITE, FinalFitness.F1), (Experiment.COMPOSITE, FinalFitness.F2), (Experiment.SINGLE_A, FinalFitness.F1), (Experiment.SINGLE_A, FinalFitness.F2),
+        (Experiment.SINGLE_B, FinalFitness.F1), (Experiment.SINGLE_B, FinalFitness.F2))
+PAPER = {(Experiment.COMPOSITE, FinalFitness.F1): (22.96, 2.32), (Experiment.COMPOSITE, FinalFitness.F2): (25.64, 2.62)}
 """Fig. 5: resources collected and packages unpacked; every single network collected about 10, unpacked 0."""
 REPORT_LAYOUTS = 20
 REPORT_STEPS = 6000  # the paper's M for the full task
@@ -82,7 +83,7 @@ def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tupl
     return {key: existing[name].id for key, name in names.items()}
 
 
-def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = ("F1", "F2"),
+def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = (FinalFitness.F1, FinalFitness.F2),
                    log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None,
                    step_us: float | None = None) -> dict:
@@ -160,7 +161,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
     left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
     for arm in arms:
-        top = "allocation" if arm.experiment == "composite" else arm.experiment
+        top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
         per_trial = []
         for t in (t for t in range(trials) if (arm.name, t) in finished):
             rid = runs[(arm.name, t)]
@@ -168,7 +169,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
             collected, unpacked = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps))
             per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked})
-            if arm.experiment == "composite":
+            if arm.experiment == Experiment.COMPOSITE:
                 c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
                 per_trial[-1].update(rule_collected=c, rule_unpacked=u)
                 if best_composite is None or collected > best_composite[0]:
@@ -180,7 +181,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
         table[arm.name] = {"trials": per_trial,
                            "collected": _mean_sd([x["collected"] for x in per_trial]),
                            "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
-        if arm.experiment == "composite":
+        if arm.experiment == Experiment.COMPOSITE:
             table[rule_row(arm.name)] = {"trials": per_trial,
                                          "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
                                          "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
@@ -215,7 +216,7 @@ def paper_cost(step_seconds: float, cores: int = 64) -> list[dict]:
     """World steps and core-hours per arm of the paper preset (10 trials), at ``step_seconds`` per step."""
     rows = []
     for experiment, fitness in ARMS:
-        steps = ExperimentSpec.make(experiment, fitness, "paper", 0).world_steps() * 10
+        steps = ExperimentSpec.make(experiment, fitness, PresetName.PAPER, 0).world_steps() * 10
         core_hours = steps * step_seconds / 3600
         rows.append({"arm": f"{experiment}-{fitness}", "world_steps": steps, "core_hours": core_hours,
                      "hours_on_cores": core_hours / cores})

@@ -16,8 +16,9 @@ from worker.sim.trajectory import Trajectory  # noqa: E402
 from worker.sim.world import World  # noqa: E402
 from worker.controllers.swarm import controller_from_artefact  # noqa: E402
 from worker.episode import run_episode  # noqa: E402
+from worker.names import Experiment, Stage
 
-SUBTASKS = ("exploration", "decomposition", "transportation")
+SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 
 
 def _series(histories, arm, stage):
@@ -35,7 +36,7 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for arm in arms:
-        top = "allocation" if arm.startswith("composite") else arm.rsplit("-", 1)[0]
+        top = Stage.ALLOCATION if arm.startswith(Experiment.COMPOSITE) else arm.rsplit("-", 1)[0]
         s = _series(histories, arm, top)
         if s is not None:
             ax.plot(np.arange(len(s)), s, label=arm)
@@ -47,7 +48,7 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
     fig.savefig(out / "fitness.png", dpi=100)
     plt.close(fig)
 
-    composite_arms = [a for a in arms if a.startswith("composite")]
+    composite_arms = [a for a in arms if a.startswith(Experiment.COMPOSITE)]
     if composite_arms:
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
         for ax, stage in zip(axes, SUBTASKS):
@@ -70,7 +71,7 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
                                       (axes[1], "unpacked", 1, "packages unpacked")):
         means = [table[a][key][0] for a in names]
         sds = [table[a][key][1] for a in names]
-        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if a.startswith("composite") else
+        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if a.startswith(Experiment.COMPOSITE) else
                                                           "#888" if a.startswith("single") else "#1b7a33" for a in names])
         from services.comparison import PAPER
 
@@ -118,7 +119,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
             p = "about 10 | 0"
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         rows.append(f"| {arm} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
-    composite = [a for a in t if a.startswith("composite")]
+    composite = [a for a in t if a.startswith(Experiment.COMPOSITE)]
     single = [a for a in t if a.startswith("single")]
     facts = []
     if composite and single:

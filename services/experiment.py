@@ -11,11 +11,12 @@ from services.es.strategy import DEFAULT_STRATEGY
 from services.presets import Budget, Preset, resolve
 from worker.errors import ConfigError
 from worker.protocols import NEEDS, STAGES
+from worker.names import Experiment, FinalFitness, Stage
 
-EXPERIMENTS = ("composite", "single-a", "single-b")
-FINAL_FITNESS = ("F1", "F2")
+EXPERIMENTS = tuple(Experiment)
+FINAL_FITNESS = tuple(FinalFitness)
 STAGE_ID = {stage: i for i, stage in enumerate(STAGES)}
-STAGE_FITNESS = {"exploration": "F_ex", "decomposition": "F_de", "transportation": "F_tr"}
+STAGE_FITNESS = {Stage.EXPLORATION: "F_ex", Stage.DECOMPOSITION: "F_de", Stage.TRANSPORTATION: "F_tr"}
 
 # First element of every seed key, so the streams of one run can never coincide.
 INIT, MUTATE, LAYOUT, HELDOUT = 0, 1, 2, 3
@@ -66,7 +67,7 @@ class ExperimentSpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
             raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {self.seed!r}")
         p = self.resolved()  # validates preset and overrides
-        budgets = ({"subtask": p.composite, "allocation": p.allocation} if self.experiment == "composite"
+        budgets = ({"subtask": p.composite, Stage.ALLOCATION: p.allocation} if self.experiment == Experiment.COMPOSITE
                    else {"single-network": p.single})
         for label, b in budgets.items():
             if b.lam < b.mu:
@@ -82,11 +83,11 @@ class ExperimentSpec:
 
     def stages(self) -> list[StagePlan]:
         p = self.resolved()
-        if self.experiment == "composite":
+        if self.experiment == Experiment.COMPOSITE:
             plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
                                p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy)
-                     for s in ("exploration", "decomposition", "transportation")]
-            plans.append(StagePlan("allocation", self.fitness, p.allocation, p.steps_full, NEEDS["allocation"],
+                     for s in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)]
+            plans.append(StagePlan(Stage.ALLOCATION, self.fitness, p.allocation, p.steps_full, NEEDS[Stage.ALLOCATION],
                                    p.common_layouts, strategy=p.strategy))
             return plans
         return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts,

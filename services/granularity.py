@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from worker.names import Stage
 
 TASK_OVERHEAD_SECONDS = 0.005
 """Dispatch, argument transfer and result return of one task (measured on local Ray: a few ms)."""
@@ -98,9 +99,9 @@ def measured_durations(episodes: int = 16, steps: int = 600, seed: int = 0) -> n
     world = World()
     rng = generator(seed, 7)
     out = []
-    run_episode(world, SingleController(elman_artefact("exploration", rng.uniform(-1, 1, 232), 0.05), 30), 0, 20)
+    run_episode(world, SingleController(elman_artefact(Stage.EXPLORATION, rng.uniform(-1, 1, 232), 0.05), 30), 0, 20)
     for k in range(episodes):
-        ctl = SingleController(elman_artefact("exploration", rng.uniform(-1, 1, 232), 0.05), 30)
+        ctl = SingleController(elman_artefact(Stage.EXPLORATION, rng.uniform(-1, 1, 232), 0.05), 30)
         t0 = time.perf_counter()
         run_episode(world, ctl, 1000 + k, steps)
         out.append((time.perf_counter() - t0) / steps)

@@ -28,6 +28,7 @@ from worker.controllers.tasks import TASKS, allocation_inputs
 from worker.evaluate import CandidateResult, EvalSpec
 from worker.protocols import candidate_artefact
 from worker.sim.config import WorldConfig
+from worker.names import Experiment, Stage
 
 SOFTWARE_VERSION = "0.1.0"
 
@@ -71,8 +72,8 @@ def software() -> dict:
 
 
 def genome_length(stage: str) -> int:
-    if stage == "allocation":
-        return ElmanShape(len(allocation_inputs(3)), TASKS["allocation"].hidden, 3).n_genes
+    if stage == Stage.ALLOCATION:
+        return ElmanShape(len(allocation_inputs(3)), TASKS[Stage.ALLOCATION].hidden, 3).n_genes
     spec = TASKS[stage]
     return ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes
 
@@ -233,13 +234,13 @@ def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "",
                 on_stage(outcome)
         return outcome
 
-    if spec.experiment != "composite":
+    if spec.experiment != Experiment.COMPOSITE:
         stage(spec.experiment)
         return outcomes
-    stage("exploration")
+    stage(Stage.EXPLORATION)
     # Decomposition and transportation depend only on exploration (SPEC §4): run them side by side.
     with ThreadPoolExecutor(max_workers=2) as pool:
-        for future in [pool.submit(stage, "decomposition"), pool.submit(stage, "transportation")]:
+        for future in [pool.submit(stage, Stage.DECOMPOSITION), pool.submit(stage, Stage.TRANSPORTATION)]:
             future.result()
-    stage("allocation")
+    stage(Stage.ALLOCATION)
     return outcomes

@@ -8,8 +8,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from worker.names import Stage
 
-SUBTASKS = ("exploration", "decomposition", "transportation")
+SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 
 
 def _plot(ax, rows, label):

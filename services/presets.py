@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields, replace
 
 from services.es.strategy import DEFAULT_STRATEGY, STRATEGY_NAMES
 from worker.errors import ConfigError
+from worker.names import PresetName
 
 
 @dataclass(frozen=True)
@@ -43,13 +44,13 @@ class Preset:
 
 
 PRESETS: dict[str, Preset] = {
-    "paper": Preset("paper", Budget(15, 100, 500, 5, 20), Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20),
+    PresetName.PAPER: Preset(PresetName.PAPER, Budget(15, 100, 500, 5, 20), Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20),
                     3000, 6000),
     # v2: the arbitrator and the single networks train on the paper's 6000 steps, since no package is
     # unpacked within 3000 and a shorter episode selects against decomposition (SPEC §7).
-    "small": Preset("small", Budget(5, 30, 20, 2, 10), Budget(10, 50, 20, 2, 10), Budget(20, 120, 20, 2, 10),
+    PresetName.SMALL: Preset(PresetName.SMALL, Budget(5, 30, 20, 2, 10), Budget(10, 50, 20, 2, 10), Budget(20, 120, 20, 2, 10),
                     1500, 6000),
-    "smoke": Preset("smoke", Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
+    PresetName.SMOKE: Preset(PresetName.SMOKE, Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
 }
 
 # Overrides a user can give (HTTP body, CLI, comparison --set), defined once: name → (low, high) for an

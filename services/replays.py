@@ -12,6 +12,7 @@ from worker.episode import run_episode
 from worker.protocols import RuleProtocol
 from worker.sim.trajectory import Trajectory
 from worker.sim.world import World
+from worker.names import Stage
 
 _lock = threading.Lock()  # one replay at a time per process: each is a full simulation on one core
 
@@ -24,7 +25,7 @@ def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
     steps = steps or int(art.provenance.get("steps") or default_steps(art.task))
     world = World()
     n = world.config.n_robots
-    if art.task in ("decomposition", "transportation"):
+    if art.task in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
         if explorer_document is None:
             raise ReplayError(f"a {art.task} champion replays beside its run's exploration champion, which is missing")
         controller = RuleProtocol(art.task, art, artefacts.loads(explorer_document), n)

@@ -13,6 +13,7 @@ from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
 from worker.sim.trajectory import Trajectory
 from worker.sim.world import World
+from worker.names import Stage
 
 SUBCONTROLLER_STEPS = 3000
 FULL_TASK_STEPS = 6000  # M for allocation and the single controllers (SPEC §1)
@@ -29,7 +30,7 @@ class EpisodeRequest:
 
 
 def default_steps(task: str | None) -> int:
-    return SUBCONTROLLER_STEPS if task in ("exploration", "decomposition", "transportation") else FULL_TASK_STEPS
+    return SUBCONTROLLER_STEPS if task in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION) else FULL_TASK_STEPS
 
 
 def simulate(request: EpisodeRequest, config: WorldConfig | None = None) -> tuple[EpisodeResult, Trajectory | None]:

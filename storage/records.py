@@ -4,9 +4,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime
+from enum import StrEnum
 
-QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"
-STATUSES = (QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED)
+
+class RunStatus(StrEnum):
+    """A run's status, as stored and as every route, view and command shows it (storage imports nothing of
+    the project, so this enum lives here rather than beside worker.names)."""
+
+    QUEUED = "QUEUED"
+    RUNNING = "RUNNING"
+    SUCCEEDED = "SUCCEEDED"
+    FAILED = "FAILED"
+    CANCELLED = "CANCELLED"
+
+    def __repr__(self) -> str:
+        return repr(self.value)
+
+
+QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = RunStatus
+STATUSES = tuple(RunStatus)
 FINAL = (SUCCEEDED, FAILED, CANCELLED)
 
 

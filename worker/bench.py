@@ -25,6 +25,7 @@ from worker.sim import kernels
 from worker.sim.batch_io import BodyIO
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
+from worker.names import Experiment
 
 PARTS = ("controller", "sensors_and_accounting", "drive_and_gripper", "body_io", "physics")
 
@@ -93,7 +94,7 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     world = World(config)
     rng = generator(seed, 99)
     genome = rng.uniform(-1.0, 1.0, 883)
-    controller = SingleController(elman_artefact("single-b", genome, 0.05), config.n_robots)
+    controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
     _episode(world, controller, seed, 50)  # compile the kernels outside the timing
     full, bare, parts = [], [], {p: [] for p in PARTS}
     for rep in range(repetitions):

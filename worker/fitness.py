@@ -7,6 +7,7 @@ from functools import partial
 from typing import Callable
 
 from worker.sim.metrics import EpisodeResult
+from worker.names import FinalFitness
 
 V1_COLLISION_WEIGHT = 1.0
 """SPEC v1's reading of Eq. 1: C is the swarm's total."""
@@ -52,8 +53,8 @@ FITNESS: dict[str, Callable[[EpisodeResult], float]] = {
     "F_ex": partial(f_exploration, collision_weight=per_robot_weight(PAPER_ROBOTS)),
     "F_de": f_decomposition,
     "F_tr": f_transportation,
-    "F1": f1,
-    "F2": f2,
+    FinalFitness.F1: f1,
+    FinalFitness.F2: f2,
 }
 
 

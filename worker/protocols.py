@@ -17,15 +17,16 @@ from worker.controllers.artefact import Artefact, composite_artefact, elman_arte
 from worker.controllers.program import RULE, RULE_ALLOCATION, RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, Node
 from worker.controllers.swarm import (ProgramController, SingleController, SwarmController, TreeController,
                                       network_node)
+from worker.names import Experiment, Stage
 
-STAGES = ("exploration", "decomposition", "transportation", "allocation", "single-a", "single-b")
+STAGES = tuple(Stage)
 NEEDS = {
-    "exploration": (),
-    "decomposition": ("exploration",),
-    "transportation": ("exploration",),
-    "allocation": ("exploration", "decomposition", "transportation"),
-    "single-a": (),
-    "single-b": (),
+    Stage.EXPLORATION: (),
+    Stage.DECOMPOSITION: (Stage.EXPLORATION,),
+    Stage.TRANSPORTATION: (Stage.EXPLORATION,),
+    Stage.ALLOCATION: (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION),
+    Stage.SINGLE_A: (),
+    Stage.SINGLE_B: (),
 }
 """The champions each stage's protocol runs beside its candidate."""
 
@@ -35,7 +36,7 @@ class RuleProtocol(ProgramController):
     in view; holding or seeing a resource), else the exploration champion."""
 
     def __init__(self, stage: str, candidate: Artefact, explorer: Artefact, n: int) -> None:
-        rule = {"decomposition": RULE_PACKAGE_IN_VIEW, "transportation": RULE_RESOURCE_AT_HAND}[stage]
+        rule = {Stage.DECOMPOSITION: RULE_PACKAGE_IN_VIEW, Stage.TRANSPORTATION: RULE_RESOURCE_AT_HAND}[stage]
         super().__init__(Node(RULE, (network_node(candidate), network_node(explorer)), rule=rule), n)
 
 
@@ -50,8 +51,8 @@ class RuleAllocation(ProgramController):
 
     def __init__(self, composite: Artefact, n: int) -> None:
         tasks = [c.task for c in composite.children]
-        if composite.kind != "composite" or tasks != list(NEEDS["allocation"]):
-            raise ValueError(f"needs a composite over {NEEDS['allocation']}, got {composite.kind} over {tasks}")
+        if composite.kind != Experiment.COMPOSITE or tasks != list(NEEDS[Stage.ALLOCATION]):
+            raise ValueError(f"needs a composite over {NEEDS[Stage.ALLOCATION]}, got {composite.kind} over {tasks}")
         leaves = tuple(network_node(c) for c in composite.children)
         super().__init__(Node(RULE, leaves, rule=RULE_ALLOCATION), n)
 
@@ -59,17 +60,17 @@ class RuleAllocation(ProgramController):
 def candidate_artefact(stage: str, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
                        hidden: int | None = None, provenance: dict | None = None) -> Artefact:
     """The artefact a candidate genome of ``stage`` becomes (composite for allocation)."""
-    if stage == "allocation":
-        children = [frozen[name] for name in NEEDS["allocation"]]
+    if stage == Stage.ALLOCATION:
+        children = [frozen[name] for name in NEEDS[Stage.ALLOCATION]]
         return composite_artefact(genome, sigma, children, provenance, hidden=hidden or 10)
     return elman_artefact(stage, genome, sigma, provenance, hidden=hidden)
 
 
 def protocol(stage: str, candidate: Artefact, frozen: dict[str, Artefact], n: int) -> SwarmController:
-    if stage == "exploration" or stage in ("single-a", "single-b"):
+    if stage == Stage.EXPLORATION or stage in (Experiment.SINGLE_A, Experiment.SINGLE_B):
         return SingleController(candidate, n)
-    if stage in ("decomposition", "transportation"):
-        return RuleProtocol(stage, candidate, frozen["exploration"], n)
-    if stage == "allocation":
+    if stage in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
+        return RuleProtocol(stage, candidate, frozen[Stage.EXPLORATION], n)
+    if stage == Stage.ALLOCATION:
         return TreeController(candidate, n)
     raise ValueError(f"unknown stage {stage!r}; expected one of {STAGES}")

@@ -12,9 +12,10 @@ from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, C
 from api.views import champion_public
 from services.replays import replay
 from storage.records import NotFound
+from worker.names import Experiment, FinalFitness, Stage
 
 router = APIRouter(prefix="/champions", tags=["champions"])
-Task = Literal["exploration", "decomposition", "transportation", "allocation", "single-a", "single-b"]
+Task = Literal[Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION, Stage.ALLOCATION, Stage.SINGLE_A, Stage.SINGLE_B]
 
 
 def _get(repo, champion_id: int):
@@ -26,8 +27,8 @@ def _get(repo, champion_id: int):
 
 @router.get("", response_model=ChampionsPublic)
 def list_champions(repo: RepoDep,
-                   experiment: Annotated[Literal["composite", "single-a", "single-b"] | None, Query()] = None,
-                   fitness: Annotated[Literal["F1", "F2"] | None, Query()] = None,
+                   experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
+                   fitness: Annotated[Literal[FinalFitness.F1, FinalFitness.F2] | None, Query()] = None,
                    task: Annotated[Task | None, Query()] = None,
                    limit: Annotated[int, Query(ge=1, le=500)] = 50,
                    offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> ChampionsPublic:
@@ -63,8 +64,8 @@ async def create_replay(champion_id: Annotated[int, Path(ge=1, lt=2**63)], body:
     champ = await run_in_threadpool(_get, repo, champion_id)
     document = await run_in_threadpool(repo.artefact, champ.artefact_sha256)
     explorer = None
-    if champ.stage in ("decomposition", "transportation"):
-        ex = await run_in_threadpool(repo.champion_of, champ.run_id, "exploration")
+    if champ.stage in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
+        ex = await run_in_threadpool(repo.champion_of, champ.run_id, Stage.EXPLORATION)
         explorer = await run_in_threadpool(repo.artefact, ex.artefact_sha256) if ex else None
     steps, metrics, trajectory = await run_in_threadpool(replay, document, body.seed, body.steps, body.every, explorer)
     return ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps, metrics=metrics, trajectory=trajectory)

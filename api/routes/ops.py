@@ -1,4 +1,4 @@
-"""Operations: health and Prometheus metrics."""
+"""Operations: health, Prometheus metrics, and the names the service knows."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import logging
 from fastapi import APIRouter, HTTPException, Response, status
 
 from api.deps import RepoDep
-from api.schemas import UNAVAILABLE, Health
-from storage.records import STATUSES
+from api.schemas import UNAVAILABLE, Health, Names
+from services.es.strategy import STRATEGY_NAMES
+from storage.records import STATUSES, RunStatus
+from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 
 router = APIRouter(tags=["operations"])
 log = logging.getLogger("swarmevo.api")
@@ -29,6 +31,13 @@ def health(repo: RepoDep) -> Health:
     return Health(status="ok", database="sqlite" if engine is not None else "memory", schema_revision=revision or "none")
 
 
+@router.get("/names", response_model=Names)
+def names() -> Names:
+    """Every name a request may use, from the enums the service itself uses (the dashboard's choices)."""
+    return Names(experiments=list(EXPERIMENTS), fitness=list(FINAL_FITNESS), presets=list(PRESET_NAMES),
+                 tasks=list(STAGES), statuses=list(STATUSES), strategies=list(STRATEGY_NAMES))
+
+
 @router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
 def metrics(repo: RepoDep) -> Response:
     """Prometheus text format: runs by status, evaluations per second of running runs, queue depth."""
@@ -37,10 +46,10 @@ def metrics(repo: RepoDep) -> Response:
     for s in STATUSES:
         counts[s] = repo.list_runs(status=s, limit=1)[1]
         lines.append(f'swarmevo_runs{{status="{s}"}} {counts[s]}')
-    running, _ = repo.list_runs(status="RUNNING", limit=500)
+    running, _ = repo.list_runs(status=RunStatus.RUNNING, limit=500)
     rate = sum(r.evals_per_second or 0.0 for r in running)
     lines += ["# HELP swarmevo_evaluations_per_second Candidate evaluations per second over running runs.",
               "# TYPE swarmevo_evaluations_per_second gauge", f"swarmevo_evaluations_per_second {rate:.6g}",
               "# HELP swarmevo_queue_depth Runs waiting for a coordinator.", "# TYPE swarmevo_queue_depth gauge",
-              f"swarmevo_queue_depth {counts['QUEUED']}"]
+              f"swarmevo_queue_depth {counts[RunStatus.QUEUED]}"]
     return Response("\n".join(lines) + "\n", media_type="text/plain; version=0.0.4")

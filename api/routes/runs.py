@@ -20,6 +20,7 @@ from services.experiment import ExperimentSpec
 from services.runs import submit
 from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError
+from worker.names import Experiment
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 STREAM_THREADS = 4
@@ -58,7 +59,7 @@ def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPubl
 
 @router.get("", response_model=RunsPublic)
 def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
-              experiment: Annotated[Literal["composite", "single-a", "single-b"] | None, Query()] = None,
+              experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
               limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> RunsPublic:
     runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
     return RunsPublic(data=[run_public(r) for r in runs], count=count)

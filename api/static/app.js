@@ -212,9 +212,24 @@ function route() {
   return showRuns();
 }
 window.addEventListener("hashchange", route);
-window.addEventListener("DOMContentLoaded", () => {
+// The choices of every form come from the service's own names (GET /names), never typed out here.
+async function fillChoices() {
+  const names = await api("/names");
+  for (const tpl of document.querySelectorAll("template")) {
+    for (const sel of tpl.content.querySelectorAll("select[data-names]")) {
+      for (const name of names[sel.dataset.names]) {
+        const o = document.createElement("option");
+        o.textContent = name;
+        if (name === sel.dataset.default) o.selected = true;
+        sel.append(o);
+      }
+    }
+  }
+}
+window.addEventListener("DOMContentLoaded", async () => {
   const t = $("#token");
   t.value = token();
   t.addEventListener("change", () => localStorage.setItem("swarmevo-token", t.value));
+  await fillChoices();
   route();
 });

@@ -18,6 +18,7 @@ import numpy as np
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.errors import ArtefactError, SensorVersionError
+from worker.names import Experiment, Stage
 
 FORMAT = "swarmevo.controller/1"
 MAX_BYTES = 16 * 1024 * 1024
@@ -26,7 +27,7 @@ SENSORS = 2
 """The SPEC version of the observation a controller was evolved on. v2 counts the held resource and squashes
 counts by tanh (SPEC §2), so a v1 network reads other numbers than it was evolved on; SPEC §8's format
 is unchanged, and this field, absent from every v1 artefact, tells them apart."""
-KINDS = ("elman", "composite")
+KINDS = ("elman", Experiment.COMPOSITE)
 MAX_DEPTH = 8
 
 
@@ -58,7 +59,7 @@ class Artefact:
             "genome": [float(g) for g in self.genome],
             "sigma": float(self.sigma),
         }
-        if self.kind == "composite":
+        if self.kind == Experiment.COMPOSITE:
             doc["children"] = [c.to_dict() for c in self.children]
         doc["provenance"] = self.provenance
         return doc
@@ -85,7 +86,7 @@ def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict
 def composite_artefact(genome: np.ndarray, sigma: float, children: list[Artefact],
                        provenance: dict | None = None, hidden: int = 10) -> Artefact:
     return from_dict({
-        "format": FORMAT, "sensors": SENSORS, "kind": "composite", "task": "allocation",
+        "format": FORMAT, "sensors": SENSORS, "kind": Experiment.COMPOSITE, "task": Stage.ALLOCATION,
         "inputs": list(allocation_inputs(len(children))), "hidden": hidden, "outputs": len(children),
         "genome": [float(g) for g in genome], "sigma": float(sigma),
         "children": [c.to_dict() for c in children], "provenance": provenance or {},
@@ -159,7 +160,7 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     task = doc.get("task")
     if task not in TASKS:
         raise err("task", f"must be one of {tuple(TASKS)}, got {task!r}")
-    if (kind == "composite") != (task == "allocation"):
+    if (kind == Experiment.COMPOSITE) != (task == Stage.ALLOCATION):
         raise err("task", f"a {kind} artefact cannot have task {task!r}")
 
     outputs = doc.get("outputs")
@@ -170,7 +171,7 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
         raise err("hidden", f"must be an integer in 1..1024, got {hidden!r}")
 
     children: tuple[Artefact, ...] = ()
-    if kind == "composite":
+    if kind == Experiment.COMPOSITE:
         if depth >= MAX_DEPTH:
             raise err("children", f"the tree is deeper than {MAX_DEPTH} levels")
         raw_children = doc.get("children")

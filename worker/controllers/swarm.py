@@ -17,6 +17,7 @@ from worker.controllers.program import (ARBITRATOR, GRIP_OFF, GRIP_ON, GRIP_OUTP
                                         Program)
 from worker.controllers.tasks import PRIMITIVES
 from worker.sim import observation as ob
+from worker.names import Experiment, Stage
 
 SINGLE = 3
 """Subtask label of a robot driven by a single network, which has no subtasks."""
@@ -50,7 +51,7 @@ def network_node(artefact: Artefact, kind: int = LEAF, grip: int | None = None, 
 def tree_node(artefact: Artefact) -> Node:
     """A composite artefact as a tree of nodes; a leaf drives with the gripper on exactly while it is the
     transportation leaf (SPEC §3)."""
-    if artefact.kind == "composite":
+    if artefact.kind == Experiment.COMPOSITE:
         return network_node(artefact, ARBITRATOR, children=tuple(tree_node(c) for c in artefact.children))
     return network_node(artefact)
 
@@ -85,15 +86,15 @@ class SingleController(ProgramController):
 
     def __init__(self, artefact: Artefact, n: int) -> None:
         self.task = artefact.task
-        grip = {"single-a": GRIP_ON, "single-b": GRIP_OUTPUT}.get(artefact.task, GRIP_OFF)
+        grip = {Experiment.SINGLE_A: GRIP_ON, Experiment.SINGLE_B: GRIP_OUTPUT}.get(artefact.task, GRIP_OFF)
         label = PRIMITIVES.index(artefact.task) if artefact.task in PRIMITIVES else SINGLE
         super().__init__(network_node(artefact, grip=grip, label=label), n)
 
 
 def controller_from_artefact(artefact: Artefact, n: int) -> SwarmController:
-    if artefact.kind == "composite":
+    if artefact.kind == Experiment.COMPOSITE:
         return TreeController(artefact, n)
-    if artefact.task in ("single-a", "single-b", "exploration"):
+    if artefact.task in (Stage.SINGLE_A, Stage.SINGLE_B, Stage.EXPLORATION):
         return SingleController(artefact, n)
     raise ValueError(f"a {artefact.task} network drives robots only inside its training protocol or a "
                      "composite controller; simulate a composite artefact instead")

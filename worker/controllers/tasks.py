@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from worker.sim.observation import OBSERVATION_NAMES
+from worker.names import Experiment, Stage
 
 IR = tuple(f"ir{k}" for k in range(8))
 PREVIOUS_OUTPUTS = ("prev_out0", "prev_out1", "prev_out2")
@@ -22,16 +23,16 @@ class TaskSpec:
 TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in (
-        TaskSpec("exploration", IR + ("robot_dist", "robot_bearing"), 10, 2),
-        TaskSpec("decomposition", IR + ("decomp_bearing", "package_dist", "package_bearing", "robot_dist",
+        TaskSpec(Stage.EXPLORATION, IR + ("robot_dist", "robot_bearing"), 10, 2),
+        TaskSpec(Stage.DECOMPOSITION, IR + ("decomp_bearing", "package_dist", "package_bearing", "robot_dist",
                                         "robot_bearing"), 10, 2),
-        TaskSpec("transportation", IR + ("nest_bearing", "resource_dist", "resource_bearing", "holding"), 10, 2),
-        TaskSpec("allocation", ("n_resources", "n_packages", "n_robots") + PREVIOUS_OUTPUTS, 10, 3),
-        TaskSpec("single-a", OBSERVATION_NAMES, 20, 2),
-        TaskSpec("single-b", OBSERVATION_NAMES, 20, 3),
+        TaskSpec(Stage.TRANSPORTATION, IR + ("nest_bearing", "resource_dist", "resource_bearing", "holding"), 10, 2),
+        TaskSpec(Stage.ALLOCATION, ("n_resources", "n_packages", "n_robots") + PREVIOUS_OUTPUTS, 10, 3),
+        TaskSpec(Experiment.SINGLE_A, OBSERVATION_NAMES, 20, 2),
+        TaskSpec(Experiment.SINGLE_B, OBSERVATION_NAMES, 20, 3),
     )
 }
-PRIMITIVES = ("exploration", "decomposition", "transportation")
+PRIMITIVES = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 """Leaf tasks: a network that drives the robot. Its index is also the robot's subtask label."""
 
 

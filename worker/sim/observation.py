@@ -4,6 +4,7 @@ Each controller reads a subset of these columns by name, so the world computes t
 """
 
 from __future__ import annotations
+from worker.names import Stage
 
 OBSERVATION_NAMES: tuple[str, ...] = (
     "ir0", "ir1", "ir2", "ir3", "ir4", "ir5", "ir6", "ir7",
@@ -27,7 +28,7 @@ N_OBS = len(OBSERVATION_NAMES)
 
 # Subtask labels, used for accounting, trajectories and colours (paper Fig. 7).
 EXPLORATION, DECOMPOSITION, TRANSPORTATION = 0, 1, 2
-SUBTASK_NAMES: tuple[str, ...] = ("exploration", "decomposition", "transportation")
+SUBTASK_NAMES: tuple[str, ...] = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 
 # Resource slot states.
 UNBORN, FREE, HELD, COLLECTED = 0, 1, 2, 3

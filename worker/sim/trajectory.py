@@ -9,6 +9,7 @@ import numpy as np
 from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
+from worker.names import Stage
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ class Trajectory:
             "dt": c.dt,
             "arena": [c.arena_width, c.arena_height],
             "nest_width": c.nest_width,
-            "decomposition": {"center": list(c.decomp_center), "radius": c.decomp_radius},
+            Stage.DECOMPOSITION: {"center": list(c.decomp_center), "radius": c.decomp_radius},
             "robot_radius": c.robot_radius,
             "resource_radius": c.resource_radius,
             "package_side": c.package_side,
