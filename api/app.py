@@ -32,7 +32,7 @@ log = logging.getLogger("swarmevo.api")
 
 def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     if repo is None:
-        from services.runtime import open_repository
+        from services.run.runtime import open_repository
 
         repo = open_repository(settings, BUSY_TIMEOUT_MS)
     app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",

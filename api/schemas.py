@@ -7,10 +7,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-from services.presets import OVERRIDE_HELP, OVERRIDES, is_choice
+from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
 from worker.names import Experiment, FinalFitness, PresetName
 
-# Limits on what one replay may ask the api to compute (a run's are services.presets.OVERRIDES).
+# Limits on what one replay may ask the api to compute (a run's are services.run.presets.OVERRIDES).
 MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
 MAX_REPLAY_FRAMES = 600
 
@@ -34,7 +34,7 @@ def _override_field(name: str, bounds) -> tuple:
     return int | None, Field(default=None, ge=low, le=high, description=help_)
 
 
-# The preset overrides of services.presets, with their bounds, as a request body.
+# The preset overrides of services.run.presets, with their bounds, as a request body.
 Overrides = create_model("Overrides", __base__=_OverridesBase,
                          **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()})
 

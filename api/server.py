@@ -52,7 +52,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     import uvicorn
 
     from api.app import BUSY_TIMEOUT_MS, create_app
-    from services.runtime import build_coordinator, open_repository
+    from services.run.runtime import build_coordinator, open_repository
 
     check_listen(settings)
     sock = bind(settings.host, settings.port)
@@ -60,8 +60,8 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     app = create_app(settings, repo)
     log = logging.getLogger("swarmevo")
     if demo:
-        from services.experiment import ExperimentSpec
-        from services.runs import submit
+        from services.run.experiment import ExperimentSpec
+        from services.run.submit import submit
 
         run = submit(repo, ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 1, DEMO_OVERRIDES), "demo")
         log.info("demo run %s queued", run.id)

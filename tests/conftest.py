@@ -8,7 +8,7 @@ def local_ray():
     """A fresh local Ray on loopback; ``start(cpus)`` (re)starts it with that many worker CPUs."""
     import ray
 
-    from services.evaluators import connect_ray
+    from services.run.evaluators import connect_ray
 
     def start(cpus: int):
         if ray.is_initialized():

@@ -41,7 +41,7 @@ class FinalFitness(Name):
 
 
 class PresetName(Name):
-    """The budgets of SPEC §6–7 (services/presets.py)."""
+    """The budgets of SPEC §6–7 (services/run/presets.py)."""
 
     PAPER = "paper"
     SMALL = "small"

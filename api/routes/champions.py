@@ -10,7 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 from api.deps import Authorized, JsonBody, RepoDep
 from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.views import champion_public
-from services.replays import replay
+from services.playback.replays import replay
 from storage.records import NotFound
 from worker.names import Experiment, FinalFitness, Stage
 

@@ -16,8 +16,8 @@ from fastapi.responses import StreamingResponse
 from api.deps import Authorized, JsonBody, RepoDep, SettingsDep
 from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
 from api.views import generation_public, run_public
-from services.experiment import ExperimentSpec
-from services.runs import submit
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError
 from worker.names import Experiment

@@ -2,10 +2,10 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api.app import create_app
-from services.coordinator import Coordinator
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.runs import submit
+from services.run.coordinator import Coordinator
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from services.settings import Settings
 from storage.engine import ensure_schema, make_engine
 from storage.repository import SqlRepository

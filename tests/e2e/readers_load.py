@@ -34,8 +34,8 @@ PARENTS, GENES = 60, 883
 
 def synthetic_run(path: Path, generations: int = GENERATIONS) -> str:
     """A finished single-b run with ``generations`` full ES states, written straight into a fresh database."""
-    from services.experiment import ExperimentSpec
-    from services.runs import submit
+    from services.run.experiment import ExperimentSpec
+    from services.run.submit import submit
     from storage.engine import ensure_schema, make_engine
     from storage.repository import SqlRepository
 

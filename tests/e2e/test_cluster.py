@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 import yaml
 
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
 from tests.e2e.processes import BIN, ROOT, Processes, api_healthy, environment, free_port, wait_until
 from worker.controllers import artefact as art
 

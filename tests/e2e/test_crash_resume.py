@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.checkpoint import artefact_from
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
-from services.runs import submit
+from services.run.checkpoint import artefact_from
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
+from services.run.submit import submit
 from storage.engine import ensure_schema, make_engine
 from storage.records import SUCCEEDED
 from storage.repository import SqlRepository

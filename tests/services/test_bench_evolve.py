@@ -1,6 +1,6 @@
 import pytest
 
-from services.bench_evolve import bench_evolve, es_overhead_ms
+from services.run.bench import bench_evolve, es_overhead_ms
 
 
 def test_es_overhead_is_measured():

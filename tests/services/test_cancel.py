@@ -5,10 +5,10 @@ import time
 
 import pytest
 
-from services.coordinator import Coordinator
-from services.evaluators import LocalEvaluator, RayEvaluator
-from services.experiment import ExperimentSpec
-from services.runs import submit
+from services.run.coordinator import Coordinator
+from services.run.evaluators import LocalEvaluator, RayEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from storage.engine import ensure_schema, make_engine
 from storage.records import CANCELLED, RUNNING
 from storage.repository import SqlRepository

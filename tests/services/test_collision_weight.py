@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import eval_spec, genome_length, run_stage
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import eval_spec, genome_length, run_stage
 from worker.errors import ConfigError
 from worker.evaluate import EvalSpec
 from worker.fitness import fitness_function

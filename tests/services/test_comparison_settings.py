@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from services.comparison import rule_row, run_comparison
-from services.experiment import ExperimentSpec
-from services.runs import submit
+from services.experiments.paper_comparison.run import rule_row, run_comparison
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from storage.engine import ensure_schema, make_engine
 from storage.repository import SqlRepository
 from worker.errors import ConfigError

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from services.evaluators import LocalEvaluator, RayEvaluator
-from services.experiment import ExperimentSpec, training_seeds
-from services.pipeline import eval_spec, genome_length
+from services.run.evaluators import LocalEvaluator, RayEvaluator
+from services.run.experiment import ExperimentSpec, training_seeds
+from services.run.pipeline import eval_spec, genome_length
 from worker.controllers.artefact import elman_artefact
 from worker.sim.config import WorldConfig
 

@@ -1,10 +1,10 @@
-"""How a generation is cut into tasks (services/granularity.py): the paper's case, short episodes, and
+"""How a generation is cut into tasks (services/run/granularity.py): the paper's case, short episodes, and
 the simulation the README's efficiency table comes from."""
 
 import numpy as np
 import pytest
 
-from services.granularity import TaskPlan, plan_tasks, simulate
+from services.run.granularity import TaskPlan, plan_tasks, simulate
 
 
 def test_the_papers_composite_stage_on_64_workers_is_cut_into_episodes():
@@ -38,7 +38,7 @@ def test_bad_sizes_are_refused():
 
 
 def test_the_efficiency_table_compares_the_chosen_cut_with_one_task_per_candidate():
-    from services.granularity import efficiency_table
+    from services.run.granularity import efficiency_table
 
     rows = efficiency_table(np.full(4, 100e-6), generations=2)
     assert [(r["lam"], r["workers"]) for r in rows] == [(100, 64), (100, 256), (400, 64), (400, 256)]

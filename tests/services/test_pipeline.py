@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
 from tests.services.test_cli import swarmevo
 from worker.controllers import artefact as art
 from worker.controllers.swarm import controller_from_artefact

@@ -2,9 +2,9 @@
 
 import io
 
-from services.evolve import Progress
-from services.experiment import ExperimentSpec
-from services.pipeline import GenerationRecord
+from services.run.evolve import Progress
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import GenerationRecord
 
 
 class _Terminal(io.StringIO):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from services import es
-from services.checkpoint import state_from_row, state_to_row
+from services.run.checkpoint import state_from_row, state_to_row
 from worker.seeding import generator
 
 

@@ -7,12 +7,12 @@ import numpy as np
 import sqlalchemy as sa
 from alembic import command
 
-from services.checkpoint import artefact_from
-from services.coordinator import Coordinator
-from services.evaluators import LocalEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
-from services.runs import submit
+from services.run.checkpoint import artefact_from
+from services.run.coordinator import Coordinator
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
+from services.run.submit import submit
 from storage.engine import alembic_config, current_revision, ensure_schema, make_engine, upgrade
 from storage.records import SUCCEEDED, LeaseLost
 from storage.repository import SqlRepository, utcnow

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from services import es
-from services.checkpoint import state_from_row, state_to_row
+from services.run.checkpoint import state_from_row, state_to_row
 from services.es.document import StateDocumentError
-from services.evaluators import LocalEvaluator, RayEvaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
-from services.presets import resolve
+from services.run.evaluators import LocalEvaluator, RayEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
+from services.run.presets import resolve
 from worker.errors import ConfigError
 from worker.seeding import generator
 

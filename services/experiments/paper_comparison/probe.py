@@ -5,7 +5,7 @@ collision_weight = 1/30), evolves the allocation stage again with the small pres
 GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
 comparison's 20 report layouts, beside the same leaves under the rule allocation.
 
-    python docs/results/small/v1/arbitrator_probe.py [GENERATIONS] [OUT.json] [WORKERS]
+    python services/experiments/paper_comparison/probe.py [GENERATIONS] [OUT.json] [WORKERS]
 
 WORKERS > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
 """
@@ -15,11 +15,13 @@ import sys
 import time
 from pathlib import Path
 
-from services.comparison import collected_and_unpacked, evaluate_on_layouts, report_seeds
-from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
-from services.experiment import ExperimentSpec
-from services.pipeline import run_stage
+from services.experiments.paper_comparison.run import collected_and_unpacked, evaluate_on_layouts, report_seeds
+from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_stage
 from worker.controllers import artefact as art
+from worker.names import Experiment, FinalFitness
+from services.presets import PresetName
 
 HERE = Path(__file__).resolve().parent
 
@@ -27,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 def main(generations: int, out: Path, workers: int = 1) -> dict:
     composite = art.load(HERE / "calibrated" / "composite-F2-trial0.json")
     frozen = {c.task: c for c in composite.children}
-    spec = ExperimentSpec.make("composite", "F2", "small", 1000,
+    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMALL, 1000,
                                {"collision_weight": 1 / 30, "generations": generations})
     plan = spec.stages()[-1]
     t0 = time.perf_counter()

@@ -2,7 +2,7 @@
 
 ``RayEvaluator`` puts the spec in the object store once per batch (one batch is one generation), cuts the
 batch into tasks (chunks of candidates when episodes are short, single episodes when the candidates are
-too few to fill the workers: ``services/granularity.py``), collects with ``ray.wait`` and puts results
+too few to fill the workers: ``services/run/granularity.py``), collects with ``ray.wait`` and puts results
 back in index and episode order. A task whose worker died is resubmitted, up to ``max_attempts``; one
 that keeps failing comes back as failed candidates (NaN fitness, with the error), which the ES never
 selects.
@@ -20,7 +20,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from services.loopback import keep_ray_on_loopback  # first: before anything imports ray
-from services.granularity import TaskPlan, plan_tasks
+from services.run.granularity import TaskPlan, plan_tasks
 from worker.evaluate import CandidateResult, EvalSpec, evaluate, merge
 
 log = logging.getLogger("swarmevo.evaluators")

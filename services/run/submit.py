@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.experiment import ExperimentSpec
+from services.run.experiment import ExperimentSpec
 from storage.records import RunRecord
 from storage.repository import Repository
 

@@ -1,7 +1,7 @@
 """The coordinator: claims queued runs (or runs whose lease expired), runs them to the end, and keeps
 their leases alive. One coordinator per database; several runs at once share the evaluator's workers.
 
-Crash safety comes from the checkpoint (services/run_store.py): offspring are written before they are
+Crash safety comes from the checkpoint (services/run/sql_store.py): offspring are written before they are
 dispatched, results as they are collected, and each generation in one transaction; a coordinator that
 restarts after the lease expired picks the run up at its last committed generation, and because every draw
 is keyed by (stage, generation), it ends exactly where an uninterrupted run would.
@@ -16,11 +16,11 @@ import threading
 import uuid
 from typing import Callable
 
-from services.checkpoint import Cancelled
-from services.evaluators import Evaluator
-from services.experiment import ExperimentSpec
-from services.pipeline import run_experiment
-from services.run_store import RepositoryCheckpoint
+from services.run.checkpoint import Cancelled
+from services.run.evaluators import Evaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
+from services.run.sql_store import RepositoryCheckpoint
 from storage.records import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, RunRecord
 from storage.repository import Repository
 from worker.errors import SwarmEvoError

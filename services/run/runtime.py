@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.coordinator import Coordinator
-from services.evaluators import evaluator_for
+from services.run.coordinator import Coordinator
+from services.run.evaluators import evaluator_for
 from services.settings import Settings, settings_from
 from sqlalchemy.exc import SQLAlchemyError
 

@@ -19,9 +19,9 @@ import numpy as np
 import pymunk
 
 from services import es
-from services.checkpoint import Checkpoint, NullCheckpoint
-from services.evaluators import Evaluator
-from services.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
+from services.run.checkpoint import Checkpoint, NullCheckpoint
+from services.run.evaluators import Evaluator
+from services.run.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
 from worker.controllers.artefact import Artefact
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import TASKS, allocation_inputs

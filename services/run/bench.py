@@ -18,9 +18,9 @@ from dataclasses import replace
 import numpy as np
 
 from services import es
-from services.evaluators import LocalEvaluator, RayEvaluator, connect_ray
-from services.experiment import ExperimentSpec, training_seeds
-from services.pipeline import eval_spec, genome_length
+from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
+from services.run.experiment import ExperimentSpec, training_seeds
+from services.run.pipeline import eval_spec, genome_length
 from worker.controllers.artefact import elman_artefact
 from worker.sim.config import WorldConfig
 from worker.names import Experiment, FinalFitness, PresetName, Stage

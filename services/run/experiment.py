@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es.strategy import DEFAULT_STRATEGY
-from services.presets import Budget, Preset, resolve
+from services.run.presets import Budget, Preset, resolve
 from worker.errors import ConfigError
 from worker.protocols import NEEDS, STAGES
 from worker.names import Experiment, FinalFitness, Stage

@@ -11,19 +11,19 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from services.checkpoint import artefact_from
-from services.coordinator import Coordinator
-from services.evaluators import evaluator_for
-from services.experiment import ExperimentSpec
-from services.runs import submit
+from services.run.checkpoint import artefact_from
+from services.run.coordinator import Coordinator
+from services.run.evaluators import evaluator_for
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from storage.engine import current_revision, ensure_schema, head_revision, make_engine, upgrade
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
+from services.experiments.paper_comparison.arms import ARMS, arms_for
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
@@ -32,40 +32,14 @@ from worker.seeding import generator
 from worker.sim.world import World
 from worker.names import Experiment, FinalFitness, PresetName, Stage
 
-ARMS = ((Experiment.COMPOSITE, FinalFitness.F1), (Experiment.COMPOSITE, FinalFitness.F2), (Experiment.SINGLE_A, FinalFitness.F1), (Experiment.SINGLE_A, FinalFitness.F2),
-        (Experiment.SINGLE_B, FinalFitness.F1), (Experiment.SINGLE_B, FinalFitness.F2))
-PAPER = {(Experiment.COMPOSITE, FinalFitness.F1): (22.96, 2.32), (Experiment.COMPOSITE, FinalFitness.F2): (25.64, 2.62)}
-"""Fig. 5: resources collected and packages unpacked; every single network collected about 10, unpacked 0."""
 REPORT_LAYOUTS = 20
 REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
 
 
-@dataclass(frozen=True)
-class Arm:
-    experiment: str
-    fitness: str
-
-    @property
-    def name(self) -> str:
-        return f"{self.experiment}-{self.fitness}"
-
-
 def report_seeds(n: int = REPORT_LAYOUTS) -> list[int]:
     rng = generator(REPORT_SEED)
     return [int(s) for s in rng.integers(0, 2**31, n)]
-
-
-def arms_for(fitness: tuple[str, ...], names: tuple[str, ...] | None = None) -> list[Arm]:
-    """The arms of ``fitness``; with ``names``, only those (each must be one of the six)."""
-    arms = [Arm(e, f) for e, f in ARMS if f in fitness]
-    if names is None:
-        return arms
-    known = {a.name for a in arms}
-    unknown = [n for n in names if n not in known]
-    if unknown:
-        raise ConfigError("arms", f"{unknown} are not among the arms of fitness {list(fitness)}: {sorted(known)}")
-    return [a for a in arms if a.name in names]
 
 
 def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tuple[str, int], str]:
@@ -152,7 +126,7 @@ def _run_seconds(repo, run_ids) -> float:
 def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, n_layouts, steps, overrides=None,
                  arms_subset=False, step_us: float | None = None) -> dict:
     """The report over the ``finished`` (arm, trial) runs; the other runs were cancelled by their user."""
-    from services.comparison_report import render_report
+    from services.experiments.paper_comparison.report import render_report
 
     seeds = report_seeds(n_layouts)
     table = {}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 
-from services.simulation import default_steps
+from services.playback.simulation import default_steps
 from worker.controllers import artefact as artefacts
 from worker.controllers.swarm import controller_from_artefact
 from worker.errors import ReplayError

@@ -8,10 +8,10 @@ import threading
 from pathlib import Path
 
 from services import es
-from services.checkpoint import (Cancelled, artefact_from, artefact_sha, episodes_to_json, genome_bytes,
+from services.run.checkpoint import (Cancelled, artefact_from, artefact_sha, episodes_to_json, genome_bytes,
                                  result_from_row, state_from_row, state_to_row)
-from services.experiment import ExperimentSpec
-from services.pipeline import GenerationRecord, StageOutcome
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import GenerationRecord, StageOutcome
 from storage.records import LeaseLost
 from storage.repository import CandidateResultRow, NewChampion, Repository
 

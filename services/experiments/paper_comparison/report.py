@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
 from worker.render import snapshot_sheet  # noqa: E402
 from worker.sim.trajectory import Trajectory  # noqa: E402
 from worker.sim.world import World  # noqa: E402
@@ -73,7 +74,6 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
         sds = [table[a][key][1] for a in names]
         ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if a.startswith(Experiment.COMPOSITE) else
                                                           "#888" if a.startswith("single") else "#1b7a33" for a in names])
-        from services.comparison import PAPER
 
         for i, a in enumerate(names):
             exp, _, fit = a.rpartition("-")
@@ -107,7 +107,6 @@ def _fmt(ms):
 
 
 def _write_readme(summary, out: Path, snapshot) -> None:
-    from services.comparison import PAPER
 
     t = summary["table"]
     rows = []

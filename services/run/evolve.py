@@ -14,10 +14,10 @@ from rich.console import Console
 from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
 from rich.progress import Progress as RichProgress
 
-from services.evaluators import evaluator_for
-from services.experiment import ExperimentSpec
-from services.pipeline import GenerationRecord, StageOutcome, run_experiment
-from services.plots import fitness_plots
+from services.run.evaluators import evaluator_for
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import GenerationRecord, StageOutcome, run_experiment
+from services.run.plots import fitness_plots
 from worker.controllers.artefact import save as save_artefact
 
 

@@ -108,6 +108,6 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
     rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items() if k not in budget_fields}
-    # lam ≥ mu is checked by the experiment, for the budget its stages use (services/experiment.py).
+    # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
     return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **budget),
                    single=replace(p.single, **budget), **rest)

@@ -1,0 +1,94 @@
+"""Argument types and parsing shared by the command groups: each bad value is one line naming it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from worker.errors import SwarmEvoError
+
+MAX_EPISODE_STEPS = 1_000_000  # the presets' bound on an episode (services/run/presets.py)
+
+
+def non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def positive(text: str) -> int:
+    value = non_negative(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def episode_steps(text: str) -> int:
+    value = positive(text)
+    if value > MAX_EPISODE_STEPS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_EPISODE_STEPS} steps, got {value}")
+    return value
+
+
+def writable_file(text: str) -> Path:
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the folder {path.parent} does not exist")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder, not a file")
+    return path
+
+
+def server(text: str) -> str:
+    import httpx
+
+    try:
+        url = httpx.URL(text)
+    except (httpx.InvalidURL, ValueError, TypeError) as exc:
+        raise argparse.ArgumentTypeError(f"not a URL: {text!r} ({exc})") from None
+    if url.scheme not in ("http", "https") or not url.host:
+        raise argparse.ArgumentTypeError(f"expected http://HOST[:PORT] or https://…, got {text!r}")
+    return text
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def add_controller_choice(p: argparse.ArgumentParser) -> None:
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--controller", type=Path, metavar="FILE", help="a controller artefact (SPEC §8)")
+    which.add_argument("--scripted", action="store_true", help="the hand-written reference policy")
+    p.add_argument("--seed", type=non_negative, required=True, help="layout seed")
+    p.add_argument("--steps", type=episode_steps, help="episode length (default: 3000 for a sub-controller, else 6000)")
+
+
+def parse_overrides(items: list[str]) -> dict:
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SwarmEvoError(f"--set expects NAME=VALUE, got {item!r}")
+        out[name] = json.loads(value) if value in ("true", "false") else int_or_text(value)
+    return out
+
+
+def int_or_text(value: str):
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value

@@ -1,0 +1,76 @@
+"""Benchmarks: bench sim, bench granularity, bench evolve."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from services.cli.arguments import positive
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="benchmarks")
+    bench = p.add_subparsers(dest="bench", required=True)
+    b = bench.add_parser("sim", help="µs per world step against bare Space.step")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--repetitions", type=positive, default=5)
+    b.add_argument("--steps", type=positive, default=3000)
+    b.add_argument("--robots", type=positive, default=30, help="swarm size in the same arena (default 30)")
+    b.set_defaults(func=_cmd_bench_sim)
+    b = bench.add_parser("granularity", help="simulated efficiency of the task cut at cluster scale (λ, workers)")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--sampled", type=positive, default=16, help="episodes timed for the spread (default 16)")
+    b.set_defaults(func=_cmd_bench_granularity)
+    b = bench.add_parser("evolve", help="evaluations per second, local and on Ray; dispatch efficiency; ES cost")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--workers", type=positive, default=os.cpu_count() or 1)
+    b.set_defaults(func=_cmd_bench_evolve)
+
+
+def _cmd_bench_sim(args: argparse.Namespace) -> int:
+    from worker.bench import bench_sim
+
+    report = bench_sim(repetitions=args.repetitions, steps=args.steps, robots=args.robots)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"{report['robots']} robots")
+        print(f"full step  {report['us_per_step_median']:8.1f} µs (median of {args.repetitions})")
+        print(f"Space.step {report['us_space_step_median']:8.1f} µs")
+        print(f"ratio      {report['ratio']:8.2f}")
+        for part, us in report["us_parts_median"].items():
+            print(f"  {part:24s} {us:8.1f} µs")
+    return 0
+
+
+
+def _cmd_bench_granularity(args: argparse.Namespace) -> int:
+    from services.run.granularity import efficiency_table, measured_durations
+
+    per_step = measured_durations(args.sampled)
+    rows = efficiency_table(per_step)
+    spread = {"us_per_step_mean": round(float(per_step.mean()) * 1e6, 2),
+              "cv": round(float(per_step.std() / per_step.mean()), 3)}
+    if args.json:
+        print(json.dumps({"benchmark": "granularity", "episode_steps": 3000, "measured": spread, "rows": rows}))
+        return 0
+    print(f"episodes of 3000 steps at {spread['us_per_step_mean']} µs/step (spread cv {spread['cv']})")
+    print(f"{'λ':>5} {'E':>2} {'workers':>8} {'per candidate':>14} {'chosen cut':>28} {'tasks':>6} {'efficiency':>10}")
+    for r in rows:
+        print(f"{r['lam']:>5} {r['episodes']:>2} {r['workers']:>8} {r['one_task_per_candidate']:>14} "
+              f"{r['chosen']:>28} {r['tasks']:>6} {r['chosen_efficiency']:>10}")
+    return 0
+
+
+
+def _cmd_bench_evolve(args: argparse.Namespace) -> int:
+    from services.run.bench import bench_evolve
+
+    report = bench_evolve(args.workers)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        for key, value in report.items():
+            print(f"{key:<32} {value}")
+    return 0

@@ -1,0 +1,105 @@
+"""Commands that talk to a running server over HTTP: submit, status, runs, champions, download."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from services.cli.arguments import non_negative, parse_overrides, positive, server
+from storage.records import STATUSES
+from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES, PresetName
+
+
+def register(sub) -> None:
+    def client_parser(name: str, text: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--server", type=server, default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
+                       help="the api's URL (env SWARMEVO_SERVER)")
+        p.add_argument("--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)")
+        p.add_argument("--json", action="store_true")
+        return p
+
+    p = client_parser("submit", "queue a run on a server")
+    p.add_argument("--experiment", required=True, choices=EXPERIMENTS)
+    p.add_argument("--fitness", required=True, choices=FINAL_FITNESS)
+    p.add_argument("--preset", default=PresetName.SMOKE, choices=PRESET_NAMES)
+    p.add_argument("--seed", type=non_negative, default=0)
+    p.add_argument("--name")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.set_defaults(func=_cmd_submit)
+    p = client_parser("status", "one run's progress")
+    p.add_argument("run_id")
+    p.set_defaults(func=_cmd_status)
+    p = client_parser("runs", "list runs")
+    p.add_argument("--status", choices=STATUSES)
+    p.set_defaults(func=_cmd_runs)
+    p = client_parser("champions", "stored champions, best held-out fitness first")
+    p.add_argument("--experiment", choices=EXPERIMENTS)
+    p.add_argument("--fitness", choices=FINAL_FITNESS)
+    p.add_argument("--task", choices=STAGES)
+    p.set_defaults(func=_cmd_champions)
+    p = client_parser("download", "save a champion's controller artefact")
+    p.add_argument("champion_id", type=positive)
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=_cmd_download)
+
+
+def _client(args):
+    from services.client import Client
+
+    return Client(args.server, args.token)
+
+
+
+def _show(args, obj, line: str) -> None:
+    print(json.dumps(obj) if args.json else line)
+
+
+
+def _run_line(r: dict) -> str:
+    best = "-" if r["best_fitness"] is None else f"{r['best_fitness']:.3f}"
+    return (f"{r['id']}  {r['status']:<9} {r['experiment']:<9} {r['fitness']} {r['preset']:<5} seed {r['seed']:<4} "
+            f"{r['stage'] or '-':<14} gen {r['generation']}/{r['generations_total']}  best {best}")
+
+
+
+def _cmd_submit(args) -> int:
+    body = {"experiment": args.experiment, "fitness": args.fitness, "preset": args.preset, "seed": args.seed,
+            "overrides": parse_overrides(args.set)}
+    if args.name:
+        body["name"] = args.name
+    run = _client(args).submit(body)
+    _show(args, run, f"queued run {run['id']}")
+    return 0
+
+
+
+def _cmd_status(args) -> int:
+    r = _client(args).run(args.run_id)
+    _show(args, r, _run_line(r))
+    return 0
+
+
+
+def _cmd_runs(args) -> int:
+    page = _client(args).runs(status=args.status)
+    _show(args, page, "\n".join(_run_line(r) for r in page["data"]) or "no runs")
+    return 0
+
+
+
+def _cmd_champions(args) -> int:
+    page = _client(args).champions(experiment=args.experiment, fitness=args.fitness, task=args.task)
+    lines = [f"{c['id']:>5}  {c['experiment']:<9} {c['fitness']} {c['task']:<14} held-out {c['heldout_fitness']:10.3f}  "
+             f"collected {c['heldout'].get('resources_collected', 0):.2f}  run {c['run_id']}" for c in page["data"]]
+    _show(args, page, "\n".join(lines) or "no champions")
+    return 0
+
+
+
+def _cmd_download(args) -> int:
+    art = _client(args).download(args.champion_id, args.out)
+    _show(args, {"file": str(args.out), "task": art.task}, f"wrote {args.out} ({art.kind} {art.task})")
+    return 0

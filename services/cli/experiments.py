@@ -1,0 +1,44 @@
+"""The paper's experiments: experiment paper-comparison."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from services.cli.arguments import parse_overrides, positive, positive_float
+from worker.names import FINAL_FITNESS, PRESET_NAMES
+
+
+def register(sub) -> None:
+    p = sub.add_parser("experiment", help="the paper's experiments")
+    ex = p.add_subparsers(dest="experiment_name", required=True)
+    c = ex.add_parser("paper-comparison", help="the six arms of Fig. 5 (or the F2 ones), resumable, with a report")
+    c.add_argument("--preset", required=True, choices=PRESET_NAMES)
+    c.add_argument("--trials", type=positive, default=1)
+    c.add_argument("--out", type=Path, required=True)
+    c.add_argument("--workers", type=positive, default=os.cpu_count() or 1)
+    c.add_argument("--fitness", choices=(*FINAL_FITNESS, "both"), default="both", help="which arms (default: all six)")
+    c.add_argument("--report-layouts", type=positive, default=20, help="layouts of the report's evaluation")
+    c.add_argument("--report-steps", type=positive, default=6000, help="episode length of the report's evaluation")
+    c.add_argument("--arms", type=lambda v: tuple(x for x in v.split(",") if x), metavar="ARM[,ARM]",
+                   help="only these arms, e.g. composite-F2 (default: every arm of --fitness)")
+    c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a preset value for every arm, as for evolve (e.g. collision_weight=0.0333); "
+                        "a folder keeps the settings it was started with")
+    c.add_argument("--step-us", type=positive_float, metavar="µS",
+                   help="µs per world step for the paper preset's cost (default: measured during the report; "
+                        "give `swarmevo bench sim`'s figure from a quiet machine)")
+    c.set_defaults(func=_cmd_comparison)
+
+
+def _cmd_comparison(args) -> int:
+    import logging
+
+    from services.experiments.paper_comparison.run import run_comparison
+
+    logging.basicConfig(level=logging.WARNING)
+    fitness = FINAL_FITNESS if args.fitness == "both" else (args.fitness,)
+    run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
+                   report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
+                   overrides=parse_overrides(args.set), step_us=args.step_us)
+    return 0

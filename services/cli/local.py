@@ -1,0 +1,90 @@
+"""Commands that run on this machine alone: simulate, replay, evolve."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from services.cli.arguments import (add_controller_choice, non_negative, parse_overrides, positive,
+                                    writable_file)
+from services.run.presets import OVERRIDES
+from worker.errors import SwarmEvoError
+from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="run one episode and print its metrics")
+    add_controller_choice(p)
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("replay", help="draw an episode top-down, like the paper's Fig. 7")
+    add_controller_choice(p)
+    p.add_argument("--out", type=writable_file, required=True, metavar="FILE.png|FILE.gif")
+    p.add_argument("--every", type=positive, default=25, help="record a frame every N steps (default 25)")
+    p.set_defaults(func=_cmd_replay)
+
+    p = sub.add_parser("evolve", help="evolve one experiment on this machine (no server), with a progress bar")
+    p.add_argument("--experiment", required=True, choices=EXPERIMENTS)
+    p.add_argument("--fitness", required=True, choices=FINAL_FITNESS)
+    p.add_argument("--preset", required=True, choices=PRESET_NAMES)
+    p.add_argument("--seed", type=non_negative, required=True)
+    p.add_argument("--out", type=Path, required=True, metavar="DIR")
+    p.add_argument("--workers", type=positive, default=os.cpu_count() or 1,
+                   help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
+                        "with RAY_ADDRESS set, the cluster there")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help=f"override a preset value ({', '.join(OVERRIDES)}; e.g. strategy=cma); repeatable")
+    p.set_defaults(func=_cmd_evolve)
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    from services.run.evolve import evolve
+    from services.run.experiment import ExperimentSpec
+
+    spec = ExperimentSpec.make(args.experiment, args.fitness, args.preset, args.seed, parse_overrides(args.set))
+    summary = evolve(spec, args.out, args.workers)
+    for name, champion in summary["champions"].items():
+        h = champion["heldout"]
+        print(f"{name:<15} held-out fitness {h['fitness']:10.3f}  collected {h['resources_collected']:.2f}  "
+              f"unpacked {h['packages_unpacked']:.2f}  -> {args.out / champion['file']}")
+    print(f"{summary['world_steps']:,} world steps in {summary['wall_seconds']:.1f} s; history, plots and "
+          f"champions in {args.out}")
+    return 0
+
+
+
+def _episode(args: argparse.Namespace, record_every: int):
+    from services.playback.simulation import EpisodeRequest, simulate
+
+    request = EpisodeRequest(seed=args.seed, steps=args.steps, controller=None if args.scripted else args.controller,
+                             record_every=record_every)
+    return simulate(request)
+
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    result, _ = _episode(args, 0)
+    metrics = result.as_dict()
+    if args.json:
+        print(json.dumps(metrics))
+    else:
+        width = max(map(len, metrics))
+        for key, value in metrics.items():
+            print(f"{key:<{width}}  {value:.4f}" if isinstance(value, float) else f"{key:<{width}}  {value}")
+    return 0
+
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from worker.render import save
+
+    if args.out.suffix.lower() not in (".png", ".gif"):
+        raise SwarmEvoError(f"--out must end in .png or .gif, got {args.out.name!r}")
+    result, trajectory = _episode(args, args.every)
+    save(trajectory, args.out)
+    print(f"wrote {args.out} ({len(trajectory.frames)} frames; collected {result.resources_collected}, "
+          f"unpacked {result.packages_unpacked})")
+    return 0
