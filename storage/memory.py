@@ -27,8 +27,8 @@ class MemoryRepository:
 
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = self._now()
-        run = RunRecord(str(uuid.uuid4()), name, copy.deepcopy(spec), QUEUED, None, now, now, None, None, None, None, False,
-                        None, 0, generations_total, 0, 0, world_steps_total, None, None, None)
+        run = RunRecord(id=str(uuid.uuid4()), name=name, spec=copy.deepcopy(spec), status=QUEUED, created_at=now,
+                        updated_at=now, generations_total=generations_total, world_steps_total=world_steps_total)
         with self._lock:
             self._runs[run.id] = run
             self._order.append(run.id)

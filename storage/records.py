@@ -26,32 +26,34 @@ STATUSES = tuple(RunStatus)
 FINAL = (SUCCEEDED, FAILED, CANCELLED)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RunRecord:
+    """Built by keyword only: a run has too many fields to pass them in order."""
+
     id: str
     name: str
     spec: dict
     """experiment, fitness, preset, seed, overrides."""
     status: str
-    reason: str | None
+    reason: str | None = None
     created_at: datetime
     updated_at: datetime
-    started_at: datetime | None
+    started_at: datetime | None = None
     """When a coordinator first claimed it."""
-    lease_owner: str | None
-    lease_expires_at: datetime | None
-    heartbeat_at: datetime | None
-    cancel_requested: bool
-    stage: str | None
+    lease_owner: str | None = None
+    lease_expires_at: datetime | None = None
+    heartbeat_at: datetime | None = None
+    cancel_requested: bool = False
+    stage: str | None = None
     """The stage last committed (or being worked on)."""
-    generations_done: int
+    generations_done: int = 0
     generations_total: int
-    evaluations_done: int
-    world_steps_done: int
+    evaluations_done: int = 0
+    world_steps_done: int = 0
     world_steps_total: int
-    best_fitness: float | None
-    mean_fitness: float | None
-    evals_per_second: float | None
+    best_fitness: float | None = None
+    mean_fitness: float | None = None
+    evals_per_second: float | None = None
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ its run can never overwrite the work of the one that took it over.
 from __future__ import annotations
 
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from datetime import datetime, timedelta, timezone
 from typing import Callable, Protocol
 
@@ -74,11 +74,8 @@ class Repository(Protocol):
 
 
 def _run(r: m.Run) -> RunRecord:
-    return RunRecord(r.id, r.name, dict(r.spec), r.status, r.reason, r.created_at, r.updated_at, r.started_at,
-                     r.lease_owner,
-                     r.lease_expires_at, r.heartbeat_at, bool(r.cancel_requested), r.stage, r.generations_done,
-                     r.generations_total, r.evaluations_done, r.world_steps_done, r.world_steps_total,
-                     r.best_fitness, r.mean_fitness, r.evals_per_second)
+    values = {f.name: getattr(r, f.name) for f in fields(RunRecord)}
+    return RunRecord(**{**values, "spec": dict(r.spec), "cancel_requested": bool(r.cancel_requested)})
 
 
 def _generation(g: m.Generation) -> GenerationRow:

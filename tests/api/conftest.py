@@ -7,8 +7,7 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
 from services.settings import Settings
-from storage.engine import ensure_schema, make_engine
-from storage.repository import SqlRepository
+from tests.helpers import sqlite_repository
 
 LOOPBACK = "http://127.0.0.1"  # a server without a token answers loopback Host names only
 
@@ -17,9 +16,7 @@ LOOPBACK = "http://127.0.0.1"  # a server without a token answers loopback Host 
 def finished(tmp_path_factory):
     """A SQLite database holding one finished composite smoke run."""
     url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'api.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    repo = SqlRepository(engine)
+    repo = sqlite_repository(url)
     run = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 3), "finished")
     coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10)
     coordinator.serve(exit_when_idle=True)

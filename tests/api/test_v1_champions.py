@@ -11,8 +11,7 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
 from services.settings import Settings
-from storage.engine import ensure_schema, make_engine
-from storage.repository import SqlRepository
+from tests.helpers import sqlite_repository
 
 V1 = "/api/v1"
 
@@ -26,14 +25,12 @@ def _strip_sensors(doc: dict) -> dict:
 
 def test_a_v1_champion_downloads_as_stored_and_its_replay_is_refused_with_the_reason(tmp_path):
     url = f"sqlite:///{tmp_path / 'v1.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    repo = SqlRepository(engine)
+    repo = sqlite_repository(url)
     submit(repo, ExperimentSpec.make("single-b", "F2", "smoke", 2), "old")
     coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10)
     coordinator.serve(exit_when_idle=True)
     coordinator.join()
-    with engine.begin() as conn:  # what a v1 coordinator stored: the same document without the field
+    with repo.engine.begin() as conn:  # what a v1 coordinator stored: the same document without the field
         for sha, document in conn.execute(sa.text("SELECT sha256, document FROM artefacts")).all():
             v1 = json.dumps(_strip_sensors(json.loads(document)))
             conn.execute(sa.text("UPDATE artefacts SET document = :d WHERE sha256 = :s"), {"d": v1, "s": sha})

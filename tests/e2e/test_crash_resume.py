@@ -17,9 +17,8 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
 from services.run.submit import submit
-from storage.engine import ensure_schema, make_engine
+from tests.helpers import sqlite_repository
 from storage.records import SUCCEEDED
-from storage.repository import SqlRepository
 
 ROOT = Path(__file__).resolve().parents[2]
 def _spec(strategy: str) -> ExperimentSpec:
@@ -40,9 +39,7 @@ def _coordinator(url: str, log) -> subprocess.Popen:
 def test_sigkilled_coordinator_resumes_to_the_uninterrupted_result(tmp_path, strategy):
     SPEC = _spec(strategy)
     url = f"sqlite:///{tmp_path / 'runs.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    repo = SqlRepository(engine)
+    repo = sqlite_repository(url)
     run = submit(repo, SPEC)
     rng = np.random.default_rng(7)
     kills = 0

@@ -9,9 +9,8 @@ from services.run.coordinator import Coordinator
 from services.run.evaluators import LocalEvaluator, RayEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
-from storage.engine import ensure_schema, make_engine
+from tests.helpers import sqlite_repository
 from storage.records import CANCELLED, RUNNING
-from storage.repository import SqlRepository
 
 # One generation of exploration is 4 candidates × 1 episode × 100,000 steps: minutes, where the cancel
 # must land in seconds.
@@ -20,9 +19,7 @@ LONG = {"generations": 2, "lam": 4, "mu": 2, "episodes": 1, "steps_subtask": 100
 
 def _repo(tmp_path):
     url = f"sqlite:///{tmp_path / 'c.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    return SqlRepository(engine)
+    return sqlite_repository(url)
 
 
 def _cancel_mid_generation(repo, evaluator) -> float:

@@ -7,7 +7,8 @@ import pytest
 from services.experiments.paper_comparison.run import rule_row, run_comparison
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
-from storage.engine import ensure_schema, make_engine
+from tests.helpers import sqlite_repository
+from storage.engine import make_engine
 from storage.repository import SqlRepository
 from worker.errors import ConfigError
 
@@ -51,9 +52,7 @@ def test_a_folder_keeps_its_settings_and_bad_arms_are_named(tmp_path):
 def test_a_cancelled_run_is_left_out_of_its_arm_and_named(tmp_path):
     tmp_path.mkdir(exist_ok=True)
     url = f"sqlite:///{tmp_path / 'comparison.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    repo = SqlRepository(engine)
+    repo = sqlite_repository(url)
     spec = ExperimentSpec.make("composite", "F2", "smoke", 1001, TINY)  # trial 1, as the comparison names it
     repo.request_cancel(submit(repo, spec, "composite-F2-trial1").id)
     summary = _run(tmp_path, trials=2)

@@ -10,7 +10,7 @@ import pytest
 from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
-from tests.services.test_cli import swarmevo
+from tests.helpers import swarmevo
 from worker.controllers import artefact as art
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode

@@ -13,7 +13,8 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
 from services.run.submit import submit
-from storage.engine import alembic_config, current_revision, ensure_schema, make_engine, upgrade
+from tests.helpers import sqlite_repository
+from storage.engine import alembic_config, current_revision, make_engine, upgrade
 from storage.records import SUCCEEDED, LeaseLost
 from storage.repository import SqlRepository, utcnow
 
@@ -43,14 +44,12 @@ def _generation_columns(engine) -> set[str]:
 
 def test_an_old_database_upgrades_and_its_half_done_run_resumes_to_the_uninterrupted_result(tmp_path):
     url = f"sqlite:///{tmp_path / 'old.db'}"
-    engine = make_engine(url)
-    ensure_schema(engine, url)
-    repo = SqlRepository(engine)
+    repo = sqlite_repository(url)
     run = submit(repo, SPEC)
     claimed = repo.claim_run("first", 30)
     Coordinator(_CrashAfter(repo, 2), LocalEvaluator(), owner="first").execute(claimed)
     assert repo.get_run(run.id).generations_done == 2
-    engine.dispose()
+    repo.engine.dispose()
 
     command.downgrade(alembic_config(url), "0001")  # the database as the previous version left it
     old = make_engine(url)

@@ -1,30 +1,16 @@
 """One contract, run against the in-memory and the SQLite repository."""
 
 import sqlite3
-from datetime import timedelta
-
 import pytest
 
 from storage.engine import ensure_schema, make_engine, upgrade
 from storage.memory import MemoryRepository
 from storage.records import CANCELLED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, NotFound, SchemaOutOfDate
-from storage.repository import CandidateResultRow, NewChampion, SqlRepository, utcnow
+from storage.repository import CandidateResultRow, NewChampion, SqlRepository
+from tests.helpers import Clock
 
 SPEC = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 1, "overrides": {}}
 STATE = {"strategy": "mu-lambda", "document": b"\x00opaque to storage\x01" * 4}
-
-
-class Clock:
-    """Now, advanced by the test instead of by sleeping: a lease expires exactly when the test says."""
-
-    def __init__(self) -> None:
-        self.now = utcnow()
-
-    def __call__(self):
-        return self.now
-
-    def advance(self, seconds: float) -> None:
-        self.now += timedelta(seconds=seconds)
 
 
 @pytest.fixture

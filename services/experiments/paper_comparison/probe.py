@@ -5,7 +5,9 @@ collision_weight = 1/30), evolves the allocation stage again with the small pres
 GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
 comparison's 20 report layouts, beside the same leaves under the rule allocation.
 
-    python services/experiments/paper_comparison/probe.py [GENERATIONS] [OUT.json] [WORKERS]
+    python -m services.experiments.paper_comparison.probe [GENERATIONS] [OUT.json] [WORKERS]
+
+(Its input was evolved under SPEC v1; under v2 loading it stops with a SensorVersionError, as it should.)
 
 WORKERS > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
 """
@@ -20,10 +22,10 @@ from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_stage
 from worker.controllers import artefact as art
-from worker.names import Experiment, FinalFitness
-from services.presets import PresetName
+from worker.names import Experiment, FinalFitness, PresetName
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[3] / "docs" / "results" / PresetName.SMALL / "v1"
+"""The v1 report's folder: its calibrated champions are the probe's input, its JSON files the probe's output."""
 
 
 def main(generations: int, out: Path, workers: int = 1) -> dict:

@@ -1,0 +1,41 @@
+"""Helpers shared by the test suite (the processes of end-to-end tests are in tests/e2e/processes.py)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from datetime import datetime, timedelta
+from pathlib import Path
+
+from storage.engine import ensure_schema, make_engine
+from storage.repository import SqlRepository, utcnow
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sqlite_repository(url: str, clock=None) -> SqlRepository:
+    """A repository on the SQLite database at ``url``, its schema created if the file is new."""
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    return SqlRepository(engine) if clock is None else SqlRepository(engine, clock)
+
+
+class Clock:
+    """Now, advanced by the test instead of by sleeping: a lease expires exactly when the test says."""
+
+    def __init__(self) -> None:
+        self.now = utcnow()
+
+    def __call__(self) -> datetime:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += timedelta(seconds=seconds)
+
+
+def swarmevo(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:
+    """The ``swarmevo`` command in a subprocess, as a user runs it."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "api.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
