@@ -114,13 +114,14 @@ class GenerationsPublic(BaseModel):
 class ChampionPublic(BaseModel):
     id: int
     run_id: str
-    stage: str
+    stage: str = Field(deprecated=True, description="The same as task (kept for clients of 0.1); use task.")
     task: str
+    """What the champion does: a subtask, the arbitrator (allocation) or a single network (the ?task= filter)."""
     experiment: str
     fitness: str
-    """The run's final fitness (F1 or F2)."""
+    """The run's final fitness (F1 or F2); the stage's own is fitness_function."""
     fitness_function: str
-    """What the stage was trained on."""
+    """What the stage was trained on (F_ex, F_de, F_tr, or the run's F1/F2)."""
     heldout_fitness: float
     heldout: dict
     artefact_url: str
