@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, status
+from fastapi import APIRouter, Header, HTTPException, Path as PathParam, Query, Response, status
 from fastapi.concurrency import run_in_threadpool
 
 from api.deps import Authorized, JsonBody, RepoDep
@@ -12,9 +13,11 @@ from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, C
 from api.views import champion_public
 from services.playback.replays import replay
 from storage.records import NotFound
+from worker import portable_controller as portable_module
 from worker.names import Experiment, FinalFitness, Stage
 
 router = APIRouter(prefix="/champions", tags=["champions"])
+PORTABLE = Path(portable_module.__file__)
 Task = Literal[Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION, Stage.ALLOCATION, Stage.SINGLE_A, Stage.SINGLE_B]
 
 
@@ -37,14 +40,22 @@ def list_champions(repo: RepoDep,
     return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
 
 
+@router.get("/controller.py", response_class=Response,
+            responses={200: {"content": {"text/x-python": {}}, "description": "worker/portable_controller.py"}})
+def portable_controller() -> Response:
+    """A numpy-only Python module that runs any artefact downloaded here, without swarmevo installed."""
+    return Response(PORTABLE.read_text(), media_type="text/x-python; charset=utf-8",
+                    headers={"Content-Disposition": 'attachment; filename="portable_controller.py"'})
+
+
 @router.get("/{champion_id}", response_model=ChampionPublic, responses=NOT_FOUND)
-def get_champion(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep) -> ChampionPublic:
+def get_champion(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep) -> ChampionPublic:
     return champion_public(_get(repo, champion_id))
 
 
 @router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}},
                                                    304: {"description": "Not modified (ETag)"}, **NOT_FOUND})
-def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
+def artefact(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep,
              if_none_match: Annotated[str | None, Header()] = None) -> Response:
     """The controller artefact of SPEC §8, with an ETag (its SHA-256)."""
     champ = _get(repo, champion_id)
@@ -58,7 +69,7 @@ def artefact(champion_id: Annotated[int, Path(ge=1, lt=2**63)], repo: RepoDep,
 
 @router.post("/{champion_id}/replays", response_model=ReplayPublic, dependencies=[Authorized, JsonBody],
              responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT})
-async def create_replay(champion_id: Annotated[int, Path(ge=1, lt=2**63)], body: ReplayCreate,
+async def create_replay(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], body: ReplayCreate,
                         repo: RepoDep) -> ReplayPublic:
     """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""
     champ = await run_in_threadpool(_get, repo, champion_id)

@@ -108,6 +108,15 @@ def test_the_strategy_is_chosen_in_the_body_and_kept_with_the_run(client):
     assert "cma" in json.dumps(spec) and "mu-lambda" in json.dumps(spec)
 
 
+def test_the_portable_controller_is_served_beside_the_artefacts(client):
+    from worker import portable_controller
+
+    r = client.get(f"{V1}/champions/controller.py")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/x-python")
+    assert r.text == open(portable_controller.__file__).read()
+    assert f"{V1}/champions/controller.py" in client.get(f"{V1}/openapi.json").json()["paths"]
+
+
 def test_bad_ids_and_params_are_4xx(client):
     assert client.get(f"{V1}/runs/does-not-exist").status_code == 404
     assert client.post(f"{V1}/runs/does-not-exist/cancel", json={}).status_code == 404
