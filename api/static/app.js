@@ -220,7 +220,7 @@ async function fillChoices() {
       for (const name of names[sel.dataset.names]) {
         const o = document.createElement("option");
         o.textContent = name;
-        if (name === sel.dataset.default) o.selected = true;
+        if (name === sel.dataset.default) o.defaultSelected = true;  // an attribute: it survives cloning the template
         sel.append(o);
       }
     }

@@ -20,9 +20,10 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.set_defaults(func=_cmd_simulate)
 
-    p = sub.add_parser("replay", help="draw an episode top-down, like the paper's Fig. 7")
+    p = sub.add_parser("replay", help="draw an episode top-down, like the paper's Fig. 7: a picture, a GIF or an MP4")
     add_controller_choice(p)
-    p.add_argument("--out", type=writable_file, required=True, metavar="FILE.png|FILE.gif")
+    p.add_argument("--out", type=writable_file, required=True, metavar="FILE.png|FILE.gif|FILE.mp4",
+                   help="a snapshot sheet (.png), an animation (.gif) or a video at 25 frames per second (.mp4)")
     p.add_argument("--every", type=positive, default=25, help="record a frame every N steps (default 25)")
     p.set_defaults(func=_cmd_replay)
 
@@ -79,12 +80,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from services.playback.video import save_mp4
     from worker.render import save
 
-    if args.out.suffix.lower() not in (".png", ".gif"):
-        raise SwarmEvoError(f"--out must end in .png or .gif, got {args.out.name!r}")
+    suffix = args.out.suffix.lower()
+    if suffix not in (".png", ".gif", ".mp4"):
+        raise SwarmEvoError(f"--out must end in .png, .gif or .mp4, got {args.out.name!r}")
     result, trajectory = _episode(args, args.every)
-    save(trajectory, args.out)
+    if suffix == ".mp4":
+        save_mp4(trajectory, args.out)
+    else:
+        save(trajectory, args.out)
     print(f"wrote {args.out} ({len(trajectory.frames)} frames; collected {result.resources_collected}, "
           f"unpacked {result.packages_unpacked})")
     return 0

@@ -134,3 +134,17 @@ def test_bad_cli_input_is_an_error_line_and_exit_2_never_a_traceback(args, needl
     out = swarmevo(*args)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     assert needle in out.stderr.strip().splitlines()[-1], out.stderr
+
+
+def test_replay_writes_an_mp4_that_decodes_with_one_frame_per_record(tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "run.mp4"
+    r = swarmevo("replay", "--scripted", "--seed", "2", "--steps", "300", "--every", "10", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "31 frames" in r.stdout
+    frames = iio.imread(out, index=None, plugin="FFMPEG")
+    assert frames.shape[0] == 31 and frames.shape[1:] == (338, 480, 3)
+    # the robots are drawn in the subtask colours: the scripted policy explores (blue) at the start
+    first = frames[0].reshape(-1, 3).astype(int)
+    assert np.any((np.abs(first - (40, 90, 220)) < 40).all(axis=1))
