@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from api.deps import Authorized, JsonBody, RepoDep
 from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.views import champion_public
-from services.playback.replays import replay
+from services.playback.replays import replay, replay_video
 from storage.records import NotFound
 from worker import portable_controller as portable_module
 from worker.names import Experiment, FinalFitness, Stage
@@ -72,11 +72,30 @@ def artefact(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoD
 async def create_replay(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], body: ReplayCreate,
                         repo: RepoDep) -> ReplayPublic:
     """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""
-    champ = await run_in_threadpool(_get, repo, champion_id)
-    document = await run_in_threadpool(repo.artefact, champ.artefact_sha256)
-    explorer = None
-    if champ.stage in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
-        ex = await run_in_threadpool(repo.champion_of, champ.run_id, Stage.EXPLORATION)
-        explorer = await run_in_threadpool(repo.artefact, ex.artefact_sha256) if ex else None
+    document, explorer = await run_in_threadpool(_documents, repo, champion_id)
     steps, metrics, trajectory = await run_in_threadpool(replay, document, body.seed, body.steps, body.every, explorer)
     return ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps, metrics=metrics, trajectory=trajectory)
+
+
+@router.post("/{champion_id}/videos", response_class=Response, dependencies=[Authorized, JsonBody],
+             responses={200: {"content": {"video/mp4": {}}, "description": "The replay as an MP4 video"},
+                        **NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT})
+async def create_video(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], body: ReplayCreate,
+                       repo: RepoDep) -> Response:
+    """The same episode as a replay, as an MP4 video: a frame every ``every`` steps at 25 frames per second,
+    robots coloured by subtask, the time and the score in a caption."""
+    document, explorer = await run_in_threadpool(_documents, repo, champion_id)
+    video = await run_in_threadpool(replay_video, document, body.seed, body.steps, body.every, explorer)
+    return Response(video, media_type="video/mp4", headers={
+        "Content-Disposition": f'attachment; filename="champion-{champion_id}-seed-{body.seed}.mp4"'})
+
+
+def _documents(repo, champion_id: int) -> tuple[str, str | None]:
+    """The champion's artefact, and beside a decomposition or transportation champion its run's explorer."""
+    champ = _get(repo, champion_id)
+    document = repo.artefact(champ.artefact_sha256)
+    explorer = None
+    if champ.stage in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
+        ex = repo.champion_of(champ.run_id, Stage.EXPLORATION)
+        explorer = repo.artefact(ex.artefact_sha256) if ex else None
+    return document, explorer

@@ -201,6 +201,22 @@ function showReplay(id) {
       canvas.dataset.frames = traj.frames.length;
     } catch (e) { $("#replay-error").textContent = e.message; $("#replay-status").textContent = ""; }
   });
+  $("#replay-video", view).addEventListener("click", async () => {
+    // The same episode as the replay form asks for, rendered by the server as an MP4 and saved as a file.
+    const f = new FormData($("#replay-form", view));
+    const body = { seed: Number(f.get("seed")), every: 10 };
+    if (f.get("steps")) body.steps = Number(f.get("steps"));
+    $("#replay-error").textContent = ""; $("#replay-status").textContent = "rendering the video…";
+    const headers = { "Content-Type": "application/json" };
+    if (token()) headers.Authorization = `Bearer ${token()}`;
+    const r = await fetch(`${API}/champions/${id}/videos`, { method: "POST", headers, body: JSON.stringify(body) });
+    if (!r.ok) { $("#replay-error").textContent = `video: ${r.status}`; $("#replay-status").textContent = ""; return; }
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(await r.blob());
+    a.download = `champion-${id}-seed-${body.seed}.mp4`;
+    document.body.append(a); a.click(); a.remove();
+    $("#replay-status").textContent = "video saved";
+  });
 }
 
 // --- routing ---------------------------------------------------------------------------------------

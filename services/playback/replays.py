@@ -19,8 +19,22 @@ _lock = threading.Lock()  # one replay at a time per process: each is a full sim
 
 def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
            explorer_document: str | None = None) -> tuple[int, dict, dict]:
-    """Run the artefact ``document`` on ``seed``. A decomposition or transportation champion replays inside
-    its training protocol, beside the exploration champion of its run (``explorer_document``)."""
+    """Run the artefact ``document`` on ``seed``: (steps, metrics, trajectory as a dict)."""
+    steps, result, trajectory = _episode(document, seed, steps, every, explorer_document)
+    return steps, result.as_dict(), trajectory.as_dict()
+
+
+def replay_video(document: str, seed: int, steps: int | None = None, every: int = 20,
+                 explorer_document: str | None = None) -> bytes:
+    """The same episode as an MP4 video (services/playback/video.py)."""
+    from services.playback.video import mp4_bytes
+
+    return mp4_bytes(_episode(document, seed, steps, every, explorer_document)[2])
+
+
+def _episode(document: str, seed: int, steps: int | None, every: int, explorer_document: str | None):
+    """A decomposition or transportation champion replays inside its training protocol, beside the exploration
+    champion of its run (``explorer_document``)."""
     art = artefacts.loads(document)
     steps = steps or int(art.provenance.get("steps") or default_steps(art.task))
     world = World()
@@ -34,4 +48,4 @@ def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
     trajectory = Trajectory(world.config, every)
     with _lock:
         result = run_episode(world, controller, seed, steps, trajectory)
-    return steps, result.as_dict(), trajectory.as_dict()
+    return steps, result, trajectory

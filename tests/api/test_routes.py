@@ -73,6 +73,18 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     assert client.post(f"{V1}/champions/{sub['id']}/replays", json={"seed": 1, "steps": 50}).status_code == 200
 
 
+def test_a_replay_downloads_as_an_mp4_video(client, tmp_path):
+    import imageio.v3 as iio
+
+    top = client.get(f"{V1}/champions", params={"task": "allocation"}).json()["data"][0]
+    r = client.post(f"{V1}/champions/{top['id']}/videos", json={"seed": 11, "steps": 120, "every": 40})
+    assert r.status_code == 200 and r.headers["content-type"] == "video/mp4"
+    assert r.headers["content-disposition"].endswith(f'champion-{top["id"]}-seed-11.mp4"')
+    (tmp_path / "v.mp4").write_bytes(r.content)
+    assert iio.imread(tmp_path / "v.mp4", index=None, plugin="FFMPEG").shape[0] == 4  # as the replay's frames
+    assert client.post(f"{V1}/champions/{top['id']}/videos", json={"seed": 1, "steps": 99999}).status_code == 422
+
+
 @pytest.mark.parametrize("body, field", [
     ({"experiment": "flying", "fitness": "F1"}, "experiment"),
     ({"experiment": "composite", "fitness": "F3"}, "fitness"),

@@ -63,6 +63,13 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
             }""")
             assert stats["drawn"] > 20_000 and stats["colours"] > 5 and stats["frames"] == 31, stats
             page.screenshot(path=str(tmp_path / "replay.png"))
+            with page.expect_download(timeout=120_000) as download:  # the same episode as a video file
+                page.click("#replay-video")
+            video = tmp_path / download.value.suggested_filename
+            download.value.save_as(video)
+            import imageio.v3 as iio
+
+            assert video.name.endswith("-seed-7.mp4") and iio.imread(video, index=None, plugin="FFMPEG").shape[0] == 31
             page.goto(base + "/#/champions")
             page.wait_for_timeout(500)
             page.screenshot(path=str(tmp_path / "champions.png"))
