@@ -26,6 +26,11 @@ def register(sub) -> None:
     b.add_argument("--json", action="store_true")
     b.add_argument("--workers", type=positive, default=os.cpu_count() or 1)
     b.set_defaults(func=_cmd_bench_evolve)
+    b = bench.add_parser("env", help="µs per PettingZoo env step against World.step (pip install swarmevo[env])")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--repetitions", type=positive, default=5)
+    b.add_argument("--steps", type=positive, default=2000)
+    b.set_defaults(func=_cmd_bench_env)
 
 
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
@@ -73,4 +78,16 @@ def _cmd_bench_evolve(args: argparse.Namespace) -> int:
     else:
         for key, value in report.items():
             print(f"{key:<32} {value}")
+    return 0
+
+
+def _cmd_bench_env(args: argparse.Namespace) -> int:
+    from services.playback.env import bench_env
+
+    report = bench_env(repetitions=args.repetitions, steps=args.steps)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"World.step {report['us_world_step_median']:8.1f} µs, env step {report['us_env_step_median']:8.1f} µs "
+              f"(median of {args.repetitions}): ratio {report['ratio']:.2f}")
     return 0
