@@ -39,49 +39,75 @@ function showRuns() {
     const f = new FormData(ev.target);
     const body = { experiment: f.get("experiment"), fitness: f.get("fitness"), preset: f.get("preset"), seed: Number(f.get("seed")) };
     if (f.get("name")) body.name = f.get("name");
+    const overrides = {};
+    for (const key of ["generations", "mu", "lam", "episodes", "heldout", "steps_subtask", "steps_full", "collision_weight"]) {
+      if (f.get(key)) overrides[key] = Number(f.get(key));
+    }
+    if (f.get("strategy")) overrides.strategy = f.get("strategy");
+    if (Object.keys(overrides).length) body.overrides = overrides;
     $("#submit-error").textContent = "";
     try { const run = await api("/runs", { method: "POST", body: JSON.stringify(body) }); location.hash = `#/runs/${run.id}`; }
     catch (e) { $("#submit-error").textContent = e.message; }
   });
   every(2000, async () => {
     const page = await api("/runs?limit=100");
-    const rows = page.data.map((r) => `<tr class="clickable" data-id="${r.id}"><td>${esc(r.name)}</td><td>${r.experiment}</td>
+    const chosen = new Set([...document.querySelectorAll("#runs-table input.pick:checked")].map((c) => c.value));
+    const rows = page.data.map((r) => `<tr class="clickable" data-id="${r.id}"><td><input type="checkbox" class="pick"
+      value="${r.id}" ${chosen.has(r.id) ? "checked" : ""}></td><td>${esc(r.name)}</td><td>${r.experiment}</td>
       <td>${r.fitness}</td><td>${r.preset}</td><td class="status status-${r.status}">${r.status}</td><td>${r.stage || "–"}</td>
       <td>${r.generation}/${r.generations_total}</td><td>${fmt(r.best_fitness)}</td><td>${eta(r.eta_seconds)}</td></tr>`);
     const body = $("#runs-table tbody");
     if (!body) return;
     body.innerHTML = rows.join("");
-    body.querySelectorAll("tr").forEach((tr) => tr.addEventListener("click", () => { location.hash = `#/runs/${tr.dataset.id}`; }));
+    body.querySelectorAll("tr").forEach((tr) => tr.addEventListener("click", (ev) => {
+      if (!ev.target.classList.contains("pick")) location.hash = `#/runs/${tr.dataset.id}`;
+    }));
+    body.querySelectorAll("input.pick").forEach((c) => c.addEventListener("change", pickedChanged));
+    pickedChanged();
+  });
+  $("#compare-runs", view).addEventListener("click", () => {
+    const ids = [...document.querySelectorAll("#runs-table input.pick:checked")].map((c) => c.value);
+    location.hash = `#/compare/${ids.join(",")}`;
   });
 }
+function pickedChanged() {
+  const n = document.querySelectorAll("#runs-table input.pick:checked").length;
+  const b = $("#compare-runs");
+  if (b) b.disabled = n < 2;
+}
 
-function chartFor(stage) {
-  let fig = document.querySelector(`figure[data-stage="${stage}"]`);
+// Fitness curves with uPlot (vendored from npm, api/static/vendor/): axes with ticks, a legend, hover values.
+const RUN_COLOURS = ["#285adc", "#dc2828", "#1ea03c", "#7a3fb0", "#e08a00", "#00838f", "#555"];
+function chartFor(container, stage) {
+  let fig = container.querySelector(`figure[data-stage="${stage}"]`);
   if (!fig) {
     fig = document.createElement("figure");
     fig.dataset.stage = stage;
-    fig.innerHTML = `<figcaption>${stage}</figcaption><canvas width="360" height="200"></canvas>`;
-    $("#charts").appendChild(fig);
+    fig.innerHTML = `<figcaption>${esc(stage)}</figcaption><div class="plot"></div>`;
+    container.appendChild(fig);
   }
-  return fig.querySelector("canvas");
+  return fig;
 }
-function drawCurves(canvas, rows) {
-  const ctx = canvas.getContext("2d"), w = canvas.width, h = canvas.height, pad = 28;
-  ctx.clearRect(0, 0, w, h);
-  const vals = rows.flatMap((r) => [r.best, r.mean]).filter((v) => v !== null);
-  if (!vals.length) return;
-  let lo = Math.min(...vals), hi = Math.max(...vals); if (hi === lo) { hi += 1; lo -= 1; }
-  const n = Math.max(rows[0].total || rows.length, 2);
-  const x = (i) => pad + (w - pad - 8) * i / (n - 1), y = (v) => h - pad - (h - 2 * pad) * (v - lo) / (hi - lo);
-  ctx.strokeStyle = "#999"; ctx.beginPath(); ctx.moveTo(pad, 8); ctx.lineTo(pad, h - pad); ctx.lineTo(w - 8, h - pad); ctx.stroke();
-  ctx.fillStyle = "#555"; ctx.font = "10px sans-serif";
-  ctx.fillText(fmt(hi, 2), 2, 12); ctx.fillText(fmt(lo, 2), 2, h - pad); ctx.fillText("generation", w / 2 - 20, h - 8);
-  for (const [key, dash] of [["best", []], ["mean", [4, 3]]]) {
-    ctx.setLineDash(dash); ctx.strokeStyle = STAGE_COLOURS[rows[0].stage] || "#333"; ctx.beginPath();
-    rows.forEach((r, i) => { if (r[key] === null) return; i ? ctx.lineTo(x(r.index), y(r[key])) : ctx.moveTo(x(r.index), y(r[key])); });
-    ctx.stroke();
-  }
-  ctx.setLineDash([]);
+// ``lines``: [{label, colour, dash, points: [[generation, value], …]}]; one x axis over every generation.
+function plotLines(fig, lines) {
+  const xs = [...new Set(lines.flatMap((l) => l.points.map((p) => p[0])))].sort((a, b) => a - b);
+  const data = [xs, ...lines.map((l) => { const m = new Map(l.points); return xs.map((x) => (m.has(x) ? m.get(x) : null)); })];
+  const key = lines.map((l) => l.label).join("|");
+  if (fig._plot && fig._plotKey === key) { fig._plot.setData(data); return; }
+  if (fig._plot) fig._plot.destroy();
+  const opts = {
+    width: 420, height: 240, scales: { x: { time: false } },
+    series: [{ label: "generation" }, ...lines.map((l) => ({ label: l.label, stroke: l.colour, dash: l.dash, width: 1.5,
+                                                           spanGaps: true, value: (u, v) => fmt(v, 2) }))],
+    axes: [{ label: "generation", incrs: [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000] }, { label: "fitness", size: 60 }],
+  };
+  fig._plot = new uPlot(opts, data, fig.querySelector(".plot"));
+  fig._plotKey = key;
+}
+function curves(rows, name, colour) {
+  const label = (what) => (name ? `${name} ${what}` : what);
+  return [{ label: label("best"), colour, dash: [], points: rows.filter((r) => r.best !== null).map((r) => [r.index, r.best]) },
+          { label: label("mean"), colour, dash: [5, 4], points: rows.filter((r) => r.mean !== null).map((r) => [r.index, r.mean]) }];
 }
 
 function showRun(id) {
@@ -109,7 +135,7 @@ function showRun(id) {
   source.addEventListener("generation", (ev) => {
     const g = JSON.parse(ev.data);
     (byStage[g.stage] = byStage[g.stage] || []).push(g);
-    drawCurves(chartFor(g.stage), byStage[g.stage]);
+    plotLines(chartFor($("#charts"), g.stage), curves(byStage[g.stage], "", STAGE_COLOURS[g.stage] || "#333"));
   });
   source.addEventListener("status", (ev) => update(JSON.parse(ev.data)));
   source.addEventListener("end", () => { source.close(); loadRunChampions(id); });
@@ -125,14 +151,34 @@ async function loadRunChampions(runId) {
   if (el) el.innerHTML = mine.length ? championTable(mine) : "<p>none yet</p>";
 }
 
-// --- champions -------------------------------------------------------------------------------------
-function championTable(rows) {
-  return `<table><thead><tr><th>id</th><th>experiment</th><th>fitness</th><th>task</th><th>held-out fitness</th><th>collected</th>
-    <th>unpacked</th><th>coverage</th><th></th><th></th></tr></thead><tbody>${rows.map(championRow).join("")}</tbody></table>`;
+// --- runs side by side -----------------------------------------------------------------------------
+async function showCompare(ids) {
+  const view = mount("#tpl-compare");
+  const runs = await Promise.all(ids.map((id) => api(`/runs/${id}`)));
+  const gens = await Promise.all(ids.map((id) => api(`/runs/${id}/generations?limit=5000`)));
+  $("#compare-title", view).textContent = `Runs side by side: ${runs.map((r) => r.name).join(", ")}`;
+  const stages = [...new Set(gens.flatMap((g) => g.data.map((row) => row.stage)))];
+  for (const stage of stages) {
+    const lines = runs.flatMap((r, k) => curves(gens[k].data.filter((row) => row.stage === stage), r.name,
+                                                RUN_COLOURS[k % RUN_COLOURS.length]));
+    plotLines(chartFor($("#compare-charts", view), stage), lines);
+  }
+  const page = await api("/champions?limit=500");
+  const mine = page.data.filter((c) => ids.includes(c.run_id));
+  const names = Object.fromEntries(runs.map((r) => [r.id, r.name]));
+  $("#compare-champions", view).innerHTML = mine.length ? championTable(mine, names) : "<p>none yet</p>";
 }
-function championRow(c) {
+
+// --- champions -------------------------------------------------------------------------------------
+function championTable(rows, runNames) {
+  const run = runNames ? "<th>run</th>" : "";
+  return `<table><thead><tr>${run}<th>id</th><th>experiment</th><th>fitness</th><th>task</th><th>held-out fitness</th><th>collected</th>
+    <th>unpacked</th><th>coverage</th><th></th><th></th></tr></thead><tbody>${rows.map((c) => championRow(c, runNames)).join("")}</tbody></table>`;
+}
+function championRow(c, runNames) {
   const h = c.heldout || {};
-  return `<tr><td>${c.id}</td><td>${c.experiment}</td><td>${c.fitness}</td><td>${c.task}</td><td>${fmt(c.heldout_fitness)}</td>
+  const run = runNames ? `<td>${esc(runNames[c.run_id] || c.run_id)}</td>` : "";
+  return `<tr>${run}<td>${c.id}</td><td>${c.experiment}</td><td>${c.fitness}</td><td>${c.task}</td><td>${fmt(c.heldout_fitness)}</td>
     <td>${fmt(h.resources_collected, 2)}</td><td>${fmt(h.packages_unpacked, 2)}</td><td>${fmt(h.coverage, 1)}</td>
     <td><a href="${c.artefact_url}" download>download</a></td><td><a href="#/replay/${c.id}" class="replay-link">replay</a></td></tr>`;
 }
@@ -224,6 +270,7 @@ function route() {
   const parts = location.hash.replace(/^#\/?/, "").split("/");
   if (parts[0] === "runs" && parts[1]) return showRun(parts[1]);
   if (parts[0] === "champions") return showChampions();
+  if (parts[0] === "compare" && parts[1]) return showCompare(parts[1].split(",").filter(Boolean));
   if (parts[0] === "replay" && parts[1]) return showReplay(parts[1]);
   return showRuns();
 }

@@ -84,3 +84,68 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
     finally:
         procs.stop()
 
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
+def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
+    """A run submitted from the form with preset overrides, a second one over HTTP; both chosen in the runs list
+    and compared: one chart per stage with a curve per run (uPlot: axes with ticks, a legend, values on hover)
+    and their champions in one table."""
+    from playwright.sync_api import expect, sync_playwright
+
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    procs = Processes(tmp_path)
+    try:
+        procs.start("serve", [str(BIN / "swarmevo"), "serve", "--database-url", f"sqlite:///{tmp_path / 'd.db'}",
+                              "--port", str(port), "--workers", "1"])
+        wait_until(lambda: api_healthy(base + "/api/v1"), 60, 0.3, "the server")
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            errors = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(base + "/")
+            page.select_option("#submit-form select[name=experiment]", "single-a")
+            page.fill("#submit-form input[name=name]", "from the form")
+            page.click("#submit-overrides summary")
+            page.fill("#submit-form input[name=generations]", "3")
+            page.fill("#submit-form input[name=lam]", "3")
+            page.select_option("#submit-form select[name=strategy]", "cma")
+            page.click("#submit-run")
+            page.wait_for_url("**/#/runs/*")
+            expect(page.locator("#run-title")).to_contain_text("(smoke: generations 3, lam 3, strategy cma")
+            expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
+            expect(page.locator("#charts figure .u-legend")).to_have_count(1, timeout=30_000)  # uPlot drew it
+
+            body = {"experiment": "single-a", "fitness": "F2", "seed": 2, "name": "over http",
+                    "overrides": {"generations": 3, "lam": 3}}
+            second = httpx.post(base + "/api/v1/runs", json=body).json()
+            wait_until(lambda: httpx.get(f"{base}/api/v1/runs/{second['id']}").json()["status"] == "SUCCEEDED",
+                       180, 0.5, "the second run")
+
+            page.goto(base + "/#/runs")
+            expect(page.locator("#runs-table input.pick")).to_have_count(2, timeout=10_000)
+            expect(page.locator("#compare-runs")).to_be_disabled()
+            for box in page.locator("#runs-table input.pick").all():
+                box.check()
+            page.click("#compare-runs")
+            page.wait_for_url("**/#/compare/*")
+            chart = page.locator("#compare-charts figure[data-stage=single-a]")
+            expect(chart).to_have_count(1, timeout=30_000)
+            legend = chart.locator(".u-legend")
+            for label in ("from the form best", "from the form mean", "over http best", "over http mean"):
+                expect(legend).to_contain_text(label)
+            assert chart.locator(".u-axis").count() >= 2  # an x and a y axis, with their ticks
+            box = chart.locator(".u-over").bounding_box()
+            page.mouse.move(box["x"] + box["width"] * 0.9, box["y"] + box["height"] / 2)
+            values = chart.locator(".u-legend .u-series .u-value").all_inner_texts()
+            assert any(any(ch.isdigit() for ch in v) for v in values[1:]), values  # hover shows the values
+            expect(page.locator("#compare-champions tbody tr")).to_have_count(2)
+            expect(page.locator("#compare-champions")).to_contain_text("over http")
+            page.screenshot(path=str(tmp_path / "compare.png"))
+            browser.close()
+        assert not errors, errors
+    finally:
+        procs.stop()
