@@ -1,6 +1,7 @@
 """The shared names (experiments, stages, final fitness, presets, run statuses) are spelled once: in
-worker/names.py and storage/records.py. Anywhere else in the code a name written as a string literal
-fails this test; use the enum member (it is the same string)."""
+worker/names.py and storage/records.py (and in worker/portable_controller.py, which runs without swarmevo).
+Anywhere else in the code a name written as a string literal fails this test; use the enum member (it is the
+same string)."""
 
 import ast
 from pathlib import Path
@@ -10,7 +11,8 @@ from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = {str(m) for enum in (Experiment, Stage, FinalFitness, PresetName, RunStatus) for m in enum}
-DEFINED_IN = {"worker/names.py", "storage/records.py"}
+DEFINED_IN = {"worker/names.py", "storage/records.py",
+              "worker/portable_controller.py"}  # copied alone, without swarmevo: it spells the names it reads
 
 
 def _docstrings(tree: ast.AST) -> set[int]:

@@ -5,10 +5,10 @@ only numpy and the standard library. Given the observation matrix of SPEC §2 (o
 columns named in ``OBSERVATION_NAMES``), ``Controller.act`` returns the wheel speeds (m/s), the gripper and
 the subtask of every robot, as swarmevo's own controllers do (SPEC §3):
 
-    import json, numpy as np
-    from portable_controller import Controller
-    ctl = Controller(json.load(open("champion.json")), n_robots=30)
-    wheels, gripper, subtask = ctl.act(obs)          # obs: (30, 20); subtask 0/1/2, or 3 for a single network
+    >>> import json
+    >>> from portable_controller import Controller
+    >>> ctl = Controller(json.load(open("champion.json")), n_robots=30)
+    >>> wheels, gripper, subtask = ctl.act(obs)      # obs: (30, 20); subtask 0/1/2, or 3 for a single network
 
 Each network is an Elman network: h_t = tanh(b_h + W_in·x_t + W_rec·h_{t−1}), y_t = tanh(b_out + W_out·h_t),
 summed term by term in that order with swarmevo's own tanh, so the results equal swarmevo's to the bit on any
