@@ -61,6 +61,15 @@ def _logs(name: str) -> str:
     return out.stdout + out.stderr
 
 
+def _started(name: str, what: str) -> None:
+    """Wait for a Ray node container (5 min: a loaded 2-core machine once needed more than 3); on a timeout
+    the container's own log says why."""
+    try:
+        wait_until(lambda: "Ray runtime started" in _logs(name), 300, 1.0, what)
+    except TimeoutError as exc:
+        raise TimeoutError(f"{exc}; its log ends with:\n{_logs(name)[-3000:]}") from None
+
+
 def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image, tmp_path):
     tag = secrets.token_hex(3)
     names = [f"swarmevo-{s}-{tag}" for s in ("ray-head", "ray-worker", "coordinator", "api")]
@@ -77,10 +86,10 @@ def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image,
     try:
         _run(head_name, _command("ray-head", **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2",
                                                "--port=6379": f"--port={port}"}), ray_env)
-        wait_until(lambda: "Ray runtime started" in _logs(head_name), 180, 1.0, "the Ray head container")
+        _started(head_name, "the Ray head container")
         _run(worker_name, [*_command("ray-worker", **{"ray-head:6379": head}), "--node-ip-address=127.0.0.3",
                            "--num-cpus=1"], ray_env)
-        wait_until(lambda: "Ray runtime started" in _logs(worker_name), 180, 1.0, "the Ray worker container")
+        _started(worker_name, "the Ray worker container")
         _run(api_name, _command("api", **{"0.0.0.0": "127.0.0.4", "8000": str(api_port)}),
              {**db, "SWARMEVO_API_TOKEN": api_token}, str(data))
         base = f"http://127.0.0.4:{api_port}/api/v1"
