@@ -2,6 +2,7 @@
 load the page, submit a smoke run from it, watch it complete, open a replay, check the canvas is drawn."""
 
 import shutil
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -14,10 +15,11 @@ ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
-def test_submit_watch_and_replay_in_the_browser(tmp_path):
-    from playwright.sync_api import expect, sync_playwright
+@contextmanager
+def _dashboard(tmp_path):
+    """A real server (``serve``, one worker) and a page of Debian's Chromium on its dashboard; no page error
+    may have happened by the end."""
+    from playwright.sync_api import sync_playwright
 
     port = free_port()
     base = f"http://127.0.0.1:{port}"
@@ -29,60 +31,69 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
             page = browser.new_page(viewport={"width": 1280, "height": 900})
-            errors = []
+            errors: list[str] = []
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(base + "/")
-            expect(page.locator("h1")).to_have_text("swarmevo")
-            page.select_option("#submit-form select[name=experiment]", "composite")
-            page.fill("#submit-form input[name=seed]", "4")
-            page.click("#submit-run")
-            page.wait_for_url("**/#/runs/*")
-            expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
-            expect(page.locator("#charts figure")).to_have_count(4, timeout=30_000)  # a curve per stage
-            expect(page.locator("#run-champions tbody tr")).to_have_count(4, timeout=30_000)
-            page.screenshot(path=str(tmp_path / "run.png"))
-
-            page.click("#nav-champions")
-            expect(page.locator("#champions-table tbody tr").first).to_be_visible()
-            page.select_option("#champion-filter select[name=task]", "allocation")
-            expect(page.locator("#champions-table tbody tr")).to_have_count(1)
-            page.click("#champions-table .replay-link")
-            page.fill("#replay-form input[name=seed]", "7")
-            page.fill("#replay-form input[name=steps]", "300")
-            page.click("#replay-run")
-            expect(page.locator("#replay-status")).to_contain_text("t =", timeout=60_000)
-            # Not blank: many pixels differ from the background, and the robots' colours are there.
-            stats = page.evaluate("""() => {
-                const c = document.querySelector('#arena'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-                let drawn = 0; const colours = new Set();
-                for (let i = 0; i < d.length; i += 4) {
-                    if (!(d[i] === 250 && d[i+1] === 250 && d[i+2] === 247)) drawn++;
-                    colours.add(d[i] + ',' + d[i+1] + ',' + d[i+2]);
-                }
-                return {drawn, colours: colours.size, frames: Number(c.dataset.frames)};
-            }""")
-            assert stats["drawn"] > 20_000 and stats["colours"] > 5 and stats["frames"] == 31, stats
-            page.screenshot(path=str(tmp_path / "replay.png"))
-            with page.expect_download(timeout=120_000) as download:  # the same episode as a video file
-                page.click("#replay-video")
-            video = tmp_path / download.value.suggested_filename
-            download.value.save_as(video)
-            import imageio.v3 as iio
-
-            assert video.name.endswith("-seed-7.mp4") and iio.imread(video, index=None, plugin="FFMPEG").shape[0] == 31
-            page.goto(base + "/#/champions")
-            page.wait_for_timeout(500)
-            page.screenshot(path=str(tmp_path / "champions.png"))
-            # A run's page names the preset values it overrides.
-            body = {"experiment": "single-a", "fitness": "F1", "seed": 5,
-                    "overrides": {"generations": 1, "lam": 2, "mu": 1, "collision_weight": 0.5}}
-            run = httpx.post(base + "/api/v1/runs", json=body).json()
-            page.goto(base + f"/#/runs/{run['id']}")
-            expect(page.locator("#run-title")).to_contain_text("(smoke: collision_weight 0.5, generations 1")
+            yield base, page, browser, errors
             browser.close()
         assert not errors, errors
     finally:
         procs.stop()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
+def test_submit_watch_and_replay_in_the_browser(tmp_path):
+    from playwright.sync_api import expect
+
+    with _dashboard(tmp_path) as (base, page, browser, errors):
+        expect(page.locator("h1")).to_have_text("swarmevo")
+        page.select_option("#submit-form select[name=experiment]", "composite")
+        page.fill("#submit-form input[name=seed]", "4")
+        page.click("#submit-run")
+        page.wait_for_url("**/#/runs/*")
+        expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
+        expect(page.locator("#charts figure")).to_have_count(4, timeout=30_000)  # a curve per stage
+        expect(page.locator("#run-champions tbody tr")).to_have_count(4, timeout=30_000)
+        page.screenshot(path=str(tmp_path / "run.png"))
+
+        page.click("#nav-champions")
+        expect(page.locator("#champions-table tbody tr").first).to_be_visible()
+        page.select_option("#champion-filter select[name=task]", "allocation")
+        expect(page.locator("#champions-table tbody tr")).to_have_count(1)
+        page.click("#champions-table .replay-link")
+        page.fill("#replay-form input[name=seed]", "7")
+        page.fill("#replay-form input[name=steps]", "300")
+        page.click("#replay-run")
+        expect(page.locator("#replay-status")).to_contain_text("t =", timeout=60_000)
+        # Not blank: many pixels differ from the background, and the robots' colours are there.
+        stats = page.evaluate("""() => {
+            const c = document.querySelector('#arena'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let drawn = 0; const colours = new Set();
+            for (let i = 0; i < d.length; i += 4) {
+                if (!(d[i] === 250 && d[i+1] === 250 && d[i+2] === 247)) drawn++;
+                colours.add(d[i] + ',' + d[i+1] + ',' + d[i+2]);
+            }
+            return {drawn, colours: colours.size, frames: Number(c.dataset.frames)};
+        }""")
+        assert stats["drawn"] > 20_000 and stats["colours"] > 5 and stats["frames"] == 31, stats
+        page.screenshot(path=str(tmp_path / "replay.png"))
+        with page.expect_download(timeout=120_000) as download:  # the same episode as a video file
+            page.click("#replay-video")
+        video = tmp_path / download.value.suggested_filename
+        download.value.save_as(video)
+        import imageio.v3 as iio
+
+        assert video.name.endswith("-seed-7.mp4") and iio.imread(video, index=None, plugin="FFMPEG").shape[0] == 31
+        page.goto(base + "/#/champions")
+        page.wait_for_timeout(500)
+        page.screenshot(path=str(tmp_path / "champions.png"))
+        # A run's page names the preset values it overrides.
+        body = {"experiment": "single-a", "fitness": "F1", "seed": 5,
+                "overrides": {"generations": 1, "lam": 2, "mu": 1, "collision_weight": 0.5}}
+        run = httpx.post(base + "/api/v1/runs", json=body).json()
+        page.goto(base + f"/#/runs/{run['id']}")
+        expect(page.locator("#run-title")).to_contain_text("(smoke: collision_weight 0.5, generations 1")
 
 
 
@@ -92,60 +103,44 @@ def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
     """A run submitted from the form with preset overrides, a second one over HTTP; both chosen in the runs list
     and compared: one chart per stage with a curve per run (uPlot: axes with ticks, a legend, values on hover)
     and their champions in one table."""
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
-    procs = Processes(tmp_path)
-    try:
-        procs.start("serve", [str(BIN / "swarmevo"), "serve", "--database-url", f"sqlite:///{tmp_path / 'd.db'}",
-                              "--port", str(port), "--workers", "1"])
-        wait_until(lambda: api_healthy(base + "/api/v1"), 60, 0.3, "the server")
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-            page = browser.new_page(viewport={"width": 1280, "height": 900})
-            errors = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(base + "/")
-            page.select_option("#submit-form select[name=experiment]", "single-a")
-            page.fill("#submit-form input[name=name]", "from the form")
-            page.click("#submit-overrides summary")
-            page.fill("#submit-form input[name=generations]", "3")
-            page.fill("#submit-form input[name=lam]", "3")
-            page.select_option("#submit-form select[name=strategy]", "cma")
-            page.click("#submit-run")
-            page.wait_for_url("**/#/runs/*")
-            expect(page.locator("#run-title")).to_contain_text("(smoke: generations 3, lam 3, strategy cma")
-            expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
-            expect(page.locator("#charts figure .u-legend")).to_have_count(1, timeout=30_000)  # uPlot drew it
+    with _dashboard(tmp_path) as (base, page, browser, errors):
+        page.select_option("#submit-form select[name=experiment]", "single-a")
+        page.fill("#submit-form input[name=name]", "from the form")
+        page.click("#submit-overrides summary")
+        page.fill("#submit-form input[name=generations]", "3")
+        page.fill("#submit-form input[name=lam]", "3")
+        page.select_option("#submit-form select[name=strategy]", "cma")
+        page.click("#submit-run")
+        page.wait_for_url("**/#/runs/*")
+        expect(page.locator("#run-title")).to_contain_text("(smoke: generations 3, lam 3, strategy cma")
+        expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
+        expect(page.locator("#charts figure .u-legend")).to_have_count(1, timeout=30_000)  # uPlot drew it
 
-            body = {"experiment": "single-a", "fitness": "F2", "seed": 2, "name": "over http",
-                    "overrides": {"generations": 3, "lam": 3}}
-            second = httpx.post(base + "/api/v1/runs", json=body).json()
-            wait_until(lambda: httpx.get(f"{base}/api/v1/runs/{second['id']}").json()["status"] == "SUCCEEDED",
-                       180, 0.5, "the second run")
+        body = {"experiment": "single-a", "fitness": "F2", "seed": 2, "name": "over http",
+                "overrides": {"generations": 3, "lam": 3}}
+        second = httpx.post(base + "/api/v1/runs", json=body).json()
+        wait_until(lambda: httpx.get(f"{base}/api/v1/runs/{second['id']}").json()["status"] == "SUCCEEDED",
+                   180, 0.5, "the second run")
 
-            page.goto(base + "/#/runs")
-            expect(page.locator("#runs-table input.pick")).to_have_count(2, timeout=10_000)
-            expect(page.locator("#compare-runs")).to_be_disabled()
-            for box in page.locator("#runs-table input.pick").all():
-                box.check()
-            page.click("#compare-runs")
-            page.wait_for_url("**/#/compare/*")
-            chart = page.locator("#compare-charts figure[data-stage=single-a]")
-            expect(chart).to_have_count(1, timeout=30_000)
-            legend = chart.locator(".u-legend")
-            for label in ("from the form best", "from the form mean", "over http best", "over http mean"):
-                expect(legend).to_contain_text(label)
-            assert chart.locator(".u-axis").count() >= 2  # an x and a y axis, with their ticks
-            box = chart.locator(".u-over").bounding_box()
-            page.mouse.move(box["x"] + box["width"] * 0.9, box["y"] + box["height"] / 2)
-            values = chart.locator(".u-legend .u-series .u-value").all_inner_texts()
-            assert any(any(ch.isdigit() for ch in v) for v in values[1:]), values  # hover shows the values
-            expect(page.locator("#compare-champions tbody tr")).to_have_count(2)
-            expect(page.locator("#compare-champions")).to_contain_text("over http")
-            page.screenshot(path=str(tmp_path / "compare.png"))
-            browser.close()
-        assert not errors, errors
-    finally:
-        procs.stop()
+        page.goto(base + "/#/runs")
+        expect(page.locator("#runs-table input.pick")).to_have_count(2, timeout=10_000)
+        expect(page.locator("#compare-runs")).to_be_disabled()
+        for box in page.locator("#runs-table input.pick").all():
+            box.check()
+        page.click("#compare-runs")
+        page.wait_for_url("**/#/compare/*")
+        chart = page.locator("#compare-charts figure[data-stage=single-a]")
+        expect(chart).to_have_count(1, timeout=30_000)
+        legend = chart.locator(".u-legend")
+        for label in ("from the form best", "from the form mean", "over http best", "over http mean"):
+            expect(legend).to_contain_text(label)
+        assert chart.locator(".u-axis").count() >= 2  # an x and a y axis, with their ticks
+        box = chart.locator(".u-over").bounding_box()
+        page.mouse.move(box["x"] + box["width"] * 0.9, box["y"] + box["height"] / 2)
+        values = chart.locator(".u-legend .u-series .u-value").all_inner_texts()
+        assert any(any(ch.isdigit() for ch in v) for v in values[1:]), values  # hover shows the values
+        expect(page.locator("#compare-champions tbody tr")).to_have_count(2)
+        expect(page.locator("#compare-champions")).to_contain_text("over http")
+        page.screenshot(path=str(tmp_path / "compare.png"))
