@@ -19,7 +19,8 @@ import pickle
 import numpy as np
 
 from services.es import document
-from services.es.state import ESParams, ESState, Offspring, frozen_array, owned_frozen
+from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
+                               ranked_fitness)
 
 SIGMA0_OF_RANGE = 0.15
 """Initial step size as a share of the gene range (0.3 for weights in [−1, 1])."""
@@ -88,10 +89,7 @@ class CMAES:
                          np.zeros(params.lam, dtype=np.int64), inner)
 
     def tell(self, state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
-        f = np.asarray(fitness, dtype=np.float64)
-        if f.shape != (params.lam,):
-            raise ValueError(f"expected {params.lam} fitness values, got shape {f.shape}")
-        ranked = np.where(np.isnan(f), -np.inf, f)
+        ranked = ranked_fitness(params, fitness)
         cost = -ranked
         finite = cost[np.isfinite(cost)]
         worst = (finite.max() + 1.0 + abs(finite.max())) if finite.size else 1e300
@@ -99,20 +97,8 @@ class CMAES:
         inner = copy.deepcopy(offspring.inner)
         inner.tell([np.array(g) for g in offspring.genomes], cost.tolist())
         _drop_last_population(inner)
-        order = np.argsort(-ranked, kind="stable")
-        keep = order[: params.mu]
-        best = int(order[0])
-        improved = ranked[best] > state.best_fitness
-        sigma = float(inner.sigma)
-        return ESState(
-            generation=state.generation + 1,
-            parents=frozen_array(offspring.genomes[keep]),
-            sigmas=frozen_array(np.full(params.mu, sigma)),
-            best_genome=frozen_array(offspring.genomes[best]) if improved else state.best_genome,
-            best_sigma=float(offspring.sigmas[best]) if improved else state.best_sigma,
-            best_fitness=float(ranked[best]) if improved else state.best_fitness,
-            best_generation=state.generation if improved else state.best_generation,
-            inner=inner)
+        # the μ best of this generation stand for the champion's choice, at the step size pycma now holds
+        return comma_selection(state, params, offspring, ranked, np.full(params.mu, float(inner.sigma)), inner)
 
     def encode(self, state: ESState) -> bytes:
         inner = np.frombuffer(pickle.dumps(state.inner, protocol=4), dtype=np.uint8)

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es import document
-from services.es.state import ESParams, ESState, Offspring, frozen_array, owned_frozen
+from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
+                               ranked_fitness)
 
 
 def init(params: ESParams, rng: np.random.Generator) -> ESState:
@@ -57,23 +58,7 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> O
 
 def tell(state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
     """Comma selection: the best μ offspring become the parents. NaN fitness ranks below everything."""
-    f = np.asarray(fitness, dtype=np.float64)
-    if f.shape != (params.lam,):
-        raise ValueError(f"expected {params.lam} fitness values, got shape {f.shape}")
-    ranked = np.where(np.isnan(f), -np.inf, f)
-    order = np.argsort(-ranked, kind="stable")  # ties keep offspring order: deterministic
-    keep = order[: params.mu]
-    best = int(order[0])
-    improved = ranked[best] > state.best_fitness
-    return ESState(
-        generation=state.generation + 1,
-        parents=frozen_array(offspring.genomes[keep]),
-        sigmas=frozen_array(offspring.sigmas[keep]),
-        best_genome=frozen_array(offspring.genomes[best]) if improved else state.best_genome,
-        best_sigma=float(offspring.sigmas[best]) if improved else state.best_sigma,
-        best_fitness=float(ranked[best]) if improved else state.best_fitness,
-        best_generation=state.generation if improved else state.best_generation,
-    )
+    return comma_selection(state, params, offspring, ranked_fitness(params, fitness))
 
 
 class MuLambda:

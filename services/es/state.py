@@ -87,3 +87,29 @@ class Offspring:
     """The strategy's own state after this ask, which its tell continues from (None for the (μ,λ)-ES)."""
 
 
+def ranked_fitness(params: ESParams, fitness) -> np.ndarray:
+    """The λ fitness values as float64, a failed evaluation (NaN) ranked below everything (−inf)."""
+    f = np.asarray(fitness, dtype=np.float64)
+    if f.shape != (params.lam,):
+        raise ValueError(f"expected {params.lam} fitness values, got shape {f.shape}")
+    return np.where(np.isnan(f), -np.inf, f)
+
+
+def comma_selection(state: ESState, params: ESParams, offspring: Offspring, ranked: np.ndarray,
+                    parent_sigmas: np.ndarray | None = None, inner: object = None) -> ESState:
+    """The next common state: the best μ offspring as the parents (their own σ unless ``parent_sigmas``
+    is given), and the best so far. Ties keep offspring order, so the choice is deterministic."""
+    order = np.argsort(-ranked, kind="stable")
+    keep = order[: params.mu]
+    best = int(order[0])
+    improved = ranked[best] > state.best_fitness
+    return ESState(
+        generation=state.generation + 1,
+        parents=frozen_array(offspring.genomes[keep]),
+        sigmas=frozen_array(offspring.sigmas[keep] if parent_sigmas is None else parent_sigmas),
+        best_genome=frozen_array(offspring.genomes[best]) if improved else state.best_genome,
+        best_sigma=float(offspring.sigmas[best]) if improved else state.best_sigma,
+        best_fitness=float(ranked[best]) if improved else state.best_fitness,
+        best_generation=state.generation if improved else state.best_generation,
+        inner=inner,
+    )
