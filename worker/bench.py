@@ -2,10 +2,11 @@
 
 The paper world (30 robots, or ``robots``) driven by random Elman networks of SingleB size (20-20-3).
 Each repetition runs a full episode twice over identical states (the episode is deterministic): once
-timing whole steps and nothing else, once with a timer around each part of the step (the controller,
-the compiled sensors-and-accounting pass, the drive pass, the body reads and writes, and the bare
-``Space.step``). The ratio is the whole step of the first run over the ``Space.step`` of the second; the
-parts say where a regression is.
+as an evaluation runs it (``World.run``: the controller and the world in one compiled loop, which Python
+enters only for grips, body events and coverage samples), timing nothing but the whole episode; once a
+step at a time, each step part by part, with a timer around each (the controller, the compiled sensors-and-accounting pass, the drive pass, the body
+reads, writes and contacts, and pymunk's own ``Space.step``). The ratio is the whole step of the first
+run over the ``Space.step`` of the second; the parts say where a regression is.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.seeding import generator
 from worker.sim import kernels
-from worker.sim.batch_io import BodyIO
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
 from worker.names import Experiment
@@ -49,24 +49,26 @@ class _Timers:
 
 @contextmanager
 def _instrumented(world: World, controller: SingleController, timers: _Timers):
-    """Timers around each part of ``World.step``, put in for one episode and taken out after it."""
-    saved = (kernels.before_step, kernels.after_step, BodyIO.read, BodyIO.write, BodyIO.arbiters, controller.act)
-    kernels.before_step = timers.wrap("drive_and_gripper", saved[0])
-    kernels.after_step = timers.wrap("sensors_and_accounting", saved[1])
-    BodyIO.read = timers.wrap("body_io", saved[2])
-    BodyIO.write = timers.wrap("body_io", saved[3])
-    BodyIO.arbiters = timers.wrap("body_io", saved[4])
-    controller.act = timers.wrap("controller", saved[5])
+    """The step taken part by part (``World.fused`` off), a timer around each part, for one episode."""
+    names = {"drive": "drive_and_gripper", "account": "sensors_and_accounting", "write_bodies": "body_io",
+             "write_controls": "body_io", "read_poses": "body_io", "read_velocities": "body_io",
+             "contacts_begun": "body_io"}
+    saved = {name: getattr(kernels, name) for name in names}
+    for name, part in names.items():
+        setattr(kernels, name, timers.wrap(part, saved[name]))
+    controller.act = timers.wrap("controller", controller.act)  # type: ignore[method-assign]
     world.space.step = timers.wrap("physics", world.space.step)  # type: ignore[method-assign]
+    world.fused = False
     try:
         yield
     finally:
-        kernels.before_step, kernels.after_step = saved[0], saved[1]
-        BodyIO.read, BodyIO.write, BodyIO.arbiters = saved[2], saved[3], saved[4]
+        world.fused = True
+        for name, fn in saved.items():
+            setattr(kernels, name, fn)
         del controller.act  # back to the class's method
 
 
-def _run(world: World, controller: SingleController, obs, steps: int) -> float:
+def _run_in_parts(world: World, controller: SingleController, obs, steps: int) -> float:
     t0 = time.perf_counter()
     for _ in range(steps):
         wheels, gripper, subtask = controller.act(obs)
@@ -76,13 +78,16 @@ def _run(world: World, controller: SingleController, obs, steps: int) -> float:
 
 def _episode(world: World, controller: SingleController, seed: int, steps: int,
              timers: _Timers | None = None) -> float:
-    """µs per step of one episode; with ``timers``, each part's time is added to them."""
+    """µs per step of one episode, as an evaluation runs it (``World.run``, the controller in the world's
+    compiled loop); with ``timers``, a step at a time and part by part, each part's time added to them."""
     obs = world.reset(seed)
     controller.reset()
     if timers is None:
-        return _run(world, controller, obs, steps) / steps * 1e6
+        t0 = time.perf_counter()
+        world.run(controller.program.arrays, steps)
+        return (time.perf_counter() - t0) / steps * 1e6
     with _instrumented(world, controller, timers):
-        return _run(world, controller, obs, steps) / steps * 1e6
+        return _run_in_parts(world, controller, obs, steps) / steps * 1e6
 
 
 def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30) -> dict:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.controllers.swarm import SwarmController
+from worker.controllers.swarm import ProgramController, SwarmController
 from worker.seeding import POLICY_STREAM, generator
 from worker.sim.metrics import EpisodeResult
 from worker.sim.scripted import ScriptedPolicy
@@ -21,6 +21,9 @@ def run_episode(world: World, controller: SwarmController, seed: int, steps: int
     if trajectory is not None:
         # No controller has chosen a subtask before the first step; show everyone exploring.
         trajectory.record(world, np.zeros(world.config.n_robots, dtype=np.int64))
+    if trajectory is None and isinstance(controller, ProgramController):
+        world.run(controller.program.arrays, steps)  # the same steps, in one compiled loop
+        return world.result()
     for _ in range(steps):
         wheels, gripper, subtask = controller.act(obs)
         obs = world.step(wheels, gripper, subtask)

@@ -9,7 +9,10 @@ import json
 
 import pytest
 
-from tests.worker.golden.record import CASES, PATH, run_case
+from tests.worker.golden.record import CASES, PATH, SEEDS, run_case
+from worker.controllers.swarm import ProgramController
+from worker.episode import run_episode
+from worker.sim.world import World
 
 GOLDEN = json.loads(PATH.read_text())
 
@@ -27,3 +30,24 @@ def test_the_golden_episodes_exercise_the_events():
     assert sum(min(m["steps_exploration"], m["steps_decomposition"] + m["steps_transportation"]) > 0
                for m in composite) > 0
     assert sum(m["collisions"] for m in composite) > 0
+
+
+COMPILED = sorted(name for name in CASES if name != "scripted")
+
+
+@pytest.mark.parametrize("name", COMPILED)
+def test_the_compiled_loop_gives_the_golden_metrics(name):
+    """``run_episode`` of a compiled controller runs the whole episode in ``World.run``'s compiled loop,
+    which the hashing wrapper above cannot look into: its metrics must be the golden ones all the same."""
+    steps, make = CASES[name]
+    world = World()
+    for episode in GOLDEN[name][:4]:
+        controller = make(world, episode["seed"])
+        assert isinstance(controller, ProgramController)
+        assert run_episode(world, controller, episode["seed"], steps).as_dict() == episode["metrics"]
+
+
+@pytest.mark.parametrize("name", ["scripted", "composite"])
+def test_the_step_taken_part_by_part_gives_the_golden_hashes(name):
+    """``bench sim`` times the step part by part, with pymunk's own ``Space.step``: the same bits."""
+    assert run_case(name, seeds=SEEDS[:3], fused=False) == GOLDEN[name][:3]

@@ -18,6 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from numba import types
+from numba.experimental import structref
+
 from worker.controllers.elman import ElmanShape, split_genome
 from worker.controllers.fastmath import tanh
 from worker.jit import kernel
@@ -100,6 +103,12 @@ class Program:
         self.acc = np.zeros((widest, self.pad))  # scratch: sums before the squashing
         self.active = np.zeros((len(nodes), self.pad), dtype=np.bool_)
         self.choice = np.zeros((len(nodes), self.pad), dtype=np.int64)
+        self.wheels = np.zeros((n_robots, 2))
+        self.gripper = np.zeros(n_robots, dtype=np.bool_)
+        self.subtask = np.zeros(n_robots, dtype=np.int64)
+        self.arrays = new_program_arrays(self.table, self.weights, self.cols, self.state, self.inputs, self.acc,
+                                          self.active, self.choice, self.wheels, self.gripper, self.subtask)
+        """The same arrays as one struct, for a compiled loop that runs the program and the world together."""
 
     def reset(self) -> None:
         self.state[:] = 0.0
@@ -115,9 +124,58 @@ class Program:
         o = t[T_STATE] + t[T_HIDDEN] * self.pad
         return self.state[o:o + t[T_OUTPUTS] * self.pad].reshape(t[T_OUTPUTS], self.pad)[:, :self.n].T
 
-    def run(self, obs: np.ndarray, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray) -> None:
+    def run(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step for the observation matrix ``obs``: (wheels, gripper, subtask), arrays of the program's own."""
         run_program(obs, self.table, self.weights, self.cols, self.state, self.inputs, self.acc, self.active,
-                    self.choice, wheels, gripper, subtask)
+                    self.choice, self.wheels, self.gripper, self.subtask)
+        return self.wheels, self.gripper, self.subtask
+
+
+_I2 = types.int64[:, ::1]
+_F2 = types.float64[:, ::1]
+
+
+@structref.register
+class ProgramArraysType(types.StructRef):
+    pass
+
+
+class ProgramArrays(structref.StructRefProxy):
+    """A program's arrays as one struct (``Program.arrays``); read only by kernels."""
+
+
+PROGRAM_ARRAYS = ProgramArraysType((
+    ("table", _I2), ("weights", types.float64[::1]), ("cols", types.int64[::1]), ("state", types.float64[::1]),
+    ("inputs", _F2), ("acc", _F2), ("active", types.boolean[:, ::1]), ("choice", _I2),
+    ("wheels", _F2), ("gripper", types.boolean[::1]), ("subtask", types.int64[::1]),
+))
+
+
+@kernel
+def new_program_arrays(table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
+    p = structref.new(PROGRAM_ARRAYS)
+    p.table = table
+    p.weights = weights
+    p.cols = cols
+    p.state = state
+    p.inputs = inputs
+    p.acc = acc
+    p.active = active
+    p.choice = choice
+    p.wheels = wheels
+    p.gripper = gripper
+    p.subtask = subtask
+    return p
+
+
+structref.define_boxing(ProgramArraysType, ProgramArrays)
+
+
+@kernel
+def run_arrays(p, obs):
+    """``run_program`` on a program's struct."""
+    run_program(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
+                p.gripper, p.subtask)
 
 
 @kernel(inline=True)

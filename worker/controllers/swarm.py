@@ -61,16 +61,12 @@ class ProgramController:
 
     def __init__(self, root: Node, n: int) -> None:
         self.program = Program(root, n)
-        self.wheels = np.zeros((n, 2))
-        self.gripper = np.zeros(n, dtype=np.bool_)
-        self.subtask = np.zeros(n, dtype=np.int64)
 
     def reset(self) -> None:
         self.program.reset()
 
     def act(self, obs):
-        self.program.run(obs, self.wheels, self.gripper, self.subtask)
-        return self.wheels, self.gripper, self.subtask
+        return self.program.run(obs)
 
 
 class TreeController(ProgramController):

@@ -1,23 +1,42 @@
-"""Bulk reads and writes of every body in a space through pymunk.batch, without per-call allocation.
+"""What the compiled step needs to read and write the bodies of a space: pymunk.batch, and Chipmunk direct.
 
-``pymunk.batch.get_space_bodies`` allocates a request struct and a result buffer view on every call,
-which costs more than the copy itself for our ~80 bodies. Here the request structs are built once; a
-write is taken directly from the numpy array ``velocities`` (``Buffer.set_float_buf``), and ``records``
-is a numpy view of the read buffer's own storage, which keeps its place because every read has the same
-size (pymunk grows it only when a read needs more room, and then ``read`` refuses). A space whose bodies
-change gets a new BodyIO; their record order changes anyway.
+pymunk.batch fills a float array with one record per body (``cpSpaceEachBody`` with pymunk's own visitor
+function) and writes velocities back the same way. ``BodyIO`` builds the requests once and hands the
+kernels their addresses (``native``, indexed by the ``N_*`` constants), views of the arrays' headers
+(``num``, ``max``), and numpy views of the arrays' own storage, which keep their place because every read
+has the same size (pymunk grows an array only when a read needs more room, and then the read refuses).
+The calls themselves are made by the kernels (``kernels.read_poses`` and the rest).
+
+A step reads every body's pose (``poses``: angle, x, y) and sets the velocities of the robots' control
+bodies directly (cpBodySetVelocity), since nothing else changes a velocity between two steps: a write-back
+of the values Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). A
+step in which the gripper took or dropped a resource, whose body Python then moves, writes back every
+body's velocity as read just before (``velocity_records`` into ``velocities``), as every step once did:
+the bits stay those of the golden episodes. A space whose bodies change gets a new BodyIO; their record
+order changes anyway.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-READ_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
-WRITE_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
+from worker.sim import native
+
+POSE_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION
+VELOCITY_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 ARBITER_FIELDS = pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.IS_FIRST_CONTACT
-RECORD_WIDTH = 6  # angle, x, y, vx, vy, angular velocity (pymunk.batch packing order)
+POSE_WIDTH = 3  # angle, x, y (pymunk.batch packing order)
+VELOCITY_WIDTH = 3  # vx, vy, angular velocity
+
+# Entries of BodyIO.native.
+(N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_POSE_REQ, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
+ N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_POSE_CAPACITY,
+ N_VELOCITY_CAPACITY) = range(16)
+N_NATIVE = 16
 
 
 def body_ids(space: pymunk.Space) -> np.ndarray:
@@ -27,36 +46,65 @@ def body_ids(space: pymunk.Space) -> np.ndarray:
     return np.frombuffer(buf.int_buf(), dtype=np.int64).copy()
 
 
+def _header(array, dtype) -> np.ndarray:
+    """A numpy view of a pmFloatArray/pmIntArray header: (num, max) as int32, or its words as int64."""
+    size = pb.ffi.sizeof(pb.ffi.typeof(array).item)
+    return np.frombuffer(pb.ffi.buffer(array, size), dtype=dtype)
+
+
 class BodyIO:
-    def __init__(self, space: pymunk.Space, n_bodies: int) -> None:
-        self._space = space._space
-        self._space_owner = space
+    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body]) -> None:
+        if space.sleep_time_threshold != math.inf:
+            raise RuntimeError("a step writes only the control bodies' velocities, which needs sleeping off")
+        self._space_owner = space  # keeps the space's C object alive while its address is in use
+        self._controls = control_bodies  # … and the control bodies'
         self.n = n_bodies
-        self.velocities = np.zeros((n_bodies, 3))
-        self._read_buf = pb.Buffer()
+        self.velocities = np.zeros((n_bodies, VELOCITY_WIDTH))
         self._write_buf = pb.Buffer()
         self._write_buf.set_float_buf(self.velocities.reshape(-1))
-        self._read_req = self._request(READ_FIELDS, self._read_buf)
-        self._write_req = self._request(WRITE_FIELDS, self._write_buf)
-        self._each_body = pb.lib.cpSpaceEachBody
-        self._get_fn = pb.ffi.addressof(pb.lib, "pmSpaceBodyGetIteratorFuncBatched")
-        self._set_fn = pb.ffi.addressof(pb.lib, "pmSpaceBodySetIteratorFuncBatched")
-        self._floats_read = self._read_buf._float_arr
-        self._floats_written = self._write_buf._float_arr
-        self._arbiters = pb.Buffer()
-        arr = self._floats_read
-        self._each_body(self._space, self._get_fn, self._read_req)
-        if arr.num != n_bodies * RECORD_WIDTH:
-            raise RuntimeError(f"space has {arr.num // RECORD_WIDTH} bodies, expected {n_bodies}")
-        self._capacity = arr.max
-        size = pb.ffi.sizeof("cpFloat") * arr.num
-        self.records = np.frombuffer(pb.ffi.buffer(arr.arr, size), dtype=np.float64).reshape(n_bodies, RECORD_WIDTH)
-        self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiters)
-        self._arbiter_ints = self._arbiters._int_arr
-        self._arbiter_storage = None  # (pointer, capacity) the view below was made for
-        self._arbiter_view = NO_ARBITERS
-        self._each_arbiter = pb.lib.cpSpaceEachCachedArbiter
-        self._arbiter_fn = pb.ffi.addressof(pb.lib, "pmSpaceArbiterIteratorFuncBatched")
+        self._write_req = self._request(VELOCITY_FIELDS, self._write_buf)
+        self._pose_buf, self._pose_req, self.poses = self._sized_read(space, POSE_FIELDS, POSE_WIDTH)
+        self._velocity_buf, self._velocity_req, self.velocity_records = self._sized_read(
+            space, VELOCITY_FIELDS, VELOCITY_WIDTH)
+        self.velocities[:] = self.velocity_records
+        self._arbiter_buf = pb.Buffer()
+        self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiter_buf)
+        self.pose_header = _header(self._pose_buf._float_arr, np.int32)
+        self.velocity_header = _header(self._velocity_buf._float_arr, np.int32)
+        self.write_header = _header(self._write_buf._float_arr, np.int32)
+        self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
+        self.arbiter_words = _header(self._arbiter_buf._int_arr, np.int64)  # word 1: the storage's address
+        self.control_addresses = np.array([native.address(b._body) for b in control_bodies], dtype=np.int64)
+        fn = native.chipmunk_function
+        nat = self.native = np.zeros(N_NATIVE, dtype=np.int64)
+        nat[N_SPACE] = native.address(space._space)
+        nat[N_STEP] = fn("cpSpaceStep", native.SPACE_DOUBLE)
+        nat[N_EACH_BODY] = fn("cpSpaceEachBody", native.EACH_BODY)
+        nat[N_GET_BODY] = fn("pmSpaceBodyGetIteratorFuncBatched", native.BODY_VISITOR)
+        nat[N_SET_BODY] = fn("pmSpaceBodySetIteratorFuncBatched", native.BODY_VISITOR)
+        nat[N_POSE_REQ] = native.address(self._pose_req)
+        nat[N_VELOCITY_REQ] = native.address(self._velocity_req)
+        nat[N_WRITE_REQ] = native.address(self._write_req)
+        nat[N_EACH_ARBITER] = fn("cpSpaceEachCachedArbiter", native.EACH_ARBITER)
+        nat[N_GET_ARBITER] = fn("pmSpaceArbiterIteratorFuncBatched", native.ARBITER_VISITOR)
+        nat[N_ARBITER_REQ] = native.address(self._arbiter_req)
+        nat[N_SET_VELOCITY] = fn("cpBodySetVelocity", native.BODY_VECT)
+        nat[N_SET_ANGULAR] = fn("cpBodySetAngularVelocity", native.BODY_DOUBLE)
+        nat[N_BODIES] = n_bodies
+        nat[N_POSE_CAPACITY] = self._pose_buf._float_arr.max
+        nat[N_VELOCITY_CAPACITY] = self._velocity_buf._float_arr.max
+
+    def _sized_read(self, space: pymunk.Space, fields, width: int):
+        """A read buffer and its request, sized by one read through cffi; its storage then viewed, never copied."""
+        buf = pb.Buffer()
+        req = self._request(fields, buf)
+        pb.lib.cpSpaceEachBody(space._space, pb.ffi.addressof(pb.lib, "pmSpaceBodyGetIteratorFuncBatched"), req)
+        floats = buf._float_arr
+        if floats.num != self.n * width:
+            raise RuntimeError(f"space has {floats.num // width} bodies, expected {self.n}")
+        size = pb.ffi.sizeof("cpFloat") * floats.num
+        view = np.frombuffer(pb.ffi.buffer(floats.arr, size), dtype=np.float64).reshape(self.n, width)
+        return buf, req, view
 
     @staticmethod
     def _request(fields, buf: pb.Buffer):
@@ -65,40 +113,3 @@ class BodyIO:
         req.floatArray = buf._float_arr
         req.intArray = buf._int_arr
         return req
-
-    def read(self) -> np.ndarray:
-        """Fill ``records`` (n × 6) from the space."""
-        arr = self._floats_read
-        arr.num = 0
-        self._each_body(self._space, self._get_fn, self._read_req)
-        if arr.num != self.n * RECORD_WIDTH or arr.max != self._capacity:
-            raise RuntimeError(f"space has {arr.num // RECORD_WIDTH} bodies, BodyIO was built for {self.n}")
-        return self.records
-
-    def write(self) -> None:
-        """Apply ``velocities`` (n × 3) to the space's bodies."""
-        arr = self._floats_written
-        arr.num = 0
-        self._each_body(self._space, self._set_fn, self._write_req)
-        arr.num = arr.max
-
-    def arbiters(self) -> np.ndarray:
-        """Flat (body A id, body B id, first contact) triples of the space's arbiters.
-
-        A view of pymunk's own storage, remade only when pymunk has grown it, and valid until the next
-        call: making a buffer object and an array from it every step cost more than the read.
-        """
-        ints = self._arbiter_ints
-        ints.num = 0
-        self._each_arbiter(self._space, self._arbiter_fn, self._arbiter_req)
-        if ints.num == 0:
-            return NO_ARBITERS
-        storage = (int(pb.ffi.cast("uintptr_t", ints.arr)), ints.max)
-        if storage != self._arbiter_storage:
-            size = pb.ffi.sizeof("uintptr_t") * ints.max
-            self._arbiter_view = np.frombuffer(pb.ffi.buffer(ints.arr, size), dtype=np.int64)
-            self._arbiter_storage = storage
-        return self._arbiter_view[:ints.num]
-
-
-NO_ARBITERS = np.zeros(0, dtype=np.int64)

@@ -1,32 +1,194 @@
-"""Compiled per-step work around the physics step: gripper and drive before it; read-back, events,
-coverage and sensors after it.
+"""Compiled per-step work around the physics step: gripper and drive before it; the body writes, Chipmunk's
+own step, the contacts and the body reads; then events, coverage and sensors.
 
-Each side is one call, since handing a dozen arrays to a compiled function costs microseconds; the
-Python side only creates or removes pymunk bodies when something was collected or unpacked.
+A whole step is one call (``step``) with one struct of arrays (``world_arrays``): handing arrays to a
+compiled function costs about 0.1 µs each, and a call from Python a few more. Under a compiled
+controller, many steps are one call (``run_steps``), the controller's included. Python only creates or
+removes pymunk bodies, or swaps a resource's shape filter, when something was gripped, collected or
+unpacked; then the step is finished by ``advance``. The parts are kernels of their own as well, which
+``bench sim`` times one by one around pymunk's own ``Space.step``; both ways compute the same bits.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
+from worker.controllers.program import run_arrays
 from worker.jit import kernel
 from worker.sim import observation as ob
+from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ARBITER, N_GET_BODY,
+                                 N_POSE_CAPACITY, N_POSE_REQ, N_SET_ANGULAR, N_SET_BODY, N_SET_VELOCITY, N_SPACE,
+                                 N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, POSE_WIDTH,
+                                 VELOCITY_WIDTH)
+from worker.sim.native import call_ptr_double, call_ptr_vect, call_space_visit, int64_pointer
 from worker.sim.sensors import coverage, sense
 
-REC_ANGLE, REC_X, REC_Y, REC_VX, REC_VY, REC_W = range(6)
+REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
 
 # Scalars of the world handed to the kernels in one vector.
 K_GRIP_D, K_GRIP_HALF, K_HOLD, K_VMAX, K_WHEEL_BASE, K_NEST_X, K_DEC_X, K_DEC_Y, K_DEC_R = range(9)
 K_RING_R, K_PER_PACKAGE, K_N_RES0, K_CAM = range(9, 13)
 N_SCALARS = 13
 
+# Running totals of an episode (WorldArrays.totals) and the event counts of the last step (.events).
+T_COLLISIONS, T_COVERED = range(2)
+N_TOTALS = 2
+E_TAKEN, E_DROPPED, E_HELD, E_FREE, E_UNPACKED = range(5)
+N_EVENTS = 5
+
+# What ``step``/``advance`` return: nothing for Python to do, a grip to apply before the physics, or
+# collected resources and unpacked packages whose bodies must be removed or made.
+QUIET, GRIP, BODIES = 0, 1, 2
+
+
+@kernel
+def run_steps(st, program, samples, row, steps, dt):
+    """Up to ``steps`` whole steps under a compiled controller (``Program.arrays``), coverage rows from
+    ``row`` on. Returns (steps done, QUIET) after all of them, or stops at the first step that needs Python:
+    (steps done before it, GRIP), halfway as ``step`` stops, or (steps done including it, BODIES)."""
+    for i in range(steps):
+        run_arrays(program, st.obs)
+        if drive(st, program.wheels, program.gripper):
+            read_velocities(st)
+            return i, GRIP
+        what = advance(st, program.subtask, samples, row + i, dt, False)
+        if what != QUIET:
+            return i + 1, what
+    return steps, QUIET
+
+
+@kernel
+def advance_program(st, program, samples, row, dt):
+    """``advance`` for a step of ``run_steps`` that stopped for a grip."""
+    return advance(st, program.subtask, samples, row, dt, True)
+
+
+@kernel
+def step(st, wheels, gripper, subtask, samples, row, dt):
+    """One whole world step; stops before the physics (GRIP) when the gripper took or dropped a resource,
+    with every body's velocity read, for Python to move the resource's body and then call ``advance``."""
+    if drive(st, wheels, gripper):
+        read_velocities(st)
+        return GRIP
+    return advance(st, subtask, samples, row, dt, False)
+
+
+@kernel
+def advance(st, subtask, samples, row, dt, write_all):
+    """The rest of a step after the drive: velocities written (every body's after a grip, else the control
+    bodies'), Chipmunk's step, contacts, poses read, accounting."""
+    if write_all:
+        write_bodies(st)
+    else:
+        write_controls(st)
+    call_ptr_double(st.native[N_STEP], st.native[N_SPACE], dt)
+    collisions = contacts_begun(st)
+    read_poses(st)
+    return account(st, subtask, samples, row, collisions, True)
+
+
+@kernel
+def drive(st, wheels, gripper):
+    """Gripper and drive (``before_step``); returns how many resources were taken or dropped."""
+    e = st.events
+    e[E_TAKEN], e[E_DROPPED] = before_step(st.robot_pos, st.robot_angle, st.holding, gripper, wheels,
+                                           st.res_pos, st.res_state, st.k, st.ctrl_rec, st.vel, st.taken,
+                                           st.dropped, st.scratch)
+    return e[E_TAKEN] + e[E_DROPPED]
+
+
+@kernel
+def account(st, subtask, samples, row, collisions, count):
+    """Events, coverage (sample points ``samples[row]``) and sensors (``after_step``) on the poses just
+    read; adds to the totals."""
+    e = st.events
+    e[E_HELD], e[E_FREE], e[E_UNPACKED], covered = after_step(
+        st.poses, st.rec_slot, st.robot_pos, st.robot_angle, st.holding, st.res_pos, st.res_state, st.res_e0,
+        st.pkg_pos, st.pkg_angle, st.pkg_alive, subtask, st.subtask_steps, st.k, st.collected, st.unpacked,
+        samples[row], st.bollard_y, st.geo, st.obs, st.scratch)
+    st.totals[T_COLLISIONS] += collisions
+    if count:
+        st.totals[T_COVERED] += covered
+    return BODIES if e[E_HELD] + e[E_FREE] + e[E_UNPACKED] else QUIET
+
+
+@kernel
+def write_controls(st):
+    """The control bodies' velocities from ``vel``, straight into Chipmunk."""
+    nat = st.native
+    vel = st.vel
+    for i in range(st.ctrl_rec.shape[0]):
+        r = st.ctrl_rec[i]
+        body = st.control_bodies[i]
+        call_ptr_vect(nat[N_SET_VELOCITY], body, vel[r, 0], vel[r, 1])
+        call_ptr_double(nat[N_SET_ANGULAR], body, vel[r, 2])
+
+
+@kernel
+def write_bodies(st):
+    """Every body's velocity and angular velocity from ``vel`` (pymunk's batch visitor, as ``batch.set``)."""
+    header = st.write_header
+    header[0] = 0
+    nat = st.native
+    call_space_visit(nat[N_EACH_BODY], nat[N_SPACE], nat[N_SET_BODY], nat[N_WRITE_REQ])
+    header[0] = header[1]
+
+
+@kernel
+def read_poses(st):
+    """Every body's pose into ``poses``, whose storage must not have moved."""
+    _read(st, st.pose_header, st.native[N_POSE_REQ], POSE_WIDTH, st.native[N_POSE_CAPACITY])
+
+
+@kernel
+def read_velocities(st):
+    """Every body's velocities, into ``vel`` for all but the control bodies (whose velocities the drive set)."""
+    _read(st, st.velocity_header, st.native[N_VELOCITY_REQ], VELOCITY_WIDTH, st.native[N_VELOCITY_CAPACITY])
+    n = st.ctrl_rec.shape[0]
+    records = st.velocity_records
+    vel = st.vel
+    for r in range(records.shape[0]):
+        s = st.rec_slot[r]
+        if n <= s < 2 * n:
+            continue
+        vel[r, 0] = records[r, 0]
+        vel[r, 1] = records[r, 1]
+        vel[r, 2] = records[r, 2]
+
+
+@kernel(inline=True)
+def _read(st, header, request, width, capacity):
+    header[0] = 0
+    nat = st.native
+    call_space_visit(nat[N_EACH_BODY], nat[N_SPACE], nat[N_GET_BODY], request)
+    if header[0] != nat[N_BODIES] * width or header[1] != capacity:
+        raise RuntimeError("the space's bodies changed behind the world's back")
+
+
+@kernel
+def contacts_begun(st):
+    """The contacts that began in the last physics step and involve a robot (C, SPEC §5)."""
+    header = st.arbiter_header
+    header[0] = 0
+    nat = st.native
+    call_space_visit(nat[N_EACH_ARBITER], nat[N_SPACE], nat[N_GET_ARBITER], nat[N_ARBITER_REQ])
+    if header[0] == 0:
+        return 0
+    # pymunk grows this array by reallocating it, so its address is read anew each time
+    records = numba.carray(int64_pointer(st.arbiter_words[1]), header[0])
+    return count_robot_begins(records, st.robot_ids)
+
 
 @kernel
 def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_state, k,
-                ctrl_rec, vel, taken, dropped):
+                ctrl_rec, vel, taken, dropped, sc):
     """Gripper commands, robots in index order, then the drive velocities of the control bodies.
+
+    The headings' cosines and sines are the ones the last ``after_step`` computed (``sc``, the step's
+    scratch): the headings have not changed since.
 
     The gripper takes the nearest free resource within reach and angle (SPEC §2); ``taken``/``dropped``
     receive the slots whose shapes must be hidden/restored. Returns the two counts.
@@ -42,8 +204,8 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
         th = robot_angle[i]
-        cth = math.cos(th)
-        sth = math.sin(th)
+        cth = sc.robot_cos[i]
+        sth = sc.robot_sin[i]
         if gripper[i]:
             if holding[i] < 0:
                 best = g2
@@ -93,27 +255,22 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
 @kernel
 def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos,
                pkg_angle, pkg_alive, subtask, subtask_steps, k, collected_free, unpacked, samples,
-               bollard_y, geo, obs, vel, arbiters, robot_ids):
+               bollard_y, geo, obs, sc):
     """Everything between one physics step and the next controller call.
 
-    0. the contacts that began in this step and involve a robot (C, SPEC §5), from the arbiters;
-    1. scatter the body records into the entity arrays, keeping every velocity for the next write
-       (a held resource is a parked ghost: its position is its robot's, not its body's);
+    1. scatter the pose records into the entity arrays (a held resource is a parked ghost: its position
+       is its robot's, not its body's);
     2. held resources follow their robots and count the moment they are inside the nest (SPEC §1);
        free ones inside the nest are collected; a package inside the area is unpacked into a ring of
        resources (their arrays filled here, their bodies made by the caller);
     3. coverage P_s and the observation matrix.
-    Returns (held collected, free collected, packages unpacked, P_s, collisions begun).
+    Returns (held collected, free collected, packages unpacked, P_s).
     """
-    collisions = count_robot_begins(arbiters, robot_ids)
     n_robots = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     res0 = 2 * n_robots
     pkg0 = res0 + n_res
     for r in range(rec_slot.shape[0]):
-        vel[r, 0] = rec[r, REC_VX]
-        vel[r, 1] = rec[r, REC_VY]
-        vel[r, 2] = rec[r, REC_W]
         s = rec_slot[r]
         if s < 0:
             continue
@@ -132,6 +289,10 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
             pkg_pos[s - pkg0, 1] = rec[r, REC_Y]
             pkg_angle[s - pkg0] = rec[r, REC_ANGLE]
 
+    for i in range(n_robots):  # once per step, for the sensors, the held resources and the next drive
+        sc.robot_cos[i] = math.cos(robot_angle[i])
+        sc.robot_sin[i] = math.sin(robot_angle[i])
+
     nest_x = k[K_NEST_X]
     hold = k[K_HOLD]
     n_held = 0
@@ -141,9 +302,8 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
             subtask_steps[label] += 1
         s = holding[i]
         if s >= 0:
-            th = robot_angle[i]
-            res_pos[s, 0] = robot_pos[i, 0] + hold * math.cos(th)
-            res_pos[s, 1] = robot_pos[i, 1] + hold * math.sin(th)
+            res_pos[s, 0] = robot_pos[i, 0] + hold * sc.robot_cos[i]
+            res_pos[s, 1] = robot_pos[i, 1] + hold * sc.robot_sin[i]
             if res_pos[s, 0] < nest_x:
                 res_state[s] = ob.COLLECTED
                 holding[i] = -1
@@ -176,8 +336,8 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
                     res_e0[base + q] = max(0.0, x - nest_x)
 
     ps = coverage(robot_pos, samples, k[K_CAM])
-    sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, geo, obs)
-    return n_held, n_free, n_unpack, ps, collisions
+    sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, geo, obs, sc)
+    return n_held, n_free, n_unpack, ps
 
 
 @kernel(inline=True)

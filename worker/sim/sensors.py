@@ -12,6 +12,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
+from numba.experimental import structref
+
 from worker.controllers.fastmath import tanh
 from worker.jit import kernel
 
@@ -42,6 +45,70 @@ def geometry_vector(config: WorldConfig) -> np.ndarray:
     g[G_BOL_SPACING] = config.bollard_spacing
     g[G_IR_COUNT] = config.ir_count
     return g
+
+
+_F1 = types.float64[::1]
+_I1 = types.int64[::1]
+
+
+@structref.register
+class StepScratchType(types.StructRef):
+    pass
+
+
+class StepScratch(structref.StructRefProxy):
+    """What the step kernels compute and keep between calls, which nothing outside them reads (``new_step_scratch``)."""
+
+
+STEP_SCRATCH = StepScratchType((
+    ("ray_cos", _F1), ("ray_sin", _F1),  # each IR ray's direction relative to the heading
+    ("robot_cos", _F1), ("robot_sin", _F1),  # of each robot's heading, from the last read until the next
+    ("rays", types.float64[:, :, ::1]), ("ir", types.float64[:, ::1]),  # sense: each ray, its first hit so far
+    ("xs", _F1), ("ys", _F1), ("d2", _F1),  # sense: robot positions, one object's squared distances
+    ("near", types.int64[:, ::1]), ("n_near", _I1),  # sense: objects within IR reach, per robot
+    ("count", _I1), ("best", _F1), ("best_j", _I1),  # sense: the camera's count and nearest, per robot
+    ("tanh_count", _F1), ("tanh_robots", _F1),  # tanh(k) and tanh(k / robot scale): counts are integers
+))
+
+
+@kernel
+def new_step_scratch(n, n_ir, max_count, robot_scale):
+    """The scratch of a world of ``n`` robots; ``max_count``: the most objects of one kind a camera can count."""
+    sc = structref.new(STEP_SCRATCH)
+    sc.ray_cos = np.empty(n_ir)
+    sc.ray_sin = np.empty(n_ir)
+    for k in range(n_ir):
+        sc.ray_cos[k] = math.cos(k * (2.0 * math.pi / n_ir))
+        sc.ray_sin[k] = math.sin(k * (2.0 * math.pi / n_ir))
+    sc.robot_cos = np.empty(n)
+    sc.robot_sin = np.empty(n)
+    sc.rays = np.empty((n, n_ir, 6))
+    sc.ir = np.empty((n, n_ir))
+    sc.xs = np.empty(n)
+    sc.ys = np.empty(n)
+    sc.d2 = np.empty(n)
+    sc.near = np.empty((n, max(n, 1)), np.int64)
+    sc.n_near = np.zeros(n, np.int64)
+    sc.count = np.zeros(n, np.int64)
+    sc.best = np.empty(n)
+    sc.best_j = np.empty(n, np.int64)
+    # The same tanh, of the same integer (or the same quotient), as computing it for each robot each step.
+    sc.tanh_count = np.empty(max_count + 1)
+    for k in range(max_count + 1):
+        sc.tanh_count[k] = tanh(k)
+    sc.tanh_robots = np.empty(max(n, 1))
+    for k in range(max(n, 1)):
+        sc.tanh_robots[k] = tanh(k / robot_scale)
+    return sc
+
+
+structref.define_boxing(StepScratchType, StepScratch)
+
+
+def step_scratch(config: WorldConfig) -> StepScratch:
+    # a camera counts at most every other robot, every resource slot and the held one, or every package
+    most = max(config.max_resources + 1, config.n_packages, config.n_robots)
+    return new_step_scratch(config.n_robots, config.ir_count, most, config.robot_count_scale)
 
 
 MARGIN = 1e-9
@@ -141,8 +208,9 @@ def _may_reach(dx, dy, ux, uy, bound, start, reach):
 
 @kernel
 def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive,
-          bollard_y, g, obs):
-    """Fill ``obs`` (n_robots × N_OBS) from the current state. Returns nothing."""
+          bollard_y, g, obs, sc):
+    """Fill ``obs`` (n_robots × N_OBS) from the current state; ``sc``: the step's scratch, whose robot_cos
+    and robot_sin hold the headings' cosines and sines. Returns nothing."""
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -155,7 +223,6 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     ir_range = g[G_IR_RANGE]
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
-    robot_scale = g[G_ROBOT_COUNT_SCALE]
     n_ir = int(g[G_IR_COUNT])
     reach = rr + ir_range  # a ray ends this far from the robot's centre
     pkg_bound = half * math.sqrt(2.0)
@@ -165,19 +232,15 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 
     # Each robot's rays: direction (relative to the heading, rotated with two products instead of cos/sin),
     # start on its surface and end; and each ray's first hit so far, starting with the walls.
-    ray_c = np.empty(n_ir)
-    ray_s = np.empty(n_ir)
-    for k in range(n_ir):
-        ray_c[k] = math.cos(k * (2.0 * math.pi / n_ir))
-        ray_s[k] = math.sin(k * (2.0 * math.pi / n_ir))
-    rays = np.empty((n, n_ir, 6))
-    ir = np.empty((n, n_ir))
+    ray_c = sc.ray_cos
+    ray_s = sc.ray_sin
+    rays = sc.rays
+    ir = sc.ir
     for i in range(n):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
-        th = robot_angle[i]
-        cth = math.cos(th)
-        sth = math.sin(th)
+        cth = sc.robot_cos[i]
+        sth = sc.robot_sin[i]
         for k in range(n_ir):
             ux = cth * ray_c[k] - sth * ray_s[k]
             uy = sth * ray_c[k] + cth * ray_s[k]
@@ -203,18 +266,22 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
     # index order, as in a per-robot scan, so the nearest keeps the same tie-break (the first of equals).
     # Objects within IR reach are kept in a short list per robot for the rays.
-    xs = np.empty(n)
-    ys = np.empty(n)
+    xs = sc.xs
+    ys = sc.ys
     for j in range(n):
         xs[j] = robot_pos[j, 0]
         ys[j] = robot_pos[j, 1]
-    d2 = np.empty(n)
-    near = np.empty((n, max(n, 1)), np.int64)  # per robot: the objects within IR reach
-    n_near = np.zeros(n, np.int64)
+    d2 = sc.d2
+    near = sc.near  # per robot: the objects within IR reach
+    n_near = sc.n_near
+    n_near[:] = 0
 
-    count = np.zeros(n, np.int64)
-    best = np.full(n, cam2)
-    best_j = np.full(n, -1, np.int64)
+    count = sc.count
+    best = sc.best
+    best_j = sc.best_j
+    count[:] = 0
+    best[:] = cam2
+    best_j[:] = -1
     lim = (reach + rr) * (reach + rr)
     for q in range(n):  # robot q as the object every other robot j sees
         _squared_distances(xs[q], ys[q], xs, ys, d2)
@@ -230,7 +297,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
                         robot_angle[j], cam)
-        obs[j, ob.N_ROBOTS] = tanh(count[j] / robot_scale)
+        obs[j, ob.N_ROBOTS] = sc.tanh_robots[count[j]]  # tanh(count / robot_scale)
 
     count[:] = 0
     best[:] = cam2
@@ -261,7 +328,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
                         robot_angle[j], cam)
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
-        obs[j, ob.N_RESOURCES] = tanh(count[j] + (1 if holding[j] >= 0 else 0))
+        obs[j, ob.N_RESOURCES] = sc.tanh_count[count[j] + (1 if holding[j] >= 0 else 0)]
 
     count[:] = 0
     best[:] = cam2
@@ -289,7 +356,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     for j in range(n):
         _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys,
                         robot_angle[j], cam)
-        obs[j, ob.N_PACKAGES] = tanh(count[j])
+        obs[j, ob.N_PACKAGES] = sc.tanh_count[count[j]]
 
     for i in range(n):
         px = xs[i]

@@ -2,9 +2,11 @@
 
 ``reset(seed)`` builds a fresh pymunk space from a layout drawn through ``SeedSequence``; ``step`` applies
 one control step (wheel speeds, gripper, the subtask label used for accounting), advances the physics by
-``dt`` and returns the observation matrix. Bodies are read and written in bulk (``batch_io``); the
-gripper, drive, events, coverage and sensors run in two compiled calls (``kernels``). Python only makes
-or removes pymunk bodies when a resource is collected or a package unpacked.
+``dt`` and returns the observation matrix. A step is one compiled call (``kernels.step``) over one struct
+of the world's arrays (``world_arrays``): gripper and drive, the bulk body writes, Chipmunk's step, the
+contacts, the bulk body reads (``batch_io``), events, coverage and sensors. Python only swaps a resource's
+shape filter when it is gripped or dropped, and makes or removes pymunk bodies when a resource is
+collected or a package unpacked.
 """
 
 from __future__ import annotations
@@ -15,11 +17,12 @@ import pymunk
 from worker.seeding import COVERAGE_STREAM, LAYOUT_STREAM, generator
 from worker.sim import kernels, space_builder
 from worker.sim import observation as ob
-from worker.sim.batch_io import NO_ARBITERS, BodyIO, body_ids
+from worker.sim.batch_io import BodyIO, body_ids
 from worker.sim.config import WorldConfig
 from worker.sim.layout import Layout, sample_layout
 from worker.sim.metrics import EpisodeResult
-from worker.sim.sensors import geometry_vector
+from worker.sim.sensors import geometry_vector, step_scratch
+from worker.sim.world_arrays import new_world_arrays
 
 _SAMPLE_CHUNK = 256  # coverage samples are drawn this many steps at a time
 
@@ -67,7 +70,13 @@ class World:
         self._collected = np.empty(r, dtype=np.int64)
         self._unpacked = np.empty(max(p, 1), dtype=np.int64)
         self._subtask_steps = np.zeros(4, dtype=np.int64)  # the three subtasks, then 'single network'
+        self._totals = np.zeros(kernels.N_TOTALS, dtype=np.int64)
+        self._events = np.zeros(kernels.N_EVENTS, dtype=np.int64)
+        self._samples = np.zeros((_SAMPLE_CHUNK, c.coverage_samples, 2))
         self._idle = np.zeros(n, dtype=np.int64)
+        self._scratch = step_scratch(c)
+        self.fused = True
+        """False: the step's parts are called one by one, with pymunk's own ``Space.step`` (``bench sim``)."""
         self.space: pymunk.Space | None = None
         self.layout: Layout | None = None
         self.step_count = 0
@@ -113,29 +122,69 @@ class World:
         self.step_count = 0
         self.resources_collected = 0
         self.packages_unpacked = 0
-        self._sum_ps = 0
+        self._totals[:] = 0
         self._last_unpack_step = -1
         self._no_resource_step = -1
-        self._collisions = 0
         self._samples_start, self._samples_end = 0, -1
         self._remap()
-        self._after_step(self._idle, NO_ARBITERS, count=False)
+        self._draw_samples()
+        if kernels.account(self._arrays, self._idle, self._samples, 0, 0, False) == kernels.BODIES:
+            self._apply_events()
         self._subtask_steps[:] = 0  # the reset's own pass is no step
         return self.obs
 
     def step(self, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray) -> np.ndarray:
         """One control step: ``wheels`` (n×2, m/s), ``gripper`` (n, bool), ``subtask`` (n, int labels)."""
-        io = self._io
-        n_taken, n_dropped = kernels.before_step(
-            self.robot_pos, self.robot_angle, self.holding, gripper, wheels, self.res_pos, self.res_state,
-            self._k, self._ctrl_rec, io.velocities, self._taken, self._dropped)
-        if n_taken or n_dropped:
-            self._apply_grip(n_taken, n_dropped)
-        io.write()
-        self.space.step(self.config.dt)
+        if self.step_count >= self._samples_end:
+            self._draw_samples()
+        row = self.step_count + 1 - self._samples_start
+        st = self._arrays
+        if not self.fused:
+            what = self._step_in_parts(wheels, gripper, subtask, row)
+        elif (what := kernels.step(st, wheels, gripper, subtask, self._samples, row, self.config.dt)) == kernels.GRIP:
+            self._apply_grip()
+            what = kernels.advance(st, subtask, self._samples, row, self.config.dt, True)
         self.step_count += 1
-        self._after_step(subtask, io.arbiters())
+        if what == kernels.BODIES:
+            self._apply_events()
         return self.obs
+
+    def run(self, program, steps: int) -> np.ndarray:
+        """``steps`` steps under a compiled controller (``Program.arrays``), which runs in the same compiled
+        loop as the world; Python comes in only for a grip, a body event or the next coverage samples.
+        The same bits as ``step`` with the program's actions, one step at a time."""
+        dt = self.config.dt
+        st = self._arrays
+        left = steps
+        while left > 0:
+            if self.step_count >= self._samples_end:
+                self._draw_samples()
+            row = self.step_count + 1 - self._samples_start
+            done, what = kernels.run_steps(st, program, self._samples, row, min(left, self._samples_end - self.step_count), dt)
+            if what == kernels.GRIP:
+                self._apply_grip()
+                what = kernels.advance_program(st, program, self._samples, row + done, dt)
+                done += 1
+            self.step_count += done
+            left -= done
+            if what == kernels.BODIES:
+                self._apply_events()
+                st = self._arrays  # made anew when bodies entered or left
+        return self.obs
+
+    def _step_in_parts(self, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray, row: int) -> int:
+        """The same step as ``kernels.step``, a kernel per part and pymunk's own ``Space.step``, for timing."""
+        st = self._arrays
+        if kernels.drive(st, wheels, gripper):
+            kernels.read_velocities(st)
+            self._apply_grip()
+            kernels.write_bodies(st)
+        else:
+            kernels.write_controls(st)
+        self.space.step(self.config.dt)
+        collisions = kernels.contacts_begun(st)
+        kernels.read_poses(st)
+        return kernels.account(st, subtask, self._samples, row, collisions, True)
 
     def result(self) -> EpisodeResult:
         """Metrics of the episode so far, with M = the steps taken (SPEC §5)."""
@@ -151,8 +200,8 @@ class World:
             steps=m,
             resources_collected=self.resources_collected,
             packages_unpacked=self.packages_unpacked,
-            coverage=self._sum_ps / m if m else 0.0,
-            collisions=self._collisions,
+            coverage=int(self._totals[kernels.T_COVERED]) / m if m else 0.0,
+            collisions=int(self._totals[kernels.T_COLLISIONS]),
             sum_d_ir=float(np.sum((self._res_e0 - e_end)[born])),
             sum_d_rp=float(np.sum(self._pkg_d0 - d_end)),
             r_decomposition=m - self._last_unpack_step if all_unpacked else 0,
@@ -163,35 +212,20 @@ class World:
         )
 
     # ------------------------------------------------------------------------------------------------
-    def _after_step(self, subtask: np.ndarray, arbiters: np.ndarray, count: bool = True) -> None:
-        if self.step_count > self._samples_end:
-            self._draw_samples()
-        rec = self._io.read()
-        n_held, n_free, n_unpack, ps, collisions = kernels.after_step(
-            rec, self._rec_slot, self.robot_pos, self.robot_angle, self.holding, self.res_pos,
-            self.res_state, self._res_e0, self.pkg_pos, self.pkg_angle, self.pkg_alive, subtask,
-            self._subtask_steps, self._k, self._collected, self._unpacked,
-            self._samples[self.step_count - self._samples_start], self._bollard_y, self._geo, self.obs,
-            self._io.velocities, arbiters, self._robot_ids)
-        self._collisions += collisions
-        if count:
-            self._sum_ps += ps
-        if n_held or n_free or n_unpack:
-            self._apply_events(n_held, n_free, n_unpack)
-
     def _area_distance(self, pos: np.ndarray) -> np.ndarray:
         c = self.config
         centre = np.asarray(c.decomp_center)
         return np.maximum(0.0, np.hypot(*(pos - centre).T) - c.decomp_radius)
 
     def _draw_samples(self) -> None:
+        """The coverage samples of the next ``_SAMPLE_CHUNK`` steps, from the step after ``step_count`` on
+        (the reset's own pass uses the first row), into the same array, which the kernels keep."""
         c = self.config
-        u = self._coverage_rng.random((_SAMPLE_CHUNK, c.coverage_samples, 2))
+        u = self._coverage_rng.random(out=self._samples)
         u[..., 0] = c.nest_width + u[..., 0] * (c.arena_width - c.nest_width)
         u[..., 1] *= c.arena_height
-        self._samples = u
-        self._samples_start = self.step_count
-        self._samples_end = self.step_count + _SAMPLE_CHUNK - 1
+        self._samples_start = self.step_count + 1 if self._samples_end >= 0 else 0
+        self._samples_end = self._samples_start + _SAMPLE_CHUNK - 1
 
     def _remap(self) -> None:
         """Rebuild the record→slot map after bodies entered or left the space (their order changes)."""
@@ -203,13 +237,19 @@ class World:
             if n <= s < 2 * n:
                 ctrl_rec[s - n] = r
         self._ctrl_rec = ctrl_rec
-        self._io = BodyIO(self.space, len(ids))
-        # Velocities are written back every step; start from the space's own values.
-        self._io.velocities[:] = self._io.read()[:, 3:6]
+        self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots])
+        self._arrays = new_world_arrays(
+            self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
+            self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
+            self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
+            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.poses, io.velocity_records,
+            io.control_addresses, io.native, io.pose_header, io.velocity_header, io.write_header,
+            io.arbiter_header, io.arbiter_words, self._scratch)
 
-    def _apply_grip(self, n_taken: int, n_dropped: int) -> None:
+    def _apply_grip(self) -> None:
         # A held resource stays in the space as a ghost that nothing collides with or sees, so that the
         # body order (and with it the record map) survives; it reappears where it is dropped.
+        n_taken, n_dropped = self._events[kernels.E_TAKEN], self._events[kernels.E_DROPPED]
         for s in self._taken[:n_taken].tolist():
             self._resources[s].shape.filter = space_builder.GHOST
         for s in self._dropped[:n_dropped].tolist():
@@ -219,8 +259,9 @@ class World:
             res.body.angular_velocity = 0.0
             res.shape.filter = space_builder.SOLID
 
-    def _apply_events(self, n_held: int, n_free: int, n_unpack: int) -> None:
+    def _apply_events(self) -> None:
         c = self.config
+        n_held, n_free, n_unpack = (int(v) for v in self._events[kernels.E_HELD:kernels.E_UNPACKED + 1])
         n = c.n_robots
         for s in self._collected[:n_free].tolist():
             res = self._resources[s]

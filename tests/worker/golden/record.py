@@ -70,11 +70,13 @@ class _Hashing:
         return wheels, gripper, subtask
 
 
-def run_case(name: str) -> list[dict]:
+def run_case(name: str, seeds: tuple[int, ...] = SEEDS, fused: bool = True) -> list[dict]:
+    """The case's episodes; ``fused=False``: each step taken part by part (``World.fused``)."""
     steps, make = CASES[name]
     world = World()
+    world.fused = fused
     out = []
-    for seed in SEEDS:
+    for seed in seeds:
         ctl = _Hashing(make(world, seed), world)
         result = run_episode(world, ctl, seed, steps)
         out.append({"seed": seed, "metrics": result.as_dict(), "sha256": ctl.digest.hexdigest()})

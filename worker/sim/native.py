@@ -1,0 +1,100 @@
+"""Calls into Chipmunk from compiled kernels, by address, so that a whole world step is one compiled call.
+
+pymunk's library is a cffi module, which numba cannot call, and a ctypes function pointer would be baked
+into the machine code as a constant, which keeps a kernel from being cached on disk. Here a C function's
+address arrives as a plain integer at run time (``address``), and a small intrinsic turns it into a call.
+Only the signatures the world needs are here; each is checked against cffi's declaration when the
+addresses are taken (``chipmunk_function``), so a pymunk that changed one fails at once, not in a call.
+"""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+import pymunk.batch as pb
+
+_VOID_P = ir.IntType(8).as_pointer()
+
+# cffi's spelling of each signature the intrinsics below call.
+SPACE_DOUBLE = "void(*)(struct cpSpace *, double)"
+BODY_DOUBLE = "void(*)(struct cpBody *, double)"
+BODY_VECT = "void(*)(struct cpBody *, struct cpVect)"
+EACH_BODY = "void(*)(struct cpSpace *, void(*)(struct cpBody *, void *), void *)"
+EACH_ARBITER = "void(*)(struct cpSpace *, void(*)(struct cpArbiter *, void *), void *)"
+BODY_VISITOR = "void(*)(struct cpBody *, void *)"
+ARBITER_VISITOR = "void(*)(struct cpArbiter *, void *)"
+
+
+def address(cdata) -> int:
+    """The address of a cffi pointer as an integer."""
+    return int(pb.ffi.cast("uintptr_t", cdata))
+
+
+def chipmunk_function(name: str, signature: str) -> int:
+    """The address of one of pymunk's C functions, after checking it has the signature the kernels assume."""
+    fn = pb.ffi.addressof(pb.lib, name)
+    declared = pb.ffi.getctype(pb.ffi.typeof(fn))
+    if declared != signature:
+        raise RuntimeError(f"pymunk's {name} is {declared}, the world's kernels call it as {signature}")
+    return address(fn)
+
+
+@intrinsic
+def call_ptr_double(typingctx, fn, ptr, x):
+    """``fn(ptr, x)`` for a C function ``void(T *, double)``: cpSpaceStep, cpBodySetAngularVelocity."""
+    sig = types.void(types.int64, types.int64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f, p, d = args
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, ir.DoubleType()])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P), d])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_ptr_vect(typingctx, fn, ptr, x, y):
+    """``fn(ptr, cpv(x, y))`` for a C function ``void(T *, cpVect)``: cpBodySetVelocity.
+
+    A cpVect (two doubles) passed by value travels as two doubles in both the x86-64 and the AArch64
+    calling conventions, which is how it is declared here.
+    """
+    sig = types.void(types.int64, types.int64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f, p, a, b = args
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, ir.DoubleType(), ir.DoubleType()])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P), a, b])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_space_visit(typingctx, fn, space, visitor, data):
+    """``fn(space, visitor, data)`` for cpSpaceEachBody / cpSpaceEachCachedArbiter."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, p, v, d = args
+        visitor_ty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P]).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, visitor_ty, _VOID_P])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                     [builder.inttoptr(p, _VOID_P), builder.inttoptr(v, visitor_ty), builder.inttoptr(d, _VOID_P)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def int64_pointer(typingctx, addr):
+    """An address as a typed pointer, for ``numba.carray`` over memory that C owns."""
+    sig = types.CPointer(types.int64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+
+    return sig, codegen

@@ -1,0 +1,100 @@
+"""Every array a world step touches, as one compiled struct: the step kernel takes one argument, not forty.
+
+Handing a compiled function an array costs about 0.1 µs, for each array on each call; a struct costs the
+same as one array. The struct holds the very numpy arrays of ``World`` (no copies), so the Python side
+keeps reading and writing them as before. The body I/O part (record map, velocities, records, Chipmunk's
+addresses) changes whenever bodies enter or leave the space, and the struct is made anew then.
+"""
+
+from __future__ import annotations
+
+from numba import types
+from numba.experimental import structref
+
+from worker.jit import kernel
+from worker.sim.sensors import STEP_SCRATCH
+
+_F1 = types.float64[::1]
+_F2 = types.float64[:, ::1]
+_I1 = types.int64[::1]
+_I4 = types.int32[::1]
+
+FIELDS = (
+    # the world's state (World's own arrays)
+    ("robot_pos", _F2), ("robot_angle", _F1), ("holding", _I1),
+    ("res_pos", _F2), ("res_state", types.int8[::1]), ("res_e0", _F1),
+    ("pkg_pos", _F2), ("pkg_angle", _F1), ("pkg_alive", types.boolean[::1]),
+    ("subtask_steps", _I1), ("obs", _F2),
+    # constants: the world's scalars (kernels.K_*), the sensors' geometry, the bollards, the robots' body ids
+    ("k", _F1), ("geo", _F1), ("bollard_y", _F1), ("robot_ids", _I1),
+    # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
+    ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
+    # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, poses and
+    # velocities read, the control bodies' addresses
+    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("poses", _F2), ("velocity_records", _F2),
+    ("control_bodies", _I1),
+    # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
+    ("native", _I1), ("pose_header", _I4), ("velocity_header", _I4), ("write_header", _I4),
+    ("arbiter_header", _I4), ("arbiter_words", _I1),
+    # what the kernels compute and keep between calls (sensors.StepScratch)
+    ("scratch", STEP_SCRATCH),
+)
+
+
+@structref.register
+class WorldArraysType(types.StructRef):
+    pass
+
+
+class WorldArrays(structref.StructRefProxy):
+    """The Python handle of the struct; made by ``new_world_arrays``, read only by kernels."""
+
+
+WORLD_ARRAYS = WorldArraysType(FIELDS)
+
+
+@kernel
+def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
+                     subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
+                     events, rec_slot, ctrl_rec, vel, poses, velocity_records, control_bodies, native,
+                     pose_header, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
+    # Written out field by field: a generated constructor could not be cached on disk.
+    st = structref.new(WORLD_ARRAYS)
+    st.robot_pos = robot_pos
+    st.robot_angle = robot_angle
+    st.holding = holding
+    st.res_pos = res_pos
+    st.res_state = res_state
+    st.res_e0 = res_e0
+    st.pkg_pos = pkg_pos
+    st.pkg_angle = pkg_angle
+    st.pkg_alive = pkg_alive
+    st.subtask_steps = subtask_steps
+    st.obs = obs
+    st.k = k
+    st.geo = geo
+    st.bollard_y = bollard_y
+    st.robot_ids = robot_ids
+    st.taken = taken
+    st.dropped = dropped
+    st.collected = collected
+    st.unpacked = unpacked
+    st.totals = totals
+    st.events = events
+    st.rec_slot = rec_slot
+    st.ctrl_rec = ctrl_rec
+    st.vel = vel
+    st.poses = poses
+    st.velocity_records = velocity_records
+    st.control_bodies = control_bodies
+    st.native = native
+    st.pose_header = pose_header
+    st.velocity_header = velocity_header
+    st.write_header = write_header
+    st.arbiter_header = arbiter_header
+    st.arbiter_words = arbiter_words
+    st.scratch = scratch
+    return st
+
+
+structref.define_boxing(WorldArraysType, WorldArrays)
