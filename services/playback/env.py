@@ -48,6 +48,10 @@ class ForagingEnv(ParallelEnv):
         self.steps = int(steps)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self._subtask = np.full(int(n_robots), -1, dtype=np.int64)  # no subtask: nothing is counted per subtask
+        # Each step returns fresh dicts, copied from these (a copy costs a seventh of dict.fromkeys).
+        self._zeros = dict.fromkeys(self.possible_agents, 0.0)
+        self._false = dict.fromkeys(self.possible_agents, False)
+        self._true = dict.fromkeys(self.possible_agents, True)
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_space
@@ -81,14 +85,14 @@ class ForagingEnv(ParallelEnv):
         before = [self._distance(s) for _, s in carriers]
         obs = w.step(np.ascontiguousarray(a[:, :2]), a[:, 2] > 0.0, self._subtask)  # the kernels take C order
         agents = self.possible_agents
-        rewards = dict.fromkeys(agents, 0.0)
+        rewards = self._zeros.copy()
         for (i, s), e in zip(carriers, before):
             rewards[agents[i]] = e - self._distance(s)  # the carried resource's way toward the nest
         self._t += 1
         done = self._t >= self.steps
         observations = self._per_agent(obs)
-        terminations = dict.fromkeys(agents, False)
-        truncations = dict.fromkeys(agents, done)
+        terminations = self._false.copy()
+        truncations = (self._true if done else self._false).copy()
         infos = self._infos  # nothing to tell: the same empty dicts every step
         if done:
             self.agents = []
