@@ -2,11 +2,12 @@
 
 import json
 import signal
+import subprocess
 import time
 
 import pytest
 
-from tests.e2e.processes import BIN, Processes, wait_until
+from tests.e2e.processes import BIN, Processes, environment, wait_until
 
 ARGS = ["experiment", "paper-comparison", "--preset", "smoke", "--trials", "2", "--fitness", "F2", "--workers", "1",
         "--report-layouts", "2", "--report-steps", "150"]
@@ -35,3 +36,18 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
     assert "| composite-F2 |" in readme and "hours on 64 cores" in readme
     for png in ("fitness.png", "subtasks.png", "results.png", "snapshots.png"):
         assert (out / png).stat().st_size > 2000, png
+    # composite against each single arm, per metric, over every trial's per-layout results
+    tests = {(r["single"], r["metric"]) for r in summary["significance"]}
+    assert tests == {(s, m) for s in ("single-a-F2", "single-b-F2") for m in ("collected", "unpacked")}
+    assert all(r["mann_whitney"]["n"] == [4, 4] and 0.0 <= r["mann_whitney"]["p"] <= 1.0 for r in summary["significance"])
+    assert "## Composite against the single arms" in readme and "## The evolved arbitrators' use" in readme
+    for trial in summary["table"]["composite-F2"]["trials"]:
+        assert len(trial["shares_by_window"]) == 1 and abs(sum(trial["subtask_shares"]) - 1.0) < 1e-3
+    # every arm's champion is shipped, and a user can simulate it
+    assert set(summary["champions"]) == {"composite-F2", "single-a-F2", "single-b-F2"}
+    champion = out / summary["champions"]["composite-F2"]["file"]
+    sim = subprocess.run([str(BIN / "swarmevo"), "simulate", "--controller", str(champion), "--seed",
+                          str(summary["report_layouts"][0]), "--steps", "150", "--json"],
+                         capture_output=True, text=True, env=environment(), timeout=300)
+    assert sim.returncode == 0, sim.stderr
+    assert json.loads(sim.stdout)["steps"] == 150

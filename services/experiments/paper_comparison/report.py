@@ -130,6 +130,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
             facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
                          f"(best single arm {best_single_u:.2f}): the expectation "
                          f"{'holds' if holds else 'does not hold'} at this scale.")
+    sections = _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     arms_flag = f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else ""
@@ -169,7 +170,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 {f"![{snapshot} on the first report layout, cf. Fig. 7](snapshots.png)" if snapshot else "No composite arm was run."}
 
-## Compute
+{sections}## Compute
 
 * world steps: {summary['world_steps']:,} (training and held-out selection; the report's evaluation adds
   {summary['report_world_steps']:,})
@@ -190,3 +191,79 @@ ten trials per arm as in the paper:
 {chr(10).join(facts) if facts else "Only one kind of arm was run."}
 """
     (out / "README.md").write_text(text)
+
+
+def _significance_section(summary) -> str:
+    rows = summary.get("significance") or []
+    if not rows:
+        return ""
+    n = len(summary["report_layouts"])
+    lines = [f"| {r['composite']} − {r['single']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
+             f"[{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | {r['mann_whitney']['u']:.0f} | "
+             f"{r['mann_whitney']['p']:.3g} |" for r in rows]
+    return f"""## Composite against the single arms
+
+Every trial's per-layout results pooled ({n} layouts × the arm's trials per group): the difference of the means
+with its 95 % percentile bootstrap interval (10,000 resamples), and the Mann–Whitney U test (two-sided, normal
+approximation with tie and continuity corrections; `services/experiments/paper_comparison/stats.py`).
+With three trials per arm this says how the arms' champions compare on unseen layouts, not how reliably
+each arm's evolution produces such champions.
+
+| comparison | metric | difference [95 % CI] | U | p |
+| --- | --- | --- | --- | --- |
+{chr(10).join(lines)}
+
+"""
+
+
+def _percent(shares) -> str:
+    return " / ".join(f"{100 * v:.0f} %" for v in shares)
+
+
+def _allocation_section(summary) -> str:
+    table = summary["table"]
+    rows = []
+    for arm, v in table.items():
+        if not arm.startswith(Experiment.COMPOSITE) or "trials" not in v:
+            continue
+        for t, trial in enumerate(v["trials"]):
+            if "shares_by_window" not in trial:
+                continue
+            windows = trial["shares_by_window"]
+            size = summary["report_steps"] // max(len(windows), 1)
+            early, late = windows[0], windows[-1]
+            rows.append(f"| {arm} trial {t} | {_percent(trial['subtask_shares'])} | {_percent(early)} | "
+                        f"{_percent(late)} |")
+    if not rows:
+        return ""
+    return f"""## The evolved arbitrators' use of their leaves
+
+Shares of robot-steps in exploration / decomposition / transportation on the report layouts: over the
+whole episode, in its first {size} steps and in its last {size} (every window is in `summary.json`,
+`shares_by_window`).
+
+| run | whole episode | first {size} steps | last {size} steps |
+| --- | --- | --- | --- |
+{chr(10).join(rows)}
+
+"""
+
+
+def _champions_section(summary) -> str:
+    shipped = summary.get("champions") or {}
+    if not shipped:
+        return ""
+    rows = [f"| {arm} | {c['trial']} | {c['heldout_fitness']:.1f} | [{c['file']}]({c['file']}) |"
+            for arm, c in shipped.items()]
+    first = summary["report_layouts"][0]
+    return f"""## Champions
+
+The best trial's champion of every arm, chosen on its held-out fitness (never on the report layouts). Check
+a row on a report layout: `swarmevo simulate --controller champions/ARM.json --seed {first} --steps
+{summary['report_steps']}` (the layouts are listed in `summary.json`).
+
+| arm | trial | held-out fitness | artefact |
+| --- | --- | --- | --- |
+{chr(10).join(rows)}
+
+"""

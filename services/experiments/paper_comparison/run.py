@@ -24,6 +24,7 @@ from storage.engine import current_revision, ensure_schema, head_revision, make_
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from services.experiments.paper_comparison.arms import ARMS, arms_for
+from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
@@ -32,6 +33,7 @@ from worker.seeding import generator
 from worker.sim.world import World
 from worker.names import Experiment, FinalFitness, PresetName, Stage
 
+SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20
 REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
@@ -99,6 +101,69 @@ def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -
     return [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
 
 
+def allocation_over_time(artefact, seeds, steps, window: int = 1000) -> tuple[list[dict], list[list[float]]]:
+    """Episode metrics of a composite champion on ``seeds``, and its robot-steps' shares of exploration,
+    decomposition and transportation in each ``window`` of steps, over all the episodes (the same
+    episodes as ``evaluate_on_layouts``, a step at a time to see the subtasks)."""
+    world = World()
+    n = world.config.n_robots
+    ctl = controller_from_artefact(artefact, n)
+    counts = np.zeros((-(-steps // window), len(SUBTASKS)))
+    episodes = []
+    for s in seeds:
+        obs = world.reset(s)
+        ctl.reset()
+        for t in range(steps):
+            wheels, gripper, subtask = ctl.act(obs)
+            obs = world.step(wheels, gripper, subtask)
+            counts[t // window] += np.bincount(subtask, minlength=len(SUBTASKS) + 1)[:len(SUBTASKS)]
+        episodes.append(world.result().as_dict())
+    totals = counts.sum(axis=1, keepdims=True)
+    return episodes, (counts / np.where(totals > 0, totals, 1)).round(4).tolist()
+
+
+def subtask_shares(episodes: list[dict]) -> list[float]:
+    """Robot-steps in exploration, decomposition and transportation, as shares of all three."""
+    steps = np.array([[e[f"steps_{name}"] for name in SUBTASKS] for e in episodes], dtype=float).sum(axis=0)
+    return (steps / max(steps.sum(), 1.0)).round(4).tolist()
+
+
+def significance(table: dict, arms) -> list[dict]:
+    """Each composite arm against each single arm of the same fitness, over every trial's per-layout
+    results: Mann–Whitney U and a bootstrap interval of the difference of the means."""
+    rows = []
+    for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
+        for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
+                       and a.name in table):
+            for key in ("collected", "unpacked"):
+                x = [v for t in table[comp.name]["trials"] for v in t["layouts"][key]]
+                y = [v for t in table[single.name]["trials"] for v in t["layouts"][key]]
+                rows.append({"composite": comp.name, "single": single.name, "metric": key,
+                             "mann_whitney": mann_whitney_u(x, y), "bootstrap": bootstrap_difference(x, y)})
+    return rows
+
+
+def ship_champions(repo, arms, trials, runs, finished, out: Path) -> dict:
+    """The best trial's champion of every arm (chosen on held-out fitness) as ``out/champions/<arm>.json``."""
+    shipped = {}
+    for arm in arms:
+        top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
+        best = None
+        for t in (t for t in range(trials) if (arm.name, t) in finished):
+            champ = repo.champion_of(runs[(arm.name, t)], top)
+            if best is None or champ.heldout_fitness > best[1].heldout_fitness:
+                best = (t, champ)
+        if best is None:
+            continue
+        t, champ = best
+        path = out / "champions" / f"{arm.name}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(repo.artefact(champ.artefact_sha256))
+        shipped[arm.name] = {"trial": t, "heldout_fitness": champ.heldout_fitness,
+                             "file": f"champions/{arm.name}.json"}
+    return shipped
+
+
 def rule_row(arm: str) -> str:
     """The reference row of a composite arm: its evolved leaves under the hand-written allocation."""
     return f"rule allocation over {arm}'s leaves"
@@ -141,9 +206,16 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             rid = runs[(arm.name, t)]
             champ = repo.champion_of(rid, top)
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
-            collected, unpacked = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps))
-            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked})
             if arm.experiment == Experiment.COMPOSITE:
+                episodes, windows = allocation_over_time(artefact, seeds, steps)
+            else:
+                episodes, windows = evaluate_on_layouts(artefact, seeds, steps), None
+            collected, unpacked = collected_and_unpacked(episodes)
+            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked,
+                              "layouts": {"collected": [e["resources_collected"] for e in episodes],
+                                          "unpacked": [e["packages_unpacked"] for e in episodes]}})
+            if arm.experiment == Experiment.COMPOSITE:
+                per_trial[-1].update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
                 c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
                 per_trial[-1].update(rule_collected=c, rule_unpacked=u)
                 if best_composite is None or collected > best_composite[0]:
@@ -180,7 +252,9 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "report_world_steps": report_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
-                                                      "arms": paper_cost(us * 1e-6)}}
+                                                      "arms": paper_cost(us * 1e-6)},
+               "significance": significance(table, arms),
+               "champions": ship_champions(repo, arms, trials, runs, finished, out)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary
