@@ -1,62 +1,96 @@
-"""Probe: does the arbitrator learn to allocate good leaves when it is given more generations?
+"""Probe: what does the arbitrator learn over given leaves, under other settings of the allocation stage?
 
-Takes the calibrated composite-F2 trial 0 of `calibrated/` (its three leaves, evolved with
-collision_weight = 1/30), evolves the allocation stage again with the small preset's budget but
-GENERATIONS generations (same seed: the first 20 are those of the run), and evaluates the champion on the
-comparison's 20 report layouts, beside the same leaves under the rule allocation.
+Takes a composite artefact's three leaves (by default the shipped composite-F2 champion of the small
+preset's v2 comparison, `docs/results/small/champions/composite-F2.json`), evolves the allocation stage
+again over them with the small preset's budget changed by ``--set`` (the names of ``--set`` in the
+comparison: generations, lam, mu, episodes, strategy, ...), and evaluates the champion on the comparison's
+20 report layouts, beside the same leaves under the rule allocation. It answers whether the arbitrator
+stage, not the leaves, is what holds a composite arm back, at a fraction of a whole trial's cost.
 
-    python -m services.experiments.paper_comparison.probe [GENERATIONS] [OUT.json] [WORKERS]
+    python -m services.experiments.paper_comparison.probe [--leaves FILE] [--set NAME=VALUE ...]
+        [--seed S] [--out OUT.json] [--workers W]
 
-(Its input was evolved under SPEC v1; under v2 loading it stops with a SensorVersionError, as it should.)
-
-WORKERS > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
+W > 1 evaluates on a local Ray with that many workers (the same result, bit for bit).
 """
 
+from __future__ import annotations
+
+import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
-from services.experiments.paper_comparison.run import collected_and_unpacked, evaluate_on_layouts, report_seeds
+from services.experiments.paper_comparison.run import (allocation_over_time, collected_and_unpacked,
+                                                       evaluate_on_layouts, report_seeds, subtask_shares)
 from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_stage
 from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName
 
-HERE = Path(__file__).resolve().parents[3] / "docs" / "results" / PresetName.SMALL / "v1"
-"""The v1 report's folder: its calibrated champions are the probe's input, its JSON files the probe's output."""
+RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results" / PresetName.SMALL
+DEFAULT_LEAVES = RESULTS / "champions" / "composite-F2.json"
 
 
-def main(generations: int, out: Path, workers: int = 1) -> dict:
-    composite = art.load(HERE / "calibrated" / "composite-F2-trial0.json")
+def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, log=print) -> dict:
+    composite = art.load(leaves)
+    if composite.kind != Experiment.COMPOSITE:
+        raise SystemExit(f"{leaves}: not a composite artefact, so it has no leaves")
     frozen = {c.task: c for c in composite.children}
-    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMALL, 1000,
-                               {"collision_weight": 1 / 30, "generations": generations})
+    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMALL, seed, overrides)
     plan = spec.stages()[-1]
     t0 = time.perf_counter()
     history = []
 
     def show(g):
         history.append(g.as_dict())
-        print(f"generation {g.generation + 1}/{g.generations}: best {g.best:.2f} mean {g.mean:.2f}", flush=True)
+        log(f"generation {g.generation + 1}/{g.generations}: best {g.best:.2f} mean {g.mean:.2f}")
 
     if workers > 1:
         connect_ray(workers)
     evaluator = RayEvaluator(workers) if workers > 1 else LocalEvaluator()
     outcome = run_stage(spec, plan, frozen, evaluator, on_generation=show)
     seeds = report_seeds()
-    collected, unpacked = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000))
+    episodes, windows = allocation_over_time(outcome.champion, seeds, 6000)
+    collected, unpacked = collected_and_unpacked(episodes)
     rule = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000, rule_allocation=True))
-    result = {"generations": generations, "seconds": round(time.perf_counter() - t0),
+    result = {"leaves": str(leaves), "overrides": overrides, "seed": seed,
+              "allocation_world_steps": plan.world_steps(), "seconds": round(time.perf_counter() - t0),
               "heldout": outcome.heldout, "report": {"collected": collected, "unpacked": unpacked},
+              "subtask_shares": subtask_shares(episodes), "shares_by_window": windows,
               "rule_allocation": {"collected": rule[0], "unpacked": rule[1]}, "history": history}
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
-    print(json.dumps({k: result[k] for k in ("generations", "seconds", "report", "rule_allocation")}))
+    log(json.dumps({k: result[k] for k in ("overrides", "seed", "seconds", "report", "subtask_shares",
+                                           "rule_allocation")}))
     return result
 
 
+def _overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` pairs as the comparison's ``--set`` reads them: numbers, true/false, else text."""
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"--set expects NAME=VALUE, got {item!r}")
+        if value in ("true", "false"):
+            out[name] = value == "true"
+            continue
+        for kind in (int, float, str):
+            try:
+                out[name] = kind(value)
+                break
+            except ValueError:
+                pass
+    return out
+
+
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 60,
-         Path(sys.argv[2]) if len(sys.argv) > 2 else HERE / "arbitrator_probe.json",
-         int(sys.argv[3]) if len(sys.argv) > 3 else 1)
+    p = argparse.ArgumentParser(prog="python -m services.experiments.paper_comparison.probe")
+    p.add_argument("--leaves", type=Path, default=DEFAULT_LEAVES, help="a composite artefact whose leaves to use")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--out", type=Path, default=RESULTS / "probes" / "probe.json")
+    p.add_argument("--workers", type=int, default=1)
+    a = p.parse_args()
+    main(a.leaves, _overrides(a.overrides), a.seed, a.out, a.workers, log=lambda m: print(m, flush=True))
