@@ -22,12 +22,24 @@ from worker.errors import SwarmEvoError
 from storage.repository import Repository
 
 STATIC = Path(__file__).resolve().parent / "static"
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 MAX_ERRORS = 20
 PREFIX = "/api/v1"
 BUSY_TIMEOUT_MS = 5_000
 """How long a request waits for another process's lock on the database before it is answered 503: the
 coordinator's writes take milliseconds, so only a foreign lock lasts this long."""
 log = logging.getLogger("swarmevo.api")
+
+
+class _Reports(StaticFiles):
+    """The reports as files; Markdown as UTF-8 text, which a browser shows instead of downloading."""
+
+    def file_response(self, full_path, stat_result, scope, status_code=200):
+        response = super().file_response(full_path, stat_result, scope, status_code)
+        if str(full_path).endswith(".md"):
+            response.media_type = "text/plain; charset=utf-8"
+            response.headers["content-type"] = "text/plain; charset=utf-8"
+        return response
 
 
 def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
@@ -87,6 +99,8 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         return JSONResponse({"detail": "internal server error (the server's log has the cause)"},
                             status_code=status.HTTP_500_INTERNAL_SERVER_ERROR)
 
+    if RESULTS.is_dir():  # a checkout's reports, linked from the dashboard's start page (not in an install)
+        app.mount("/results", _Reports(directory=RESULTS), name="results")
     if STATIC.is_dir():
         app.mount("/", StaticFiles(directory=STATIC, html=True), name="dashboard")
     return app

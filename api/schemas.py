@@ -77,6 +77,10 @@ class RunPublic(BaseModel):
     world_steps_done: int
     world_steps_total: int
     eta_seconds: float | None
+    world_steps_per_second: float | None = None
+    """World steps done per second of the run's own time (from its first claim), on this service's workers."""
+    reference: dict | None = None
+    """Set for the finished run that holds an imported reference champion (``swarmevo champions import``)."""
     lease_owner: str | None
     lease_fresh: bool | None
     """True while a coordinator's lease is unexpired."""
@@ -126,6 +130,15 @@ class ChampionPublic(BaseModel):
     heldout: dict
     artefact_url: str
     created_at: datetime
+    reference: dict | None = None
+    """Set for a reference champion imported from elsewhere (``swarmevo champions import``): its file, preset,
+    trial of how many trials, and report; None for a champion evolved in this database."""
+
+
+class PresetCost(BaseModel):
+    preset: str
+    world_steps: dict[str, int]
+    """World steps of one trial of each experiment (the same for F1 and F2), training and held-out selection."""
 
 
 class ChampionsPublic(BaseModel):

@@ -61,8 +61,14 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     log = logging.getLogger("swarmevo")
     if demo:
         from services.run.experiment import ExperimentSpec
+        from services.run.references import import_champions, shipped_files
         from services.run.submit import submit
 
+        # What evolution reaches at the small preset, beside the demo's smoke-sized run (idempotent).
+        imported = import_champions(repo, shipped_files())
+        if imported:
+            log.info("reference champions: %d (%d new) from %s", len(imported), sum(i.created for i in imported),
+                     imported[0].path.parent)
         run = submit(repo, ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 1, DEMO_OVERRIDES), "demo")
         log.info("demo run %s queued", run.id)
     coordinator = None

@@ -28,6 +28,11 @@ def run_public(r: RunRecord) -> RunPublic:
         eta = elapsed * (r.world_steps_total - r.world_steps_done) / r.world_steps_done
     elif r.status in (RunStatus.SUCCEEDED, RunStatus.FAILED, RunStatus.CANCELLED):
         eta = 0.0
+    rate = None
+    if r.started_at and r.world_steps_done > 0:
+        end = now if r.status == RunStatus.RUNNING else r.updated_at
+        seconds = (end - r.started_at).total_seconds()
+        rate = r.world_steps_done / seconds if seconds > 0 else None
     s = r.spec
     return RunPublic(
         id=r.id, name=r.name, experiment=s["experiment"], fitness=s["fitness"], preset=s["preset"], seed=s["seed"],
@@ -35,7 +40,8 @@ def run_public(r: RunRecord) -> RunPublic:
         stage=r.stage, generation=r.generations_done, generations_total=r.generations_total,
         evaluations_done=r.evaluations_done, best_fitness=_finite(r.best_fitness), mean_fitness=_finite(r.mean_fitness),
         evals_per_second=_finite(r.evals_per_second), world_steps_done=r.world_steps_done,
-        world_steps_total=r.world_steps_total, eta_seconds=eta, lease_owner=r.lease_owner,
+        world_steps_total=r.world_steps_total, eta_seconds=eta, world_steps_per_second=rate,
+        reference=s.get("reference"), lease_owner=r.lease_owner,
         lease_fresh=(r.lease_expires_at > now) if r.lease_expires_at else None,
         heartbeat_age_seconds=(now - r.heartbeat_at).total_seconds() if r.heartbeat_at else None,
         created_at=_utc(r.created_at), updated_at=_utc(r.updated_at))
@@ -54,4 +60,5 @@ def champion_public(c: ChampionRecord) -> ChampionPublic:
     return ChampionPublic(id=c.id, run_id=c.run_id, stage=c.stage, task=c.stage, experiment=c.experiment,
                           fitness=c.final_fitness, fitness_function=c.fitness_function,
                           heldout_fitness=c.heldout_fitness, heldout=c.heldout,
-                          artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=_utc(c.created_at))
+                          artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=_utc(c.created_at),
+                          reference=c.reference)

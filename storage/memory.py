@@ -9,7 +9,7 @@ from dataclasses import replace
 from datetime import datetime, timedelta
 from typing import Callable
 
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationMetrics,
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
                              GenerationRow, LeaseLost, NotFound, RunRecord)
 from storage.repository import utcnow
 
@@ -147,22 +147,43 @@ class MemoryRepository:
         return [GenerationMetrics(g.run_id, g.stage, g.index, g.seq, dict(g.metrics), g.committed_at)
                 for g in self.generations(run_id, after, limit)]
 
+    def _referenced(self, c: ChampionRecord) -> ChampionRecord:
+        ref = self._runs[c.run_id].spec.get("reference")
+        return replace(c, reference=copy.deepcopy(ref)) if ref else c
+
     def champion_of(self, run_id, stage):
         with self._lock:
-            return next((c for c in self._champions if c.run_id == run_id and c.stage == stage), None)
+            c = next((c for c in self._champions if c.run_id == run_id and c.stage == stage), None)
+            return self._referenced(c) if c else None
+
+    def import_champion(self, run_id, name, spec, champion):
+        with self._lock:
+            if run_id in self._runs:
+                return self.champion_of(run_id, champion.stage), False
+            now = self._now()
+            self._runs[run_id] = RunRecord(id=run_id, name=name, spec=copy.deepcopy(spec), status=SUCCEEDED,
+                                           created_at=now, updated_at=now, stage=champion.stage,
+                                           generations_total=0, world_steps_total=0)
+            self._order.append(run_id)
+            self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
+            self._champions.append(ChampionRecord(
+                len(self._champions) + 1, run_id, champion.stage, champion.experiment, champion.fitness_function,
+                champion.final_fitness, champion.heldout_fitness, copy.deepcopy(champion.heldout),
+                champion.artefact_sha256, now))
+            return self.champion_of(run_id, champion.stage), True
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
         with self._lock:
             rows = [c for c in self._champions if (not experiment or c.experiment == experiment)
                     and (not final_fitness or c.final_fitness == final_fitness) and (not stage or c.stage == stage)]
-        rows.sort(key=lambda c: (-c.heldout_fitness, c.id))
-        return rows[offset:offset + limit], len(rows)
+            rows.sort(key=lambda c: (-c.heldout_fitness, c.id))
+            return [self._referenced(c) for c in rows[offset:offset + limit]], len(rows)
 
     def get_champion(self, champion_id):
         with self._lock:
             for c in self._champions:
                 if c.id == champion_id:
-                    return c
+                    return self._referenced(c)
         raise NotFound(f"champion {champion_id} not found")
 
     def artefact(self, sha256):

@@ -111,6 +111,8 @@ class ChampionRecord:
     heldout: dict
     artefact_sha256: str
     created_at: datetime
+    reference: dict | None = None
+    """For an imported reference champion: where it comes from (its run's ``spec["reference"]``)."""
 
 
 class StorageError(Exception):

@@ -8,6 +8,7 @@ its run can never overwrite the work of the one that took it over.
 
 from __future__ import annotations
 
+import json
 import uuid
 from dataclasses import dataclass, fields
 from datetime import datetime, timedelta, timezone
@@ -18,7 +19,7 @@ from sqlalchemy.engine import Engine
 
 from storage import models as m
 from storage.engine import read_session, write_session
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, CandidateRow, ChampionRecord, GenerationMetrics,
+from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
                              GenerationRow, LeaseLost, NotFound, RunRecord)
 
 
@@ -71,6 +72,11 @@ class Repository(Protocol):
                   limit: int = 50, offset: int = 0) -> tuple[list[ChampionRecord], int]: ...
     def get_champion(self, champion_id: int) -> ChampionRecord: ...
     def artefact(self, sha256: str) -> str: ...
+    def import_champion(self, run_id: str, name: str, spec: dict, champion: NewChampion) -> tuple[ChampionRecord, bool]:
+        """A champion made elsewhere, as the one champion of a finished run ``run_id`` whose ``spec`` says
+        where it comes from (``spec["reference"]``). Idempotent: a run that exists is left as it is, and its
+        champion returned with False."""
+        ...
 
 
 def _run(r: m.Run) -> RunRecord:
@@ -88,9 +94,15 @@ def _candidate(c: m.Candidate) -> CandidateRow:
                         c.attempts, c.error)
 
 
-def _champion(c: m.Champion) -> ChampionRecord:
+def _champion(c: m.Champion, reference: str | None = None) -> ChampionRecord:
     return ChampionRecord(c.id, c.run_id, c.stage, c.experiment, c.fitness_function, c.final_fitness,
-                          c.heldout_fitness, dict(c.heldout), c.artefact_sha256, c.created_at)
+                          c.heldout_fitness, dict(c.heldout), c.artefact_sha256, c.created_at,
+                          json.loads(reference) if reference else None)
+
+
+def _with_reference(q):
+    """A champion query with its run's ``spec.reference`` (JSON text, or None) beside each champion."""
+    return q.add_columns(func.json_extract(m.Run.spec, "$.reference")).join(m.Run, m.Run.id == m.Champion.run_id)
 
 
 class SqlRepository:
@@ -263,8 +275,9 @@ class SqlRepository:
     # --- champions ----------------------------------------------------------------------------------
     def champion_of(self, run_id, stage):
         with read_session(self.engine) as s:
-            c = s.scalars(select(m.Champion).where(m.Champion.run_id == run_id, m.Champion.stage == stage)).first()
-            return _champion(c) if c else None
+            row = s.execute(_with_reference(select(m.Champion)).where(m.Champion.run_id == run_id,
+                                                                      m.Champion.stage == stage)).first()
+            return _champion(*row) if row else None
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
         q = select(m.Champion)
@@ -276,15 +289,34 @@ class SqlRepository:
             q = q.where(m.Champion.stage == stage)
         with read_session(self.engine) as s:
             count = s.scalar(select(func.count()).select_from(q.subquery()))
-            rows = s.scalars(q.order_by(m.Champion.heldout_fitness.desc(), m.Champion.id).limit(limit).offset(offset)).all()
-            return [_champion(c) for c in rows], int(count)
+            rows = s.execute(_with_reference(q).order_by(m.Champion.heldout_fitness.desc(), m.Champion.id)
+                             .limit(limit).offset(offset)).all()
+            return [_champion(*r) for r in rows], int(count)
 
     def get_champion(self, champion_id):
         with read_session(self.engine) as s:
-            c = s.get(m.Champion, champion_id)
-            if c is None:
+            row = s.execute(_with_reference(select(m.Champion)).where(m.Champion.id == champion_id)).first()
+            if row is None:
                 raise NotFound(f"champion {champion_id} not found")
-            return _champion(c)
+            return _champion(*row)
+
+    def import_champion(self, run_id, name, spec, champion):
+        now = self._now()
+        with write_session(self.engine) as s:
+            if s.get(m.Run, run_id) is None:
+                s.add(m.Run(id=run_id, name=name, spec=spec, status=SUCCEEDED, created_at=now, updated_at=now,
+                            cancel_requested=False, stage=champion.stage, generations_done=0, generations_total=0,
+                            evaluations_done=0, world_steps_done=0, world_steps_total=0))
+                if s.get(m.Artefact, champion.artefact_sha256) is None:
+                    s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
+                s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
+                                 fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
+                                 heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
+                                 artefact_sha256=champion.artefact_sha256, created_at=now))
+                created = True
+            else:
+                created = False
+        return self.champion_of(run_id, champion.stage), created
 
     def artefact(self, sha256):
         with read_session(self.engine) as s:

@@ -7,7 +7,7 @@ import logging
 from fastapi import APIRouter, HTTPException, Response, status
 
 from api.deps import RepoDep
-from api.schemas import UNAVAILABLE, Health, Names
+from api.schemas import UNAVAILABLE, Health, Names, PresetCost
 from services.es.strategy import STRATEGY_NAMES
 from storage.records import STATUSES, RunStatus
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
@@ -36,6 +36,15 @@ def names() -> Names:
     """Every name a request may use, from the enums the service itself uses (the dashboard's choices)."""
     return Names(experiments=list(EXPERIMENTS), fitness=list(FINAL_FITNESS), presets=list(PRESET_NAMES),
                  tasks=list(STAGES), statuses=list(STATUSES), strategies=list(STRATEGY_NAMES))
+
+
+@router.get("/presets", response_model=list[PresetCost])
+def presets() -> list[PresetCost]:
+    """What one trial of each experiment costs at each preset, in world steps (the dashboard's estimates)."""
+    from services.run.experiment import ExperimentSpec
+
+    return [PresetCost(preset=p, world_steps={e: ExperimentSpec.make(e, FINAL_FITNESS[0], p, 0).world_steps()
+                                              for e in EXPERIMENTS}) for p in PRESET_NAMES]
 
 
 @router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})

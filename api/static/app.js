@@ -34,6 +34,7 @@ function eta(s) { if (s === null || s === undefined) return "–"; if (s < 90) r
 // --- runs ------------------------------------------------------------------------------------------
 function showRuns() {
   const view = mount("#tpl-runs");
+  $("#start-curl", view).textContent = $("#start-curl", view).textContent.replace("http://127.0.0.1:8000", location.origin);
   $("#submit-form", view).addEventListener("submit", async (ev) => {
     ev.preventDefault();
     const f = new FormData(ev.target);
@@ -51,6 +52,9 @@ function showRuns() {
   });
   every(2000, async () => {
     const page = await api("/runs?limit=100");
+    const demo = page.data.find((r) => r.name === "demo");  // the newest demo run (runs come newest first)
+    const link = $("#start-demo");
+    if (link && demo) link.href = `#/runs/${demo.id}`;
     const chosen = new Set([...document.querySelectorAll("#runs-table input.pick:checked")].map((c) => c.value));
     const rows = page.data.map((r) => `<tr class="clickable" data-id="${r.id}"><td><input type="checkbox" class="pick"
       value="${r.id}" ${chosen.has(r.id) ? "checked" : ""}></td><td>${esc(r.name)}</td><td>${r.experiment}</td>
@@ -123,6 +127,7 @@ function showRun(id) {
     $("#run-progress-bar").style.width = `${(100 * frac).toFixed(1)}%`;
     $("#run-progress-text").textContent = `generation ${r.generation} of ${r.generations_total} · ${(100 * frac).toFixed(0)}% of the world steps · ETA ${eta(r.eta_seconds)}`;
     $("#run-cancel").disabled = ["SUCCEEDED", "FAILED", "CANCELLED"].includes(r.status);
+    runNote(r);
   };
   $("#run-cancel").addEventListener("click", async () => { try { update(await api(`/runs/${id}/cancel`, { method: "POST" })); } catch (e) { alert(e.message); } });
   const stages = async () => {
@@ -143,6 +148,22 @@ function showRun(id) {
   every(3000, async () => { try { update(await api(`/runs/${id}`)); } catch (e) { /* shown by the next tick */ } });
   loadRunChampions(id);
   return view;
+}
+// A demo run says what it is, and what a real run would take here, from this run's own pace.
+let presetCosts = null;
+async function runNote(r) {
+  const note = $("#run-note");
+  if (!note || r.name !== "demo") return;
+  presetCosts = presetCosts || await api("/presets");
+  const small = presetCosts.find((p) => p.preset === "small");
+  const hours = (steps) => (r.world_steps_per_second ? `about ${(steps / r.world_steps_per_second / 3600).toFixed(1)} h` : "(known once this run has started)");
+  note.innerHTML = `A smoke-sized demo run: it shows the machinery (a coordinator, Ray workers, SQLite, live curves) in a
+    few minutes, and at this budget its champions collect next to nothing. What evolution reaches at the small preset:
+    <a href="#/champions">the reference champions</a> and <a href="/results/small/runs-f2/README.md">the report</a>.
+    At this run's pace (${r.world_steps_per_second ? Math.round(r.world_steps_per_second).toLocaleString("en") : "–"} world steps per second),
+    one composite trial of the small preset (${small.world_steps.composite.toLocaleString("en")} world steps) takes
+    ${hours(small.world_steps.composite)} on this machine, a single-network trial ${hours(small.world_steps["single-a"])}.`;
+  note.hidden = false;
 }
 async function loadRunChampions(runId) {
   const page = await api(`/champions?limit=500`);
@@ -173,14 +194,21 @@ async function showCompare(ids) {
 function championTable(rows, runNames) {
   const run = runNames ? "<th>run</th>" : "";
   return `<table><thead><tr>${run}<th>id</th><th>experiment</th><th>fitness</th><th>task</th><th>held-out fitness</th><th>collected</th>
-    <th>unpacked</th><th>coverage</th><th></th><th></th></tr></thead><tbody>${rows.map((c) => championRow(c, runNames)).join("")}</tbody></table>`;
+    <th>unpacked</th><th>coverage</th><th>source</th><th></th><th></th></tr></thead><tbody>${rows.map((c) => championRow(c, runNames)).join("")}</tbody></table>`;
 }
 function championRow(c, runNames) {
   const h = c.heldout || {};
   const run = runNames ? `<td>${esc(runNames[c.run_id] || c.run_id)}</td>` : "";
   return `<tr>${run}<td>${c.id}</td><td>${c.experiment}</td><td>${c.fitness}</td><td>${c.task}</td><td>${fmt(c.heldout_fitness)}</td>
     <td>${fmt(h.resources_collected, 2)}</td><td>${fmt(h.packages_unpacked, 2)}</td><td>${fmt(h.coverage, 1)}</td>
-    <td><a href="${c.artefact_url}" download>download</a></td><td><a href="#/replay/${c.id}" class="replay-link">replay</a></td></tr>`;
+    <td>${source(c)}</td><td><a href="${c.artefact_url}" download>download</a></td><td><a href="#/replay/${c.id}" class="replay-link">replay</a></td></tr>`;
+}
+function source(c) {
+  const r = c.reference;
+  if (!r) return "evolved here";
+  const trial = r.trial !== undefined && r.trials ? `, best of ${r.trials} trials` : "";
+  const report = r.report ? ` (<a href="/results/${esc(r.report.replace(/^docs\/results\//, ""))}">report</a>)` : "";
+  return `<span class="reference">reference: ${esc(r.preset || "?")} preset${trial}</span>${report}`;
 }
 function showChampions() {
   const view = mount("#tpl-champions");

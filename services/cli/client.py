@@ -7,6 +7,7 @@ import json
 import os
 from pathlib import Path
 
+from services.cli import service
 from services.cli.arguments import non_negative, parse_overrides, positive, server
 from storage.records import STATUSES
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES, PresetName
@@ -40,6 +41,7 @@ def register(sub) -> None:
     p.add_argument("--fitness", choices=FINAL_FITNESS)
     p.add_argument("--task", choices=STAGES)
     p.set_defaults(func=_cmd_champions)
+    service.add_champions_import(p.add_subparsers(dest="action", metavar="{import}"))
     p = client_parser("download", "save a champion's controller artefact")
     p.add_argument("champion_id", type=positive)
     p.add_argument("--out", type=Path, required=True)

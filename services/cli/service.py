@@ -1,8 +1,10 @@
-"""Commands that keep the service's database and run its coordinator: db upgrade, coordinator."""
+"""Commands that keep the service's database and run its coordinator: db upgrade, coordinator, and
+champions import (under the client's champions)."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from sqlalchemy.exc import SQLAlchemyError
 
@@ -39,6 +41,35 @@ def _cmd_db_upgrade(args: argparse.Namespace) -> int:
     print(f"{settings.database_url} is at schema revision {revision}")
     return 0
 
+
+
+def add_champions_import(actions) -> None:
+    """``swarmevo champions import``: a database command under the client's ``champions`` (which lists them)."""
+    i = actions.add_parser("import", help="import controller artefacts into a database as reference champions "
+                           "(importing one again changes nothing)")
+    i.add_argument("files", nargs="*", type=Path, metavar="FILE", help="controller artefacts (SPEC §8)")
+    i.add_argument("--shipped", action="store_true",
+                   help="the paper comparison's shipped champions (docs/results/small/champions/)")
+    i.add_argument("--database-url")
+    i.set_defaults(func=_cmd_champions_import)
+
+
+def _cmd_champions_import(args: argparse.Namespace) -> int:
+    from services.run.references import SHIPPED, import_champions, shipped_files
+    from services.run.runtime import open_repository
+    from services.settings import settings_from
+    from worker.errors import ConfigError
+
+    files = list(args.files) + (shipped_files() if args.shipped else [])
+    if not files:
+        raise ConfigError("files", "name at least one artefact, or --shipped" +
+                          ("" if SHIPPED.is_dir() else f" (which needs a checkout with {SHIPPED})"))
+    repo = open_repository(settings_from(database_url=args.database_url))
+    for done in import_champions(repo, files):
+        c = done.champion
+        print(f"{done.path}: champion {c.id} ({c.experiment} {c.final_fitness}, held-out fitness "
+              f"{c.heldout_fitness:.1f}){'' if done.created else ', already there'}")
+    return 0
 
 
 def _cmd_coordinator(args: argparse.Namespace) -> int:

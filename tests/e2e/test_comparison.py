@@ -37,7 +37,7 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
     for png in ("fitness.png", "subtasks.png", "results.png", "snapshots.png"):
         assert (out / png).stat().st_size > 2000, png
     # composite against each single arm, per metric, over every trial's per-layout results
-    tests = {(r["single"], r["metric"]) for r in summary["significance"]}
+    tests = {(r["against"], r["metric"]) for r in summary["significance"]}
     assert tests == {(s, m) for s in ("single-a-F2", "single-b-F2") for m in ("collected", "unpacked")}
     assert all(r["mann_whitney"]["n"] == [4, 4] and 0.0 <= r["mann_whitney"]["p"] <= 1.0 for r in summary["significance"])
     assert "## Composite against the single arms" in readme and "## The evolved arbitrators' use" in readme

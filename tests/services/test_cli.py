@@ -148,3 +148,30 @@ def test_replay_writes_an_mp4_that_decodes_with_one_frame_per_record(tmp_path):
     # the robots are drawn in the subtask colours: the scripted policy explores (blue) at the start
     first = frames[0].reshape(-1, 3).astype(int)
     assert np.any((np.abs(first - (40, 90, 220)) < 40).all(axis=1))
+
+
+def test_champions_import_takes_the_shipped_champions_once_and_refuses_bad_files(tmp_path):
+    db = f"sqlite:///{tmp_path / 'c.db'}"
+    first = swarmevo("champions", "import", "--shipped", "--database-url", db)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count(": champion ") == 3 and "already there" not in first.stdout
+    shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
+    again = swarmevo("champions", "import", str(shipped), "--database-url", db)
+    assert again.returncode == 0 and "champion 1 (composite F2" in again.stdout and "already there" in again.stdout
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    out = swarmevo("champions", "import", str(shipped), str(bad), "--database-url", db)
+    assert out.returncode == 2 and str(bad) in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    leaf = tmp_path / "leaf.json"
+    art.save(art.elman_artefact("exploration", np.zeros(_genes("exploration")), 0.05), leaf)
+    out = swarmevo("champions", "import", str(leaf), "--database-url", db)
+    assert out.returncode == 2 and "part of a composite controller" in out.stderr
+    assert swarmevo("champions", "import", "--database-url", db).returncode == 2
+
+
+def _genes(task: str) -> int:
+    from worker.controllers.elman import ElmanShape
+    from worker.controllers.tasks import TASKS
+
+    spec = TASKS[task]
+    return ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes

@@ -98,6 +98,24 @@ def test_champions_are_committed_with_their_generation_and_queried(repo):
         repo.get_champion(999)
 
 
+def test_an_imported_champion_is_a_finished_run_with_its_reference_once(repo):
+    champ = NewChampion("allocation", "composite", "F2", "F2", 275.3, {"seeds": [1], "resources_collected": 9.4},
+                        "c" * 64, '{"doc": 2}')
+    spec = {**SPEC, "preset": "small", "reference": {"source": "composite-F2.json", "trials": 3}}
+    first, created = repo.import_champion("ref-1", "reference composite-F2", spec, champ)
+    assert created and first.reference == {"source": "composite-F2.json", "trials": 3}
+    assert repo.get_run("ref-1").status == SUCCEEDED and repo.artefact("c" * 64) == '{"doc": 2}'
+    again, created = repo.import_champion("ref-1", "reference composite-F2", spec, champ)
+    assert not created and again == first and repo.champions()[1] == 1
+    assert repo.get_champion(first.id).reference == first.reference
+    assert repo.claim_run("c", 30) is None  # a reference run is never worked on
+    # a champion evolved here has no reference
+    run = repo.create_run("a", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    repo.commit_generation(run.id, "c", "allocation", 0, STATE, {}, {}, champion=champ)
+    assert repo.champion_of(run.id, "allocation").reference is None
+
+
 def test_cancel_and_finish(repo):
     queued = repo.create_run("q", SPEC, 8, 1000)
     assert repo.request_cancel(queued.id).status == CANCELLED

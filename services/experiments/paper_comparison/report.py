@@ -198,7 +198,7 @@ def _significance_section(summary) -> str:
     if not rows:
         return ""
     n = len(summary["report_layouts"])
-    lines = [f"| {r['composite']} − {r['single']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
+    lines = [f"| {r['arm']} − {r['against']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
              f"[{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | {r['mann_whitney']['u']:.0f} | "
              f"{r['mann_whitney']['p']:.3g} |" for r in rows]
     return f"""## Composite against the single arms

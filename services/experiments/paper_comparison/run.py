@@ -138,7 +138,7 @@ def significance(table: dict, arms) -> list[dict]:
             for key in ("collected", "unpacked"):
                 x = [v for t in table[comp.name]["trials"] for v in t["layouts"][key]]
                 y = [v for t in table[single.name]["trials"] for v in t["layouts"][key]]
-                rows.append({"composite": comp.name, "single": single.name, "metric": key,
+                rows.append({"arm": comp.name, "against": single.name, "metric": key,
                              "mann_whitney": mann_whitney_u(x, y), "bootstrap": bootstrap_difference(x, y)})
     return rows
 
@@ -159,8 +159,11 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path) -> dict:
         path = out / "champions" / f"{arm.name}.json"
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(repo.artefact(champ.artefact_sha256))
-        shipped[arm.name] = {"trial": t, "heldout_fitness": champ.heldout_fitness,
-                             "file": f"champions/{arm.name}.json"}
+        shipped[arm.name] = {"arm": arm.name, "trial": t, "trials": trials, "heldout_fitness": champ.heldout_fitness,
+                             "file": f"champions/{arm.name}.json", "report": "README.md"}
+    if shipped:  # what `swarmevo champions import` records of each file's origin (services/run/references.py)
+        (out / "champions" / "index.json").write_text(json.dumps(
+            {a: {**v, "file": f"{a}.json", "report": "../README.md"} for a, v in shipped.items()}, indent=2))
     return shipped
 
 
