@@ -105,6 +105,16 @@ def _with_reference(q):
     return q.add_columns(func.json_extract(m.Run.spec, "$.reference")).join(m.Run, m.Run.id == m.Champion.run_id)
 
 
+def _add_champion(s, run_id: str, champion: NewChampion, now: datetime) -> None:
+    """The champion's row, and its artefact's unless the same document is stored already."""
+    if s.get(m.Artefact, champion.artefact_sha256) is None:
+        s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
+    s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
+                     fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
+                     heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
+                     artefact_sha256=champion.artefact_sha256, created_at=now))
+
+
 class SqlRepository:
     def __init__(self, engine: Engine, clock: Callable[[], datetime] = utcnow) -> None:
         self.engine = engine
@@ -243,12 +253,7 @@ class SqlRepository:
             run.updated_at = now
             if champion is not None:
                 stage_row.status = "DONE"
-                if s.get(m.Artefact, champion.artefact_sha256) is None:
-                    s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
-                s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
-                                 fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
-                                 heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
-                                 artefact_sha256=champion.artefact_sha256, created_at=now))
+                _add_champion(s, run_id, champion, now)
             s.flush()
             return _generation(g)
 
@@ -307,12 +312,7 @@ class SqlRepository:
                 s.add(m.Run(id=run_id, name=name, spec=spec, status=SUCCEEDED, created_at=now, updated_at=now,
                             cancel_requested=False, stage=champion.stage, generations_done=0, generations_total=0,
                             evaluations_done=0, world_steps_done=0, world_steps_total=0))
-                if s.get(m.Artefact, champion.artefact_sha256) is None:
-                    s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
-                s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
-                                 fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
-                                 heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
-                                 artefact_sha256=champion.artefact_sha256, created_at=now))
+                _add_champion(s, run_id, champion, now)
                 created = True
             else:
                 created = False

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
+from services.run.presets import parse_overrides  # noqa: F401  (the commands' --set)
 from worker.errors import SwarmEvoError
 
 MAX_EPISODE_STEPS = 1_000_000  # the presets' bound on an episode (services/run/presets.py)
@@ -73,22 +73,3 @@ def add_controller_choice(p: argparse.ArgumentParser) -> None:
     which.add_argument("--scripted", action="store_true", help="the hand-written reference policy")
     p.add_argument("--seed", type=non_negative, required=True, help="layout seed")
     p.add_argument("--steps", type=episode_steps, help="episode length (default: 3000 for a sub-controller, else 6000)")
-
-
-def parse_overrides(items: list[str]) -> dict:
-    out: dict = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise SwarmEvoError(f"--set expects NAME=VALUE, got {item!r}")
-        out[name] = json.loads(value) if value in ("true", "false") else int_or_text(value)
-    return out
-
-
-def int_or_text(value: str):
-    for kind in (int, float):
-        try:
-            return kind(value)
-        except ValueError:
-            pass
-    return value

@@ -111,3 +111,24 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
     return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **budget),
                    single=replace(p.single, **budget), **rest)
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``NAME=VALUE`` pairs of ``--set`` (every command that takes one): integers, numbers, true/false, else
+    text; ``preset_with`` then checks each against OVERRIDES."""
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
+        out[name] = (value == "true") if value in ("true", "false") else _int_or_text(value)
+    return out
+
+
+def _int_or_text(value: str):
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value

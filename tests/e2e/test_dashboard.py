@@ -16,17 +16,17 @@ ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--
 
 
 @contextmanager
-def _dashboard(tmp_path):
-    """A real server (``serve``, one worker) and a page of Debian's Chromium on its dashboard; no page error
-    may have happened by the end."""
+def dashboard(tmp_path, *flags: str):
+    """A real server (``serve`` with ``flags``, one worker, a fresh database) and a page of Debian's Chromium
+    on its dashboard; no page error may have happened by the end."""
     from playwright.sync_api import sync_playwright
 
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     procs = Processes(tmp_path)
     try:
-        procs.start("serve", [str(BIN / "swarmevo"), "serve", "--database-url", f"sqlite:///{tmp_path / 'd.db'}",
-                              "--port", str(port), "--workers", "1"])
+        procs.start("serve", [str(BIN / "swarmevo"), "serve", *flags, "--database-url",
+                              f"sqlite:///{tmp_path / 'd.db'}", "--port", str(port), "--workers", "1"])
         wait_until(lambda: api_healthy(base + "/api/v1"), 60, 0.3, "the server")
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
@@ -46,7 +46,7 @@ def _dashboard(tmp_path):
 def test_submit_watch_and_replay_in_the_browser(tmp_path):
     from playwright.sync_api import expect
 
-    with _dashboard(tmp_path) as (base, page, browser, errors):
+    with dashboard(tmp_path) as (base, page, browser, errors):
         expect(page.locator("h1")).to_have_text("swarmevo")
         page.select_option("#submit-form select[name=experiment]", "composite")
         page.fill("#submit-form input[name=seed]", "4")
@@ -105,7 +105,7 @@ def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
     and their champions in one table."""
     from playwright.sync_api import expect
 
-    with _dashboard(tmp_path) as (base, page, browser, errors):
+    with dashboard(tmp_path) as (base, page, browser, errors):
         page.select_option("#submit-form select[name=experiment]", "single-a")
         page.fill("#submit-form input[name=name]", "from the form")
         page.click("#submit-overrides summary")

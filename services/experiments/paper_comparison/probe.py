@@ -24,6 +24,7 @@ from services.experiments.paper_comparison.run import (allocation_over_time, col
                                                        evaluate_on_layouts, report_seeds, subtask_shares)
 from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
+from services.run.presets import parse_overrides
 from services.run.pipeline import run_stage
 from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName
@@ -66,25 +67,6 @@ def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, 
     return result
 
 
-def _overrides(items: list[str]) -> dict:
-    """``NAME=VALUE`` pairs as the comparison's ``--set`` reads them: numbers, true/false, else text."""
-    out: dict = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise SystemExit(f"--set expects NAME=VALUE, got {item!r}")
-        if value in ("true", "false"):
-            out[name] = value == "true"
-            continue
-        for kind in (int, float, str):
-            try:
-                out[name] = kind(value)
-                break
-            except ValueError:
-                pass
-    return out
-
-
 if __name__ == "__main__":
     p = argparse.ArgumentParser(prog="python -m services.experiments.paper_comparison.probe")
     p.add_argument("--leaves", type=Path, default=DEFAULT_LEAVES, help="a composite artefact whose leaves to use")
@@ -93,4 +75,4 @@ if __name__ == "__main__":
     p.add_argument("--out", type=Path, default=RESULTS / "probes" / "probe.json")
     p.add_argument("--workers", type=int, default=1)
     a = p.parse_args()
-    main(a.leaves, _overrides(a.overrides), a.seed, a.out, a.workers, log=lambda m: print(m, flush=True))
+    main(a.leaves, parse_overrides(a.overrides), a.seed, a.out, a.workers, log=lambda m: print(m, flush=True))
