@@ -68,9 +68,17 @@ OVERRIDES = {
     "common_layouts": None,
     "collision_weight": (0.0, 100.0),
     "strategy": STRATEGY_NAMES,
+    # the arbitrator's stage alone (the composite arms' allocation); these win over mu, lam, … for it
+    "allocation_mu": (1, 1000),
+    "allocation_lam": (1, 1000),
+    "allocation_generations": (1, 10_000),
+    "allocation_episodes": (1, 20),
 }
+ALLOCATION_PREFIX = "allocation_"
 OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
-                 "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES"}
+                 "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES",
+                 **{f"{ALLOCATION_PREFIX}{k}": f"{k} of the arbitrator's stage alone"
+                    for k in ("mu", "lam", "generations", "episodes")}}
 
 
 def is_choice(bounds) -> bool:
@@ -107,9 +115,12 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
             raise ConfigError(f"overrides.{name}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {value!r}")
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
-    rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items() if k not in budget_fields}
+    allocation = {**budget, **{k[len(ALLOCATION_PREFIX):]: v for k, v in overrides.items()
+                               if k.startswith(ALLOCATION_PREFIX)}}
+    rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items()
+            if k not in budget_fields and not k.startswith(ALLOCATION_PREFIX)}
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
-    return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **budget),
+    return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **allocation),
                    single=replace(p.single, **budget), **rest)
 
 
