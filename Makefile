@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The embedded default: api + coordinator + local Ray + SQLite under var/, with a demo run to watch at
-# http://127.0.0.1:8000/ (Ctrl-C stops it; the run resumes where it stopped on the next start).
+# http://127.0.0.1:8000/ and the shipped reference champions imported (Ctrl-C stops it; the run resumes where
+# it stopped on the next start).
 run: $(STAMP)
 	mkdir -p var
 	$(BIN)/swarmevo db upgrade
