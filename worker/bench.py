@@ -84,7 +84,7 @@ def _episode(world: World, controller: SingleController, seed: int, steps: int,
     controller.reset()
     if timers is None:
         t0 = time.perf_counter()
-        world.run(controller.program.arrays, steps)
+        world.run(controller.program, steps)
         return (time.perf_counter() - t0) / steps * 1e6
     with _instrumented(world, controller, timers):
         return _run_in_parts(world, controller, obs, steps) / steps * 1e6

@@ -22,7 +22,7 @@ def run_episode(world: World, controller: SwarmController, seed: int, steps: int
         # No controller has chosen a subtask before the first step; show everyone exploring.
         trajectory.record(world, np.zeros(world.config.n_robots, dtype=np.int64))
     if trajectory is None and isinstance(controller, ProgramController):
-        world.run(controller.program.arrays, steps)  # the same steps, in one compiled loop
+        world.run(controller.program, steps)  # the same steps, in one compiled loop
         return world.result()
     for _ in range(steps):
         wheels, gripper, subtask = controller.act(obs)

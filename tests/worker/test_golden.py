@@ -12,6 +12,7 @@ import pytest
 from tests.worker.golden.record import CASES, PATH, SEEDS, run_case
 from worker.controllers.swarm import ProgramController
 from worker.episode import run_episode
+from worker.sim.config import WorldConfig
 from worker.sim.world import World
 
 GOLDEN = json.loads(PATH.read_text())
@@ -51,3 +52,10 @@ def test_the_compiled_loop_gives_the_golden_metrics(name):
 def test_the_step_taken_part_by_part_gives_the_golden_hashes(name):
     """``bench sim`` times the step part by part, with pymunk's own ``Space.step``: the same bits."""
     assert run_case(name, seeds=SEEDS[:3], fused=False) == GOLDEN[name][:3]
+
+
+def test_the_compiled_loop_refuses_a_controller_for_another_swarm():
+    steps, make = CASES["single-b"]
+    controller = make(World(), 0)  # for 30 robots
+    with pytest.raises(ValueError, match="drives 30 robots, the world has 12"):
+        World(WorldConfig(n_robots=12)).run(controller.program, 10)

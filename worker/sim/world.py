@@ -150,9 +150,12 @@ class World:
         return self.obs
 
     def run(self, program, steps: int) -> np.ndarray:
-        """``steps`` steps under a compiled controller (``Program.arrays``), which runs in the same compiled
-        loop as the world; Python comes in only for a grip, a body event or the next coverage samples.
-        The same bits as ``step`` with the program's actions, one step at a time."""
+        """``steps`` steps under a compiled controller (a ``controllers.program.Program``), which runs in the
+        same compiled loop as the world; Python comes in only for a grip, a body event or the next coverage
+        samples. The same bits as ``step`` with the program's actions, one step at a time."""
+        if program.n != self.config.n_robots:  # compiled code checks no bounds: refuse before it runs
+            raise ValueError(f"the controller drives {program.n} robots, the world has {self.config.n_robots}")
+        arrays = program.arrays
         dt = self.config.dt
         st = self._arrays
         left = steps
@@ -160,10 +163,10 @@ class World:
             if self.step_count >= self._samples_end:
                 self._draw_samples()
             row = self.step_count + 1 - self._samples_start
-            done, what = kernels.run_steps(st, program, self._samples, row, min(left, self._samples_end - self.step_count), dt)
+            done, what = kernels.run_steps(st, arrays, self._samples, row, min(left, self._samples_end - self.step_count), dt)
             if what == kernels.GRIP:
                 self._apply_grip()
-                what = kernels.advance_program(st, program, self._samples, row + done, dt)
+                what = kernels.advance_program(st, arrays, self._samples, row + done, dt)
                 done += 1
             self.step_count += done
             left -= done
