@@ -126,11 +126,7 @@ class MemoryRepository:
             rows.append(g)
             self._set(run_id, stage=stage, **progress)
             if champion is not None:
-                self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
-                self._champions.append(ChampionRecord(
-                    len(self._champions) + 1, run_id, champion.stage, champion.experiment,
-                    champion.fitness_function, champion.final_fitness, champion.heldout_fitness,
-                    copy.deepcopy(champion.heldout), champion.artefact_sha256, self._now()))
+                self._add_champion(run_id, champion, self._now())
             return g
 
     def last_generation(self, run_id, stage):
@@ -165,12 +161,16 @@ class MemoryRepository:
                                            created_at=now, updated_at=now, stage=champion.stage,
                                            generations_total=0, world_steps_total=0)
             self._order.append(run_id)
-            self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
-            self._champions.append(ChampionRecord(
-                len(self._champions) + 1, run_id, champion.stage, champion.experiment, champion.fitness_function,
-                champion.final_fitness, champion.heldout_fitness, copy.deepcopy(champion.heldout),
-                champion.artefact_sha256, now))
+            self._add_champion(run_id, champion, now)
             return self.champion_of(run_id, champion.stage), True
+
+    def _add_champion(self, run_id, champion, now) -> None:
+        """As SqlRepository's: the champion, and its artefact unless the same document is stored already."""
+        self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
+        self._champions.append(ChampionRecord(
+            len(self._champions) + 1, run_id, champion.stage, champion.experiment, champion.fitness_function,
+            champion.final_fitness, champion.heldout_fitness, copy.deepcopy(champion.heldout),
+            champion.artefact_sha256, now))
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
         with self._lock:

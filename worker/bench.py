@@ -4,9 +4,10 @@ The paper world (30 robots, or ``robots``) driven by random Elman networks of Si
 Each repetition runs a full episode twice over identical states (the episode is deterministic): once
 as an evaluation runs it (``World.run``: the controller and the world in one compiled loop, which Python
 enters only for grips, body events and coverage samples), timing nothing but the whole episode; once a
-step at a time, each step part by part, with a timer around each (the controller, the compiled sensors-and-accounting pass, the drive pass, the body
-reads, writes and contacts, and pymunk's own ``Space.step``). The ratio is the whole step of the first
-run over the ``Space.step`` of the second; the parts say where a regression is.
+step at a time, each step part by part, with a timer around each (the controller, the compiled
+sensors-and-accounting pass, the drive pass, the body reads, writes and contacts, and pymunk's own
+``Space.step``). The ratio is the whole step of the first run over the ``Space.step`` of the second; the
+parts say where a regression is.
 """
 
 from __future__ import annotations

@@ -84,8 +84,9 @@ def _index_entry(path: Path) -> dict:
         entries = json.loads(index.read_text())
     except (OSError, ValueError):
         return {}
-    entry = next((e for e in entries.values() if isinstance(e, dict) and e.get("file", "").endswith(path.name)), None) \
-        if isinstance(entries, dict) else None
+    if not isinstance(entries, dict):
+        return {}
+    entry = next((e for e in entries.values() if isinstance(e, dict) and e.get("file", "").endswith(path.name)), None)
     if entry is None:
         return {}
     return {k: entry[k] for k in ("arm", "trial", "trials", "report") if k in entry}

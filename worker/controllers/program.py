@@ -126,8 +126,7 @@ class Program:
 
     def run(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One step for the observation matrix ``obs``: (wheels, gripper, subtask), arrays of the program's own."""
-        run_program(obs, self.table, self.weights, self.cols, self.state, self.inputs, self.acc, self.active,
-                    self.choice, self.wheels, self.gripper, self.subtask)
+        run_arrays(self.arrays, obs)
         return self.wheels, self.gripper, self.subtask
 
 

@@ -51,10 +51,9 @@ def run_steps(st, program, samples, row, steps, dt):
     (steps done before it, GRIP), halfway as ``step`` stops, or (steps done including it, BODIES)."""
     for i in range(steps):
         run_arrays(program, st.obs)
-        if drive(st, program.wheels, program.gripper):
-            read_velocities(st)
+        what = step(st, program.wheels, program.gripper, program.subtask, samples, row + i, dt)
+        if what == GRIP:
             return i, GRIP
-        what = advance(st, program.subtask, samples, row + i, dt, False)
         if what != QUIET:
             return i + 1, what
     return steps, QUIET

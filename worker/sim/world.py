@@ -135,9 +135,7 @@ class World:
 
     def step(self, wheels: np.ndarray, gripper: np.ndarray, subtask: np.ndarray) -> np.ndarray:
         """One control step: ``wheels`` (n×2, m/s), ``gripper`` (n, bool), ``subtask`` (n, int labels)."""
-        if self.step_count >= self._samples_end:
-            self._draw_samples()
-        row = self.step_count + 1 - self._samples_start
+        row = self._next_row()
         st = self._arrays
         if not self.fused:
             what = self._step_in_parts(wheels, gripper, subtask, row)
@@ -160,9 +158,7 @@ class World:
         st = self._arrays
         left = steps
         while left > 0:
-            if self.step_count >= self._samples_end:
-                self._draw_samples()
-            row = self.step_count + 1 - self._samples_start
+            row = self._next_row()
             done, what = kernels.run_steps(st, arrays, self._samples, row, min(left, self._samples_end - self.step_count), dt)
             if what == kernels.GRIP:
                 self._apply_grip()
@@ -219,6 +215,13 @@ class World:
         c = self.config
         centre = np.asarray(c.decomp_center)
         return np.maximum(0.0, np.hypot(*(pos - centre).T) - c.decomp_radius)
+
+    def _next_row(self) -> int:
+        """The row of ``_samples`` that the next step's coverage uses, drawing the next chunk when it is due;
+        the chunk's rows last until ``_samples_end``."""
+        if self.step_count >= self._samples_end:
+            self._draw_samples()
+        return self.step_count + 1 - self._samples_start
 
     def _draw_samples(self) -> None:
         """The coverage samples of the next ``_SAMPLE_CHUNK`` steps, from the step after ``step_count`` on

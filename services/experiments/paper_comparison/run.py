@@ -101,23 +101,31 @@ def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -
     return [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
 
 
+class _SubtaskWindows:
+    """A swarm controller that counts its robot-steps per subtask in windows of ``window`` steps."""
+
+    def __init__(self, inner, counts: np.ndarray, window: int) -> None:
+        self.inner, self.counts, self.window = inner, counts, window
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.t = 0
+
+    def act(self, obs):
+        wheels, gripper, subtask = self.inner.act(obs)
+        self.counts[self.t // self.window] += np.bincount(subtask, minlength=len(SUBTASKS) + 1)[:len(SUBTASKS)]
+        self.t += 1
+        return wheels, gripper, subtask
+
+
 def allocation_over_time(artefact, seeds, steps, window: int = 1000) -> tuple[list[dict], list[list[float]]]:
     """Episode metrics of a composite champion on ``seeds``, and its robot-steps' shares of exploration,
     decomposition and transportation in each ``window`` of steps, over all the episodes (the same
     episodes as ``evaluate_on_layouts``, a step at a time to see the subtasks)."""
     world = World()
-    n = world.config.n_robots
-    ctl = controller_from_artefact(artefact, n)
     counts = np.zeros((-(-steps // window), len(SUBTASKS)))
-    episodes = []
-    for s in seeds:
-        obs = world.reset(s)
-        ctl.reset()
-        for t in range(steps):
-            wheels, gripper, subtask = ctl.act(obs)
-            obs = world.step(wheels, gripper, subtask)
-            counts[t // window] += np.bincount(subtask, minlength=len(SUBTASKS) + 1)[:len(SUBTASKS)]
-        episodes.append(world.result().as_dict())
+    ctl = _SubtaskWindows(controller_from_artefact(artefact, world.config.n_robots), counts, window)
+    episodes = [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
     totals = counts.sum(axis=1, keepdims=True)
     return episodes, (counts / np.where(totals > 0, totals, 1)).round(4).tolist()
 
