@@ -21,7 +21,6 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
 from worker.sim.observation import OBSERVATION_NAMES
 from worker.sim.world import World
@@ -49,7 +48,7 @@ class ForagingEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self._subtask = np.full(int(n_robots), -1, dtype=np.int64)  # no subtask: nothing is counted per subtask
         # Each step returns fresh dicts, copied from these (a copy costs a seventh of dict.fromkeys).
-        self._zeros = dict.fromkeys(self.possible_agents, 0.0)
+        self._rewards = np.zeros(int(n_robots))
         self._false = dict.fromkeys(self.possible_agents, False)
         self._true = dict.fromkeys(self.possible_agents, True)
 
@@ -73,21 +72,14 @@ class ForagingEnv(ParallelEnv):
         return self._per_agent(obs), {a: {} for a in self.agents}
 
     def step(self, actions: dict):
-        w = self.world
         try:  # one array for the swarm in one pass: per-agent assignments cost more than the physics' margin
             a = np.array([actions[agent] for agent in self.possible_agents], dtype=np.float64)
         except KeyError:  # an agent without an action stands still with its gripper off
             a = np.array([actions.get(agent, _IDLE) for agent in self.possible_agents], dtype=np.float64)
         if a.shape != (len(self.possible_agents), 3):
             raise ValueError(f"each action is (left, right, gripper); got actions of shape {a.shape[1:]}")
-        # A few robots carry at a time: plain Python over them costs less than numpy calls over the swarm.
-        carriers = [(i, s) for i, s in enumerate(w.holding.tolist()) if s >= 0]
-        before = [self._distance(s) for _, s in carriers]
-        obs = w.step(np.ascontiguousarray(a[:, :2]), a[:, 2] > 0.0, self._subtask)  # the kernels take C order
-        agents = self.possible_agents
-        rewards = self._zeros.copy()
-        for (i, s), e in zip(carriers, before):
-            rewards[agents[i]] = e - self._distance(s)  # the carried resource's way toward the nest
+        obs = self.world.step_actions(a, self._subtask, self._rewards)  # the rewards too, in compiled code
+        rewards = dict(zip(self.possible_agents, self._rewards.tolist()))
         self._t += 1
         done = self._t >= self.steps
         observations = self._per_agent(obs)
@@ -97,13 +89,6 @@ class ForagingEnv(ParallelEnv):
         if done:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
-
-    def _distance(self, slot: int) -> float:
-        """E of one resource slot (SPEC §5): its distance outside the nest, 0 once collected."""
-        w = self.world
-        if w.res_state[slot] == ob.COLLECTED:
-            return 0.0
-        return max(0.0, float(w.res_pos[slot, 0]) - w.config.nest_width)
 
     def _per_agent(self, obs: np.ndarray) -> dict:
         rows = obs.copy()  # the world reuses its matrix; every agent's row stays as it was observed
@@ -126,7 +111,7 @@ def bench_env(repetitions: int = 5, steps: int = 2000, n_robots: int = 30, seed:
     wheels, gripper = raw[:, :, :2].copy(), raw[:, :, 2] > 0.0
     subtask = np.full(n_robots, -1, dtype=np.int64)
     world, env_us = World(WorldConfig(n_robots=n_robots)), []
-    world_us = []
+    world_us, api_us = [], []
     for rep in range(repetitions):
         world.reset(seed + rep)
         t0 = time.perf_counter()
@@ -138,7 +123,26 @@ def bench_env(repetitions: int = 5, steps: int = 2000, n_robots: int = 30, seed:
         for actions in per_step:
             env.step(actions)
         env_us.append((time.perf_counter() - t0) / steps * 1e6)
-    w, e = statistics.median(world_us), statistics.median(env_us)
+        api_us.append(_api_only(env, per_step))
+    w, e, api = statistics.median(world_us), statistics.median(env_us), statistics.median(api_us)
     return {"benchmark": "env", "robots": n_robots, "steps": steps, "repetitions": repetitions,
             "us_world_step_median": round(w, 2), "us_env_step_median": round(e, 2), "ratio": round(e / w, 3),
-            "us_world_step_runs": [round(v, 2) for v in world_us], "us_env_step_runs": [round(v, 2) for v in env_us]}
+            "us_api_only_median": round(api, 2), "api_only_ratio": round(api / w, 3),
+            "us_world_step_runs": [round(v, 2) for v in world_us], "us_env_step_runs": [round(v, 2) for v in env_us],
+            "us_api_only_runs": [round(v, 2) for v in api_us]}
+
+
+def _api_only(env: ForagingEnv, per_step: list[dict]) -> float:
+    """µs per step of what the ParallelEnv API itself asks, without the world: the actions' dict into one
+    matrix, and the observations, rewards, terminations and truncations out as per-agent dicts."""
+    import time
+
+    agents, obs, rewards = env.possible_agents, env.world.obs, env._rewards
+    t0 = time.perf_counter()
+    for actions in per_step:
+        np.array([actions[agent] for agent in agents], dtype=np.float64)
+        dict(zip(agents, rewards.tolist()))
+        dict(zip(agents, obs.copy()))
+        env._false.copy()
+        env._false.copy()
+    return (time.perf_counter() - t0) / len(per_step) * 1e6

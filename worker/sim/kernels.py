@@ -90,6 +90,58 @@ def advance(st, subtask, samples, row, dt, write_all):
 
 
 @kernel
+def step_actions(st, actions, wheels, gripper, subtask, samples, row, dt, carried, rewards):
+    """``step`` from an (n, 3) matrix of (left, right, gripper on above 0) rows, the env's actions, with each
+    robot's part of ΣD_ir over the step in ``rewards`` (unless it stops for a grip: then ``advance_actions``)."""
+    read_actions(st, actions, wheels, gripper, carried, rewards)
+    what = step(st, wheels, gripper, subtask, samples, row, dt)
+    if what != GRIP:
+        finish_rewards(st, carried, rewards)
+    return what
+
+
+@kernel
+def advance_actions(st, subtask, samples, row, dt, carried, rewards):
+    """``advance`` for a step of ``step_actions`` that stopped for a grip, and its rewards."""
+    what = advance(st, subtask, samples, row, dt, True)
+    finish_rewards(st, carried, rewards)
+    return what
+
+
+@kernel
+def read_actions(st, actions, wheels, gripper, carried, rewards):
+    """Wheels and gripper from the action rows; each robot's held resource (``carried``) and its E now
+    (``rewards``, which ``finish_rewards`` turns into the decrease)."""
+    nest_x = st.k[K_NEST_X]
+    for i in range(actions.shape[0]):
+        wheels[i, 0] = actions[i, 0]
+        wheels[i, 1] = actions[i, 1]
+        gripper[i] = actions[i, 2] > 0.0
+        s = st.holding[i]
+        carried[i] = s
+        rewards[i] = _resource_e(st, s, nest_x) if s >= 0 else 0.0
+
+
+@kernel
+def finish_rewards(st, carried, rewards):
+    """Each robot's reward: how much nearer to the nest the resource it held when the step began came
+    (all of its E once collected, SPEC §5); zero for a robot that held nothing."""
+    nest_x = st.k[K_NEST_X]
+    for i in range(carried.shape[0]):
+        s = carried[i]
+        if s >= 0:
+            rewards[i] -= _resource_e(st, s, nest_x)
+
+
+@kernel(inline=True)
+def _resource_e(st, s, nest_x):
+    """E of resource slot ``s`` (SPEC §5): its distance outside the nest, 0 once collected."""
+    if st.res_state[s] == ob.COLLECTED:
+        return 0.0
+    return max(0.0, st.res_pos[s, 0] - nest_x)
+
+
+@kernel
 def drive(st, wheels, gripper):
     """Gripper and drive (``before_step``); returns how many resources were taken or dropped."""
     e = st.events

@@ -75,6 +75,7 @@ class World:
         self._samples = np.zeros((_SAMPLE_CHUNK, c.coverage_samples, 2))
         self._idle = np.zeros(n, dtype=np.int64)
         self._scratch = step_scratch(c)
+        self._action_buffers = (np.zeros((n, 2)), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.int64))
         self.fused = True
         """False: the step's parts are called one by one, with pymunk's own ``Space.step`` (``bench sim``)."""
         self.space: pymunk.Space | None = None
@@ -142,6 +143,33 @@ class World:
         elif (what := kernels.step(st, wheels, gripper, subtask, self._samples, row, self.config.dt)) == kernels.GRIP:
             self._apply_grip()
             what = kernels.advance(st, subtask, self._samples, row, self.config.dt, True)
+        return self._end_step(what)
+
+    def step_actions(self, actions: np.ndarray, subtask: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+        """``step`` from ``actions``, an (n, 3) C-ordered float matrix of (left, right, gripper) rows with the
+        gripper on above 0 (the env's action); ``rewards`` (n,) receives each robot's part of ΣD_ir over the
+        step: how much nearer to the nest the resource it held at the start came."""
+        n = self.config.n_robots
+        if (actions.shape != (n, 3) or actions.dtype != np.float64 or not actions.flags.c_contiguous
+                or rewards.shape != (n,)):  # compiled code checks no bounds
+            raise ValueError(f"actions must be a C-ordered float64 ({n}, 3) matrix and rewards ({n},), "
+                             f"got {actions.dtype} {actions.shape} and {rewards.shape}")
+        wheels, gripper, carried = self._action_buffers
+        if not self.fused:
+            kernels.read_actions(self._arrays, actions, wheels, gripper, carried, rewards)
+            self.step(wheels, gripper, subtask)
+            kernels.finish_rewards(self._arrays, carried, rewards)
+            return self.obs
+        row = self._next_row()
+        st = self._arrays
+        what = kernels.step_actions(st, actions, wheels, gripper, subtask, self._samples, row, self.config.dt,
+                                    carried, rewards)
+        if what == kernels.GRIP:
+            self._apply_grip()
+            what = kernels.advance_actions(st, subtask, self._samples, row, self.config.dt, carried, rewards)
+        return self._end_step(what)
+
+    def _end_step(self, what: int) -> np.ndarray:
         self.step_count += 1
         if what == kernels.BODIES:
             self._apply_events()

@@ -33,3 +33,38 @@ def test_different_seeds_give_different_episodes():
     a, _ = _roll(5, 10)
     b, _ = _roll(6, 10)
     assert a[0].tobytes() != b[0].tobytes()
+
+
+def test_a_step_from_action_rows_is_the_same_step_fused_or_in_parts():
+    """``step_actions`` (the env's path: (left, right, gripper) rows, rewards in compiled code) gives the bits
+    of ``step`` with the same commands, fused or part by part, grips and collections included."""
+    from worker.sim.scripted import ScriptedPolicy
+
+    worlds = [World() for _ in range(3)]
+    worlds[2].fused = False
+    obs = [w.reset(2).copy() for w in worlds]
+    policy = ScriptedPolicy(worlds[0], generator(2, 0))
+    n = worlds[0].config.n_robots
+    rewards = [np.zeros(n), np.zeros(n)]
+    for _ in range(1200):
+        wheels, gripper, subtask = policy.act(obs[0])
+        actions = np.column_stack([wheels, np.where(gripper, 1.0, -1.0)])
+        obs[0] = worlds[0].step(wheels, gripper, subtask)
+        for w, r, k in ((worlds[1], rewards[0], 1), (worlds[2], rewards[1], 2)):
+            obs[k] = w.step_actions(actions, subtask, r)
+        assert obs[0].tobytes() == obs[1].tobytes() == obs[2].tobytes()
+        assert rewards[0].tobytes() == rewards[1].tobytes()
+    assert worlds[0].result() == worlds[1].result() == worlds[2].result()
+    assert worlds[0].result().resources_collected > 0
+
+
+def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
+    import pytest
+
+    w = World()
+    w.reset(0)
+    n = w.config.n_robots
+    for bad in (np.zeros((n - 1, 3)), np.zeros((n, 2)), np.zeros((n, 3), dtype=np.float32),
+                np.zeros((3, n)).T):
+        with pytest.raises(ValueError, match="actions must be"):
+            w.step_actions(bad, np.full(n, -1), np.zeros(n))
