@@ -25,6 +25,9 @@ def register(sub) -> None:
     c.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a preset value for every arm, as for evolve (e.g. collision_weight=0.0333); "
                         "a folder keeps the settings it was started with")
+    c.add_argument("--baseline", type=Path, metavar="DIR",
+                   help="another comparison folder whose report supplies the arms this one does not run "
+                        "(same report layouts and steps), e.g. a new setting of composite-F2 against its singles")
     c.add_argument("--step-us", type=positive_float, metavar="µS",
                    help="µs per world step for the paper preset's cost (default: measured during the report; "
                         "give `swarmevo bench sim`'s figure from a quiet machine)")
@@ -40,5 +43,6 @@ def _cmd_comparison(args) -> int:
     fitness = FINAL_FITNESS if args.fitness == "both" else (args.fitness,)
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
                    report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
-                   overrides=parse_overrides(args.set), step_us=args.step_us)
+                   overrides=parse_overrides(args.set), step_us=args.step_us,
+                   baseline=args.baseline)
     return 0

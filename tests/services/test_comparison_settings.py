@@ -59,3 +59,26 @@ def test_a_cancelled_run_is_left_out_of_its_arm_and_named(tmp_path):
     assert len(summary["table"]["composite-F2"]["trials"]) == 1 and summary["left_out"] == ["composite-F2-trial1"]
     readme = (tmp_path / "README.md").read_text()
     assert "| composite-F2 | 1 |" in readme and "cancelled before they finished: composite-F2-trial1" in readme
+
+
+def test_a_baseline_folder_supplies_the_arms_not_run_here_and_is_checked_first(tmp_path):
+    """A new setting of composite-F2 against single arms reported by another folder: their rows join the
+    table, marked, and the significance tests; a folder reported on other layouts is refused before
+    anything runs."""
+    base = tmp_path / "base"
+    _run(base, arms=("single-a-F2",), overrides={**TINY, "collision_weight": 1.0})
+    summary = _run(tmp_path / "new", baseline=base)
+    assert summary["table"]["single-a-F2"]["baseline"] == str(base)
+    assert summary["baseline"] == {"folder": str(base), "arms": ["single-a-F2"]}
+    assert {(r["arm"], r["against"]) for r in summary["significance"]} == {("composite-F2", "single-a-F2")}
+    readme = (tmp_path / "new" / "README.md").read_text()
+    assert "| single-a-F2 (baseline) | 1 |" in readme and f"--baseline {base}" in readme
+    with pytest.raises(ConfigError, match="baseline.*other layouts"):
+        _run(tmp_path / "other", baseline=base, report_layouts=2)
+    with pytest.raises(ConfigError, match="baseline.*no summary.json"):
+        _run(tmp_path / "other", baseline=tmp_path / "nowhere")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "summary.json").write_text("{not json")
+    with pytest.raises(ConfigError, match="baseline.*JSON"):
+        _run(tmp_path / "other", baseline=tmp_path / "bad")
+    assert not (tmp_path / "other").exists()

@@ -117,7 +117,8 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         if arm.startswith("single") and paper:
             p = "about 10 | 0"
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
-        rows.append(f"| {arm} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
+        name = f"{arm} (baseline)" if v.get("baseline") else arm
+        rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
     composite = [a for a in t if a.startswith(Experiment.COMPOSITE)]
     single = [a for a in t if a.startswith("single")]
     facts = []
@@ -134,8 +135,14 @@ def _write_readme(summary, out: Path, snapshot) -> None:
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     arms_flag = f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else ""
+    base = summary.get("baseline")
+    if base:
+        arms_flag += f" --baseline {base['folder']}"
     settings = (f"Preset `{summary['preset']}` with overrides: "
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
+    base_note = (f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "
+                 "same report layouts and steps, run there with that folder's own settings, not this one's.\n"
+                 if base and base["arms"] else "")
     left_out = (f"\nLeft out, cancelled before they finished: {', '.join(summary['left_out'])}.\n"
                 if summary.get("left_out") else "")
     rule_note = ("\nA row *rule allocation over …'s leaves* runs that arm's three evolved leaves under a hand-written "
@@ -157,7 +164,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 | arm | trials | resources collected | packages unpacked | paper: collected | paper: unpacked |
 | --- | --- | --- | --- | --- | --- |
 {chr(10).join(rows)}
-{left_out}{rule_note}
+{left_out}{base_note}{rule_note}
 ![resources collected and packages unpacked per arm](results.png)
 
 ## Fitness trajectories

@@ -24,6 +24,7 @@ from storage.engine import current_revision, ensure_schema, head_revision, make_
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from services.experiments.paper_comparison.arms import ARMS, arms_for
+from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
@@ -62,9 +63,10 @@ def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tupl
 def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = (FinalFitness.F1, FinalFitness.F2),
                    log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None,
-                   step_us: float | None = None) -> dict:
+                   step_us: float | None = None, baseline: Path | None = None) -> dict:
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
+    base = load_baseline(baseline, report_seeds(report_layouts), report_steps) if baseline is not None else None
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
     # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
     specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
@@ -90,7 +92,8 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
         raise RuntimeError(f"runs did not succeed: {failed}")
     finished = {key for key, st in status.items() if st == SUCCEEDED}
     return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, report_layouts,
-                        report_steps, overrides, arms_subset=arms is not None, step_us=step_us)
+                        report_steps, overrides, arms_subset=arms is not None, step_us=step_us,
+                        baseline=(baseline, base) if base is not None else None)
 
 
 def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -200,8 +203,9 @@ def _run_seconds(repo, run_ids) -> float:
 
 
 def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, n_layouts, steps, overrides=None,
-                 arms_subset=False, step_us: float | None = None) -> dict:
-    """The report over the ``finished`` (arm, trial) runs; the other runs were cancelled by their user."""
+                 arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None) -> dict:
+    """The report over the ``finished`` (arm, trial) runs; the other runs were cancelled by their user.
+    ``baseline``: (folder, its summary), whose rows stand in for the arms not run here."""
     from services.experiments.paper_comparison.report import render_report
 
     seeds = report_seeds(n_layouts)
@@ -242,6 +246,12 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             table[rule_row(arm.name)] = {"trials": per_trial,
                                          "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
                                          "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
+    pulled = []
+    if baseline is not None:
+        folder, base = baseline
+        pulled = baseline_arms(base, tuple(sorted({a.fitness for a in arms})), arms)
+        for arm in pulled:
+            table[arm.name] = {**base["table"][arm.name], "baseline": str(folder)}
     world = World()
     scripted = [run_scripted(world, s, steps).as_dict() for s in seeds]
     table["scripted reference"] = {
@@ -264,7 +274,8 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
                                                       "arms": paper_cost(us * 1e-6)},
-               "significance": significance(table, arms),
+               "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
+               "significance": significance(table, [*arms, *pulled]),
                "champions": ship_champions(repo, arms, trials, runs, finished, out)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
