@@ -33,10 +33,12 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(base / "swarmevo" / f"numba-{_source_hash()}")
 
 
-def kernel(fn=None, *, inline: bool = False):
+def kernel(fn=None, *, inline: bool = False, nrt: bool = True):
     options = {"cache": True, "error_model": "numpy"}
     if inline:
         options["inline"] = "always"
+    if not nrt:
+        options["_nrt"] = False
     if fn is None:
         return lambda f: njit(**options)(f)
     return njit(**options)(fn)

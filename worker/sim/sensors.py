@@ -211,6 +211,17 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
           bollard_y, g, obs, sc):
     """Fill ``obs`` (n_robots × N_OBS) from the current state; ``sc``: the step's scratch, whose robot_cos
     and robot_sin hold the headings' cosines and sines. Returns nothing."""
+    _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
+           sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
+           sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots)
+
+
+# Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
+# helpers' array arguments otherwise cost an atomic increment and decrement each (about 6 µs a step).
+@kernel(nrt=False)
+def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
+           ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
+           tanh_robots):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -232,15 +243,11 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 
     # Each robot's rays: direction (relative to the heading, rotated with two products instead of cos/sin),
     # start on its surface and end; and each ray's first hit so far, starting with the walls.
-    ray_c = sc.ray_cos
-    ray_s = sc.ray_sin
-    rays = sc.rays
-    ir = sc.ir
     for i in range(n):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
-        cth = sc.robot_cos[i]
-        sth = sc.robot_sin[i]
+        cth = robot_cos[i]
+        sth = robot_sin[i]
         for k in range(n_ir):
             ux = cth * ray_c[k] - sth * ray_s[k]
             uy = sth * ray_c[k] + cth * ray_s[k]
@@ -266,19 +273,12 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
     # index order, as in a per-robot scan, so the nearest keeps the same tie-break (the first of equals).
     # Objects within IR reach are kept in a short list per robot for the rays.
-    xs = sc.xs
-    ys = sc.ys
     for j in range(n):
         xs[j] = robot_pos[j, 0]
         ys[j] = robot_pos[j, 1]
-    d2 = sc.d2
-    near = sc.near  # per robot: the objects within IR reach
-    n_near = sc.n_near
+    # near: per robot, the objects within IR reach
     n_near[:] = 0
 
-    count = sc.count
-    best = sc.best
-    best_j = sc.best_j
     count[:] = 0
     best[:] = cam2
     best_j[:] = -1
@@ -297,7 +297,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
             _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
                         robot_angle[j], cam)
-        obs[j, ob.N_ROBOTS] = sc.tanh_robots[count[j]]  # tanh(count / robot_scale)
+        obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
 
     count[:] = 0
     best[:] = cam2
@@ -328,7 +328,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
         _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
                         robot_angle[j], cam)
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
-        obs[j, ob.N_RESOURCES] = sc.tanh_count[count[j] + (1 if holding[j] >= 0 else 0)]
+        obs[j, ob.N_RESOURCES] = tanh_count[count[j] + (1 if holding[j] >= 0 else 0)]
 
     count[:] = 0
     best[:] = cam2
@@ -356,7 +356,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     for j in range(n):
         _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys,
                         robot_angle[j], cam)
-        obs[j, ob.N_PACKAGES] = sc.tanh_count[count[j]]
+        obs[j, ob.N_PACKAGES] = tanh_count[count[j]]
 
     for i in range(n):
         px = xs[i]
