@@ -212,7 +212,9 @@ def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
             k += 1
 
 
-@kernel
+# Without reference counting: every array is borrowed from the caller, and each row view would otherwise cost
+# an atomic increment and decrement (about 80 a step for a single network).
+@kernel(nrt=False)
 def run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
     """One step of the whole tree for every robot: wheels, gripper and subtask of each robot."""
     n = obs.shape[0]

@@ -251,12 +251,14 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
     hold = k[K_HOLD]
     vmax = k[K_VMAX]
     base = k[K_WHEEL_BASE]
+    robot_cos = sc.robot_cos  # read once: a field read in the loop would be an atomic reference count each time
+    robot_sin = sc.robot_sin
     for i in range(robot_pos.shape[0]):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
         th = robot_angle[i]
-        cth = sc.robot_cos[i]
-        sth = sc.robot_sin[i]
+        cth = robot_cos[i]
+        sth = robot_sin[i]
         if gripper[i]:
             if holding[i] < 0:
                 best = g2
@@ -340,9 +342,11 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
             pkg_pos[s - pkg0, 1] = rec[r, REC_Y]
             pkg_angle[s - pkg0] = rec[r, REC_ANGLE]
 
+    robot_cos = sc.robot_cos  # a field read in a loop is an atomic reference count each time: once here
+    robot_sin = sc.robot_sin
     for i in range(n_robots):  # once per step, for the sensors, the held resources and the next drive
-        sc.robot_cos[i] = math.cos(robot_angle[i])
-        sc.robot_sin[i] = math.sin(robot_angle[i])
+        robot_cos[i] = math.cos(robot_angle[i])
+        robot_sin[i] = math.sin(robot_angle[i])
 
     nest_x = k[K_NEST_X]
     hold = k[K_HOLD]
@@ -353,8 +357,8 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
             subtask_steps[label] += 1
         s = holding[i]
         if s >= 0:
-            res_pos[s, 0] = robot_pos[i, 0] + hold * sc.robot_cos[i]
-            res_pos[s, 1] = robot_pos[i, 1] + hold * sc.robot_sin[i]
+            res_pos[s, 0] = robot_pos[i, 0] + hold * robot_cos[i]
+            res_pos[s, 1] = robot_pos[i, 1] + hold * robot_sin[i]
             if res_pos[s, 0] < nest_x:
                 res_state[s] = ob.COLLECTED
                 holding[i] = -1
