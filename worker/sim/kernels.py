@@ -24,7 +24,7 @@ from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH
                                  N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, POSE_WIDTH,
                                  VELOCITY_WIDTH)
 from worker.sim.native import call_ptr_double, call_ptr_vect, call_space_visit, int64_pointer
-from worker.sim.sensors import coverage, sense
+from worker.sim.sensors import coverage, sense, wrap_pi
 
 REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
 
@@ -271,7 +271,7 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
                     d2 = dx * dx + dy * dy
                     if d2 <= best:
                         rel = math.atan2(dy, dx) - th
-                        rel = (rel + math.pi) % (2.0 * math.pi) - math.pi
+                        rel = wrap_pi(rel)  # Python's float modulo to the bit, without fmod's libm call
                         if abs(rel) <= half and (best_s < 0 or d2 < best):
                             best = d2
                             best_s = s
