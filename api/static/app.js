@@ -208,7 +208,9 @@ function source(c) {
   if (!r) return "evolved here";
   const trial = r.trial !== undefined && r.trials ? `, best of ${r.trials} trials` : "";
   const report = r.report ? ` (<a href="/results/${esc(r.report.replace(/^docs\/results\//, ""))}">report</a>)` : "";
-  return `<span class="reference">reference: ${esc(r.preset || "?")} preset${trial}</span>${report}`;
+  const set = Object.entries(r.overrides || {}).map(([k, v]) => `${k}=${v}`).join(", ");
+  const overrides = set ? ` with ${set}` : "";
+  return `<span class="reference">reference: ${esc(r.preset || "?")} preset${esc(overrides)}${trial}</span>${report}`;
 }
 function showChampions() {
   const view = mount("#tpl-champions");

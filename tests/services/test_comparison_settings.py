@@ -34,6 +34,8 @@ def test_one_arm_with_overrides_is_run_and_reported_with_them(tmp_path):
     assert "| rule allocation over composite-F2's leaves | 1 |" in readme and "RuleAllocation" in readme
     assert "At 80 µs per world step (given with `--step-us`)" in readme
     assert json.loads((tmp_path / "summary.json").read_text())["arms"] == ["composite-F2"]
+    index = json.loads((tmp_path / "champions" / "index.json").read_text())
+    assert index["composite-F2"]["overrides"] == TINY  # what an import of the shipped champion records
 
 
 def test_a_folder_keeps_its_settings_and_bad_arms_are_named(tmp_path):

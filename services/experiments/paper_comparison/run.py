@@ -154,8 +154,9 @@ def significance(table: dict, arms) -> list[dict]:
     return rows
 
 
-def ship_champions(repo, arms, trials, runs, finished, out: Path) -> dict:
-    """The best trial's champion of every arm (chosen on held-out fitness) as ``out/champions/<arm>.json``."""
+def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dict | None = None) -> dict:
+    """The best trial's champion of every arm (chosen on held-out fitness) as ``out/champions/<arm>.json``,
+    with the preset's ``overrides`` the arm ran under in the index."""
     shipped = {}
     for arm in arms:
         top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
@@ -171,7 +172,8 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path) -> dict:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(repo.artefact(champ.artefact_sha256))
         shipped[arm.name] = {"arm": arm.name, "trial": t, "trials": trials, "heldout_fitness": champ.heldout_fitness,
-                             "file": f"champions/{arm.name}.json", "report": "README.md"}
+                             "overrides": dict(overrides or {}), "file": f"champions/{arm.name}.json",
+                             "report": "README.md"}
     if shipped:  # what `swarmevo champions import` records of each file's origin (services/run/references.py)
         (out / "champions" / "index.json").write_text(json.dumps(
             {a: {**v, "file": f"{a}.json", "report": "../README.md"} for a, v in shipped.items()}, indent=2))
@@ -276,7 +278,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                                                       "arms": paper_cost(us * 1e-6)},
                "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
                "significance": significance(table, [*arms, *pulled]),
-               "champions": ship_champions(repo, arms, trials, runs, finished, out)}
+               "champions": ship_champions(repo, arms, trials, runs, finished, out, overrides)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary
