@@ -287,10 +287,13 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         _squared_distances(xs[q], ys[q], xs, ys, d2)
         d2[q] = np.inf  # not itself
         _camera_update(d2, q, cam2, count, best, best_j)
+        # The robots within reach of q, in index order: by symmetry (|q − j|² has the same bits as |j − q|²)
+        # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
+        m = 0
         for j in range(n):
-            if d2[j] < lim:
-                near[j, n_near[j]] = q
-                n_near[j] += 1
+            near[q, m] = j
+            m += 1 if d2[j] < lim else 0
+        n_near[q] = m
     for j in range(n):
         for c in range(n_near[j]):
             q = near[j, c]
