@@ -20,6 +20,7 @@ from worker.jit import kernel
 
 from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
+from worker.sim.float_mod import py_mod
 from worker.sim.raycast import NO_HIT, ray_arena, ray_box, ray_circle
 
 # Indices into the geometry vector handed to the kernel (one array keeps the call cheap).
@@ -117,8 +118,8 @@ MARGIN = 1e-9
 
 @kernel(inline=True)
 def wrap_pi(a):
-    """``(a + π) % 2π − π``, Python's float modulo, bit for bit: fmod is slow, and for |a| < 3π (nearly
-    always) one conditional add or subtract gives exactly what it gives."""
+    """``(a + π) % 2π − π``, Python's float modulo, bit for bit: fmod is slow, and for |a| < 3π one
+    conditional add or subtract gives exactly what it gives (beyond, ``py_mod``)."""
     x = a + math.pi
     m = 2.0 * math.pi
     if 0.0 <= x < m:
@@ -128,7 +129,7 @@ def wrap_pi(a):
     elif m <= x < 2.0 * m:
         r = x - m  # exact (Sterbenz): what fmod returns
     else:
-        r = x % m
+        r = py_mod(x, m)
     return r - math.pi
 
 
