@@ -34,6 +34,10 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 
 def kernel(fn=None, *, inline: bool = False, nrt: bool = True):
+    """``inline``: inlined into its callers by numba. ``nrt=False``: compiled without numba's reference
+    counting (its ``_nrt`` option, there since 0.4x), for a kernel that allocates nothing and only borrows
+    the arrays it is given for the call; every array passed on or viewed otherwise costs an atomic
+    increment and decrement. It cannot read a struct's fields (that needs NRT): hand it the arrays."""
     options = {"cache": True, "error_model": "numpy"}
     if inline:
         options["inline"] = "always"
