@@ -47,8 +47,8 @@ class ForagingEnv(ParallelEnv):
         self.steps = int(steps)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self._subtask = np.full(int(n_robots), -1, dtype=np.int64)  # no subtask: nothing is counted per subtask
+        self._rewards = np.zeros(int(n_robots))  # World.step_actions writes each robot's reward here
         # Each step returns fresh dicts, copied from these (a copy costs a seventh of dict.fromkeys).
-        self._rewards = np.zeros(int(n_robots))
         self._false = dict.fromkeys(self.possible_agents, False)
         self._true = dict.fromkeys(self.possible_agents, True)
 
