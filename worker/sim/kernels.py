@@ -113,13 +113,14 @@ def read_actions(st, actions, wheels, gripper, carried, rewards):
     """Wheels and gripper from the action rows; each robot's held resource (``carried``) and its E now
     (``rewards``, which ``finish_rewards`` turns into the decrease)."""
     nest_x = st.k[K_NEST_X]
+    holding, res_pos, res_state = st.holding, st.res_pos, st.res_state  # field reads outside the loop
     for i in range(actions.shape[0]):
         wheels[i, 0] = actions[i, 0]
         wheels[i, 1] = actions[i, 1]
         gripper[i] = actions[i, 2] > 0.0
-        s = st.holding[i]
+        s = holding[i]
         carried[i] = s
-        rewards[i] = _resource_e(st, s, nest_x) if s >= 0 else 0.0
+        rewards[i] = _resource_e(res_pos, res_state, s, nest_x) if s >= 0 else 0.0
 
 
 @kernel
@@ -127,18 +128,19 @@ def finish_rewards(st, carried, rewards):
     """Each robot's reward: how much nearer to the nest the resource it held when the step began came
     (all of its E once collected, SPEC §5); zero for a robot that held nothing."""
     nest_x = st.k[K_NEST_X]
+    res_pos, res_state = st.res_pos, st.res_state
     for i in range(carried.shape[0]):
         s = carried[i]
         if s >= 0:
-            rewards[i] -= _resource_e(st, s, nest_x)
+            rewards[i] -= _resource_e(res_pos, res_state, s, nest_x)
 
 
 @kernel(inline=True)
-def _resource_e(st, s, nest_x):
+def _resource_e(res_pos, res_state, s, nest_x):
     """E of resource slot ``s`` (SPEC §5): its distance outside the nest, 0 once collected."""
-    if st.res_state[s] == ob.COLLECTED:
+    if res_state[s] == ob.COLLECTED:
         return 0.0
-    return max(0.0, st.res_pos[s, 0] - nest_x)
+    return max(0.0, res_pos[s, 0] - nest_x)
 
 
 @kernel
