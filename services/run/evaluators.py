@@ -181,7 +181,9 @@ class RayEvaluator:
                         for ref in pending:  # the workers are released now, not when the tasks end
                             ray.cancel(ref, force=True)
                         raise
-                while waiting and len(pending) < self._share():
+                # One task queued behind each running one: a worker that finishes starts the next at once,
+                # instead of idling through the driver's wait, get and submit (2 % of the allocation stage).
+                while waiting and len(pending) < 2 * self._share():
                     unit, attempt = waiting.pop(0)
                     pending[submit(unit)] = (unit, attempt, time.monotonic())
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
