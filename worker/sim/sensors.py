@@ -218,7 +218,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
-# helpers' array arguments otherwise cost an atomic increment and decrement each (about 6 µs a step).
+# helpers' array arguments otherwise cost an atomic increment and decrement each (about 4 µs a step at 30 robots).
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
