@@ -4,8 +4,8 @@ the database's own.
 
 Each file is read and validated as every artefact is (``artefact.load``: a malformed file, or one made for
 other sensors, is refused with the reason). Where it comes from is kept in its run's ``spec["reference"]``:
-the file, the preset and trial from the artefact's provenance, and, when a ``index.json`` written by the
-comparison lies beside the file, the number of trials and the report. The run's id is derived from the
+the file, the preset with its overrides and the trial from the artefact's provenance, and, when a
+``index.json`` written by the comparison lies beside the file, the number of trials and the report. The run's id is derived from the
 artefact's digest, so importing the same file again changes nothing.
 """
 
@@ -67,7 +67,8 @@ def _import(repo, path: Path, artefact) -> Imported:
     heldout = dict(prov.get("heldout") or {})
     fitness = experiment.get("fitness") or prov.get("fitness_function") or ""
     reference = {"file": path.name, "preset": experiment.get("preset"), "seed": experiment.get("seed"),
-                 "source_run": prov.get("run_id"), **_index_entry(path)}
+                 "overrides": experiment.get("overrides") or {}, "source_run": prov.get("run_id"),
+                 **_index_entry(path)}
     spec = {"experiment": kind, "fitness": fitness, "preset": experiment.get("preset") or "unknown",
             "seed": experiment.get("seed", 0), "overrides": experiment.get("overrides") or {}, "reference": reference}
     name = f"reference {kind}-{fitness}" + (f" ({reference['preset']} preset)" if reference["preset"] else "")

@@ -158,6 +158,14 @@ def test_champions_import_takes_the_shipped_champions_once_and_refuses_bad_files
     shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
     again = swarmevo("champions", "import", str(shipped), "--database-url", db)
     assert again.returncode == 0 and "champion 1 (composite F2" in again.stdout and "already there" in again.stdout
+    from storage.engine import make_engine
+    from storage.repository import SqlRepository
+
+    runs = SqlRepository(make_engine(db)).list_runs()[0]
+    index = json.loads((shipped.parent / "index.json").read_text())
+    for run in runs:  # each reference records the overrides its arm ran under, from the artefact itself
+        arm = f"{run.spec['experiment']}-{run.spec['fitness']}"
+        assert run.spec["reference"]["overrides"] == index[arm]["overrides"] == run.spec["overrides"]
     bad = tmp_path / "bad.json"
     bad.write_text("{")
     out = swarmevo("champions", "import", str(shipped), str(bad), "--database-url", db)
