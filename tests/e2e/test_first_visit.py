@@ -15,6 +15,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from services.run.references import shipped_files
 from tests.e2e.test_dashboard import CHROMIUM, dashboard
 
 
@@ -49,11 +50,11 @@ def test_a_newcomer_finds_the_demo_the_reference_champions_a_working_replay_and_
         # 3. the reference champions, beside whatever the demo has made so far
         page.click("#nav-champions")
         rows = page.locator("#champions-table tbody tr", has_text="reference: small preset")
-        expect(rows).to_have_count(3)
+        expect(rows).to_have_count(len(shipped_files()))
         page_shot(page, "3-champions")
 
         # 4. a replay of the composite reference collects resources, its robots switching subtasks
-        rows.filter(has_text="allocation").locator(".replay-link").click()
+        rows.filter(has_text="allocation").filter(has_text="F2").locator(".replay-link").click()
         page.fill("#replay-form input[name=steps]", "3000")
         page.click("#replay-run")
         expect(page.locator("#replay-status")).to_contain_text("episode: collected", timeout=120_000)

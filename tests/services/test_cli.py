@@ -154,10 +154,12 @@ def test_champions_import_takes_the_shipped_champions_once_and_refuses_bad_files
     db = f"sqlite:///{tmp_path / 'c.db'}"
     first = swarmevo("champions", "import", "--shipped", "--database-url", db)
     assert first.returncode == 0, first.stderr
-    assert first.stdout.count(": champion ") == 3 and "already there" not in first.stdout
+    from services.run.references import shipped_files
+
+    assert first.stdout.count(": champion ") == len(shipped_files()) >= 3 and "already there" not in first.stdout
     shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
     again = swarmevo("champions", "import", str(shipped), "--database-url", db)
-    assert again.returncode == 0 and "champion 1 (composite F2" in again.stdout and "already there" in again.stdout
+    assert again.returncode == 0 and "(composite F2" in again.stdout and "already there" in again.stdout
     from storage.engine import make_engine
     from storage.repository import SqlRepository
 
