@@ -72,6 +72,7 @@ def test_a_baseline_folder_supplies_the_arms_not_run_here_and_is_checked_first(t
     summary = _run(tmp_path / "new", baseline=base)
     assert summary["table"]["single-a-F2"]["baseline"] == str(base)
     assert summary["baseline"] == {"folder": str(base), "arms": ["single-a-F2"]}
+    assert summary["report_world_steps"] == 3 * 1 * 40  # the baseline's row was evaluated in its own folder
     assert {(r["arm"], r["against"]) for r in summary["significance"]} == {("composite-F2", "single-a-F2")}
     readme = (tmp_path / "new" / "README.md").read_text()
     assert "| single-a-F2 (baseline) | 1 |" in readme and f"--baseline {base}" in readme

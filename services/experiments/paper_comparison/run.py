@@ -248,10 +248,11 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             table[rule_row(arm.name)] = {"trials": per_trial,
                                          "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
                                          "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
+    fitness = sorted({a.fitness for a in arms})
     pulled = []
     if baseline is not None:
         folder, base = baseline
-        pulled = baseline_arms(base, tuple(sorted({a.fitness for a in arms})), arms)
+        pulled = baseline_arms(base, tuple(fitness), arms)
         for arm in pulled:
             table[arm.name] = {**base["table"][arm.name], "baseline": str(folder)}
     world = World()
@@ -260,14 +261,15 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
         "collected": _mean_sd([e["resources_collected"] for e in scripted]),
         "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
     world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
-    report_steps = sum(len(v.get("trials", [None])) for v in table.values()) * len(seeds) * steps
+    # the evaluations run here: a baseline's rows were evaluated in their own folder
+    evaluated_rows = sum(len(v.get("trials", [None])) for v in table.values() if not v.get("baseline"))
+    report_steps = evaluated_rows * len(seeds) * steps
     if step_us is None:
         from worker.bench import bench_sim
 
         us, measured = bench_sim(repetitions=3, steps=1000)["us_per_step_median"], True
     else:
         us, measured = step_us, False
-    fitness = sorted({a.fitness for a in arms})
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
                "left_out": left_out,
