@@ -5,8 +5,8 @@ the database's own.
 Each file is read and validated as every artefact is (``artefact.load``: a malformed file, or one made for
 other sensors, is refused with the reason). Where it comes from is kept in its run's ``spec["reference"]``:
 the file, the preset with its overrides and the trial from the artefact's provenance, and, when a
-``index.json`` written by the comparison lies beside the file, the number of trials and the report. The run's id is derived from the
-artefact's digest, so importing the same file again changes nothing.
+``index.json`` written by the comparison lies beside the file, the number of trials and the report. The
+run's id is derived from the artefact's digest, so importing the same file again changes nothing.
 """
 
 from __future__ import annotations
@@ -66,11 +66,11 @@ def _import(repo, path: Path, artefact) -> Imported:
     kind = Experiment.COMPOSITE if artefact.kind == Experiment.COMPOSITE else artefact.task
     heldout = dict(prov.get("heldout") or {})
     fitness = experiment.get("fitness") or prov.get("fitness_function") or ""
+    overrides = experiment.get("overrides") or {}
     reference = {"file": path.name, "preset": experiment.get("preset"), "seed": experiment.get("seed"),
-                 "overrides": experiment.get("overrides") or {}, "source_run": prov.get("run_id"),
-                 **_index_entry(path)}
+                 "overrides": overrides, "source_run": prov.get("run_id"), **_index_entry(path)}
     spec = {"experiment": kind, "fitness": fitness, "preset": experiment.get("preset") or "unknown",
-            "seed": experiment.get("seed", 0), "overrides": experiment.get("overrides") or {}, "reference": reference}
+            "seed": experiment.get("seed", 0), "overrides": overrides, "reference": reference}
     name = f"reference {kind}-{fitness}" + (f" ({reference['preset']} preset)" if reference["preset"] else "")
     champion = NewChampion(artefact.task, kind, prov.get("fitness_function") or fitness, fitness,
                            float(heldout.get("fitness", prov.get("fitness", 0.0)) or 0.0), heldout, sha, doc)

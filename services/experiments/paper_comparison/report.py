@@ -134,10 +134,9 @@ def _write_readme(summary, out: Path, snapshot) -> None:
     sections = _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
-    arms_flag = f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else ""
     base = summary.get("baseline")
-    if base:
-        arms_flag += f" --baseline {base['folder']}"
+    arms_flags = ((f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else "")
+                  + (f" --baseline {base['folder']}" if base else ""))
     settings = (f"Preset `{summary['preset']}` with overrides: "
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
     base_note = (f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "
@@ -152,7 +151,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                  "allocates them.\n" if any(a.startswith("rule allocation") for a in t) else "")
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
-Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flag}{flags} --out DIR`
+Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flags}{flags} --out DIR`
 (then copy DIR's README and PNGs here).
 
 {settings}
