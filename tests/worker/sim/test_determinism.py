@@ -1,10 +1,12 @@
 """SPEC §9.6: the same seed gives a bit-identical episode; different seeds give different layouts."""
 
 import numpy as np
+import pytest
 
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.seeding import generator
+from worker.sim.scripted import ScriptedPolicy
 from worker.sim.world import World
 
 
@@ -38,8 +40,6 @@ def test_different_seeds_give_different_episodes():
 def test_a_step_from_action_rows_is_the_same_step_fused_or_in_parts():
     """``step_actions`` (the env's path: (left, right, gripper) rows, rewards in compiled code) gives the bits
     of ``step`` with the same commands, fused or part by part, grips and collections included."""
-    from worker.sim.scripted import ScriptedPolicy
-
     worlds = [World() for _ in range(3)]
     worlds[2].fused = False
     obs = [w.reset(2).copy() for w in worlds]
@@ -59,8 +59,6 @@ def test_a_step_from_action_rows_is_the_same_step_fused_or_in_parts():
 
 
 def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
-    import pytest
-
     w = World()
     w.reset(0)
     n = w.config.n_robots
