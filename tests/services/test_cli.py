@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from services.run.references import shipped_files
+from storage.engine import make_engine
+from storage.repository import SqlRepository
 from tests.helpers import swarmevo
 from worker.controllers import artefact as art
 
@@ -154,15 +157,10 @@ def test_champions_import_takes_the_shipped_champions_once_and_refuses_bad_files
     db = f"sqlite:///{tmp_path / 'c.db'}"
     first = swarmevo("champions", "import", "--shipped", "--database-url", db)
     assert first.returncode == 0, first.stderr
-    from services.run.references import shipped_files
-
     assert first.stdout.count(": champion ") == len(shipped_files()) >= 3 and "already there" not in first.stdout
     shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
     again = swarmevo("champions", "import", str(shipped), "--database-url", db)
     assert again.returncode == 0 and "(composite F2" in again.stdout and "already there" in again.stdout
-    from storage.engine import make_engine
-    from storage.repository import SqlRepository
-
     runs = SqlRepository(make_engine(db)).list_runs()[0]
     index = json.loads((shipped.parent / "index.json").read_text())
     for run in runs:  # each reference records the overrides its arm ran under, from the artefact itself
