@@ -91,12 +91,37 @@ def _episode(world: World, controller: SingleController, seed: int, steps: int,
         return _run_in_parts(world, controller, obs, steps) / steps * 1e6
 
 
-def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30) -> dict:
-    if repetitions < 1 or steps < 1:
-        raise ValueError("repetitions and steps must be at least 1")
+ARENAS = ("same", "scaled")
+"""``same``: every swarm in the paper's 60 × 40 m arena, so density grows with the swarm; ``scaled``: the arena,
+the field's resources and packages grow with the swarm (40 m of height, 10 resources and 5 packages per 30
+robots), so every robot has the neighbourhood it has in the paper world and only the swarm size changes."""
+
+
+def bench_world(robots: int = 30, arena: str = "same") -> WorldConfig:
+    """The bench's world for ``robots`` robots in the ``arena`` (one of ``ARENAS``)."""
     if robots < 1:
         raise ValueError(f"robots must be at least 1, got {robots}")
-    config = WorldConfig(n_robots=robots)
+    if arena not in ARENAS:
+        raise ValueError(f"arena must be one of {', '.join(ARENAS)}, got {arena!r}")
+    if arena == "same":
+        return WorldConfig(n_robots=robots)
+    base = WorldConfig()
+    k = robots / base.n_robots
+    height = base.arena_height * k
+    return WorldConfig(
+        n_robots=robots, arena_height=height, nest_center=(base.nest_center[0], height / 2),
+        decomp_center=(base.decomp_center[0], height / 2),
+        resource_y=(base.resource_y[0], height - (base.arena_height - base.resource_y[1])),
+        package_y=(base.package_y[0], height - (base.arena_height - base.package_y[1])),
+        n_resources=max(1, round(base.n_resources * k)), n_packages=max(1, round(base.n_packages * k)),
+        placement_attempts=max(base.placement_attempts, round(base.placement_attempts * k)))
+
+
+def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30,
+              arena: str = "same") -> dict:
+    if repetitions < 1 or steps < 1:
+        raise ValueError("repetitions and steps must be at least 1")
+    config = bench_world(robots, arena)
     world = World(config)
     rng = generator(seed, 99)
     genome = rng.uniform(-1.0, 1.0, 883)
@@ -116,6 +141,8 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     return {
         "benchmark": "sim",
         "robots": config.n_robots,
+        "arena": f"{arena}: {config.arena_width:g} × {config.arena_height:g} m, {config.n_resources} resources, "
+                 f"{config.n_packages} packages",
         "controller": "random single-b Elman 20-20-3",
         "steps": steps,
         "repetitions": repetitions,

@@ -16,7 +16,10 @@ def register(sub) -> None:
     b.add_argument("--json", action="store_true")
     b.add_argument("--repetitions", type=positive, default=5)
     b.add_argument("--steps", type=positive, default=3000)
-    b.add_argument("--robots", type=positive, default=30, help="swarm size in the same arena (default 30)")
+    b.add_argument("--robots", type=positive, default=30, help="swarm size (default 30)")
+    b.add_argument("--arena", choices=("same", "scaled"), default="same",
+                   help="same: the paper's arena for every swarm size; scaled: the arena and its objects grow "
+                        "with the swarm, at the paper's density (default same)")
     b.set_defaults(func=_cmd_bench_sim)
     b = bench.add_parser("granularity", help="simulated efficiency of the task cut at cluster scale (λ, workers)")
     b.add_argument("--json", action="store_true")
@@ -36,11 +39,12 @@ def register(sub) -> None:
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
     from worker.bench import bench_sim
 
-    report = bench_sim(repetitions=args.repetitions, steps=args.steps, robots=args.robots)
+    report = bench_sim(repetitions=args.repetitions, steps=args.steps, robots=args.robots,
+                       arena=args.arena)
     if args.json:
         print(json.dumps(report))
     else:
-        print(f"{report['robots']} robots")
+        print(f"{report['robots']} robots, arena {report['arena']}")
         print(f"full step  {report['us_per_step_median']:8.1f} µs (median of {args.repetitions})")
         print(f"Space.step {report['us_space_step_median']:8.1f} µs")
         print(f"ratio      {report['ratio']:8.2f}")

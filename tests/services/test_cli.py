@@ -93,6 +93,15 @@ def test_bench_sim_runs_other_swarm_sizes():
     assert swarmevo("bench", "sim", "--robots", "0").returncode == 2
 
 
+def test_bench_sim_scales_the_arena_with_the_swarm():
+    out = swarmevo("bench", "sim", "--json", "--repetitions", "1", "--steps", "30", "--robots", "90",
+                   "--arena", "scaled")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["arena"] == "scaled: 60 × 120 m, 30 resources, 15 packages"
+    bad = swarmevo("bench", "sim", "--arena", "wide")
+    assert bad.returncode == 2 and "--arena" in bad.stderr
+
+
 @pytest.mark.parametrize("make, needle", [
     (lambda p: p.write_text("[" * 5000 + "]" * 5000), "nested too deeply"),
     (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", '

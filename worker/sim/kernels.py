@@ -18,13 +18,15 @@ import numpy as np
 
 from worker.controllers.program import run_arrays
 from worker.jit import kernel
+from worker.sim import grid
 from worker.sim import observation as ob
 from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ARBITER, N_GET_BODY,
                                  N_POSE_CAPACITY, N_POSE_REQ, N_SET_ANGULAR, N_SET_BODY, N_SET_VELOCITY, N_SPACE,
                                  N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, POSE_WIDTH,
                                  VELOCITY_WIDTH)
 from worker.sim.native import call_ptr_double, call_ptr_vect, call_space_visit, int64_pointer
-from worker.sim.sensors import coverage, sense, wrap_pi
+from worker.sim.sensors import (G_GRID_MIN, G_HEIGHT, G_WIDTH, coverage, coverage_by_grid, grid_side, sense,
+                               wrap_pi)
 
 REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
 
@@ -149,7 +151,7 @@ def drive(st, wheels, gripper):
     e = st.events
     e[E_TAKEN], e[E_DROPPED] = before_step(st.robot_pos, st.robot_angle, st.holding, gripper, wheels,
                                            st.res_pos, st.res_state, st.k, st.ctrl_rec, st.vel, st.taken,
-                                           st.dropped, st.scratch)
+                                           st.dropped, st.geo, st.scratch)
     return e[E_TAKEN] + e[E_DROPPED]
 
 
@@ -235,16 +237,35 @@ def contacts_begun(st):
     return count_robot_begins(records, st.robot_ids)
 
 
+@kernel(inline=True)
+def _grip_test(s, px, py, th, res_pos, res_state, half, best, best_s):
+    """Resource s as robot (px, py, th)'s grip: (best, best_s) updated to the nearest free resource within
+    reach and angle, ties to the lower slot, in whatever order the slots come."""
+    if res_state[s] != ob.FREE:
+        return best, best_s
+    dx = res_pos[s, 0] - px
+    dy = res_pos[s, 1] - py
+    d2 = dx * dx + dy * dy
+    if d2 <= best:
+        rel = math.atan2(dy, dx) - th
+        rel = wrap_pi(rel)  # Python's float modulo to the bit, without fmod's libm call
+        if abs(rel) <= half and (best_s < 0 or d2 < best or s < best_s):
+            return d2, s
+    return best, best_s
+
+
 @kernel
 def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_state, k,
-                ctrl_rec, vel, taken, dropped, sc):
+                ctrl_rec, vel, taken, dropped, geo, sc):
     """Gripper commands, robots in index order, then the drive velocities of the control bodies.
 
     The headings' cosines and sines are the ones the last ``after_step`` computed (``sc``, the step's
     scratch): the headings have not changed since.
 
     The gripper takes the nearest free resource within reach and angle (SPEC §2); ``taken``/``dropped``
-    receive the slots whose shapes must be hidden/restored. Returns the two counts.
+    receive the slots whose shapes must be hidden/restored. Returns the two counts. A large swarm looks
+    for it among the free resources of the nine grid cells around the robot and those dropped earlier in
+    this loop (at the grid's binning they were held), instead of every slot.
     """
     n_taken = 0
     n_dropped = 0
@@ -255,6 +276,19 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
     base = k[K_WHEEL_BASE]
     robot_cos = sc.robot_cos  # read once: a field read in the loop would be an atomic reference count each time
     robot_sin = sc.robot_sin
+    res_start = sc.res_start
+    res_items = sc.res_items
+    res_cand = sc.res_cand
+    by_grid = robot_pos.shape[0] >= geo[G_GRID_MIN]
+    side = grid_side(geo)
+    inv = 1.0 / side
+    gw, gh = grid.shape(side, geo[G_WIDTH], geo[G_HEIGHT])
+    if by_grid:
+        res_cell_of = sc.res_cell_of
+        for s in range(res_pos.shape[0]):
+            free = res_state[s] == ob.FREE
+            res_cell_of[s] = grid.cell(res_pos[s, 1], inv, gh) * gw + grid.cell(res_pos[s, 0], inv, gw) if free else -1
+        grid.sort_into_cells(res_cell_of, res_start, res_items)
     for i in range(robot_pos.shape[0]):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
@@ -265,18 +299,15 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
             if holding[i] < 0:
                 best = g2
                 best_s = -1
-                for s in range(res_pos.shape[0]):
-                    if res_state[s] != ob.FREE:
-                        continue
-                    dx = res_pos[s, 0] - px
-                    dy = res_pos[s, 1] - py
-                    d2 = dx * dx + dy * dy
-                    if d2 <= best:
-                        rel = math.atan2(dy, dx) - th
-                        rel = wrap_pi(rel)  # Python's float modulo to the bit, without fmod's libm call
-                        if abs(rel) <= half and (best_s < 0 or d2 < best):
-                            best = d2
-                            best_s = s
+                if by_grid:
+                    m = grid.around(px, py, inv, gw, gh, res_start, res_items, res_cand)
+                    for t in range(m):
+                        best, best_s = _grip_test(res_cand[t], px, py, th, res_pos, res_state, half, best, best_s)
+                    for t in range(n_dropped):
+                        best, best_s = _grip_test(dropped[t], px, py, th, res_pos, res_state, half, best, best_s)
+                else:
+                    for s in range(res_pos.shape[0]):
+                        best, best_s = _grip_test(s, px, py, th, res_pos, res_state, half, best, best_s)
                 if best_s >= 0:
                     res_state[best_s] = ob.HELD
                     holding[i] = best_s
@@ -392,8 +423,11 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
                     res_state[base + q] = ob.FREE
                     res_e0[base + q] = max(0.0, x - nest_x)
 
-    ps = coverage(robot_pos, samples, k[K_CAM])
     sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, geo, obs, sc)
+    if n_robots >= geo[G_GRID_MIN]:  # sense has binned the robots
+        ps = coverage_by_grid(robot_pos, samples, geo, sc)
+    else:
+        ps = coverage(robot_pos, samples, k[K_CAM])
     return n_held, n_free, n_unpack, ps
 
 

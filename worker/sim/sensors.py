@@ -18,6 +18,7 @@ from numba.experimental import structref
 from worker.controllers.fastmath import tanh
 from worker.jit import kernel
 
+from worker.sim import grid
 from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
 from worker.sim.float_mod import py_mod
@@ -26,7 +27,17 @@ from worker.sim.raycast import NO_HIT, ray_arena, ray_box, ray_circle
 # Indices into the geometry vector handed to the kernel (one array keeps the call cheap).
 G_ROBOT_R, G_RES_R, G_PKG_HALF, G_WIDTH, G_HEIGHT, G_IR_RANGE, G_CAM_RANGE, G_ROBOT_COUNT_SCALE = range(8)
 G_NEST_X, G_NEST_Y, G_DEC_X, G_DEC_Y, G_BOL_X, G_BOL_R, G_BOL_SPACING, G_IR_COUNT = range(8, 16)
-N_GEOMETRY = 16
+G_GRID_MIN, G_GRID_CROWD = 16, 17
+N_GEOMETRY = 18
+
+GRID_MIN_ROBOTS = 64
+"""From this swarm size on, the camera and IR candidates come from a uniform grid of the robots instead of
+every pair: below it, the all-pairs pass (vectorised over the robots) is cheaper than binning them. Both give
+the same bits (``tests/worker/sim/test_grid.py``)."""
+
+GRID_CROWD = 4.0
+"""The grid is used only where it leaves fewer than 1 / this of all pairs to compare: a crowd packed into a
+few cells is cheaper all-pairs, whose loops run in SIMD lanes, the grid's not (0: always the grid)."""
 
 
 def geometry_vector(config: WorldConfig) -> np.ndarray:
@@ -45,6 +56,8 @@ def geometry_vector(config: WorldConfig) -> np.ndarray:
     g[G_BOL_R] = config.bollard_radius
     g[G_BOL_SPACING] = config.bollard_spacing
     g[G_IR_COUNT] = config.ir_count
+    g[G_GRID_MIN] = GRID_MIN_ROBOTS
+    g[G_GRID_CROWD] = GRID_CROWD
     return g
 
 
@@ -69,12 +82,25 @@ STEP_SCRATCH = StepScratchType((
     ("near", types.int64[:, ::1]), ("n_near", _I1),  # sense: objects within IR reach, per robot
     ("count", _I1), ("best", _F1), ("best_j", _I1),  # sense: the camera's count and nearest, per robot
     ("tanh_count", _F1), ("tanh_robots", _F1),  # tanh(k) and tanh(k / robot scale): counts are integers
+    ("cell_of", _I1), ("cell_start", _I1), ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
+    ("cand", _I1),  # sense: the robots in the nine cells around one object
+    ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
 
+@kernel(inline=True)
+def grid_side(g):
+    """The grid's cell side: at least the camera's range and every IR reach, with a margin far above
+    rounding, so whatever a robot can see or touch lies in its own cell or one of the eight around it."""
+    rr = g[G_ROBOT_R]
+    reach = rr + g[G_IR_RANGE]
+    return max(g[G_CAM_RANGE], reach + max(rr, g[G_RES_R], g[G_PKG_HALF] * math.sqrt(2.0))) + 1e-6
+
+
 @kernel
-def new_step_scratch(n, n_ir, max_count, robot_scale):
-    """The scratch of a world of ``n`` robots; ``max_count``: the most objects of one kind a camera can count."""
+def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
+    """The scratch of a world of ``n`` robots and ``n_res`` resource slots; ``max_count``: the most objects
+    of one kind a camera can count; ``g``: the world's geometry vector, for the grid's size."""
     sc = structref.new(STEP_SCRATCH)
     sc.ray_cos = np.empty(n_ir)
     sc.ray_sin = np.empty(n_ir)
@@ -100,6 +126,15 @@ def new_step_scratch(n, n_ir, max_count, robot_scale):
     sc.tanh_robots = np.empty(max(n, 1))
     for k in range(max(n, 1)):
         sc.tanh_robots[k] = tanh(k / robot_scale)
+    gw, gh = grid.shape(grid_side(g), g[G_WIDTH], g[G_HEIGHT])
+    sc.cell_of = np.empty(n, np.int64)
+    sc.cell_start = np.zeros(gw * gh + 1, np.int64)
+    sc.cell_items = np.empty(n, np.int64)
+    sc.cand = np.empty(n, np.int64)
+    sc.res_cell_of = np.empty(n_res, np.int64)
+    sc.res_start = np.zeros(gw * gh + 1, np.int64)
+    sc.res_items = np.empty(n_res, np.int64)
+    sc.res_cand = np.empty(n_res, np.int64)
     return sc
 
 
@@ -109,7 +144,8 @@ structref.define_boxing(StepScratchType, StepScratch)
 def step_scratch(config: WorldConfig) -> StepScratch:
     # a camera counts at most every other robot, every resource slot and the held one, or every package
     most = max(config.max_resources + 1, config.n_packages, config.n_robots)
-    return new_step_scratch(config.n_robots, config.ir_count, most, config.robot_count_scale)
+    return new_step_scratch(config.n_robots, config.max_resources, config.ir_count, most, config.robot_count_scale,
+                            geometry_vector(config))
 
 
 MARGIN = 1e-9
@@ -198,6 +234,16 @@ def _camera_update(d2, q, cam2, count, best, best_j):
 
 
 @kernel(inline=True)
+def _see(d, j, q, cam2, count, best, best_j):
+    """``_camera_update`` for one robot j: object q at squared distance d."""
+    if d <= cam2:
+        count[j] += 1
+        if d < best[j] or best_j[j] < 0:
+            best[j] = d
+            best_j[j] = q
+
+
+@kernel(inline=True)
 def _may_reach(dx, dy, ux, uy, bound, start, reach):
     """Conservative: False only if a shape within ``bound`` of (dx, dy) cannot touch the ray at all."""
     perp = dx * uy - dy * ux
@@ -214,7 +260,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     and robot_sin hold the headings' cosines and sines. Returns nothing."""
     _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
-           sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots)
+           sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
+           sc.cell_items, sc.cand)
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
@@ -222,7 +269,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots):
+           tanh_robots, cell_of, cell_start, cell_items, cand):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -284,17 +331,44 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     best[:] = cam2
     best_j[:] = -1
     lim = (reach + rr) * (reach + rr)
-    for q in range(n):  # robot q as the object every other robot j sees
-        _squared_distances(xs[q], ys[q], xs, ys, d2)
-        d2[q] = np.inf  # not itself
-        _camera_update(d2, q, cam2, count, best, best_j)
-        # The robots within reach of q, in index order: by symmetry (|q − j|² has the same bits as |j − q|²)
-        # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
-        m = 0
+    # A large swarm is binned into a grid, and each object is compared with the robots of the nine cells
+    # around it only. Objects still come in increasing index order, so every count, nearest and list is the
+    # one of the all-pairs pass.
+    side = grid_side(g)
+    inv = 1.0 / side
+    gw, gh = grid.shape(side, width, height)
+    by_grid = False
+    if n >= g[G_GRID_MIN]:
         for j in range(n):
-            near[q, m] = j
-            m += 1 if d2[j] < lim else 0
-        n_near[q] = m
+            cell_of[j] = grid.cell(ys[j], inv, gh) * gw + grid.cell(xs[j], inv, gw)
+        grid.sort_into_cells(cell_of, cell_start, cell_items)
+        by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
+    if by_grid:
+        for q in range(n):
+            m = grid.around(xs[q], ys[q], inv, gw, gh, cell_start, cell_items, cand)
+            for t in range(m):
+                j = cand[t]
+                if j == q:
+                    continue
+                dx = xs[q] - xs[j]
+                dy = ys[q] - ys[j]
+                d = dx * dx + dy * dy
+                _see(d, j, q, cam2, count, best, best_j)
+                if d < lim:
+                    near[j, n_near[j]] = q
+                    n_near[j] += 1
+    else:
+        for q in range(n):  # robot q as the object every other robot j sees
+            _squared_distances(xs[q], ys[q], xs, ys, d2)
+            d2[q] = np.inf  # not itself
+            _camera_update(d2, q, cam2, count, best, best_j)
+            # The robots within reach of q, in index order: by symmetry (|q − j|² has the same bits as |j − q|²)
+            # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
+            m = 0
+            for j in range(n):
+                near[q, m] = j
+                m += 1 if d2[j] < lim else 0
+            n_near[q] = m
     for j in range(n):
         for c in range(n_near[j]):
             q = near[j, c]
@@ -311,9 +385,20 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     for q in range(n_res):
         if res_state[q] != ob.FREE:
             continue
-        _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
-        _camera_update(d2, q, cam2, count, best, best_j)
-        for j in range(n):
+        if by_grid:
+            m = grid.around(res_pos[q, 0], res_pos[q, 1], inv, gw, gh, cell_start, cell_items, cand)
+            for t in range(m):
+                j = cand[t]
+                dx = res_pos[q, 0] - xs[j]
+                dy = res_pos[q, 1] - ys[j]
+                d2[j] = dx * dx + dy * dy
+                _see(d2[j], j, q, cam2, count, best, best_j)
+        else:
+            m = n
+            _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
+            _camera_update(d2, q, cam2, count, best, best_j)
+        for t in range(m):
+            j = cand[t] if by_grid else t
             if d2[j] < lim:
                 if n_near[j] < near.shape[1]:
                     near[j, n_near[j]] = q
@@ -342,12 +427,23 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             continue
         qx = pkg_pos[q, 0]
         qy = pkg_pos[q, 1]
-        _squared_distances(qx, qy, xs, ys, d2)
-        _camera_update(d2, q, cam2, count, best, best_j)
+        if by_grid:
+            m = grid.around(qx, qy, inv, gw, gh, cell_start, cell_items, cand)
+            for t in range(m):
+                j = cand[t]
+                dx = qx - xs[j]
+                dy = qy - ys[j]
+                d2[j] = dx * dx + dy * dy
+                _see(d2[j], j, q, cam2, count, best, best_j)
+        else:
+            m = n
+            _squared_distances(qx, qy, xs, ys, d2)
+            _camera_update(d2, q, cam2, count, best, best_j)
         c = math.cos(pkg_angle[q])
         s = math.sin(pkg_angle[q])
         lim = (reach + pkg_bound) * (reach + pkg_bound)
-        for j in range(n):
+        for t in range(m):
+            j = cand[t] if by_grid else t
             if d2[j] < lim:
                 dx = qx - xs[j]
                 dy = qy - ys[j]
@@ -418,6 +514,33 @@ def coverage(robot_pos, samples, cam):
         if sx < x_lo - pad or sx > x_hi + pad or sy < y_lo - pad or sy > y_hi + pad:
             continue
         for i in range(n):
+            dx = robot_pos[i, 0] - sx
+            dy = robot_pos[i, 1] - sy
+            if dx * dx + dy * dy <= cam2:
+                covered += 1
+                break
+    return covered
+
+
+@kernel(inline=True)
+def coverage_by_grid(robot_pos, samples, g, sc):
+    """``coverage`` over the robots' grid that the step's ``sense`` built (swarms of ``G_GRID_MIN`` robots
+    or more): each sample is tested against the robots of the nine cells around it only."""
+    cam = g[G_CAM_RANGE]
+    cam2 = cam * cam
+    side = grid_side(g)
+    inv = 1.0 / side
+    gw, gh = grid.shape(side, g[G_WIDTH], g[G_HEIGHT])
+    start = sc.cell_start  # read once: each field read is an atomic reference count
+    items = sc.cell_items
+    cand = sc.cand
+    covered = 0
+    for s in range(samples.shape[0]):
+        sx = samples[s, 0]
+        sy = samples[s, 1]
+        m = grid.around(sx, sy, inv, gw, gh, start, items, cand)
+        for t in range(m):
+            i = cand[t]
             dx = robot_pos[i, 0] - sx
             dy = robot_pos[i, 1] - sy
             if dx * dx + dy * dy <= cam2:

@@ -1,0 +1,90 @@
+"""The grid that large swarms search their neighbours in changes which objects are compared, never a bit.
+
+Each case runs the same episode twice, once with the grid on for every swarm size and every crowd
+(``G_GRID_MIN`` 1, ``G_GRID_CROWD`` 0) and once with it off, and compares every step's observation, poses
+and resource states. The scripted policy grips, drops and carries home, so the gripper's grid is checked
+where it matters.
+"""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from worker.bench import bench_world
+from worker.controllers.artefact import elman_artefact
+from worker.controllers.swarm import SingleController
+from worker.seeding import generator
+from worker.sim import grid, sensors
+from worker.sim.config import WorldConfig
+from worker.sim.scripted import ScriptedPolicy
+from worker.sim.world import World
+
+
+def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted: bool):
+    w = World(config)
+    w._geo[sensors.G_GRID_MIN] = 1 if grid_on else 10**9
+    w._geo[sensors.G_GRID_CROWD] = 0.0
+    obs = w.reset(seed)
+    if scripted:
+        policy = ScriptedPolicy(w, generator(seed, 0))
+        act = policy.act
+    else:
+        genome = generator(seed, 99).uniform(-1.0, 1.0, 883)
+        act = SingleController(elman_artefact("single-b", genome, 0.05), config.n_robots).act
+    digest, grips = hashlib.sha256(), 0
+    for _ in range(steps):
+        obs = w.step(*act(obs))
+        for a in (obs, w.robot_pos, w.res_pos, w.res_state, w.pkg_pos):
+            digest.update(a.tobytes())
+        grips += int((w.holding >= 0).sum())
+    return digest.hexdigest(), w.result(), grips
+
+
+@pytest.mark.parametrize("robots, arena, scripted, steps", [
+    (30, "same", True, 1500),  # the paper world: grips, collections
+    (90, "scaled", True, 1200),  # a swarm spread over a tall arena: most cells empty
+    (150, "same", False, 400),  # a crowd in the nest: every cell full
+])
+def test_the_grid_gives_the_all_pairs_bits(robots, arena, scripted, steps):
+    config = bench_world(robots, arena)
+    on = _episode(config, True, 4, steps, scripted)
+    off = _episode(config, False, 4, steps, scripted)
+    assert on[0] == off[0]
+    assert on[1] == off[1]
+    if scripted:
+        assert on[2] > 0 and on[1].resources_collected > 0  # the gripper's path was exercised
+
+
+def _sorted(points, side, width, height):
+    inv = 1.0 / side
+    gw, gh = grid.shape(side, width, height)
+    cell_of = np.array([grid.cell(y, inv, gh) * gw + grid.cell(x, inv, gw) for x, y in points], np.int64)
+    start, items = np.zeros(gw * gh + 1, np.int64), np.empty(len(points), np.int64)
+    grid.sort_into_cells(cell_of, start, items)
+    return inv, gw, gh, cell_of, start, items
+
+
+def test_every_point_within_a_cell_side_is_in_the_nine_cells_around():
+    rng = np.random.default_rng(0)
+    side, width, height = 8.000001, 60.0, 40.0
+    points = np.column_stack([rng.uniform(-3, width + 3, 500), rng.uniform(-3, height + 3, 500)])
+    points[:3] = [np.nan, 0.0], [np.inf, 5.0], [1.0, -np.inf]  # never in range, but binned without error
+    inv, gw, gh, cell_of, start, items = _sorted(points, side, width, height)
+    assert sorted(items) == list(range(len(points)))
+    for c in range(gw * gh):  # each cell in index order
+        assert list(items[start[c]:start[c + 1]]) == sorted(items[start[c]:start[c + 1]])
+    out = np.empty(len(points), np.int64)
+    for x, y in rng.uniform([-2, -2], [width + 2, height + 2], (200, 2)):
+        found = set(out[:grid.around(x, y, inv, gw, gh, start, items, out)])
+        near = {j for j, (px, py) in enumerate(points) if (px - x) ** 2 + (py - y) ** 2 <= (side - 1e-6) ** 2}
+        assert near <= found
+    # the work a grid pass would do: the objects around each object's own cell
+    assert grid.pairs_around(cell_of, gw, gh, start) == sum(
+        grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points)
+
+
+def test_the_scaled_bench_arena_of_30_robots_is_the_paper_world():
+    assert bench_world(30, "scaled") == WorldConfig() == bench_world(30, "same")
+    wide = bench_world(300, "scaled")
+    assert (wide.arena_height, wide.n_resources, wide.n_packages) == (400.0, 100, 50)

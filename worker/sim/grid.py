@@ -1,0 +1,73 @@
+"""A uniform grid over the arena, rebuilt each step, so that large swarms compare each object only with
+what lies in the nine cells around it instead of with everything.
+
+The grid is a counting sort: cell c holds ``items[start[c]:start[c + 1]]``, in increasing index order.
+A cell's side is at least the largest range any query asks (``side`` of the caller), so whatever lies
+within that range of a point is in the point's cell or one of its eight neighbours. Which objects are
+compared changes, never the arithmetic of a comparison, so a caller gets the bits of the all-pairs loop.
+"""
+
+from __future__ import annotations
+
+from worker.jit import kernel
+
+
+@kernel(inline=True)
+def shape(side, width, height):
+    """Columns and rows of a grid of cells ``side`` wide over a ``width`` × ``height`` arena."""
+    return int(width / side) + 1, int(height / side) + 1
+
+
+@kernel(inline=True)
+def cell(x, inv, cells):
+    """The column (or row) of coordinate ``x``, clamped to the grid; NaN goes to 0 (it is never in range)."""
+    t = x * inv
+    if t >= 0.0 and t < cells:
+        return int(t)
+    return cells - 1 if t >= cells else 0
+
+
+@kernel(inline=True)
+def sort_into_cells(cell_of, start, items):
+    """``items`` and ``start`` from each object's cell (``cell_of``, −1: left out), objects in index order."""
+    start[:] = 0
+    for j in range(cell_of.shape[0]):
+        if cell_of[j] >= 0:
+            start[cell_of[j] + 1] += 1
+    for c in range(start.shape[0] - 1):
+        start[c + 1] += start[c]
+    for j in range(cell_of.shape[0]):  # start[c] runs ahead while filling, then is moved back
+        c = cell_of[j]
+        if c >= 0:
+            items[start[c]] = j
+            start[c] += 1
+    for c in range(start.shape[0] - 1, 0, -1):
+        start[c] = start[c - 1]
+    start[0] = 0
+
+
+@kernel(inline=True)
+def around(x, y, inv, gw, gh, start, items, out):
+    """The objects in the 3 × 3 cells around (x, y) into ``out``; returns how many."""
+    cx = cell(x, inv, gw)
+    cy = cell(y, inv, gh)
+    m = 0
+    for row in range(max(cy - 1, 0), min(cy + 2, gh)):
+        for c in range(row * gw + max(cx - 1, 0), row * gw + min(cx + 2, gw)):
+            for t in range(start[c], start[c + 1]):
+                out[m] = items[t]
+                m += 1
+    return m
+
+
+@kernel(inline=True)
+def pairs_around(cell_of, gw, gh, start):
+    """How many (object, neighbour-cell object) pairs the grid leaves to compare: the work of a grid pass,
+    against n² for all pairs."""
+    total = 0
+    for j in range(cell_of.shape[0]):
+        cx = cell_of[j] % gw
+        cy = cell_of[j] // gw
+        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
+            total += start[row * gw + min(cx + 2, gw)] - start[row * gw + max(cx - 1, 0)]
+    return total
