@@ -486,6 +486,14 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             obs[i, ob.IR0 + k] = t if t < NO_HIT else 1.0
 
 
+@kernel(inline=True)
+def _sees(robot_pos, i, sx, sy, cam2):
+    """Whether robot i's camera covers the sample point (sx, sy)."""
+    dx = robot_pos[i, 0] - sx
+    dy = robot_pos[i, 1] - sy
+    return dx * dx + dy * dy <= cam2
+
+
 @kernel
 def coverage(robot_pos, samples, cam):
     """P_s (SPEC §5): how many sample points lie within camera range of at least one robot.
@@ -514,9 +522,7 @@ def coverage(robot_pos, samples, cam):
         if sx < x_lo - pad or sx > x_hi + pad or sy < y_lo - pad or sy > y_hi + pad:
             continue
         for i in range(n):
-            dx = robot_pos[i, 0] - sx
-            dy = robot_pos[i, 1] - sy
-            if dx * dx + dy * dy <= cam2:
+            if _sees(robot_pos, i, sx, sy, cam2):
                 covered += 1
                 break
     return covered
@@ -540,10 +546,7 @@ def coverage_by_grid(robot_pos, samples, g, sc):
         sy = samples[s, 1]
         m = grid.around(sx, sy, inv, gw, gh, start, items, cand)
         for t in range(m):
-            i = cand[t]
-            dx = robot_pos[i, 0] - sx
-            dy = robot_pos[i, 1] - sy
-            if dx * dx + dy * dy <= cam2:
+            if _sees(robot_pos, cand[t], sx, sy, cam2):
                 covered += 1
                 break
     return covered
