@@ -62,7 +62,7 @@ def dispatch_efficiency(workers: int, stage: str = Stage.ALLOCATION, lam: int | 
     barrier = sum(max(0.0, end - t) for t in ray_ev.last_end.values()) + (workers - len(ray_ev.last_end)) * wall
     return {
         "generation": f"small preset, {stage}: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
-        "tasks": plan.tasks, "cut": f"{plan.candidates_per_task} candidate(s) × {plan.episodes_per_task} episode(s)",
+        "tasks": plan.tasks, "cut": plan.describe(),
         "wall_seconds": round(wall, 3),
         "dispatch_efficiency": round(ray_ev.compute_seconds / capacity, 4),
         "lost_idle_at_generation_end": round(barrier / capacity, 4),

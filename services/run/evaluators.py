@@ -20,7 +20,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from services.loopback import keep_ray_on_loopback  # first: before anything imports ray
-from services.run.granularity import TaskPlan, plan_tasks
+from services.run.granularity import TaskPlan, plan_tasks, task_units
 from worker.evaluate import CandidateResult, EvalSpec, evaluate, merge
 
 log = logging.getLogger("swarmevo.evaluators")
@@ -162,14 +162,13 @@ class RayEvaluator:
             task = evaluate_chunk.options(max_retries=0)
 
             def submit(unit):
-                start, first = unit
-                end = min(start + size, k)
-                part = seeds[start:end, first:first + per] if seeds.ndim == 2 else seeds[first:first + per]
-                return task.remote(spec_ref, genomes[start:end], part, start)
+                start, n, first, u = unit
+                part = seeds[start:start + n, first:first + u] if seeds.ndim == 2 else seeds[first:first + u]
+                return task.remote(spec_ref, genomes[start:start + n], part, start)
 
-            # A unit is (first candidate, first episode); parts[i][e] is candidate i's result for its episodes
-            # from e on, merged in episode order at the end.
-            waiting = [((s, e), 1) for s in range(0, k, size) for e in range(0, n_ep, per)]
+            # A unit is (first candidate, candidates, first episode, episodes); parts[i][e] is candidate i's
+            # result for its episodes from e on, merged in episode order at the end.
+            waiting = [(unit, 1) for unit in task_units(plan, k, n_ep)]
             pending: dict = {}
             parts: list[dict[int, CandidateResult]] = [{} for _ in range(k)]
             nodes: set[str] = set()
@@ -192,18 +191,17 @@ class RayEvaluator:
                     if ref not in ready and now - since > timeout:
                         ray.cancel(ref, force=True)
                         pending.pop(ref)
-                        self._retry(waiting, parts, unit, attempt, size, f"timed out after {timeout:.0f} s")
+                        self._retry(waiting, parts, unit, attempt, f"timed out after {timeout:.0f} s")
                 for ref in ready:
                     unit, attempt, _ = pending.pop(ref)
                     try:
                         s, chunk, seconds, where, ended = ray.get(ref)
                     except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
-                        self._fail(parts, unit, size, str(exc.cause if exc.cause else exc))
+                        self._fail(parts, unit, str(exc.cause if exc.cause else exc))
                         continue
                     except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost
                         log.warning("task at %s lost (attempt %d): %s", unit, attempt, type(exc).__name__)
-                        self._retry(waiting, parts, unit, attempt, size,
-                                    f"worker lost {attempt} times: {type(exc).__name__}")
+                        self._retry(waiting, parts, unit, attempt, f"worker lost {attempt} times: {type(exc).__name__}")
                         continue
                     with self._lock:
                         self.compute_seconds += seconds
@@ -211,23 +209,23 @@ class RayEvaluator:
                         self.busy[where] = self.busy.get(where, 0.0) + seconds
                         self.last_end[where] = max(self.last_end.get(where, 0.0), ended)
                     for i, result in enumerate(chunk):
-                        parts[s + i][unit[1]] = result
+                        parts[s + i][unit[2]] = result
                     nodes.add(where.split(":", 1)[0])
         finally:
             with self._lock:
                 self._active -= 1
-        log.info("batch of %d candidates in %d tasks (%d candidates × %d episodes each) on nodes %s",
-                 k, plan.tasks, size, per, ",".join(sorted(nodes)))
+        log.info("batch of %d candidates in %d tasks (%s) on nodes %s", k, plan.tasks, plan.describe(),
+                 ",".join(sorted(nodes)))
         return [merge([p[e] for e in sorted(p)]) for p in parts]
 
-    def _retry(self, waiting, parts, unit, attempt, size, reason):
+    def _retry(self, waiting, parts, unit, attempt, reason):
         if attempt < self.max_attempts:
             waiting.insert(0, (unit, attempt + 1))
         else:
-            self._fail(parts, unit, size, reason)
+            self._fail(parts, unit, reason)
 
     @staticmethod
-    def _fail(parts, unit, size, message):
-        start, first = unit
-        for i in range(start, min(start + size, len(parts))):
+    def _fail(parts, unit, message):
+        start, n, first, _ = unit
+        for i in range(start, start + n):
             parts[i][first] = CandidateResult(math.nan, (), (), error=message)

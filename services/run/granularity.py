@@ -8,7 +8,8 @@ The paper's composite stages (λ = 100, E = 5) on 64 workers as one task per can
 enough that dispatching it is cheap beside it, so small candidates are grouped.
 
 ``plan_tasks`` chooses, from λ, E, W and the cost of an episode, the cut with the best predicted
-efficiency. The results do not depend on the choice: an episode is computed the same in any task, and
+efficiency, and a finer cut for the last wave: the generation waits for its last task, so the last tasks
+should be short (on 2 workers this halves the idle time at the barrier). The results do not depend on the choice: an episode is computed the same in any task, and
 a candidate's fitness is the mean of its episodes in episode order (``worker.evaluate.merge``).
 ``simulate`` replays a cut with random episode durations under list scheduling, the way Ray hands
 queued tasks to free workers, for the efficiency tables of the README (``swarmevo bench granularity``).
@@ -33,7 +34,44 @@ class TaskPlan:
     episodes_per_task: int
     tasks: int
     predicted_efficiency: float
-    """Busy worker-seconds over workers × wall seconds, for equal episode durations and the overhead."""
+    """Busy worker-seconds over workers × wall seconds, for equal episode durations and the overhead, of the
+    cut without its finer last wave."""
+    tail_units: int = 0
+    """How many of the last units are each cut into single candidates × ``tail_episodes`` (0: none)."""
+    tail_episodes: int = 0
+
+    def describe(self) -> str:
+        cut = f"{self.candidates_per_task} candidate(s) × {self.episodes_per_task} episode(s)"
+        if self.tail_units:
+            cut += f", the last {self.tail_units} cut into 1 × {self.tail_episodes}"
+        return cut
+
+
+def task_units(plan: TaskPlan, n_candidates: int, episodes: int) -> list[tuple[int, int, int, int]]:
+    """The tasks of a generation in the order they are queued: (first candidate, candidates, first episode,
+    episodes) each; every candidate's episodes are covered once."""
+    c, e = plan.candidates_per_task, plan.episodes_per_task
+    units = [(s, min(c, n_candidates - s), f, min(e, episodes - f))
+             for s in range(0, n_candidates, c) for f in range(0, episodes, e)]
+    if not plan.tail_units:
+        return units
+    head, last = units[:-plan.tail_units], units[-plan.tail_units:]
+    t = plan.tail_episodes
+    return head + [(s + i, 1, g, min(t, f + u - g)) for s, n, f, u in last for i in range(n) for g in range(f, f + u, t)]
+
+
+def _with_tail(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, episode_seconds: float,
+               min_task_seconds: float) -> TaskPlan:
+    """``plan`` with its last wave cut into single candidates and the fewest episodes that still last half a
+    minimum task, when that is finer than the plan's own cut."""
+    e = plan.episodes_per_task
+    t = next((d for d in range(1, e + 1) if e % d == 0 and d * episode_seconds >= min_task_seconds / 2), e)
+    if plan.candidates_per_task == 1 and t == e:
+        return plan
+    tail = min(workers, plan.tasks)
+    probe = TaskPlan(plan.candidates_per_task, e, plan.tasks, plan.predicted_efficiency, tail, t)
+    return TaskPlan(plan.candidates_per_task, e, len(task_units(probe, n_candidates, episodes)),
+                    plan.predicted_efficiency, tail, t)
 
 
 def _predict(k: int, episodes: int, workers: int, episode_seconds: float, c: int, e: int,
@@ -61,7 +99,8 @@ def plan_tasks(n_candidates: int, episodes: int, workers: int, episode_seconds: 
         for e in range(1, episodes):
             if episodes % e == 0:
                 options.append(_predict(n_candidates, episodes, workers, episode_seconds, 1, e, overhead))
-    return max(options, key=lambda p: (round(p.predicted_efficiency, 6), -p.tasks))
+    best = max(options, key=lambda p: (round(p.predicted_efficiency, 6), -p.tasks))
+    return _with_tail(best, n_candidates, episodes, workers, episode_seconds, min_task_seconds)
 
 
 def simulate(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, durations: np.ndarray,
@@ -71,11 +110,8 @@ def simulate(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, dur
     ``durations`` (λ × E seconds) are the episodes' own times; a task lasts the sum of its episodes plus
     the overhead; the generation ends when the last task does.
     """
-    c, e = plan.candidates_per_task, plan.episodes_per_task
-    tasks = []
-    for start in range(0, n_candidates, c):
-        for first in range(0, episodes, e):
-            tasks.append(float(durations[start:start + c, first:first + e].sum()) + overhead)
+    tasks = [float(durations[s:s + n, f:f + u].sum()) + overhead
+             for s, n, f, u in task_units(plan, n_candidates, episodes)]
     free = [0.0] * min(workers, len(tasks))
     heapq.heapify(free)
     end = 0.0
@@ -126,6 +162,6 @@ def efficiency_table(per_step: np.ndarray, steps: int = 3000, episodes: int = 5,
                 sims["chosen"].append(simulate(chosen, lam, episodes, w, d))
             rows.append({"lam": lam, "episodes": episodes, "workers": w,
                          "one_task_per_candidate": round(float(np.mean(sims["whole"])), 3),
-                         "chosen": f"{chosen.candidates_per_task} candidate(s) × {chosen.episodes_per_task} episode(s)",
+                         "chosen": chosen.describe(),
                          "tasks": chosen.tasks, "chosen_efficiency": round(float(np.mean(sims["chosen"])), 3)})
     return rows
