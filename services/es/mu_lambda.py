@@ -50,11 +50,14 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> O
 
     ``rng`` may be the generator, or what ``draw`` took from it (the same offspring either way).
     """
-    d = rng if isinstance(rng, Draws) else draw(params, rng)
+    given = isinstance(rng, Draws)
+    d = rng if given else draw(params, rng)
     parent = d.parent
     sigma = state.sigmas[parent] * np.exp(params.tau * d.z_sigma)
     sigma = np.clip(sigma, params.sigma_min, params.sigma_max)
-    genes = np.empty_like(d.z_genes)
+    # Draws made here are this call's own: the genes overwrite their normals, sparing a fresh 2.8 MB array
+    # (at λ 400, n 883), whose first touch of each page costs more than the arithmetic.
+    genes = np.empty_like(d.z_genes) if given else d.z_genes
     for a in range(0, genes.shape[0], _ROWS):
         # sigma·z + parent, in place: the same two roundings as parent + sigma·z (IEEE + and × commute)
         rows = genes[a:a + _ROWS]
