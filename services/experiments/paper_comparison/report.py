@@ -170,7 +170,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 ![fitness of the top-level stage per arm, cf. Fig. 5 left](fitness.png)
 
-![fitness of the subtasks in the composite arms, cf. Fig. 6](subtasks.png)
+{"![fitness of the subtasks in the composite arms, cf. Fig. 6](subtasks.png)" if snapshot else "No composite arm was run: no subtask stages."}
 
 ## Snapshots of the best composite controller
 
