@@ -9,8 +9,8 @@ enough that dispatching it is cheap beside it, so small candidates are grouped.
 
 ``plan_tasks`` chooses, from λ, E, W and the cost of an episode, the cut with the best predicted
 efficiency, and a finer cut for the last wave: the generation waits for its last task, so the last tasks
-should be short (on 2 workers this halves the idle time at the barrier). The results do not depend on the choice: an episode is computed the same in any task, and
-a candidate's fitness is the mean of its episodes in episode order (``worker.evaluate.merge``).
+should be short (on 2 workers this halves the idle time at the barrier). The results do not depend on the
+choice: an episode is computed the same in any task, and a candidate's fitness is the mean of its episodes in episode order (``worker.evaluate.merge``).
 ``simulate`` replays a cut with random episode durations under list scheduling, the way Ray hands
 queued tasks to free workers, for the efficiency tables of the README (``swarmevo bench granularity``).
 """
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from worker.names import Stage
@@ -57,7 +57,8 @@ def task_units(plan: TaskPlan, n_candidates: int, episodes: int) -> list[tuple[i
         return units
     head, last = units[:-plan.tail_units], units[-plan.tail_units:]
     t = plan.tail_episodes
-    return head + [(s + i, 1, g, min(t, f + u - g)) for s, n, f, u in last for i in range(n) for g in range(f, f + u, t)]
+    return head + [(s + i, 1, g, min(t, f + u - g))
+                   for s, n, f, u in last for i in range(n) for g in range(f, f + u, t)]
 
 
 def _with_tail(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, episode_seconds: float,
@@ -68,10 +69,8 @@ def _with_tail(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, e
     t = next((d for d in range(1, e + 1) if e % d == 0 and d * episode_seconds >= min_task_seconds / 2), e)
     if plan.candidates_per_task == 1 and t == e:
         return plan
-    tail = min(workers, plan.tasks)
-    probe = TaskPlan(plan.candidates_per_task, e, plan.tasks, plan.predicted_efficiency, tail, t)
-    return TaskPlan(plan.candidates_per_task, e, len(task_units(probe, n_candidates, episodes)),
-                    plan.predicted_efficiency, tail, t)
+    tailed = replace(plan, tail_units=min(workers, plan.tasks), tail_episodes=t)
+    return replace(tailed, tasks=len(task_units(tailed, n_candidates, episodes)))
 
 
 def _predict(k: int, episodes: int, workers: int, episode_seconds: float, c: int, e: int,

@@ -28,6 +28,12 @@ def cell(x, inv, cells):
 
 
 @kernel(inline=True)
+def index(x, y, inv, gw, gh):
+    """The cell of point (x, y): row-major, clamped as ``cell``."""
+    return cell(y, inv, gh) * gw + cell(x, inv, gw)
+
+
+@kernel(inline=True)
 def sort_into_cells(cell_of, start, items):
     """``items`` and ``start`` from each object's cell (``cell_of``, −1: left out), objects in index order."""
     start[:] = 0

@@ -25,8 +25,7 @@ from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH
                                  N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, POSE_WIDTH,
                                  VELOCITY_WIDTH)
 from worker.sim.native import call_ptr_double, call_ptr_vect, call_space_visit, int64_pointer
-from worker.sim.sensors import (G_GRID_MIN, G_HEIGHT, G_WIDTH, coverage, coverage_by_grid, grid_side, sense,
-                               wrap_pi)
+from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
 
 REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
 
@@ -280,14 +279,12 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
     res_items = sc.res_items
     res_cand = sc.res_cand
     by_grid = robot_pos.shape[0] >= geo[G_GRID_MIN]
-    side = grid_side(geo)
-    inv = 1.0 / side
-    gw, gh = grid.shape(side, geo[G_WIDTH], geo[G_HEIGHT])
+    inv, gw, gh = grid_frame(geo)
     if by_grid:
         res_cell_of = sc.res_cell_of
         for s in range(res_pos.shape[0]):
             free = res_state[s] == ob.FREE
-            res_cell_of[s] = grid.cell(res_pos[s, 1], inv, gh) * gw + grid.cell(res_pos[s, 0], inv, gw) if free else -1
+            res_cell_of[s] = grid.index(res_pos[s, 0], res_pos[s, 1], inv, gw, gh) if free else -1
         grid.sort_into_cells(res_cell_of, res_start, res_items)
     for i in range(robot_pos.shape[0]):
         px = robot_pos[i, 0]

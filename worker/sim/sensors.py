@@ -89,12 +89,15 @@ STEP_SCRATCH = StepScratchType((
 
 
 @kernel(inline=True)
-def grid_side(g):
-    """The grid's cell side: at least the camera's range and every IR reach, with a margin far above
-    rounding, so whatever a robot can see or touch lies in its own cell or one of the eight around it."""
+def grid_frame(g):
+    """The grid of the world of geometry ``g``: 1 / cell side, columns, rows. A cell is at least the camera's
+    range and every IR reach wide, with a margin far above rounding, so whatever a robot can see or touch
+    lies in its own cell or one of the eight around it."""
     rr = g[G_ROBOT_R]
     reach = rr + g[G_IR_RANGE]
-    return max(g[G_CAM_RANGE], reach + max(rr, g[G_RES_R], g[G_PKG_HALF] * math.sqrt(2.0))) + 1e-6
+    side = max(g[G_CAM_RANGE], reach + max(rr, g[G_RES_R], g[G_PKG_HALF] * math.sqrt(2.0))) + 1e-6
+    gw, gh = grid.shape(side, g[G_WIDTH], g[G_HEIGHT])
+    return 1.0 / side, gw, gh
 
 
 @kernel
@@ -126,7 +129,7 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.tanh_robots = np.empty(max(n, 1))
     for k in range(max(n, 1)):
         sc.tanh_robots[k] = tanh(k / robot_scale)
-    gw, gh = grid.shape(grid_side(g), g[G_WIDTH], g[G_HEIGHT])
+    _, gw, gh = grid_frame(g)
     sc.cell_of = np.empty(n, np.int64)
     sc.cell_start = np.zeros(gw * gh + 1, np.int64)
     sc.cell_items = np.empty(n, np.int64)
@@ -244,6 +247,20 @@ def _see(d, j, q, cam2, count, best, best_j):
 
 
 @kernel(inline=True)
+def _see_around(qx, qy, q, xs, ys, inv, gw, gh, start, items, cand, d2, cam2, count, best, best_j):
+    """The grid's ``_squared_distances`` and ``_camera_update``: object q at (qx, qy) against the robots of the
+    nine cells around it, which it leaves in ``cand``; returns how many."""
+    m = grid.around(qx, qy, inv, gw, gh, start, items, cand)
+    for t in range(m):
+        j = cand[t]
+        dx = qx - xs[j]
+        dy = qy - ys[j]
+        d2[j] = dx * dx + dy * dy
+        _see(d2[j], j, q, cam2, count, best, best_j)
+    return m
+
+
+@kernel(inline=True)
 def _may_reach(dx, dy, ux, uy, bound, start, reach):
     """Conservative: False only if a shape within ``bound`` of (dx, dy) cannot touch the ray at all."""
     perp = dx * uy - dy * ux
@@ -334,13 +351,11 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     # A large swarm is binned into a grid, and each object is compared with the robots of the nine cells
     # around it only. Objects still come in increasing index order, so every count, nearest and list is the
     # one of the all-pairs pass.
-    side = grid_side(g)
-    inv = 1.0 / side
-    gw, gh = grid.shape(side, width, height)
+    inv, gw, gh = grid_frame(g)
     by_grid = False
     if n >= g[G_GRID_MIN]:
         for j in range(n):
-            cell_of[j] = grid.cell(ys[j], inv, gh) * gw + grid.cell(xs[j], inv, gw)
+            cell_of[j] = grid.index(xs[j], ys[j], inv, gw, gh)
         grid.sort_into_cells(cell_of, cell_start, cell_items)
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
     if by_grid:
@@ -386,13 +401,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         if res_state[q] != ob.FREE:
             continue
         if by_grid:
-            m = grid.around(res_pos[q, 0], res_pos[q, 1], inv, gw, gh, cell_start, cell_items, cand)
-            for t in range(m):
-                j = cand[t]
-                dx = res_pos[q, 0] - xs[j]
-                dy = res_pos[q, 1] - ys[j]
-                d2[j] = dx * dx + dy * dy
-                _see(d2[j], j, q, cam2, count, best, best_j)
+            m = _see_around(res_pos[q, 0], res_pos[q, 1], q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2,
+                            cam2, count, best, best_j)
         else:
             m = n
             _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
@@ -428,13 +438,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         qx = pkg_pos[q, 0]
         qy = pkg_pos[q, 1]
         if by_grid:
-            m = grid.around(qx, qy, inv, gw, gh, cell_start, cell_items, cand)
-            for t in range(m):
-                j = cand[t]
-                dx = qx - xs[j]
-                dy = qy - ys[j]
-                d2[j] = dx * dx + dy * dy
-                _see(d2[j], j, q, cam2, count, best, best_j)
+            m = _see_around(qx, qy, q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2, cam2, count, best,
+                            best_j)
         else:
             m = n
             _squared_distances(qx, qy, xs, ys, d2)
@@ -534,9 +539,7 @@ def coverage_by_grid(robot_pos, samples, g, sc):
     or more): each sample is tested against the robots of the nine cells around it only."""
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
-    side = grid_side(g)
-    inv = 1.0 / side
-    gw, gh = grid.shape(side, g[G_WIDTH], g[G_HEIGHT])
+    inv, gw, gh = grid_frame(g)
     start = sc.cell_start  # read once: each field read is an atomic reference count
     items = sc.cell_items
     cand = sc.cand
