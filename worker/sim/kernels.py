@@ -422,7 +422,7 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
 
     sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, geo, obs, sc)
     if n_robots >= geo[G_GRID_MIN]:  # sense has binned the robots
-        ps = coverage_by_grid(robot_pos, samples, geo, sc)
+        ps = coverage_by_grid(samples, geo, sc)
     else:
         ps = coverage(robot_pos, samples, k[K_CAM])
     return n_held, n_free, n_unpack, ps

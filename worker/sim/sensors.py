@@ -84,6 +84,7 @@ STEP_SCRATCH = StepScratchType((
     ("tanh_count", _F1), ("tanh_robots", _F1),  # tanh(k) and tanh(k / robot scale): counts are integers
     ("cell_of", _I1), ("cell_start", _I1), ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
     ("cand", _I1),  # sense: the robots in the nine cells around one object
+    ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
     ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
@@ -134,6 +135,8 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.cell_start = np.zeros(gw * gh + 1, np.int64)
     sc.cell_items = np.empty(n, np.int64)
     sc.cand = np.empty(n, np.int64)
+    sc.cell_x = np.empty(n)
+    sc.cell_y = np.empty(n)
     sc.res_cell_of = np.empty(n_res, np.int64)
     sc.res_start = np.zeros(gw * gh + 1, np.int64)
     sc.res_items = np.empty(n_res, np.int64)
@@ -261,6 +264,58 @@ def _see_around(qx, qy, q, xs, ys, inv, gw, gh, start, items, cand, d2, cam2, co
 
 
 @kernel(inline=True)
+def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2, lim, count, best, best_j,
+                    near, ir, rays, rr, reach):
+    """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
+    around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
+    scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
+    as a scan in index order keeps the first of equals, and the rays meet their robots in index order."""
+    n = xs.shape[0]
+    for j in range(n):
+        cx = cell_of[j] % gw
+        cy = cell_of[j] // gw
+        xj = xs[j]
+        yj = ys[j]
+        k = 0
+        seen = 0
+        b = cam2
+        bq = n  # none yet: an index above every robot's, so the tie-break needs no test for it
+        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
+            lo = start[row * gw + max(cx - 1, 0)]
+            hi = start[row * gw + min(cx + 2, gw)]
+            run_x = cell_x[lo:hi]  # views that start at 0: the loop then needs no negative-index wrap
+            run_y = cell_y[lo:hi]
+            run_q = items[lo:hi]
+            for t in range(hi - lo):
+                q = run_q[t]
+                dx = run_x[t] - xj
+                dy = run_y[t] - yj
+                d = dx * dx + dy * dy
+                other = q != j
+                # branch-free: whether a candidate is in range, or nearer, is a coin toss
+                inside = (d <= cam2) & other
+                seen += 1 if inside else 0
+                better = inside & ((d < b) | ((d == b) & (q < bq)))
+                b = d if better else b
+                bq = q if better else bq
+                near[k] = q
+                k += 1 if (d < lim) & other else 0
+        for a in range(1, k):  # into index order (a handful)
+            v = near[a]
+            z = a
+            while z > 0 and near[z - 1] > v:
+                near[z] = near[z - 1]
+                z -= 1
+            near[z] = v
+        for c in range(k):
+            q = near[c]
+            _ray_hits_disc(ir, j, rays, xs[q] - xj, ys[q] - yj, rr, True, reach, xs[q], ys[q])
+        count[j] = seen
+        best[j] = b if bq < n else cam2
+        best_j[j] = bq if bq < n else -1
+
+
+@kernel(inline=True)
 def _may_reach(dx, dy, ux, uy, bound, start, reach):
     """Conservative: False only if a shape within ``bound`` of (dx, dy) cannot touch the ray at all."""
     perp = dx * uy - dy * ux
@@ -278,7 +333,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
            sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
-           sc.cell_items, sc.cand)
+           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y)
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
@@ -286,7 +341,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots, cell_of, cell_start, cell_items, cand):
+           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -357,21 +412,13 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         for j in range(n):
             cell_of[j] = grid.index(xs[j], ys[j], inv, gw, gh)
         grid.sort_into_cells(cell_of, cell_start, cell_items)
+        for t in range(n):  # positions in the grid's order, so each row of three cells is one contiguous run
+            cell_x[t] = xs[cell_items[t]]
+            cell_y[t] = ys[cell_items[t]]
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
     if by_grid:
-        for q in range(n):
-            m = grid.around(xs[q], ys[q], inv, gw, gh, cell_start, cell_items, cand)
-            for t in range(m):
-                j = cand[t]
-                if j == q:
-                    continue
-                dx = xs[q] - xs[j]
-                dy = ys[q] - ys[j]
-                d = dx * dx + dy * dy
-                _see(d, j, q, cam2, count, best, best_j)
-                if d < lim:
-                    near[j, n_near[j]] = q
-                    n_near[j] += 1
+        _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
+                        best_j, cand, ir, rays, rr, reach)
     else:
         for q in range(n):  # robot q as the object every other robot j sees
             _squared_distances(xs[q], ys[q], xs, ys, d2)
@@ -385,7 +432,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                 m += 1 if d2[j] < lim else 0
             n_near[q] = m
     for j in range(n):
-        for c in range(n_near[j]):
+        for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
             q = near[j, c]
             _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
@@ -534,22 +581,33 @@ def coverage(robot_pos, samples, cam):
 
 
 @kernel(inline=True)
-def coverage_by_grid(robot_pos, samples, g, sc):
+def coverage_by_grid(samples, g, sc):
     """``coverage`` over the robots' grid that the step's ``sense`` built (swarms of ``G_GRID_MIN`` robots
-    or more): each sample is tested against the robots of the nine cells around it only."""
+    or more): each sample is tested against the robots of the nine cells around it only, row by row of
+    three cells, each a contiguous run of the positions in the grid's order."""
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
     inv, gw, gh = grid_frame(g)
     start = sc.cell_start  # read once: each field read is an atomic reference count
-    items = sc.cell_items
-    cand = sc.cand
+    cell_x = sc.cell_x
+    cell_y = sc.cell_y
     covered = 0
     for s in range(samples.shape[0]):
         sx = samples[s, 0]
         sy = samples[s, 1]
-        m = grid.around(sx, sy, inv, gw, gh, start, items, cand)
-        for t in range(m):
-            if _sees(robot_pos, cand[t], sx, sy, cam2):
-                covered += 1
+        cx = grid.cell(sx, inv, gw)
+        cy = grid.cell(sy, inv, gh)
+        seen = False
+        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
+            lo = start[row * gw + max(cx - 1, 0)]
+            hi = start[row * gw + min(cx + 2, gw)]
+            for t in range(lo, hi):
+                dx = cell_x[t] - sx  # robot − sample, as ``_sees``
+                dy = cell_y[t] - sy
+                if dx * dx + dy * dy <= cam2:
+                    seen = True
+                    break
+            if seen:
                 break
+        covered += 1 if seen else 0
     return covered
