@@ -174,9 +174,11 @@ def write_controls(st):
     """The control bodies' velocities from ``vel``, straight into Chipmunk."""
     nat = st.native
     vel = st.vel
-    for i in range(st.ctrl_rec.shape[0]):
-        r = st.ctrl_rec[i]
-        body = st.control_bodies[i]
+    ctrl_rec = st.ctrl_rec  # a field read in the loop would be an atomic reference count each time
+    bodies = st.control_bodies
+    for i in range(ctrl_rec.shape[0]):
+        r = ctrl_rec[i]
+        body = bodies[i]
         call_ptr_vect(nat[N_SET_VELOCITY], body, vel[r, 0], vel[r, 1])
         call_ptr_double(nat[N_SET_ANGULAR], body, vel[r, 2])
 
@@ -204,8 +206,9 @@ def read_velocities(st):
     n = st.ctrl_rec.shape[0]
     records = st.velocity_records
     vel = st.vel
+    rec_slot = st.rec_slot
     for r in range(records.shape[0]):
-        s = st.rec_slot[r]
+        s = rec_slot[r]
         if n <= s < 2 * n:
             continue
         vel[r, 0] = records[r, 0]
