@@ -232,11 +232,15 @@ def _camera_update(d2, q, cam2, count, best, best_j):
     nearest where it is closer than the nearest so far (or the first in range). Element-wise, branch-free."""
     for j in range(d2.shape[0]):
         d = d2[j]
+        old = best[j]
+        old_j = best_j[j]
         inside = d <= cam2
-        count[j] += 1 if inside else 0
-        closer = inside and (d < best[j] or best_j[j] < 0)
-        best[j] = d if closer else best[j]
-        best_j[j] = q if closer else best_j[j]
+        closer = inside & ((d < old) | (old_j < 0))
+        # Every store unconditional, as arithmetic: a masked store here would stall the next object's loads
+        # of the same robots (no store forwarding). While none is nearest, best is cam2 ≥ d.
+        count[j] += np.int64(inside)
+        best[j] = min(old, d if inside else np.inf)
+        best_j[j] = old_j + (q - old_j) * np.int64(closer)
 
 
 @kernel(inline=True)
