@@ -7,7 +7,9 @@ where it matters.
 """
 
 import hashlib
+import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -16,6 +18,7 @@ from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.seeding import generator
 from worker.sim import grid, sensors
+from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
 from worker.sim.scripted import ScriptedPolicy
 from worker.sim.world import World
@@ -88,3 +91,45 @@ def test_the_scaled_bench_arena_of_30_robots_is_the_paper_world():
     assert bench_world(30, "scaled") == WorldConfig() == bench_world(30, "same")
     wide = bench_world(300, "scaled")
     assert (wide.arena_height, wide.n_resources, wide.n_packages) == (400.0, 100, 50)
+
+
+@numba.njit
+def _set_headings(sc, angle):  # what the step's pose read leaves in the scratch
+    for i in range(angle.shape[0]):
+        sc.robot_cos[i] = math.cos(angle[i])
+        sc.robot_sin[i] = math.sin(angle[i])
+
+
+def _lattice_observation(grid_on: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``sense`` on 72 robots standing on a 5 m lattice, where every interior robot has four nearest robots
+    at exactly the same distance, and resources halfway between some of them (ties everywhere)."""
+    w = World(bench_world(72, "same"))
+    w._geo[sensors.G_GRID_MIN] = 1 if grid_on else 10**9
+    w._geo[sensors.G_GRID_CROWD] = 0.0
+    xs, ys = np.meshgrid(2.5 + 5.0 * np.arange(12), 2.5 + 5.0 * np.arange(6))
+    order = np.random.default_rng(1).permutation(72)  # index order unlike the cells' order
+    w.robot_pos[:] = np.column_stack([xs.ravel(), ys.ravel()])[order]
+    w.robot_angle[:] = np.linspace(-3.0, 3.0, 72)
+    sc = w._scratch
+    _set_headings(sc, w.robot_angle)
+    w.holding[:] = -1
+    w.res_state[:] = ob.UNBORN
+    w.res_state[:20] = ob.FREE
+    w.res_pos[:20] = w.robot_pos[:20] + [2.5, 0.0]
+    w.pkg_alive[:] = False
+    sensors.sense(w.robot_pos, w.robot_angle, w.holding, w.res_pos, w.res_state, w.pkg_pos, w.pkg_angle,
+                  w.pkg_alive, w._bollard_y, w._geo, w.obs, sc)
+    return w.obs.copy(), w.robot_pos.copy()
+
+
+def test_ties_go_to_the_lowest_index_with_the_grid_as_without():
+    on, pos = _lattice_observation(True)
+    off, _ = _lattice_observation(False)
+    assert on.tobytes() == off.tobytes()
+    # an interior robot's nearest robot is at 5 m, in the bearing of its lowest-indexed lattice neighbour
+    j = int(np.flatnonzero((np.abs(pos[:, 0] - 27.5) < 1e-9) & (np.abs(pos[:, 1] - 17.5) < 1e-9))[0])
+    d = np.hypot(*(pos - pos[j]).T)
+    first = int(np.flatnonzero(np.abs(d - 5.0) < 1e-9).min())
+    assert on[j, ob.ROBOT_DIST] == 5.0 / WorldConfig().camera_range
+    angle = np.arctan2(*(pos[first] - pos[j])[::-1]) - np.linspace(-3.0, 3.0, 72)[j]
+    assert on[j, ob.ROBOT_BEARING] == pytest.approx(((angle + np.pi) % (2 * np.pi) - np.pi) / np.pi)
