@@ -85,6 +85,7 @@ STEP_SCRATCH = StepScratchType((
     ("cell_of", _I1), ("cell_start", _I1), ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
     ("cand", _I1),  # sense: the robots in the nine cells around one object
     ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
+    ("cand_d", _F1), ("cand_bits", _I1), ("cand_q", _I1),  # sense: one robot's candidates (n + 1 long)
     ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
@@ -137,6 +138,9 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.cand = np.empty(n, np.int64)
     sc.cell_x = np.empty(n)
     sc.cell_y = np.empty(n)
+    sc.cand_d = np.empty(n + 1)
+    sc.cand_bits = sc.cand_d.view(np.int64)
+    sc.cand_q = np.empty(n + 1, np.int64)
     sc.res_cell_of = np.empty(n_res, np.int64)
     sc.res_start = np.zeros(gw * gh + 1, np.int64)
     sc.res_items = np.empty(n_res, np.int64)
@@ -267,43 +271,62 @@ def _see_around(qx, qy, q, xs, ys, inv, gw, gh, start, items, cand, d2, cam2, co
     return m
 
 
+_INF_BITS = 0x7FF0000000000000
+"""The bits of +inf as an int64: above those of every finite non-negative float, below every NaN's."""
+
+
 @kernel(inline=True)
 def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2, lim, count, best, best_j,
-                    near, ir, rays, rr, reach):
+                    near, ir, rays, rr, reach, cand_d, cand_bits, cand_q):
     """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
     around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
     scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
-    as a scan in index order keeps the first of equals, and the rays meet their robots in index order."""
+    as a scan in index order keeps the first of equals, and the rays meet their robots in index order.
+
+    The candidates' squared distances go into ``cand_d`` (n + 1 long), which ``cand_bits`` views as int64:
+    for non-negative floats (a sum of squares, never −0) and NaN their order is the floats' order, so the
+    count, the nearest and the lowest index at it are integer reductions, which run in SIMD lanes where a
+    float compare-and-keep would be one long dependency chain from candidate to candidate."""
     n = xs.shape[0]
+    cand_d[n] = cam2
+    cam2_key = cand_bits[n]
+    cand_d[n] = lim
+    lim_key = cand_bits[n]
     for j in range(n):
         cx = cell_of[j] % gw
         cy = cell_of[j] // gw
         xj = xs[j]
         yj = ys[j]
-        k = 0
-        seen = 0
-        b = cam2
-        bq = n  # none yet: an index above every robot's, so the tie-break needs no test for it
+        m = 0
         for row in range(max(cy - 1, 0), min(cy + 2, gh)):
             lo = start[row * gw + max(cx - 1, 0)]
             hi = start[row * gw + min(cx + 2, gw)]
-            run_x = cell_x[lo:hi]  # views that start at 0: the loop then needs no negative-index wrap
+            run_x = cell_x[lo:hi]  # views that start at 0: the loops then need no negative-index wrap
             run_y = cell_y[lo:hi]
             run_q = items[lo:hi]
+            out_d = cand_d[m:m + hi - lo]
+            out_q = cand_q[m:m + hi - lo]
             for t in range(hi - lo):
-                q = run_q[t]
                 dx = run_x[t] - xj
                 dy = run_y[t] - yj
-                d = dx * dx + dy * dy
-                other = q != j
-                # branch-free: whether a candidate is in range, or nearer, is a coin toss
-                inside = (d <= cam2) & other
-                seen += 1 if inside else 0
-                better = inside & ((d < b) | ((d == b) & (q < bq)))
-                b = d if better else b
-                bq = q if better else bq
-                near[k] = q
-                k += 1 if (d < lim) & other else 0
+                out_d[t] = dx * dx + dy * dy
+                out_q[t] = run_q[t]
+            m += hi - lo
+        keys = cand_bits[:m]
+        qs = cand_q[:m]
+        seen = 0
+        kmin = _INF_BITS
+        for t in range(m):
+            inside = (keys[t] <= cam2_key) & (qs[t] != j)
+            seen += np.int64(inside)
+            kmin = min(kmin, keys[t] if inside else _INF_BITS)
+        bq = n  # none: an index above every robot's
+        for t in range(m):
+            bq = min(bq, qs[t] if (keys[t] == kmin) & (qs[t] != j) else n)
+        k = 0
+        for t in range(m):  # stored unconditionally, counted branch-free
+            near[k] = qs[t]
+            k += np.int64((keys[t] < lim_key) & (qs[t] != j))
         for a in range(1, k):  # into index order (a handful)
             v = near[a]
             z = a
@@ -315,8 +338,13 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
             q = near[c]
             _ray_hits_disc(ir, j, rays, xs[q] - xj, ys[q] - yj, rr, True, reach, xs[q], ys[q])
         count[j] = seen
-        best[j] = b if bq < n else cam2
-        best_j[j] = bq if bq < n else -1
+        if kmin < _INF_BITS:
+            cand_bits[n] = kmin
+            best[j] = cand_d[n]
+            best_j[j] = bq
+        else:
+            best[j] = cam2
+            best_j[j] = -1
 
 
 @kernel(inline=True)
@@ -337,7 +365,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
            sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
-           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y)
+           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_d, sc.cand_bits, sc.cand_q)
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
@@ -345,7 +373,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y):
+           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_d, cand_bits, cand_q):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -422,7 +450,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
     if by_grid:
         _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
-                        best_j, cand, ir, rays, rr, reach)
+                        best_j, cand, ir, rays, rr, reach, cand_d, cand_bits, cand_q)
     else:
         for q in range(n):  # robot q as the object every other robot j sees
             _squared_distances(xs[q], ys[q], xs, ys, d2)
