@@ -24,6 +24,7 @@ from numba.experimental import structref
 from worker.controllers.elman import ElmanShape, split_genome
 from worker.controllers.fastmath import tanh
 from worker.jit import kernel
+from worker.sim.borrowed import borrowed
 from worker.sim import observation as ob
 
 LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar remainder
@@ -153,17 +154,17 @@ PROGRAM_ARRAYS = ProgramArraysType((
 @kernel
 def new_program_arrays(table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
     p = structref.new(PROGRAM_ARRAYS)
-    p.table = table
-    p.weights = weights
-    p.cols = cols
-    p.state = state
-    p.inputs = inputs
-    p.acc = acc
-    p.active = active
-    p.choice = choice
-    p.wheels = wheels
-    p.gripper = gripper
-    p.subtask = subtask
+    p.table = borrowed(table)  # the Program keeps the owners
+    p.weights = borrowed(weights)
+    p.cols = borrowed(cols)
+    p.state = borrowed(state)
+    p.inputs = borrowed(inputs)
+    p.acc = borrowed(acc)
+    p.active = borrowed(active)
+    p.choice = borrowed(choice)
+    p.wheels = borrowed(wheels)
+    p.gripper = borrowed(gripper)
+    p.subtask = borrowed(subtask)
     return p
 
 

@@ -20,6 +20,7 @@ from worker.jit import kernel
 
 from worker.sim import grid
 from worker.sim import observation as ob
+from worker.sim.borrowed import borrowed
 from worker.sim.config import WorldConfig
 from worker.sim.float_mod import py_mod
 from worker.sim.raycast import NO_HIT, ray_arena, ray_box, ray_circle
@@ -105,47 +106,59 @@ def grid_frame(g):
 @kernel
 def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     """The scratch of a world of ``n`` robots and ``n_res`` resource slots; ``max_count``: the most objects
-    of one kind a camera can count; ``g``: the world's geometry vector, for the grid's size."""
-    sc = structref.new(STEP_SCRATCH)
-    sc.ray_cos = np.empty(n_ir)
-    sc.ray_sin = np.empty(n_ir)
+    of one kind a camera can count; ``g``: the world's geometry vector, for the grid's size. Returns the
+    struct, whose arrays are borrowed (``worker.sim.borrowed``), and their owners, to be kept with it."""
+    ray_cos = np.empty(n_ir)
+    ray_sin = np.empty(n_ir)
     for k in range(n_ir):
-        sc.ray_cos[k] = math.cos(k * (2.0 * math.pi / n_ir))
-        sc.ray_sin[k] = math.sin(k * (2.0 * math.pi / n_ir))
-    sc.robot_cos = np.empty(n)
-    sc.robot_sin = np.empty(n)
-    sc.rays = np.empty((n, n_ir, 6))
-    sc.ir = np.empty((n, n_ir))
-    sc.xs = np.empty(n)
-    sc.ys = np.empty(n)
-    sc.d2 = np.empty(n)
-    sc.near = np.empty((n, max(n, 1)), np.int64)
-    sc.n_near = np.zeros(n, np.int64)
-    sc.count = np.zeros(n, np.int64)
-    sc.best = np.empty(n)
-    sc.best_j = np.empty(n, np.int64)
+        ray_cos[k] = math.cos(k * (2.0 * math.pi / n_ir))
+        ray_sin[k] = math.sin(k * (2.0 * math.pi / n_ir))
     # The same tanh, of the same integer (or the same quotient), as computing it for each robot each step.
-    sc.tanh_count = np.empty(max_count + 1)
+    tanh_count = np.empty(max_count + 1)
     for k in range(max_count + 1):
-        sc.tanh_count[k] = tanh(k)
-    sc.tanh_robots = np.empty(max(n, 1))
+        tanh_count[k] = tanh(k)
+    tanh_robots = np.empty(max(n, 1))
     for k in range(max(n, 1)):
-        sc.tanh_robots[k] = tanh(k / robot_scale)
+        tanh_robots[k] = tanh(k / robot_scale)
     _, gw, gh = grid_frame(g)
-    sc.cell_of = np.empty(n, np.int64)
-    sc.cell_start = np.zeros(gw * gh + 1, np.int64)
-    sc.cell_items = np.empty(n, np.int64)
-    sc.cand = np.empty(n, np.int64)
-    sc.cell_x = np.empty(n)
-    sc.cell_y = np.empty(n)
-    sc.cand_d = np.empty(n + 1)
-    sc.cand_bits = sc.cand_d.view(np.int64)
-    sc.cand_q = np.empty(n + 1, np.int64)
-    sc.res_cell_of = np.empty(n_res, np.int64)
-    sc.res_start = np.zeros(gw * gh + 1, np.int64)
-    sc.res_items = np.empty(n_res, np.int64)
-    sc.res_cand = np.empty(n_res, np.int64)
-    return sc
+    cand_d = np.empty(n + 1)
+    owners = (ray_cos, ray_sin, np.empty(n), np.empty(n), np.empty((n, n_ir, 6)), np.empty((n, n_ir)),
+              np.empty(n), np.empty(n), np.empty(n), np.empty((n, max(n, 1)), np.int64), np.zeros(n, np.int64),
+              np.zeros(n, np.int64), np.empty(n), np.empty(n, np.int64), tanh_count, tanh_robots,
+              np.empty(n, np.int64), np.zeros(gw * gh + 1, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
+              np.empty(n), np.empty(n), cand_d, np.empty(n + 1, np.int64), np.empty(n_res, np.int64),
+              np.zeros(gw * gh + 1, np.int64), np.empty(n_res, np.int64), np.empty(n_res, np.int64))
+    sc = structref.new(STEP_SCRATCH)
+    sc.ray_cos = borrowed(owners[0])
+    sc.ray_sin = borrowed(owners[1])
+    sc.robot_cos = borrowed(owners[2])
+    sc.robot_sin = borrowed(owners[3])
+    sc.rays = borrowed(owners[4])
+    sc.ir = borrowed(owners[5])
+    sc.xs = borrowed(owners[6])
+    sc.ys = borrowed(owners[7])
+    sc.d2 = borrowed(owners[8])
+    sc.near = borrowed(owners[9])
+    sc.n_near = borrowed(owners[10])
+    sc.count = borrowed(owners[11])
+    sc.best = borrowed(owners[12])
+    sc.best_j = borrowed(owners[13])
+    sc.tanh_count = borrowed(owners[14])
+    sc.tanh_robots = borrowed(owners[15])
+    sc.cell_of = borrowed(owners[16])
+    sc.cell_start = borrowed(owners[17])
+    sc.cell_items = borrowed(owners[18])
+    sc.cand = borrowed(owners[19])
+    sc.cell_x = borrowed(owners[20])
+    sc.cell_y = borrowed(owners[21])
+    sc.cand_d = borrowed(cand_d)
+    sc.cand_bits = borrowed(cand_d.view(np.int64))
+    sc.cand_q = borrowed(owners[23])
+    sc.res_cell_of = borrowed(owners[24])
+    sc.res_start = borrowed(owners[25])
+    sc.res_items = borrowed(owners[26])
+    sc.res_cand = borrowed(owners[27])
+    return sc, owners
 
 
 structref.define_boxing(StepScratchType, StepScratch)
@@ -154,8 +167,10 @@ structref.define_boxing(StepScratchType, StepScratch)
 def step_scratch(config: WorldConfig) -> StepScratch:
     # a camera counts at most every other robot, every resource slot and the held one, or every package
     most = max(config.max_resources + 1, config.n_packages, config.n_robots)
-    return new_step_scratch(config.n_robots, config.max_resources, config.ir_count, most, config.robot_count_scale,
-                            geometry_vector(config))
+    sc, owners = new_step_scratch(config.n_robots, config.max_resources, config.ir_count, most,
+                                  config.robot_count_scale, geometry_vector(config))
+    sc.owners = owners  # the struct's arrays are borrowed: these keep their memory for as long as it lives
+    return sc
 
 
 MARGIN = 1e-9

@@ -1,9 +1,11 @@
 """Every array a world step touches, as one compiled struct: the step kernel takes one argument, not forty.
 
 Handing a compiled function an array costs about 0.1 µs, for each array on each call; a struct costs the
-same as one array. The struct holds the very numpy arrays of ``World`` (no copies), so the Python side
-keeps reading and writing them as before. The body I/O part (record map, velocities, records, Chipmunk's
-addresses) changes whenever bodies enter or leave the space, and the struct is made anew then.
+same as one array. The struct holds the very memory of ``World``'s numpy arrays (no copies), so the Python
+side keeps reading and writing them as before. It holds them borrowed (``worker.sim.borrowed``), so reading
+a field costs no atomic reference count, and ``World`` keeps the owners. The body I/O part (record map,
+velocities, records, Chipmunk's addresses) changes whenever bodies enter or leave the space, and the struct
+is made anew then, with the new owners.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from numba import types
 from numba.experimental import structref
 
 from worker.jit import kernel
+from worker.sim.borrowed import borrowed
 from worker.sim.sensors import STEP_SCRATCH
 
 _F1 = types.float64[::1]
@@ -60,39 +63,39 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
                      pose_header, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
-    st.robot_pos = robot_pos
-    st.robot_angle = robot_angle
-    st.holding = holding
-    st.res_pos = res_pos
-    st.res_state = res_state
-    st.res_e0 = res_e0
-    st.pkg_pos = pkg_pos
-    st.pkg_angle = pkg_angle
-    st.pkg_alive = pkg_alive
-    st.subtask_steps = subtask_steps
-    st.obs = obs
-    st.k = k
-    st.geo = geo
-    st.bollard_y = bollard_y
-    st.robot_ids = robot_ids
-    st.taken = taken
-    st.dropped = dropped
-    st.collected = collected
-    st.unpacked = unpacked
-    st.totals = totals
-    st.events = events
-    st.rec_slot = rec_slot
-    st.ctrl_rec = ctrl_rec
-    st.vel = vel
-    st.poses = poses
-    st.velocity_records = velocity_records
-    st.control_bodies = control_bodies
-    st.native = native
-    st.pose_header = pose_header
-    st.velocity_header = velocity_header
-    st.write_header = write_header
-    st.arbiter_header = arbiter_header
-    st.arbiter_words = arbiter_words
+    st.robot_pos = borrowed(robot_pos)
+    st.robot_angle = borrowed(robot_angle)
+    st.holding = borrowed(holding)
+    st.res_pos = borrowed(res_pos)
+    st.res_state = borrowed(res_state)
+    st.res_e0 = borrowed(res_e0)
+    st.pkg_pos = borrowed(pkg_pos)
+    st.pkg_angle = borrowed(pkg_angle)
+    st.pkg_alive = borrowed(pkg_alive)
+    st.subtask_steps = borrowed(subtask_steps)
+    st.obs = borrowed(obs)
+    st.k = borrowed(k)
+    st.geo = borrowed(geo)
+    st.bollard_y = borrowed(bollard_y)
+    st.robot_ids = borrowed(robot_ids)
+    st.taken = borrowed(taken)
+    st.dropped = borrowed(dropped)
+    st.collected = borrowed(collected)
+    st.unpacked = borrowed(unpacked)
+    st.totals = borrowed(totals)
+    st.events = borrowed(events)
+    st.rec_slot = borrowed(rec_slot)
+    st.ctrl_rec = borrowed(ctrl_rec)
+    st.vel = borrowed(vel)
+    st.poses = borrowed(poses)
+    st.velocity_records = borrowed(velocity_records)
+    st.control_bodies = borrowed(control_bodies)
+    st.native = borrowed(native)
+    st.pose_header = borrowed(pose_header)
+    st.velocity_header = borrowed(velocity_header)
+    st.write_header = borrowed(write_header)
+    st.arbiter_header = borrowed(arbiter_header)
+    st.arbiter_words = borrowed(arbiter_words)
     st.scratch = scratch
     return st
 
