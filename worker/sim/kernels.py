@@ -174,7 +174,7 @@ def write_controls(st):
     """The control bodies' velocities from ``vel``, straight into Chipmunk."""
     nat = st.native
     vel = st.vel
-    ctrl_rec = st.ctrl_rec  # a field read in the loop would be an atomic reference count each time
+    ctrl_rec = st.ctrl_rec  # read once: a field read is a call to the reference count (a no-op, borrowed)
     bodies = st.control_bodies
     for i in range(ctrl_rec.shape[0]):
         r = ctrl_rec[i]
@@ -276,7 +276,7 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
     hold = k[K_HOLD]
     vmax = k[K_VMAX]
     base = k[K_WHEEL_BASE]
-    robot_cos = sc.robot_cos  # read once: a field read in the loop would be an atomic reference count each time
+    robot_cos = sc.robot_cos  # read once: a field read is a call to the reference count (a no-op, borrowed)
     robot_sin = sc.robot_sin
     res_start = sc.res_start
     res_items = sc.res_items
@@ -375,7 +375,7 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
             pkg_pos[s - pkg0, 1] = rec[r, REC_Y]
             pkg_angle[s - pkg0] = rec[r, REC_ANGLE]
 
-    robot_cos = sc.robot_cos  # a field read in a loop is an atomic reference count each time: once here
+    robot_cos = sc.robot_cos  # read once: a field read is a call to the reference count (a no-op, borrowed)
     robot_sin = sc.robot_sin
     for i in range(n_robots):  # once per step, for the sensors, the held resources and the next drive
         robot_cos[i] = math.cos(robot_angle[i])

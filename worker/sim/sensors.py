@@ -635,7 +635,7 @@ def coverage_by_grid(samples, g, sc):
     cam = g[G_CAM_RANGE]
     cam2 = cam * cam
     inv, gw, gh = grid_frame(g)
-    start = sc.cell_start  # read once: each field read is an atomic reference count
+    start = sc.cell_start  # read once: each field read is a call to the reference count
     cell_x = sc.cell_x
     cell_y = sc.cell_y
     covered = 0

@@ -187,7 +187,8 @@ class World:
         left = steps
         while left > 0:
             row = self._next_row()
-            done, what = kernels.run_steps(st, arrays, self._samples, row, min(left, self._samples_end - self.step_count), dt)
+            chunk = min(left, self._samples_end - self.step_count)
+            done, what = kernels.run_steps(st, arrays, self._samples, row, chunk, dt)
             if what == kernels.GRIP:
                 self._apply_grip()
                 what = kernels.advance_program(st, arrays, self._samples, row + done, dt)
