@@ -24,8 +24,8 @@ from numba.experimental import structref
 from worker.controllers.elman import ElmanShape, split_genome
 from worker.controllers.fastmath import tanh
 from worker.jit import kernel
-from worker.sim.borrowed import borrowed
 from worker.sim import observation as ob
+from worker.sim.borrowed import borrowed
 
 LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar remainder
 MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
@@ -109,7 +109,8 @@ class Program:
         self.subtask = np.zeros(n_robots, dtype=np.int64)
         self.arrays = new_program_arrays(self.table, self.weights, self.cols, self.state, self.inputs, self.acc,
                                           self.active, self.choice, self.wheels, self.gripper, self.subtask)
-        """The same arrays as one struct, for a compiled loop that runs the program and the world together."""
+        """The same arrays as one struct, for a compiled loop that runs the program and the world together;
+        it borrows them (``worker.sim.borrowed``), so the Program must outlive it."""
 
     def reset(self) -> None:
         self.state[:] = 0.0
