@@ -53,16 +53,29 @@ def sort_into_cells(cell_of, start, items):
 
 
 @kernel(inline=True)
+def rows_around(cy, gh):
+    """The rows (first, past the last) of the 3 × 3 cells around row ``cy``, fewer at an edge."""
+    return max(cy - 1, 0), min(cy + 2, gh)
+
+
+@kernel(inline=True)
+def row_run(start, gw, row, cx):
+    """``items[lo:hi]``: the objects of the (up to) three cells around column ``cx`` in ``row``, one run,
+    since a row's cells are consecutive."""
+    return start[row * gw + max(cx - 1, 0)], start[row * gw + min(cx + 2, gw)]
+
+
+@kernel(inline=True)
 def around(x, y, inv, gw, gh, start, items, out):
     """The objects in the 3 × 3 cells around (x, y) into ``out``; returns how many."""
     cx = cell(x, inv, gw)
-    cy = cell(y, inv, gh)
+    r0, r1 = rows_around(cell(y, inv, gh), gh)
     m = 0
-    for row in range(max(cy - 1, 0), min(cy + 2, gh)):
-        for c in range(row * gw + max(cx - 1, 0), row * gw + min(cx + 2, gw)):
-            for t in range(start[c], start[c + 1]):
-                out[m] = items[t]
-                m += 1
+    for row in range(r0, r1):
+        lo, hi = row_run(start, gw, row, cx)
+        for t in range(lo, hi):
+            out[m] = items[t]
+            m += 1
     return m
 
 
@@ -73,7 +86,8 @@ def pairs_around(cell_of, gw, gh, start):
     total = 0
     for j in range(cell_of.shape[0]):
         cx = cell_of[j] % gw
-        cy = cell_of[j] // gw
-        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
-            total += start[row * gw + min(cx + 2, gw)] - start[row * gw + max(cx - 1, 0)]
+        r0, r1 = rows_around(cell_of[j] // gw, gh)
+        for row in range(r0, r1):
+            lo, hi = row_run(start, gw, row, cx)
+            total += hi - lo
     return total

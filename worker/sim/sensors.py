@@ -309,13 +309,12 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
     lim_key = cand_bits[n]
     for j in range(n):
         cx = cell_of[j] % gw
-        cy = cell_of[j] // gw
         xj = xs[j]
         yj = ys[j]
         m = 0
-        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
-            lo = start[row * gw + max(cx - 1, 0)]
-            hi = start[row * gw + min(cx + 2, gw)]
+        r0, r1 = grid.rows_around(cell_of[j] // gw, gh)
+        for row in range(r0, r1):
+            lo, hi = grid.row_run(start, gw, row, cx)
             run_x = cell_x[lo:hi]  # views that start at 0: the loops then need no negative-index wrap
             run_y = cell_y[lo:hi]
             run_q = items[lo:hi]
@@ -451,8 +450,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     best_j[:] = -1
     lim = (reach + rr) * (reach + rr)
     # A large swarm is binned into a grid, and each object is compared with the robots of the nine cells
-    # around it only. Objects still come in increasing index order, so every count, nearest and list is the
-    # one of the all-pairs pass.
+    # around it only. Resources and packages still come in increasing index order, and the robots' pass
+    # takes the lowest index among the closest, so every count, nearest and list is the all-pairs pass's.
     inv, gw, gh = grid_frame(g)
     by_grid = False
     if n >= g[G_GRID_MIN]:
@@ -643,11 +642,10 @@ def coverage_by_grid(samples, g, sc):
         sx = samples[s, 0]
         sy = samples[s, 1]
         cx = grid.cell(sx, inv, gw)
-        cy = grid.cell(sy, inv, gh)
+        r0, r1 = grid.rows_around(grid.cell(sy, inv, gh), gh)
         seen = False
-        for row in range(max(cy - 1, 0), min(cy + 2, gh)):
-            lo = start[row * gw + max(cx - 1, 0)]
-            hi = start[row * gw + min(cx + 2, gw)]
+        for row in range(r0, r1):
+            lo, hi = grid.row_run(start, gw, row, cx)
             for t in range(lo, hi):
                 dx = cell_x[t] - sx  # robot − sample, as ``_sees``
                 dy = cell_y[t] - sy
