@@ -10,7 +10,8 @@ enough that dispatching it is cheap beside it, so small candidates are grouped.
 ``plan_tasks`` chooses, from λ, E, W and the cost of an episode, the cut with the best predicted
 efficiency, and a finer cut for the last wave: the generation waits for its last task, so the last tasks
 should be short (on 2 workers this halves the idle time at the barrier). The results do not depend on the
-choice: an episode is computed the same in any task, and a candidate's fitness is the mean of its episodes in episode order (``worker.evaluate.merge``).
+choice: an episode is computed the same in any task, and a candidate's fitness is the mean of its episodes
+in episode order (``worker.evaluate.merge``).
 ``simulate`` replays a cut with random episode durations under list scheduling, the way Ray hands
 queued tasks to free workers, for the efficiency tables of the README (``swarmevo bench granularity``).
 """
