@@ -17,24 +17,23 @@ NO_HIT = 2.0
 
 @kernel(inline=True)
 def ray_circle(ax, ay, bx, by, cx, cy, r):
-    # Chipmunk's CircleSegmentQuery, term for term, so the results agree to rounding.
+    # Chipmunk's CircleSegmentQuery, term for term, so the results agree to rounding. Every term is
+    # computed and the case picked at the end, without a branch, so that a caller's loop over rays runs in
+    # SIMD lanes; a negative det's root is NaN, and NaN fails the range test, as it failed det >= 0.
     dax = ax - cx
     day = ay - cy
     dbx = bx - cx
     dby = by - cy
     dada = dax * dax + day * day
-    if dada <= r * r:
-        return 0.0
     dadb = dax * dbx + day * dby
     dbdb = dbx * dbx + dby * dby
     qa = dada - 2.0 * dadb + dbdb
     qb = dadb - dada
     det = qb * qb - qa * (dada - r * r)
-    if det >= 0.0:
-        t = (-qb - math.sqrt(det)) / qa
-        if 0.0 <= t <= 1.0:
-            return t
-    return NO_HIT
+    t = (-qb - math.sqrt(det)) / qa
+    crossed = (det >= 0.0) & (0.0 <= t) & (t <= 1.0)
+    inside = dada <= r * r
+    return 0.0 if inside else (t if crossed else NO_HIT)
 
 
 @kernel(inline=True)

@@ -31,6 +31,11 @@ G_NEST_X, G_NEST_Y, G_DEC_X, G_DEC_Y, G_BOL_X, G_BOL_R, G_BOL_SPACING, G_IR_COUN
 G_GRID_MIN, G_GRID_CROWD = 16, 17
 N_GEOMETRY = 18
 
+# Components of a ray in the scratch's ``rays`` (robot, component, ray): each component's rays side by side,
+# so a robot's eight rays are tested against one shape in SIMD lanes.
+R_UX, R_UY, R_AX, R_AY, R_BX, R_BY = range(6)
+N_RAY = 6
+
 GRID_MIN_ROBOTS = 64
 """From this swarm size on, the camera and IR candidates come from a uniform grid of the robots instead of
 every pair: below it, the all-pairs pass (vectorised over the robots) is cheaper than binning them. Both give
@@ -78,7 +83,7 @@ class StepScratch(structref.StructRefProxy):
 STEP_SCRATCH = StepScratchType((
     ("ray_cos", _F1), ("ray_sin", _F1),  # each IR ray's direction relative to the heading
     ("robot_cos", _F1), ("robot_sin", _F1),  # of each robot's heading, from the last read until the next
-    ("rays", types.float64[:, :, ::1]), ("ir", types.float64[:, ::1]),  # sense: each ray, its first hit so far
+    ("rays", types.float64[:, :, ::1]), ("ir", types.float64[:, ::1]),  # sense: each ray (R_*), its first hit so far
     ("xs", _F1), ("ys", _F1), ("d2", _F1),  # sense: robot positions, one object's squared distances
     ("near", types.int64[:, ::1]), ("n_near", _I1),  # sense: objects within IR reach, per robot
     ("count", _I1), ("best", _F1), ("best_j", _I1),  # sense: the camera's count and nearest, per robot
@@ -123,7 +128,7 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     _, gw, gh = grid_frame(g)
     robot_cos = np.empty(n)
     robot_sin = np.empty(n)
-    rays = np.empty((n, n_ir, 6))
+    rays = np.empty((n, N_RAY, n_ir))
     ir = np.empty((n, n_ir))
     xs = np.empty(n)
     ys = np.empty(n)
@@ -226,24 +231,25 @@ def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
 
     The filter is the one the recorded results used: a disc farther than its radius from a ray's line, or
     (``behind``: its centre, else its whole extent) before the ray's start, or past its end, is not tested.
+    Branch-free, every ray tested and the filter applied to the result, so the rays run in SIMD lanes: a
+    branch per ray on where the disc lies is mispredicted about as often as not.
     """
-    for k in range(rays.shape[1]):
-        ux = rays[i, k, 0]
-        uy = rays[i, k, 1]
-        along = dx * ux + dy * uy
-        perp = dx * uy - dy * ux
-        if abs(perp) > radius or along - radius > reach:
-            continue
-        if behind:
-            if along < 0.0:
-                continue
-        elif along + radius < 0.0:
-            continue
-        tt = ray_circle(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], cx, cy, radius)
-        if tt < ir[i, k]:
-            ir[i, k] = tt
-
-
+    ux = rays[i, R_UX]
+    uy = rays[i, R_UY]
+    ax = rays[i, R_AX]
+    ay = rays[i, R_AY]
+    bx = rays[i, R_BX]
+    by = rays[i, R_BY]
+    hit = ir[i]
+    for k in range(hit.shape[0]):
+        along = dx * ux[k] + dy * uy[k]
+        perp = dx * uy[k] - dy * ux[k]
+        before = (along < 0.0) if behind else (along + radius < 0.0)
+        skip = (abs(perp) > radius) | (along - radius > reach) | before
+        tt = ray_circle(ax[k], ay[k], bx[k], by[k], cx, cy, radius)
+        old = hit[k]
+        take = (tt < old) & (not skip)
+        hit[k] = tt if take else old
 @kernel(inline=True)
 def _squared_distances(qx, qy, xs, ys, d2):
     """d2[j] = |q − robot j|², with q − robot j as each robot's own scan computed it (element-wise)."""
@@ -434,26 +440,29 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         py = robot_pos[i, 1]
         cth = robot_cos[i]
         sth = robot_sin[i]
+        ux = rays[i, R_UX]
+        uy = rays[i, R_UY]
+        ax = rays[i, R_AX]
+        ay = rays[i, R_AY]
+        bx = rays[i, R_BX]
+        by = rays[i, R_BY]
+        hit = ir[i]
         for k in range(n_ir):
-            ux = cth * ray_c[k] - sth * ray_s[k]
-            uy = sth * ray_c[k] + cth * ray_s[k]
-            ax = px + rr * ux
-            ay = py + rr * uy
-            bx = px + reach * ux
-            by = py + reach * uy
-            rays[i, k, 0] = ux
-            rays[i, k, 1] = uy
-            rays[i, k, 2] = ax
-            rays[i, k, 3] = ay
-            rays[i, k, 4] = bx
-            rays[i, k, 5] = by
+            ux[k] = cth * ray_c[k] - sth * ray_s[k]
+            uy[k] = sth * ray_c[k] + cth * ray_s[k]
+            ax[k] = px + rr * ux[k]
+            ay[k] = py + rr * uy[k]
+            bx[k] = px + reach * ux[k]
+            by[k] = py + reach * uy[k]
+        for k in range(n_ir):
             # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall
-            # cannot reach a wall: each wall's t would exceed 1 by far more than rounding.
-            if (0.0 < ax < width and 0.0 < ay < height and 1e-6 < bx < width - 1e-6
-                    and 1e-6 < by < height - 1e-6):
-                ir[i, k] = NO_HIT
+            # cannot reach a wall: each wall's t would exceed 1 by far more than rounding. (One test of all
+            # eight bounds, not eight branches.)
+            if ((0.0 < ax[k]) & (ax[k] < width) & (0.0 < ay[k]) & (ay[k] < height) & (1e-6 < bx[k])
+                    & (bx[k] < width - 1e-6) & (1e-6 < by[k]) & (by[k] < height - 1e-6)):
+                hit[k] = NO_HIT
             else:
-                ir[i, k] = ray_arena(ax, ay, bx, by, width, height)
+                hit[k] = ray_arena(ax[k], ay[k], bx[k], by[k], width, height)
 
     # The camera as passes over one object at a time, updating every robot's count and nearest at once:
     # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
@@ -566,9 +575,10 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                 dx = qx - xs[j]
                 dy = qy - ys[j]
                 for k in range(n_ir):
-                    if not _may_reach(dx, dy, rays[j, k, 0], rays[j, k, 1], pkg_bound, rr, reach):
+                    if not _may_reach(dx, dy, rays[j, R_UX, k], rays[j, R_UY, k], pkg_bound, rr, reach):
                         continue
-                    tt = ray_box(rays[j, k, 2], rays[j, k, 3], rays[j, k, 4], rays[j, k, 5], qx, qy, c, s, half)
+                    tt = ray_box(rays[j, R_AX, k], rays[j, R_AY, k], rays[j, R_BX, k], rays[j, R_BY, k], qx, qy, c, s,
+                                 half)
                     if tt < ir[j, k]:
                         ir[j, k] = tt
     for j in range(n):
@@ -592,9 +602,9 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                 dx = bol_x - px
                 dy = bollard_y[kb] - py
                 for k in range(n_ir):
-                    if not _may_reach(dx, dy, rays[i, k, 0], rays[i, k, 1], bol_r, rr, reach):
+                    if not _may_reach(dx, dy, rays[i, R_UX, k], rays[i, R_UY, k], bol_r, rr, reach):
                         continue
-                    tt = ray_circle(rays[i, k, 2], rays[i, k, 3], rays[i, k, 4], rays[i, k, 5], bol_x,
+                    tt = ray_circle(rays[i, R_AX, k], rays[i, R_AY, k], rays[i, R_BX, k], rays[i, R_BY, k], bol_x,
                                     bollard_y[kb], bol_r)
                     if tt < ir[i, k]:
                         ir[i, k] = tt
