@@ -454,12 +454,17 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             ay[k] = py + rr * uy[k]
             bx[k] = px + reach * ux[k]
             by[k] = py + reach * uy[k]
+        # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
+        # reach a wall: each wall's t would exceed 1 by far more than rounding. A robot farther than its
+        # rays' reach (and the margin) from every wall has only such rays, which saves most robots the walls.
+        edge = reach + 1e-6 + MARGIN
+        if edge < px < width - edge and edge < py < height - edge:
+            for k in range(n_ir):
+                hit[k] = NO_HIT
+            continue
         for k in range(n_ir):
-            # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall
-            # cannot reach a wall: each wall's t would exceed 1 by far more than rounding. (One test of all
-            # eight bounds, not eight branches.)
-            if ((0.0 < ax[k]) & (ax[k] < width) & (0.0 < ay[k]) & (ay[k] < height) & (1e-6 < bx[k])
-                    & (bx[k] < width - 1e-6) & (1e-6 < by[k]) & (by[k] < height - 1e-6)):
+            if (0.0 < ax[k] < width and 0.0 < ay[k] < height and 1e-6 < bx[k] < width - 1e-6
+                    and 1e-6 < by[k] < height - 1e-6):
                 hit[k] = NO_HIT
             else:
                 hit[k] = ray_arena(ax[k], ay[k], bx[k], by[k], width, height)
