@@ -26,6 +26,7 @@ from worker.controllers.fastmath import tanh
 from worker.jit import kernel
 from worker.sim import observation as ob
 from worker.sim.borrowed import borrowed
+from worker.wide_vectors import prefer_wide_vectors
 
 LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar remainder
 MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
@@ -219,6 +220,7 @@ def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
 @kernel(nrt=False)
 def run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
     """One step of the whole tree for every robot: wheels, gripper and subtask of each robot."""
+    prefer_wide_vectors()  # the rows and the tanh in 512-bit lanes, where the CPU has them
     n = obs.shape[0]
     pad = acc.shape[1]
     n_obs = obs.shape[1]
