@@ -91,7 +91,8 @@ STEP_SCRATCH = StepScratchType((
     ("cell_of", _I1), ("cell_start", _I1), ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
     ("cand", _I1),  # sense: the robots in the nine cells around one object
     ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
-    ("cand_d", _F1), ("cand_bits", _I1), ("cand_q", _I1),  # sense: one robot's candidates (n + 1 long)
+    ("cand_x", _F1), ("cand_y", _F1), ("cand_q", _I1),  # sense: the robots of the nine cells around one cell
+    ("cand_d", _F1), ("cand_bits", _I1),  # sense: their squared distances from one robot (n + 1 long)
     ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
@@ -144,6 +145,8 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     cand = np.empty(n, np.int64)
     cell_x = np.empty(n)
     cell_y = np.empty(n)
+    cand_x = np.empty(n)
+    cand_y = np.empty(n)
     cand_d = np.empty(n + 1)
     cand_q = np.empty(n + 1, np.int64)
     res_cell_of = np.empty(n_res, np.int64)
@@ -173,6 +176,8 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.cand = borrowed(cand)
     sc.cell_x = borrowed(cell_x)
     sc.cell_y = borrowed(cell_y)
+    sc.cand_x = borrowed(cand_x)
+    sc.cand_y = borrowed(cand_y)
     sc.cand_d = borrowed(cand_d)
     sc.cand_bits = borrowed(cand_d.view(np.int64))  # the same memory as int64 (``_robots_by_grid``)
     sc.cand_q = borrowed(cand_q)
@@ -181,8 +186,8 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.res_items = borrowed(res_items)
     sc.res_cand = borrowed(res_cand)
     owners = (ray_cos, ray_sin, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j,
-              tanh_count, tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_d, cand_q,
-              res_cell_of, res_start, res_items, res_cand)
+              tanh_count, tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_d,
+              cand_q, res_cell_of, res_start, res_items, res_cand)
     return sc, owners
 
 
@@ -318,40 +323,55 @@ _INF_BITS = 0x7FF0000000000000
 
 @kernel(inline=True)
 def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2, lim, count, best, best_j,
-                    near, ir, rays, rr, reach, cand_d, cand_bits, cand_q):
+                    near, ir, rays, rr, reach, cand_x, cand_y, cand_d, cand_bits, cand_q):
     """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
     around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
     scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
     as a scan in index order keeps the first of equals, and the rays meet their robots in index order.
 
-    The candidates' squared distances go into ``cand_d`` (n + 1 long), which ``cand_bits`` views as int64:
-    for non-negative floats (a sum of squares, never −0) and NaN their order is the floats' order, so the
-    count, the nearest and the lowest index at it are integer reductions, which run in SIMD lanes where a
-    float compare-and-keep would be one long dependency chain from candidate to candidate."""
+    The robots go in the grid's order, so those of one cell share one gathering of the nine cells' robots
+    (``cand_x``, ``cand_y``, ``cand_q``): a swarm crowds a few cells, and each row of cells gathered is a
+    loop of a few iterations whose end is mispredicted. The candidates' squared distances go into
+    ``cand_d`` (n + 1 long), which ``cand_bits`` views as int64: for non-negative floats (a sum of squares,
+    never −0) and NaN their order is the floats' order, so the count, the nearest and the lowest index at
+    it are integer reductions, which run in SIMD lanes where a float compare-and-keep would be one long
+    dependency chain from candidate to candidate."""
     n = xs.shape[0]
     cand_d[n] = cam2
     cam2_key = cand_bits[n]
     cand_d[n] = lim
     lim_key = cand_bits[n]
-    for j in range(n):
-        cx = cell_of[j] % gw
+    here = -1
+    m = 0
+    for s in range(n):
+        j = items[s]
+        if cell_of[j] != here:
+            here = cell_of[j]
+            cx = here % gw
+            m = 0
+            r0, r1 = grid.rows_around(here // gw, gh)
+            for row in range(r0, r1):
+                lo, hi = grid.row_run(start, gw, row, cx)
+                run_x = cell_x[lo:hi]  # views that start at 0: the loops then need no negative-index wrap
+                run_y = cell_y[lo:hi]
+                run_q = items[lo:hi]
+                out_x = cand_x[m:m + hi - lo]
+                out_y = cand_y[m:m + hi - lo]
+                out_q = cand_q[m:m + hi - lo]
+                for t in range(hi - lo):
+                    out_x[t] = run_x[t]
+                    out_y[t] = run_y[t]
+                    out_q[t] = run_q[t]
+                m += hi - lo
         xj = xs[j]
         yj = ys[j]
-        m = 0
-        r0, r1 = grid.rows_around(cell_of[j] // gw, gh)
-        for row in range(r0, r1):
-            lo, hi = grid.row_run(start, gw, row, cx)
-            run_x = cell_x[lo:hi]  # views that start at 0: the loops then need no negative-index wrap
-            run_y = cell_y[lo:hi]
-            run_q = items[lo:hi]
-            out_d = cand_d[m:m + hi - lo]
-            out_q = cand_q[m:m + hi - lo]
-            for t in range(hi - lo):
-                dx = run_x[t] - xj
-                dy = run_y[t] - yj
-                out_d[t] = dx * dx + dy * dy
-                out_q[t] = run_q[t]
-            m += hi - lo
+        at_x = cand_x[:m]
+        at_y = cand_y[:m]
+        dd = cand_d[:m]
+        for t in range(m):
+            dx = at_x[t] - xj
+            dy = at_y[t] - yj
+            dd[t] = dx * dx + dy * dy
         keys = cand_bits[:m]
         qs = cand_q[:m]
         seen = 0
@@ -405,7 +425,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
            sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
-           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_d, sc.cand_bits, sc.cand_q)
+           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_x, sc.cand_y, sc.cand_d, sc.cand_bits, sc.cand_q)
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
@@ -413,7 +433,8 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_d, cand_bits, cand_q):
+           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_d, cand_bits,
+           cand_q):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -498,7 +519,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
     if by_grid:
         _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
-                        best_j, cand, ir, rays, rr, reach, cand_d, cand_bits, cand_q)
+                        best_j, cand, ir, rays, rr, reach, cand_x, cand_y, cand_d, cand_bits, cand_q)
     else:
         for q in range(n):  # robot q as the object every other robot j sees
             _squared_distances(xs[q], ys[q], xs, ys, d2)
