@@ -12,8 +12,9 @@ bodies directly (cpBodySetVelocity), since nothing else changes a velocity betwe
 of the values Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). A
 step in which the gripper took or dropped a resource, whose body Python then moves, writes back every
 body's velocity as read just before (``velocity_records`` into ``velocities``), as every step once did:
-the bits stay those of the golden episodes. A space whose bodies change gets a new BodyIO; their record
-order changes anyway.
+the bits stay those of the golden episodes. The robots' headings' cosines and sines are Chipmunk's own
+(cpBodyGetRotation), which it computed from the same angle with the same libm call when it moved the body.
+A space whose bodies change gets a new BodyIO; their record order changes anyway.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 # Entries of BodyIO.native.
 (N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_POSE_REQ, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
  N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_POSE_CAPACITY,
- N_VELOCITY_CAPACITY) = range(16)
-N_NATIVE = 16
+ N_VELOCITY_CAPACITY, N_GET_ROTATION) = range(17)
+N_NATIVE = 17
 
 
 def body_ids(space: pymunk.Space) -> np.ndarray:
@@ -53,11 +54,13 @@ def _header(array, dtype) -> np.ndarray:
 
 
 class BodyIO:
-    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body]) -> None:
+    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body],
+                 robot_bodies: list[pymunk.Body]) -> None:
         if space.sleep_time_threshold != math.inf:
             raise RuntimeError("a step writes only the control bodies' velocities, which needs sleeping off")
         self._space_owner = space  # keeps the space's C object alive while its address is in use
         self._controls = control_bodies  # … and the control bodies'
+        self._robots = robot_bodies  # … and the robots'
         self.n = n_bodies
         self.velocities = np.zeros((n_bodies, VELOCITY_WIDTH))
         self._write_buf = pb.Buffer()
@@ -75,6 +78,7 @@ class BodyIO:
         self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
         self.arbiter_words = _header(self._arbiter_buf._int_arr, np.int64)  # word 1: the storage's address
         self.control_addresses = np.array([native.address(b._body) for b in control_bodies], dtype=np.int64)
+        self.robot_addresses = np.array([native.address(b._body) for b in robot_bodies], dtype=np.int64)
         fn = native.chipmunk_function
         nat = self.native = np.zeros(N_NATIVE, dtype=np.int64)
         nat[N_SPACE] = native.address(space._space)
@@ -90,6 +94,7 @@ class BodyIO:
         nat[N_ARBITER_REQ] = native.address(self._arbiter_req)
         nat[N_SET_VELOCITY] = fn("cpBodySetVelocity", native.BODY_VECT)
         nat[N_SET_ANGULAR] = fn("cpBodySetAngularVelocity", native.BODY_DOUBLE)
+        nat[N_GET_ROTATION] = fn("cpBodyGetRotation", native.GET_BODY_VECT)
         nat[N_BODIES] = n_bodies
         nat[N_POSE_CAPACITY] = self._pose_buf._float_arr.max
         nat[N_VELOCITY_CAPACITY] = self._velocity_buf._float_arr.max

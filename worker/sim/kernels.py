@@ -21,10 +21,10 @@ from worker.jit import kernel
 from worker.sim import grid
 from worker.sim import observation as ob
 from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ARBITER, N_GET_BODY,
-                                 N_POSE_CAPACITY, N_POSE_REQ, N_SET_ANGULAR, N_SET_BODY, N_SET_VELOCITY, N_SPACE,
-                                 N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, POSE_WIDTH,
-                                 VELOCITY_WIDTH)
-from worker.sim.native import call_ptr_double, call_ptr_vect, call_space_visit, int64_pointer
+                                 N_GET_ROTATION, N_POSE_CAPACITY, N_POSE_REQ, N_SET_ANGULAR, N_SET_BODY,
+                                 N_SET_VELOCITY, N_SPACE, N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ,
+                                 POSE_WIDTH, VELOCITY_WIDTH)
+from worker.sim.native import call_ptr_double, call_ptr_get_vect, call_ptr_vect, call_space_visit, int64_pointer
 from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
 
 REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
@@ -162,7 +162,7 @@ def account(st, subtask, samples, row, collisions, count):
     e[E_HELD], e[E_FREE], e[E_UNPACKED], covered = after_step(
         st.poses, st.rec_slot, st.robot_pos, st.robot_angle, st.holding, st.res_pos, st.res_state, st.res_e0,
         st.pkg_pos, st.pkg_angle, st.pkg_alive, subtask, st.subtask_steps, st.k, st.collected, st.unpacked,
-        samples[row], st.bollard_y, st.geo, st.obs, st.scratch)
+        samples[row], st.bollard_y, st.geo, st.obs, st.robot_bodies, st.native[N_GET_ROTATION], st.scratch)
     st.totals[T_COLLISIONS] += collisions
     if count:
         st.totals[T_COVERED] += covered
@@ -341,7 +341,7 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
 @kernel
 def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos,
                pkg_angle, pkg_alive, subtask, subtask_steps, k, collected_free, unpacked, samples,
-               bollard_y, geo, obs, sc):
+               bollard_y, geo, obs, robot_bodies, get_rotation, sc):
     """Everything between one physics step and the next controller call.
 
     1. scatter the pose records into the entity arrays (a held resource is a parked ghost: its position
@@ -378,8 +378,8 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
     robot_cos = sc.robot_cos  # read once: a field read is a call to the reference count (a no-op, borrowed)
     robot_sin = sc.robot_sin
     for i in range(n_robots):  # once per step, for the sensors, the held resources and the next drive
-        robot_cos[i] = math.cos(robot_angle[i])
-        robot_sin[i] = math.sin(robot_angle[i])
+        # cos and sin of the angle just read, as Chipmunk computed them moving the body: a sincos saved
+        robot_cos[i], robot_sin[i] = call_ptr_get_vect(get_rotation, robot_bodies[i])
 
     nest_x = k[K_NEST_X]
     hold = k[K_HOLD]

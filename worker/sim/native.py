@@ -21,6 +21,7 @@ _VOID_P = ir.IntType(8).as_pointer()
 SPACE_DOUBLE = "void(*)(struct cpSpace *, double)"
 BODY_DOUBLE = "void(*)(struct cpBody *, double)"
 BODY_VECT = "void(*)(struct cpBody *, struct cpVect)"
+GET_BODY_VECT = "struct cpVect(*)(struct cpBody *)"
 EACH_BODY = "void(*)(struct cpSpace *, void(*)(struct cpBody *, void *), void *)"
 EACH_ARBITER = "void(*)(struct cpSpace *, void(*)(struct cpArbiter *, void *), void *)"
 BODY_VISITOR = "void(*)(struct cpBody *, void *)"
@@ -69,6 +70,26 @@ def call_ptr_vect(typingctx, fn, ptr, x, y):
         fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, ir.DoubleType(), ir.DoubleType()])
         builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P), a, b])
         return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_ptr_get_vect(typingctx, fn, ptr):
+    """``fn(ptr)`` as (x, y) for a C function ``cpVect(T *)``: cpBodyGetRotation.
+
+    A cpVect returned by value comes back in two float registers in both the x86-64 and the AArch64
+    calling conventions, which is how LLVM returns a struct of two doubles.
+    """
+    sig = types.UniTuple(types.float64, 2)(types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, p = args
+        vect = ir.LiteralStructType([ir.DoubleType(), ir.DoubleType()])
+        fnty = ir.FunctionType(vect, [_VOID_P])
+        v = builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P)])
+        return context.make_tuple(builder, signature.return_type,
+                                  [builder.extract_value(v, 0), builder.extract_value(v, 1)])
 
     return sig, codegen
 

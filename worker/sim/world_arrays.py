@@ -33,9 +33,9 @@ FIELDS = (
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
     ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
     # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, poses and
-    # velocities read, the control bodies' addresses
+    # velocities read, the control bodies' and the robots' addresses
     ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("poses", _F2), ("velocity_records", _F2),
-    ("control_bodies", _I1),
+    ("control_bodies", _I1), ("robot_bodies", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
     ("native", _I1), ("pose_header", _I4), ("velocity_header", _I4), ("write_header", _I4),
     ("arbiter_header", _I4), ("arbiter_words", _I1),
@@ -59,7 +59,7 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 @kernel
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, rec_slot, ctrl_rec, vel, poses, velocity_records, control_bodies, native,
+                     events, rec_slot, ctrl_rec, vel, poses, velocity_records, control_bodies, robot_bodies, native,
                      pose_header, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
@@ -90,6 +90,7 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.poses = borrowed(poses)
     st.velocity_records = borrowed(velocity_records)
     st.control_bodies = borrowed(control_bodies)
+    st.robot_bodies = borrowed(robot_bodies)
     st.native = borrowed(native)
     st.pose_header = borrowed(pose_header)
     st.velocity_header = borrowed(velocity_header)
