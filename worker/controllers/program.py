@@ -29,6 +29,10 @@ from worker.sim.borrowed import borrowed
 from worker.wide_vectors import prefer_wide_vectors
 
 LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar remainder
+WIDE_FROM = 100
+"""From this swarm size on, the forward pass runs in 512-bit lanes (``run_program_wide``). Below it they
+cost more than they save: on an AVX-512 Xeon the core's clock drops while it runs them, and the physics
+after them pays too (30 robots: the whole step 34.8 µs narrow, 36.3 wide; 100 robots: 120 against 117)."""
 MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
 
 # Node kinds.
@@ -175,9 +179,13 @@ structref.define_boxing(ProgramArraysType, ProgramArrays)
 
 @kernel
 def run_arrays(p, obs):
-    """``run_program`` on a program's struct."""
-    run_program(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
-                p.gripper, p.subtask)
+    """``run_program`` on a program's struct (``run_program_wide`` from ``WIDE_FROM`` robots on)."""
+    if obs.shape[0] >= WIDE_FROM:
+        run_program_wide(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
+                         p.gripper, p.subtask)
+    else:
+        run_program(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
+                    p.gripper, p.subtask)
 
 
 @kernel(inline=True)
@@ -220,7 +228,18 @@ def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
 @kernel(nrt=False)
 def run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
     """One step of the whole tree for every robot: wheels, gripper and subtask of each robot."""
-    prefer_wide_vectors()  # the rows and the tanh in 512-bit lanes, where the CPU has them
+    _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask)
+
+
+@kernel(nrt=False)
+def run_program_wide(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
+    """``run_program`` in 512-bit lanes where the CPU has them (``worker.wide_vectors``): the same bits."""
+    prefer_wide_vectors()
+    _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask)
+
+
+@kernel(inline=True)
+def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, wheels, gripper, subtask):
     n = obs.shape[0]
     pad = acc.shape[1]
     n_obs = obs.shape[1]

@@ -1,7 +1,9 @@
 import numpy as np
+import pytest
 
 from tests.worker.controllers.test_artefact import _composite
 from worker.controllers import artefact as art
+from worker.controllers.program import WIDE_FROM
 from worker.controllers.swarm import SingleController, TreeController
 from worker.sim import observation as ob
 
@@ -51,9 +53,11 @@ def test_single_a_grips_always_and_single_b_by_its_third_output():
     assert np.array_equal(wheels, 5.0 * out[:, :2])
 
 
-def test_the_compiled_tree_equals_the_per_network_reference_to_the_bit():
+@pytest.mark.parametrize("n", [7, WIDE_FROM + 3], ids=["narrow", "wide"])
+def test_the_compiled_tree_equals_the_per_network_reference_to_the_bit(n):
     """Program (one call per step) against SwarmElman (one call per network), on a tree with an inner
-    arbitrator, random weights and a random walk of observations: same hidden states, outputs and drive."""
+    arbitrator, random weights and a random walk of observations: same hidden states, outputs and drive,
+    whether the swarm is small enough for 256-bit lanes or runs in 512-bit ones (``run_program_wide``)."""
     from worker.controllers.elman import SwarmElman
     from worker.controllers.swarm import input_columns
 
@@ -64,7 +68,6 @@ def test_the_compiled_tree_equals_the_per_network_reference_to_the_bit():
     for node in (doc, inner, *doc["children"], *inner["children"]):
         node["genome"] = list(rng.uniform(-1, 1, len(node["genome"])))
     tree = art.from_dict(doc)
-    n = 7
     ctl = TreeController(tree, n)
 
     def nets(a):  # reference networks in pre-order, each with its own arrays
