@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, fields
 
 from worker.errors import ConfigError
+from worker.sim import observation as ob
 
 
 @dataclass(frozen=True)
@@ -182,8 +183,8 @@ def _validate(c: WorldConfig) -> None:
         if not (isinstance(value, (int, float)) and value >= 0):
             raise ConfigError(name, f"must be a non-negative number, got {value!r}")
 
-    if c.ir_count != 8:
-        raise ConfigError("ir_count", f"the observation and the controllers' inputs have 8 IR rays (SPEC §3), "
+    if c.ir_count != ob.N_IR:
+        raise ConfigError("ir_count", f"the observation and the controllers' inputs have {ob.N_IR} IR rays (SPEC §3), "
                           f"got {c.ir_count}")
     if c.nest_width >= c.arena_width:
         raise ConfigError("nest_width", f"{c.nest_width} leaves no resource field in an arena "

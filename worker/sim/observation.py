@@ -18,6 +18,7 @@ OBSERVATION_NAMES: tuple[str, ...] = (
 OBS_INDEX: dict[str, int] = {name: i for i, name in enumerate(OBSERVATION_NAMES)}
 
 IR0 = 0
+N_IR = 8  # the rays, ir0 … ir7 (SPEC §3; a config with another count is refused)
 ROBOT_DIST, ROBOT_BEARING = 8, 9
 PACKAGE_DIST, PACKAGE_BEARING = 10, 11
 RESOURCE_DIST, RESOURCE_BEARING = 12, 13

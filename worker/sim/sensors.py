@@ -456,6 +456,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
 
     # Each robot's rays: direction (relative to the heading, rotated with two products instead of cos/sin),
     # start on its surface and end; and each ray's first hit so far, starting with the walls.
+    dir_c = (ray_c[0], ray_c[1], ray_c[2], ray_c[3], ray_c[4], ray_c[5], ray_c[6], ray_c[7])  # ob.N_IR rays
+    dir_s = (ray_s[0], ray_s[1], ray_s[2], ray_s[3], ray_s[4], ray_s[5], ray_s[6], ray_s[7])
     for i in range(n):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
@@ -468,13 +470,15 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         bx = rays[i, R_BX]
         by = rays[i, R_BY]
         hit = ir[i]
-        for k in range(n_ir):
-            ux[k] = cth * ray_c[k] - sth * ray_s[k]
-            uy[k] = sth * ray_c[k] + cth * ray_s[k]
-            ax[k] = px + rr * ux[k]
-            ay[k] = py + rr * uy[k]
-            bx[k] = px + reach * ux[k]
-            by[k] = py + reach * uy[k]
+        for k in range(ob.N_IR):  # directions from the tuples: no store can change them, so the rays vectorise
+            dx = cth * dir_c[k] - sth * dir_s[k]
+            dy = sth * dir_c[k] + cth * dir_s[k]
+            ux[k] = dx
+            uy[k] = dy
+            ax[k] = px + rr * dx
+            ay[k] = py + rr * dy
+            bx[k] = px + reach * dx
+            by[k] = py + reach * dy
         # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
         # reach a wall: each wall's t would exceed 1 by far more than rounding. A robot farther than its
         # rays' reach (and the margin) from every wall has only such rays, which saves most robots the walls.
