@@ -7,8 +7,10 @@ kernels their addresses (``native``, indexed by the ``N_*`` constants), views of
 has the same size (pymunk grows an array only when a read needs more room, and then the read refuses).
 The calls themselves are made by the kernels (``kernels.read_poses`` and the rest).
 
-A step reads every body's pose (``poses``: angle, x, y) and sets the velocities of the robots' control
-bodies directly (cpBodySetVelocity), since nothing else changes a velocity between two steps: a write-back
+A step reads the poses of the bodies it needs, the robots, the free resources and the packages, with one
+Chipmunk call each (cpBodyGetPosition, cpBodyGetAngle: the values pymunk's visitor packs, without visiting
+the control bodies and parked ghosts too), and sets the velocities of the robots' control bodies directly
+(cpBodySetVelocity), since nothing else changes a velocity between two steps: a write-back
 of the values Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). A
 step in which the gripper took or dropped a resource, whose body Python then moves, writes back every
 body's velocity as read just before (``velocity_records`` into ``velocities``), as every step once did:
@@ -27,16 +29,14 @@ import pymunk.batch as pb
 
 from worker.sim import native
 
-POSE_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION
 VELOCITY_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 ARBITER_FIELDS = pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.IS_FIRST_CONTACT
-POSE_WIDTH = 3  # angle, x, y (pymunk.batch packing order)
 VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 
 # Entries of BodyIO.native.
-(N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_POSE_REQ, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
- N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_POSE_CAPACITY,
- N_VELOCITY_CAPACITY, N_GET_ROTATION) = range(17)
+(N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
+ N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_VELOCITY_CAPACITY, N_GET_ROTATION,
+ N_GET_POSITION, N_GET_ANGLE) = range(17)
 N_NATIVE = 17
 
 
@@ -66,13 +66,11 @@ class BodyIO:
         self._write_buf = pb.Buffer()
         self._write_buf.set_float_buf(self.velocities.reshape(-1))
         self._write_req = self._request(VELOCITY_FIELDS, self._write_buf)
-        self._pose_buf, self._pose_req, self.poses = self._sized_read(space, POSE_FIELDS, POSE_WIDTH)
         self._velocity_buf, self._velocity_req, self.velocity_records = self._sized_read(
             space, VELOCITY_FIELDS, VELOCITY_WIDTH)
         self.velocities[:] = self.velocity_records
         self._arbiter_buf = pb.Buffer()
         self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiter_buf)
-        self.pose_header = _header(self._pose_buf._float_arr, np.int32)
         self.velocity_header = _header(self._velocity_buf._float_arr, np.int32)
         self.write_header = _header(self._write_buf._float_arr, np.int32)
         self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
@@ -86,7 +84,6 @@ class BodyIO:
         nat[N_EACH_BODY] = fn("cpSpaceEachBody", native.EACH_BODY)
         nat[N_GET_BODY] = fn("pmSpaceBodyGetIteratorFuncBatched", native.BODY_VISITOR)
         nat[N_SET_BODY] = fn("pmSpaceBodySetIteratorFuncBatched", native.BODY_VISITOR)
-        nat[N_POSE_REQ] = native.address(self._pose_req)
         nat[N_VELOCITY_REQ] = native.address(self._velocity_req)
         nat[N_WRITE_REQ] = native.address(self._write_req)
         nat[N_EACH_ARBITER] = fn("cpSpaceEachCachedArbiter", native.EACH_ARBITER)
@@ -95,8 +92,9 @@ class BodyIO:
         nat[N_SET_VELOCITY] = fn("cpBodySetVelocity", native.BODY_VECT)
         nat[N_SET_ANGULAR] = fn("cpBodySetAngularVelocity", native.BODY_DOUBLE)
         nat[N_GET_ROTATION] = fn("cpBodyGetRotation", native.GET_BODY_VECT)
+        nat[N_GET_POSITION] = fn("cpBodyGetPosition", native.GET_BODY_VECT)
+        nat[N_GET_ANGLE] = fn("cpBodyGetAngle", native.GET_BODY_DOUBLE)
         nat[N_BODIES] = n_bodies
-        nat[N_POSE_CAPACITY] = self._pose_buf._float_arr.max
         nat[N_VELOCITY_CAPACITY] = self._velocity_buf._float_arr.max
 
     def _sized_read(self, space: pymunk.Space, fields, width: int):

@@ -20,14 +20,13 @@ from worker.controllers.program import run_arrays
 from worker.jit import kernel
 from worker.sim import grid
 from worker.sim import observation as ob
-from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ARBITER, N_GET_BODY,
-                                 N_GET_ROTATION, N_POSE_CAPACITY, N_POSE_REQ, N_SET_ANGULAR, N_SET_BODY,
+from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ANGLE, N_GET_ARBITER,
+                                 N_GET_BODY, N_GET_POSITION, N_GET_ROTATION, N_SET_ANGULAR, N_SET_BODY,
                                  N_SET_VELOCITY, N_SPACE, N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ,
-                                 POSE_WIDTH, VELOCITY_WIDTH)
-from worker.sim.native import call_ptr_double, call_ptr_get_vect, call_ptr_vect, call_space_visit, int64_pointer
+                                 VELOCITY_WIDTH)
+from worker.sim.native import (call_ptr_double, call_ptr_get_double, call_ptr_get_vect, call_ptr_vect,
+                               call_space_visit, int64_pointer)
 from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
-
-REC_ANGLE, REC_X, REC_Y = range(3)  # a pose record (batch_io.POSE_WIDTH)
 
 # Scalars of the world handed to the kernels in one vector.
 K_GRIP_D, K_GRIP_HALF, K_HOLD, K_VMAX, K_WHEEL_BASE, K_NEST_X, K_DEC_X, K_DEC_Y, K_DEC_R = range(9)
@@ -160,7 +159,7 @@ def account(st, subtask, samples, row, collisions, count):
     read; adds to the totals."""
     e = st.events
     e[E_HELD], e[E_FREE], e[E_UNPACKED], covered = after_step(
-        st.poses, st.rec_slot, st.robot_pos, st.robot_angle, st.holding, st.res_pos, st.res_state, st.res_e0,
+        st.robot_pos, st.robot_angle, st.holding, st.res_pos, st.res_state, st.res_e0,
         st.pkg_pos, st.pkg_angle, st.pkg_alive, subtask, st.subtask_steps, st.k, st.collected, st.unpacked,
         samples[row], st.bollard_y, st.geo, st.obs, st.robot_bodies, st.native[N_GET_ROTATION], st.scratch)
     st.totals[T_COLLISIONS] += collisions
@@ -195,8 +194,28 @@ def write_bodies(st):
 
 @kernel
 def read_poses(st):
-    """Every body's pose into ``poses``, whose storage must not have moved."""
-    _read(st, st.pose_header, st.native[N_POSE_REQ], POSE_WIDTH, st.native[N_POSE_CAPACITY])
+    """The poses of the robots, the free resources and the packages into the world's arrays, from Chipmunk.
+    A held resource is a parked ghost: its position is its robot's, not its body's."""
+    nat = st.native
+    get_position = nat[N_GET_POSITION]
+    get_angle = nat[N_GET_ANGLE]
+    robot_pos, robot_angle, robot_bodies = st.robot_pos, st.robot_angle, st.robot_bodies  # each field once
+    for i in range(robot_bodies.shape[0]):
+        robot_pos[i, 0], robot_pos[i, 1] = call_ptr_get_vect(get_position, robot_bodies[i])
+        robot_angle[i] = call_ptr_get_double(get_angle, robot_bodies[i])
+    res_pos, res_state, res_bodies = st.res_pos, st.res_state, st.res_bodies
+    for s in range(res_bodies.shape[0]):
+        if res_state[s] == ob.FREE:
+            if res_bodies[s] == 0:
+                raise RuntimeError("a free resource has no body in the space")
+            res_pos[s, 0], res_pos[s, 1] = call_ptr_get_vect(get_position, res_bodies[s])
+    pkg_pos, pkg_angle, pkg_alive, pkg_bodies = st.pkg_pos, st.pkg_angle, st.pkg_alive, st.pkg_bodies
+    for j in range(pkg_bodies.shape[0]):
+        if pkg_alive[j]:
+            if pkg_bodies[j] == 0:
+                raise RuntimeError("a package has no body in the space")
+            pkg_pos[j, 0], pkg_pos[j, 1] = call_ptr_get_vect(get_position, pkg_bodies[j])
+            pkg_angle[j] = call_ptr_get_double(get_angle, pkg_bodies[j])
 
 
 @kernel
@@ -339,13 +358,12 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
 
 
 @kernel
-def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos,
-               pkg_angle, pkg_alive, subtask, subtask_steps, k, collected_free, unpacked, samples,
-               bollard_y, geo, obs, robot_bodies, get_rotation, sc):
-    """Everything between one physics step and the next controller call.
+def after_step(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
+               subtask, subtask_steps, k, collected_free, unpacked, samples, bollard_y, geo, obs, robot_bodies,
+               get_rotation, sc):
+    """Everything between one physics step (and ``read_poses``) and the next controller call.
 
-    1. scatter the pose records into the entity arrays (a held resource is a parked ghost: its position
-       is its robot's, not its body's);
+    1. the headings' cosines and sines;
     2. held resources follow their robots and count the moment they are inside the nest (SPEC §1);
        free ones inside the nest are collected; a package inside the area is unpacked into a ring of
        resources (their arrays filled here, their bodies made by the caller);
@@ -354,27 +372,6 @@ def after_step(rec, rec_slot, robot_pos, robot_angle, holding, res_pos, res_stat
     """
     n_robots = robot_pos.shape[0]
     n_res = res_pos.shape[0]
-    res0 = 2 * n_robots
-    pkg0 = res0 + n_res
-    for r in range(rec_slot.shape[0]):
-        s = rec_slot[r]
-        if s < 0:
-            continue
-        if s < n_robots:
-            robot_pos[s, 0] = rec[r, REC_X]
-            robot_pos[s, 1] = rec[r, REC_Y]
-            robot_angle[s] = rec[r, REC_ANGLE]
-        elif s < res0:
-            continue
-        elif s < pkg0:
-            if res_state[s - res0] == ob.FREE:
-                res_pos[s - res0, 0] = rec[r, REC_X]
-                res_pos[s - res0, 1] = rec[r, REC_Y]
-        else:
-            pkg_pos[s - pkg0, 0] = rec[r, REC_X]
-            pkg_pos[s - pkg0, 1] = rec[r, REC_Y]
-            pkg_angle[s - pkg0] = rec[r, REC_ANGLE]
-
     robot_cos = sc.robot_cos  # read once: a field read is a call to the reference count (a no-op, borrowed)
     robot_sin = sc.robot_sin
     for i in range(n_robots):  # once per step, for the sensors, the held resources and the next drive

@@ -22,6 +22,7 @@ SPACE_DOUBLE = "void(*)(struct cpSpace *, double)"
 BODY_DOUBLE = "void(*)(struct cpBody *, double)"
 BODY_VECT = "void(*)(struct cpBody *, struct cpVect)"
 GET_BODY_VECT = "struct cpVect(*)(struct cpBody *)"
+GET_BODY_DOUBLE = "double(*)(struct cpBody *)"
 EACH_BODY = "void(*)(struct cpSpace *, void(*)(struct cpBody *, void *), void *)"
 EACH_ARBITER = "void(*)(struct cpSpace *, void(*)(struct cpArbiter *, void *), void *)"
 BODY_VISITOR = "void(*)(struct cpBody *, void *)"
@@ -75,8 +76,21 @@ def call_ptr_vect(typingctx, fn, ptr, x, y):
 
 
 @intrinsic
+def call_ptr_get_double(typingctx, fn, ptr):
+    """``fn(ptr)`` for a C function ``double(T *)``: cpBodyGetAngle."""
+    sig = types.float64(types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, p = args
+        fnty = ir.FunctionType(ir.DoubleType(), [_VOID_P])
+        return builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P)])
+
+    return sig, codegen
+
+
+@intrinsic
 def call_ptr_get_vect(typingctx, fn, ptr):
-    """``fn(ptr)`` as (x, y) for a C function ``cpVect(T *)``: cpBodyGetRotation.
+    """``fn(ptr)`` as (x, y) for a C function ``cpVect(T *)``: cpBodyGetPosition, cpBodyGetRotation.
 
     A cpVect returned by value comes back in two float registers in both the x86-64 and the AArch64
     calling conventions, which is how LLVM returns a struct of two doubles.

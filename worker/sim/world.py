@@ -21,6 +21,7 @@ from worker.sim.batch_io import BodyIO, body_ids
 from worker.sim.config import WorldConfig
 from worker.sim.layout import Layout, sample_layout
 from worker.sim.metrics import EpisodeResult
+from worker.sim.native import address
 from worker.sim.sensors import geometry_vector, step_scratch
 from worker.sim.world_arrays import new_world_arrays
 
@@ -129,6 +130,7 @@ class World:
         self._samples_start, self._samples_end = 0, -1
         self._remap()
         self._draw_samples()
+        kernels.read_poses(self._arrays)
         if kernels.account(self._arrays, self._idle, self._samples, 0, 0, False) == kernels.BODIES:
             self._apply_events()
         self._subtask_steps[:] = 0  # the reset's own pass is no step
@@ -272,15 +274,23 @@ class World:
             if n <= s < 2 * n:
                 ctrl_rec[s - n] = r
         self._ctrl_rec = ctrl_rec
+        # the struct borrows every array it is given: these are kept here for as long as it lives
+        self._res_bodies = self._addresses(self._resources)
+        self._pkg_bodies = self._addresses(self._packages)
         self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots],
                                [robot.body for robot in self._robots])
         self._arrays = new_world_arrays(
             self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
             self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
             self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
-            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.poses, io.velocity_records,
-            io.control_addresses, io.robot_addresses, io.native, io.pose_header, io.velocity_header, io.write_header,
-            io.arbiter_header, io.arbiter_words, self._scratch)
+            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.velocity_records,
+            io.control_addresses, io.robot_addresses, self._res_bodies, self._pkg_bodies, io.native,
+            io.velocity_header, io.write_header, io.arbiter_header, io.arbiter_words, self._scratch)
+
+    def _addresses(self, movables: list) -> np.ndarray:
+        """The address of each slot's body while it is in the space, else 0 (``kernels.read_poses``)."""
+        return np.array([address(m.body._body) if m is not None and m.body.id in self._slot_of_body else 0
+                         for m in movables], dtype=np.int64)
 
     def _apply_grip(self) -> None:
         # A held resource stays in the space as a ghost that nothing collides with or sees, so that the

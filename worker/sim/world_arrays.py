@@ -32,12 +32,12 @@ FIELDS = (
     ("k", _F1), ("geo", _F1), ("bollard_y", _F1), ("robot_ids", _I1),
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
     ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
-    # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, poses and
-    # velocities read, the control bodies' and the robots' addresses
-    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("poses", _F2), ("velocity_records", _F2),
-    ("control_bodies", _I1), ("robot_bodies", _I1),
+    # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, velocities
+    # read, the addresses of the control bodies, the robots, the resource slots' and the packages' bodies (0: none)
+    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("velocity_records", _F2),
+    ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("pkg_bodies", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
-    ("native", _I1), ("pose_header", _I4), ("velocity_header", _I4), ("write_header", _I4),
+    ("native", _I1), ("velocity_header", _I4), ("write_header", _I4),
     ("arbiter_header", _I4), ("arbiter_words", _I1),
     # what the kernels compute and keep between calls (sensors.StepScratch)
     ("scratch", STEP_SCRATCH),
@@ -59,8 +59,8 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 @kernel
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, rec_slot, ctrl_rec, vel, poses, velocity_records, control_bodies, robot_bodies, native,
-                     pose_header, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
+                     events, rec_slot, ctrl_rec, vel, velocity_records, control_bodies, robot_bodies, res_bodies,
+                     pkg_bodies, native, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
     st.robot_pos = borrowed(robot_pos)
@@ -87,12 +87,12 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.rec_slot = borrowed(rec_slot)
     st.ctrl_rec = borrowed(ctrl_rec)
     st.vel = borrowed(vel)
-    st.poses = borrowed(poses)
     st.velocity_records = borrowed(velocity_records)
     st.control_bodies = borrowed(control_bodies)
     st.robot_bodies = borrowed(robot_bodies)
+    st.res_bodies = borrowed(res_bodies)
+    st.pkg_bodies = borrowed(pkg_bodies)
     st.native = borrowed(native)
-    st.pose_header = borrowed(pose_header)
     st.velocity_header = borrowed(velocity_header)
     st.write_header = borrowed(write_header)
     st.arbiter_header = borrowed(arbiter_header)
