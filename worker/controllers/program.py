@@ -32,7 +32,7 @@ LANES = 4  # robots are padded to a multiple of this, so no row ends in a scalar
 WIDE_FROM = 100
 """From this swarm size on, the forward pass runs in 512-bit lanes (``run_program_wide``). Below it they
 cost more than they save: on an AVX-512 Xeon the core's clock drops while it runs them, and the physics
-after them pays too (30 robots: the whole step 34.8 µs narrow, 36.3 wide; 100 robots: 120 against 117)."""
+after them pays too (30 robots: the whole step 34.8 µs narrow, 36.6 wide; 100 robots: 120 against 117)."""
 MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1 (SPEC §3)
 
 # Node kinds.

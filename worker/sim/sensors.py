@@ -231,6 +231,12 @@ def bearing(dx, dy, heading):
 
 
 @kernel(inline=True)
+def _ray_rows(rays, i):
+    """Robot i's rays, a view per component: ux, uy, ax, ay, bx, by."""
+    return rays[i, R_UX], rays[i, R_UY], rays[i, R_AX], rays[i, R_AY], rays[i, R_BX], rays[i, R_BY]
+
+
+@kernel(inline=True)
 def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
     """Robot i's rays against a disc centred at (cx, cy), which is (dx, dy) from robot i's centre.
 
@@ -239,12 +245,7 @@ def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
     Branch-free, every ray tested and the filter applied to the result, so the rays run in SIMD lanes: a
     branch per ray on where the disc lies is mispredicted about as often as not.
     """
-    ux = rays[i, R_UX]
-    uy = rays[i, R_UY]
-    ax = rays[i, R_AX]
-    ay = rays[i, R_AY]
-    bx = rays[i, R_BX]
-    by = rays[i, R_BY]
+    ux, uy, ax, ay, bx, by = _ray_rows(rays, i)
     hit = ir[i]
     for k in range(hit.shape[0]):
         along = dx * ux[k] + dy * uy[k]
@@ -463,12 +464,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         py = robot_pos[i, 1]
         cth = robot_cos[i]
         sth = robot_sin[i]
-        ux = rays[i, R_UX]
-        uy = rays[i, R_UY]
-        ax = rays[i, R_AX]
-        ay = rays[i, R_AY]
-        bx = rays[i, R_BX]
-        by = rays[i, R_BY]
+        ux, uy, ax, ay, bx, by = _ray_rows(rays, i)
         hit = ir[i]
         for k in range(ob.N_IR):  # directions from the tuples: no store can change them, so the rays vectorise
             dx = cth * dir_c[k] - sth * dir_s[k]
