@@ -54,13 +54,11 @@ def _header(array, dtype) -> np.ndarray:
 
 
 class BodyIO:
-    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body],
-                 robot_bodies: list[pymunk.Body]) -> None:
+    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body]) -> None:
         if space.sleep_time_threshold != math.inf:
             raise RuntimeError("a step writes only the control bodies' velocities, which needs sleeping off")
         self._space_owner = space  # keeps the space's C object alive while its address is in use
         self._controls = control_bodies  # … and the control bodies'
-        self._robots = robot_bodies  # … and the robots'
         self.n = n_bodies
         self.velocities = np.zeros((n_bodies, VELOCITY_WIDTH))
         self._write_buf = pb.Buffer()
@@ -76,7 +74,6 @@ class BodyIO:
         self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
         self.arbiter_words = _header(self._arbiter_buf._int_arr, np.int64)  # word 1: the storage's address
         self.control_addresses = np.array([native.address(b._body) for b in control_bodies], dtype=np.int64)
-        self.robot_addresses = np.array([native.address(b._body) for b in robot_bodies], dtype=np.int64)
         fn = native.chipmunk_function
         nat = self.native = np.zeros(N_NATIVE, dtype=np.int64)
         nat[N_SPACE] = native.address(space._space)

@@ -256,6 +256,8 @@ def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
         old = hit[k]
         take = (tt < old) & (not skip)
         hit[k] = tt if take else old
+
+
 @kernel(inline=True)
 def _squared_distances(qx, qy, xs, ys, d2):
     """d2[j] = |q − robot j|², with q − robot j as each robot's own scan computed it (element-wise)."""
@@ -459,6 +461,10 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     # start on its surface and end; and each ray's first hit so far, starting with the walls.
     dir_c = (ray_c[0], ray_c[1], ray_c[2], ray_c[3], ray_c[4], ray_c[5], ray_c[6], ray_c[7])  # ob.N_IR rays
     dir_s = (ray_s[0], ray_s[1], ray_s[2], ray_s[3], ray_s[4], ray_s[5], ray_s[6], ray_s[7])
+    # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
+    # reach a wall: each wall's t would exceed 1 by far more than rounding. A robot farther than its rays'
+    # reach (and the margin) from every wall has only such rays, which saves most robots the walls.
+    edge = reach + 1e-6 + MARGIN
     for i in range(n):
         px = robot_pos[i, 0]
         py = robot_pos[i, 1]
@@ -475,10 +481,6 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             ay[k] = py + rr * dy
             bx[k] = px + reach * dx
             by[k] = py + reach * dy
-        # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
-        # reach a wall: each wall's t would exceed 1 by far more than rounding. A robot farther than its
-        # rays' reach (and the margin) from every wall has only such rays, which saves most robots the walls.
-        edge = reach + 1e-6 + MARGIN
         if edge < px < width - edge and edge < py < height - edge:
             for k in range(n_ir):
                 hit[k] = NO_HIT

@@ -275,16 +275,16 @@ class World:
                 ctrl_rec[s - n] = r
         self._ctrl_rec = ctrl_rec
         # the struct borrows every array it is given: these are kept here for as long as it lives
+        self._robot_bodies = self._addresses(self._robots)
         self._res_bodies = self._addresses(self._resources)
         self._pkg_bodies = self._addresses(self._packages)
-        self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots],
-                               [robot.body for robot in self._robots])
+        self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots])
         self._arrays = new_world_arrays(
             self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
             self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
             self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
             self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.velocity_records,
-            io.control_addresses, io.robot_addresses, self._res_bodies, self._pkg_bodies, io.native,
+            io.control_addresses, self._robot_bodies, self._res_bodies, self._pkg_bodies, io.native,
             io.velocity_header, io.write_header, io.arbiter_header, io.arbiter_words, self._scratch)
 
     def _addresses(self, movables: list) -> np.ndarray:

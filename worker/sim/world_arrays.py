@@ -33,7 +33,8 @@ FIELDS = (
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
     ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
     # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, velocities
-    # read, the addresses of the control bodies, the robots, the resource slots' and the packages' bodies (0: none)
+    # read, the control bodies' addresses; then World's addresses of the robots' bodies and of each resource
+    # slot's and package's body (0: none in the space)
     ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("velocity_records", _F2),
     ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("pkg_bodies", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
