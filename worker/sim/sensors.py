@@ -41,6 +41,9 @@ GRID_MIN_ROBOTS = 64
 every pair: below it, the all-pairs pass (vectorised over the robots) is cheaper than binning them. Both give
 the same bits (``tests/worker/sim/test_grid.py``)."""
 
+CAND_BLOCK = 8
+"""The grid's robot pass pads each robot's candidates to a multiple of this (``_robots_by_grid``)."""
+
 GRID_CROWD = 4.0
 """The grid is used only where it leaves fewer than 1 / this of all pairs to compare: a crowd packed into a
 few cells is cheaper all-pairs, whose loops run in SIMD lanes, the grid's not (0: always the grid)."""
@@ -92,7 +95,7 @@ STEP_SCRATCH = StepScratchType((
     ("cand", _I1),  # sense: the robots in the nine cells around one object
     ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
     ("cand_x", _F1), ("cand_y", _F1), ("cand_q", _I1),  # sense: the robots of the nine cells around one cell
-    ("cand_d", _F1), ("cand_bits", _I1),  # sense: their squared distances from one robot (n + 1 long)
+    ("cand_d", _F1), ("cand_bits", _I1),  # sense: their squared distances from one robot, and a slot past them
     ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
@@ -145,10 +148,10 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     cand = np.empty(n, np.int64)
     cell_x = np.empty(n)
     cell_y = np.empty(n)
-    cand_x = np.empty(n)
-    cand_y = np.empty(n)
-    cand_d = np.empty(n + 1)
-    cand_q = np.empty(n + 1, np.int64)
+    cand_x = np.empty(n + CAND_BLOCK)
+    cand_y = np.empty(n + CAND_BLOCK)
+    cand_d = np.empty(n + CAND_BLOCK + 1)
+    cand_q = np.empty(n + CAND_BLOCK, np.int64)
     res_cell_of = np.empty(n_res, np.int64)
     res_start = np.zeros(gw * gh + 1, np.int64)
     res_items = np.empty(n_res, np.int64)
@@ -334,18 +337,21 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
 
     The robots go in the grid's order, so those of one cell share one gathering of the nine cells' robots
     (``cand_x``, ``cand_y``, ``cand_q``): a swarm crowds a few cells, and each row of cells gathered is a
-    loop of a few iterations whose end is mispredicted. The candidates' squared distances go into
-    ``cand_d`` (n + 1 long), which ``cand_bits`` views as int64: for non-negative floats (a sum of squares,
-    never −0) and NaN their order is the floats' order, so the count, the nearest and the lowest index at
-    it are integer reductions, which run in SIMD lanes where a float compare-and-keep would be one long
-    dependency chain from candidate to candidate."""
+    loop of a few iterations whose end is mispredicted. The candidates are padded to whole blocks of
+    ``CAND_BLOCK``, so the loops over them have no scalar remainder. Their squared distances are kept as
+    the bits of the floats, as int64 (``cand_bits``, a view of ``cand_d``): for non-negative floats (a sum
+    of squares, never −0) and NaN their order is the floats' order, so the count, the nearest and the
+    lowest index at it are integer reductions, which run in SIMD lanes where a float compare-and-keep
+    would be one long dependency chain from candidate to candidate."""
     n = xs.shape[0]
-    cand_d[n] = cam2
-    cam2_key = cand_bits[n]
-    cand_d[n] = lim
-    lim_key = cand_bits[n]
+    tmp = cand_d.shape[0] - 1  # a slot past every candidate's, to read a float's bits through
+    cand_d[tmp] = cam2
+    cam2_key = cand_bits[tmp]
+    cand_d[tmp] = lim
+    lim_key = cand_bits[tmp]
     here = -1
     m = 0
+    mp = 0
     for s in range(n):
         j = items[s]
         if cell_of[j] != here:
@@ -366,25 +372,31 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
                     out_y[t] = run_y[t]
                     out_q[t] = run_q[t]
                 m += hi - lo
+            # Padded to whole blocks with candidates at infinity (no robot's index, never in range), so
+            # the loops below run in SIMD lanes only, without a scalar remainder of unpredictable length.
+            mp = -(-m // CAND_BLOCK) * CAND_BLOCK
+            for t in range(m, mp):
+                cand_x[t] = np.inf
+                cand_y[t] = np.inf
+                cand_q[t] = n
         xj = xs[j]
         yj = ys[j]
-        at_x = cand_x[:m]
-        at_y = cand_y[:m]
-        dd = cand_d[:m]
-        for t in range(m):
-            dx = at_x[t] - xj
-            dy = at_y[t] - yj
-            dd[t] = dx * dx + dy * dy
-        keys = cand_bits[:m]
-        qs = cand_q[:m]
+        at_x = cand_x[:mp]
+        at_y = cand_y[:mp]
+        keys = cand_bits[:mp]
+        qs = cand_q[:mp]
         seen = 0
         kmin = _INF_BITS
-        for t in range(m):
-            inside = (keys[t] <= cam2_key) & (qs[t] != j)
+        for t in range(mp):
+            dx = at_x[t] - xj
+            dy = at_y[t] - yj
+            key = np.float64(dx * dx + dy * dy).view(np.int64)
+            keys[t] = key
+            inside = (key <= cam2_key) & (qs[t] != j)
             seen += np.int64(inside)
-            kmin = min(kmin, keys[t] if inside else _INF_BITS)
+            kmin = min(kmin, key if inside else _INF_BITS)
         bq = n  # none: an index above every robot's
-        for t in range(m):
+        for t in range(mp):
             bq = min(bq, qs[t] if (keys[t] == kmin) & (qs[t] != j) else n)
         k = 0
         for t in range(m):  # stored unconditionally, counted branch-free
@@ -402,8 +414,8 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
             _ray_hits_disc(ir, j, rays, xs[q] - xj, ys[q] - yj, rr, True, reach, xs[q], ys[q])
         count[j] = seen
         if kmin < _INF_BITS:
-            cand_bits[n] = kmin
-            best[j] = cand_d[n]
+            cand_bits[tmp] = kmin
+            best[j] = cand_d[tmp]
             best_j[j] = bq
         else:
             best[j] = cam2
