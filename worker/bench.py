@@ -126,8 +126,10 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     rng = generator(seed, 99)
     genome = rng.uniform(-1.0, 1.0, 883)
     controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
-    _episode(world, controller, seed, 50)  # compile (or load) the kernels of both ways outside the timing
-    _episode(world, controller, seed, 50, _Timers())
+    # Compile (or load) the kernels of both ways outside the timing: a whole first episode, as the first
+    # timed one (the same seed), because some kernels compile only at the first grip or body event.
+    _episode(world, controller, seed, steps)
+    _episode(world, controller, seed, steps, _Timers())
     full, bare, parts = [], [], {p: [] for p in PARTS}
     for rep in range(repetitions):
         full.append(_episode(world, controller, seed + rep, steps))

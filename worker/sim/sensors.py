@@ -31,10 +31,12 @@ G_NEST_X, G_NEST_Y, G_DEC_X, G_DEC_Y, G_BOL_X, G_BOL_R, G_BOL_SPACING, G_IR_COUN
 G_GRID_MIN, G_GRID_CROWD = 16, 17
 N_GEOMETRY = 18
 
-# Components of a ray in the scratch's ``rays`` (robot, component, ray): each component's rays side by side,
-# so a robot's eight rays are tested against one shape in SIMD lanes.
-R_UX, R_UY, R_AX, R_AY, R_BX, R_BY = range(6)
-N_RAY = 6
+# Components of a ray's direction in the scratch's ``rays`` (robot, component, ray): each component's rays
+# side by side, so a robot's eight rays are tested against one shape in SIMD lanes. A ray's start and end
+# are not kept but computed where used (``_ray_ends``), with the same bits: the array stays a third as
+# large, which at 300 robots is 77 KB less written and read each step.
+R_UX, R_UY = range(2)
+N_RAY = 2
 
 GRID_MIN_ROBOTS = 64
 """From this swarm size on, the camera and IR candidates come from a uniform grid of the robots instead of
@@ -235,27 +237,36 @@ def bearing(dx, dy, heading):
 
 @kernel(inline=True)
 def _ray_rows(rays, i):
-    """Robot i's rays, a view per component: ux, uy, ax, ay, bx, by."""
-    return rays[i, R_UX], rays[i, R_UY], rays[i, R_AX], rays[i, R_AY], rays[i, R_BX], rays[i, R_BY]
+    """Robot i's rays' directions, a view per component: ux, uy."""
+    return rays[i, R_UX], rays[i, R_UY]
 
 
 @kernel(inline=True)
-def _ray_hits_disc(ir, i, rays, dx, dy, radius, behind, reach, cx, cy):
-    """Robot i's rays against a disc centred at (cx, cy), which is (dx, dy) from robot i's centre.
+def _ray_ends(px, py, ux, uy, start, reach):
+    """A ray's start and end (ax, ay, bx, by), from its robot's centre (px, py) and its direction: the rays
+    start ``start`` and end ``reach`` from the centre."""
+    return px + start * ux, py + start * uy, px + reach * ux, py + reach * uy
+
+
+@kernel(inline=True)
+def _ray_hits_disc(ir, i, rays, px, py, start, reach, dx, dy, radius, behind, cx, cy):
+    """Robot i's rays (``_ray_ends``: its centre (px, py)) against a disc centred at (cx, cy), which is
+    (dx, dy) from robot i's centre.
 
     The filter is the one the recorded results used: a disc farther than its radius from a ray's line, or
     (``behind``: its centre, else its whole extent) before the ray's start, or past its end, is not tested.
     Branch-free, every ray tested and the filter applied to the result, so the rays run in SIMD lanes: a
     branch per ray on where the disc lies is mispredicted about as often as not.
     """
-    ux, uy, ax, ay, bx, by = _ray_rows(rays, i)
+    ux, uy = _ray_rows(rays, i)
     hit = ir[i]
     for k in range(hit.shape[0]):
         along = dx * ux[k] + dy * uy[k]
         perp = dx * uy[k] - dy * ux[k]
         before = (along < 0.0) if behind else (along + radius < 0.0)
         skip = (abs(perp) > radius) | (along - radius > reach) | before
-        tt = ray_circle(ax[k], ay[k], bx[k], by[k], cx, cy, radius)
+        ax, ay, bx, by = _ray_ends(px, py, ux[k], uy[k], start, reach)
+        tt = ray_circle(ax, ay, bx, by, cx, cy, radius)
         old = hit[k]
         take = (tt < old) & (not skip)
         hit[k] = tt if take else old
@@ -411,7 +422,7 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
             near[z] = v
         for c in range(k):
             q = near[c]
-            _ray_hits_disc(ir, j, rays, xs[q] - xj, ys[q] - yj, rr, True, reach, xs[q], ys[q])
+            _ray_hits_disc(ir, j, rays, xj, yj, rr, reach, xs[q] - xj, ys[q] - yj, rr, True, xs[q], ys[q])
         count[j] = seen
         if kmin < _INF_BITS:
             cand_bits[tmp] = kmin
@@ -469,8 +480,9 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     bol_r = g[G_BOL_R]
     spacing = g[G_BOL_SPACING]
 
-    # Each robot's rays: direction (relative to the heading, rotated with two products instead of cos/sin),
-    # start on its surface and end; and each ray's first hit so far, starting with the walls.
+    # Each robot's rays' directions (relative to the heading, rotated with two products instead of cos/sin;
+    # a ray starts on the robot's surface and ends ``reach`` from its centre), and each ray's first hit so
+    # far, starting with the walls.
     dir_c = (ray_c[0], ray_c[1], ray_c[2], ray_c[3], ray_c[4], ray_c[5], ray_c[6], ray_c[7])  # ob.N_IR rays
     dir_s = (ray_s[0], ray_s[1], ray_s[2], ray_s[3], ray_s[4], ray_s[5], ray_s[6], ray_s[7])
     # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
@@ -482,27 +494,21 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         py = robot_pos[i, 1]
         cth = robot_cos[i]
         sth = robot_sin[i]
-        ux, uy, ax, ay, bx, by = _ray_rows(rays, i)
+        ux, uy = _ray_rows(rays, i)
         hit = ir[i]
         for k in range(ob.N_IR):  # directions from the tuples: no store can change them, so the rays vectorise
-            dx = cth * dir_c[k] - sth * dir_s[k]
-            dy = sth * dir_c[k] + cth * dir_s[k]
-            ux[k] = dx
-            uy[k] = dy
-            ax[k] = px + rr * dx
-            ay[k] = py + rr * dy
-            bx[k] = px + reach * dx
-            by[k] = py + reach * dy
+            ux[k] = cth * dir_c[k] - sth * dir_s[k]
+            uy[k] = sth * dir_c[k] + cth * dir_s[k]
         if edge < px < width - edge and edge < py < height - edge:
             for k in range(n_ir):
                 hit[k] = NO_HIT
             continue
         for k in range(n_ir):
-            if (0.0 < ax[k] < width and 0.0 < ay[k] < height and 1e-6 < bx[k] < width - 1e-6
-                    and 1e-6 < by[k] < height - 1e-6):
+            ax, ay, bx, by = _ray_ends(px, py, ux[k], uy[k], rr, reach)
+            if 0.0 < ax < width and 0.0 < ay < height and 1e-6 < bx < width - 1e-6 and 1e-6 < by < height - 1e-6:
                 hit[k] = NO_HIT
             else:
-                hit[k] = ray_arena(ax[k], ay[k], bx[k], by[k], width, height)
+                hit[k] = ray_arena(ax, ay, bx, by, width, height)
 
     # The camera as passes over one object at a time, updating every robot's count and nearest at once:
     # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
@@ -549,7 +555,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     for j in range(n):
         for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
             q = near[j, c]
-            _ray_hits_disc(ir, j, rays, xs[q] - xs[j], ys[q] - ys[j], rr, True, reach, xs[q], ys[q])
+            _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q] - xs[j], ys[q] - ys[j], rr, True, xs[q],
+                           ys[q])
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
                         robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
@@ -579,13 +586,13 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         if n_near[j] > near.shape[1]:  # more resources within reach than the list holds: test them all
             for q in range(n_res):
                 if res_state[q] == ob.FREE:
-                    _ray_hits_disc(ir, j, rays, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], res_r, False,
-                                   reach, res_pos[q, 0], res_pos[q, 1])
+                    _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0] - xs[j],
+                                   res_pos[q, 1] - ys[j], res_r, False, res_pos[q, 0], res_pos[q, 1])
         else:
             for c in range(n_near[j]):
                 q = near[j, c]
-                _ray_hits_disc(ir, j, rays, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j], res_r, False, reach,
-                               res_pos[q, 0], res_pos[q, 1])
+                _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j],
+                               res_r, False, res_pos[q, 0], res_pos[q, 1])
         _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
                         robot_angle[j], cam)
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
@@ -617,8 +624,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                 for k in range(n_ir):
                     if not _may_reach(dx, dy, rays[j, R_UX, k], rays[j, R_UY, k], pkg_bound, rr, reach):
                         continue
-                    tt = ray_box(rays[j, R_AX, k], rays[j, R_AY, k], rays[j, R_BX, k], rays[j, R_BY, k], qx, qy, c, s,
-                                 half)
+                    ax, ay, bx, by = _ray_ends(xs[j], ys[j], rays[j, R_UX, k], rays[j, R_UY, k], rr, reach)
+                    tt = ray_box(ax, ay, bx, by, qx, qy, c, s, half)
                     if tt < ir[j, k]:
                         ir[j, k] = tt
     for j in range(n):
@@ -644,8 +651,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                 for k in range(n_ir):
                     if not _may_reach(dx, dy, rays[i, R_UX, k], rays[i, R_UY, k], bol_r, rr, reach):
                         continue
-                    tt = ray_circle(rays[i, R_AX, k], rays[i, R_AY, k], rays[i, R_BX, k], rays[i, R_BY, k], bol_x,
-                                    bollard_y[kb], bol_r)
+                    ax, ay, bx, by = _ray_ends(px, py, rays[i, R_UX, k], rays[i, R_UY, k], rr, reach)
+                    tt = ray_circle(ax, ay, bx, by, bol_x, bollard_y[kb], bol_r)
                     if tt < ir[i, k]:
                         ir[i, k] = tt
 
