@@ -257,6 +257,10 @@ def _ray_hits_disc(ir, i, rays, px, py, start, reach, dx, dy, radius, behind, cx
     (``behind``: its centre, else its whole extent) before the ray's start, or past its end, is not tested.
     Branch-free, every ray tested and the filter applied to the result, so the rays run in SIMD lanes: a
     branch per ray on where the disc lies is mispredicted about as often as not.
+
+    A ray keeps the least of its hits, and the order of the discs cannot change it: every hit so far and
+    every result of ``ray_circle`` is NO_HIT or in [0, 1], never NaN and never −0 (a ray starting on the
+    disc is the inside case, +0), so equal values have equal bits.
     """
     ux, uy = _ray_rows(rays, i)
     hit = ir[i]
@@ -344,7 +348,8 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
     """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
     around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
     scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
-    as a scan in index order keeps the first of equals, and the rays meet their robots in index order.
+    as a scan in index order keeps the first of equals, and a ray's first hit is the least of its hits,
+    whatever the order the robots come in (``_ray_hits_disc``).
 
     The robots go in the grid's order, so those of one cell share one gathering of the nine cells' robots
     (``cand_x``, ``cand_y``, ``cand_q``): a swarm crowds a few cells, and each row of cells gathered is a
@@ -413,13 +418,6 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
         for t in range(m):  # stored unconditionally, counted branch-free
             near[k] = qs[t]
             k += np.int64((keys[t] < lim_key) & (qs[t] != j))
-        for a in range(1, k):  # into index order (a handful)
-            v = near[a]
-            z = a
-            while z > 0 and near[z - 1] > v:
-                near[z] = near[z - 1]
-                z -= 1
-            near[z] = v
         for c in range(k):
             q = near[c]
             _ray_hits_disc(ir, j, rays, xj, yj, rr, reach, xs[q] - xj, ys[q] - yj, rr, True, xs[q], ys[q])
