@@ -85,7 +85,7 @@ class Program:
         weights: list[np.ndarray] = []
         cols: list[np.ndarray] = []
         w_used = s_used = c_used = 0
-        widest = 1
+        most_inputs = most_rows = 1
         for q, (node, parent, index) in enumerate(nodes):
             t = table[q]
             t[T_KIND], t[T_PARENT], t[T_INDEX] = node.kind, parent, index
@@ -103,13 +103,14 @@ class Program:
             w_used += packed.size
             s_used += (shape.n_hidden + shape.n_outputs) * self.pad
             c_used += shape.n_inputs
-            widest = max(widest, shape.n_inputs + shape.n_hidden, shape.n_outputs)
+            most_inputs = max(most_inputs, shape.n_inputs)
+            most_rows = max(most_rows, shape.n_hidden, shape.n_outputs)
         self.table = table
         self.weights = np.concatenate(weights) if weights else np.zeros(1)
         self.cols = np.concatenate(cols) if cols else np.zeros(1, dtype=np.int64)
         self.state = _aligned_zeros((max(s_used, 1),))
-        self.inputs = _aligned_zeros((widest, self.pad))  # scratch: one network's inputs, then its hidden state
-        self.acc = _aligned_zeros((widest, self.pad))  # scratch: sums before the squashing
+        self.inputs = _aligned_zeros((most_inputs, self.pad))  # scratch: one network's inputs
+        self.acc = _aligned_zeros((most_rows, self.pad))  # scratch: sums before the squashing
         self.active = np.zeros((len(nodes), self.pad), dtype=np.bool_)
         self.choice = np.zeros((len(nodes), self.pad), dtype=np.int64)
         self.wheels = np.zeros((n_robots, 2))
@@ -200,8 +201,15 @@ def run_arrays(p, obs):
 
 
 @kernel(inline=True)
-def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
-    """acc[j] = bias[j] + Σ_k w[first + j·stride + k]·inputs[k], summed term by term in k order.
+def _term(inputs, n_first, rest, k):
+    """Term k's row of robots: ``inputs[k]`` for the first ``n_first`` terms, then ``rest[k − n_first]``."""
+    return inputs[k] if k < n_first else rest[k - n_first]
+
+
+@kernel(inline=True)
+def _rows(acc, inputs, n_first, rest, w, first, n_rows, n_terms, stride, bias):
+    """acc[j] = bias[j] + Σ_k w[first + j·stride + k]·x_k, summed term by term in k order, where x_k is
+    ``_term(inputs, n_first, rest, k)``: a network's inputs, then its hidden state, each read where it is.
 
     Four terms per pass over the row: ``a + w0·x0 + w1·x1 + …`` is evaluated left to right, so every
     robot's sum is the same sequence of roundings as adding one term at a time.
@@ -219,16 +227,16 @@ def _rows(acc, inputs, w, first, n_rows, n_terms, stride, bias):
             w1 = w[row + k + 1]
             w2 = w[row + k + 2]
             w3 = w[row + k + 3]
-            x0 = inputs[k]
-            x1 = inputs[k + 1]
-            x2 = inputs[k + 2]
-            x3 = inputs[k + 3]
+            x0 = _term(inputs, n_first, rest, k)
+            x1 = _term(inputs, n_first, rest, k + 1)
+            x2 = _term(inputs, n_first, rest, k + 2)
+            x3 = _term(inputs, n_first, rest, k + 3)
             for r in range(pad):
                 a[r] = a[r] + w0 * x0[r] + w1 * x1[r] + w2 * x2[r] + w3 * x3[r]
             k += 4
         while k < n_terms:
             w0 = w[row + k]
-            x0 = inputs[k]
+            x0 = _term(inputs, n_first, rest, k)
             for r in range(pad):
                 a[r] = a[r] + w0 * x0[r]
             k += 1
@@ -298,7 +306,9 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
         c0 = table[q, T_COLS]
         hid = state[s0:s0 + n_h * pad].reshape((n_h, pad))
         out = state[s0 + n_h * pad:s0 + (n_h + n_o) * pad].reshape((n_o, pad))
-        # inputs: the observation columns (an arbitrator's own last outputs past N_OBS), then h_{t−1}
+        # inputs: the observation columns (an arbitrator's own last outputs past N_OBS). h_{t−1} is read in
+        # place, not copied beside them (every row is summed before the first is squashed into it): at 300
+        # robots that is 49 KB less written each step, which the physics after it has in cache instead
         for k in range(n_i):
             c = cols[c0 + k]
             x = inputs[k]
@@ -309,15 +319,10 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
                 prev = out[c - n_obs]
                 for r in range(n):
                     x[r] = prev[r]
-        for k in range(n_h):
-            x = inputs[n_i + k]
-            h = hid[k]
-            for r in range(pad):
-                x[r] = h[r]
         o_bh = w0 + n_h * (n_i + n_h)
         o_out = o_bh + n_h
         o_bo = o_out + n_o * n_h
-        _rows(acc, inputs, weights, w0, n_h, n_i + n_h, n_i + n_h, o_bh)
+        _rows(acc, inputs, n_i, hid, weights, w0, n_h, n_i + n_h, n_i + n_h, o_bh)
         for j in range(n_h):
             a = acc[j]
             h = hid[j]
@@ -326,7 +331,7 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
             for r in range(n):
                 if act[r]:
                     h[r] = a[r]
-        _rows(acc, hid, weights, o_out, n_o, n_h, n_h, o_bo)
+        _rows(acc, hid, n_h, hid, weights, o_out, n_o, n_h, n_h, o_bo)
         for j in range(n_o):
             a = acc[j]
             y = out[j]
