@@ -326,20 +326,16 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
         for j in range(n_h):
             a = acc[j]
             h = hid[j]
-            for r in range(pad):
-                a[r] = tanh(a[r])  # unconditional, so the loop vectorises
-            for r in range(n):
-                if act[r]:
-                    h[r] = a[r]
+            for r in range(pad):  # squashed into h where active (never a padding lane), a select: it vectorises
+                t = tanh(a[r])
+                h[r] = t if act[r] else h[r]
         _rows(acc, hid, n_h, hid, weights, o_out, n_o, n_h, n_h, o_bo)
         for j in range(n_o):
             a = acc[j]
             y = out[j]
             for r in range(pad):
-                a[r] = tanh(a[r])
-            for r in range(n):
-                if act[r]:
-                    y[r] = a[r]
+                t = tanh(a[r])
+                y[r] = t if act[r] else y[r]
         if kind == ARBITRATOR:
             pick = choice[q]
             for r in range(n):
