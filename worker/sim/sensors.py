@@ -97,7 +97,7 @@ STEP_SCRATCH = StepScratchType((
     ("cand", _I1),  # sense: the robots in the nine cells around one object
     ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
     ("cand_x", _F1), ("cand_y", _F1), ("cand_q", _I1),  # sense: the robots of the nine cells around one cell
-    ("cand_d", _F1), ("cand_bits", _I1),  # sense: their squared distances from one robot, and a slot past them
+    ("cand_bits", _I1),  # sense: their squared distances from one robot, as the floats' bits
     ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
 ))
 
@@ -152,7 +152,7 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     cell_y = np.empty(n)
     cand_x = np.empty(n + CAND_BLOCK)
     cand_y = np.empty(n + CAND_BLOCK)
-    cand_d = np.empty(n + CAND_BLOCK + 1)
+    cand_bits = np.empty(n + CAND_BLOCK, np.int64)
     cand_q = np.empty(n + CAND_BLOCK, np.int64)
     res_cell_of = np.empty(n_res, np.int64)
     res_start = np.zeros(gw * gh + 1, np.int64)
@@ -183,16 +183,15 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     sc.cell_y = borrowed(cell_y)
     sc.cand_x = borrowed(cand_x)
     sc.cand_y = borrowed(cand_y)
-    sc.cand_d = borrowed(cand_d)
-    sc.cand_bits = borrowed(cand_d.view(np.int64))  # the same memory as int64 (``_robots_by_grid``)
+    sc.cand_bits = borrowed(cand_bits)
     sc.cand_q = borrowed(cand_q)
     sc.res_cell_of = borrowed(res_cell_of)
     sc.res_start = borrowed(res_start)
     sc.res_items = borrowed(res_items)
     sc.res_cand = borrowed(res_cand)
     owners = (ray_cos, ray_sin, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j,
-              tanh_count, tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_d,
-              cand_q, res_cell_of, res_start, res_items, res_cand)
+              tanh_count, tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y,
+              cand_bits, cand_q, res_cell_of, res_start, res_items, res_cand)
     return sc, owners
 
 
@@ -344,7 +343,7 @@ _INF_BITS = 0x7FF0000000000000
 
 @kernel(inline=True)
 def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2, lim, count, best, best_j,
-                    near, ir, rays, rr, reach, cand_x, cand_y, cand_d, cand_bits, cand_q):
+                    near, ir, rays, rr, reach, cand_x, cand_y, cand_bits, cand_q):
     """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
     around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
     scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
@@ -355,16 +354,13 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
     (``cand_x``, ``cand_y``, ``cand_q``): a swarm crowds a few cells, and each row of cells gathered is a
     loop of a few iterations whose end is mispredicted. The candidates are padded to whole blocks of
     ``CAND_BLOCK``, so the loops over them have no scalar remainder. Their squared distances are kept as
-    the bits of the floats, as int64 (``cand_bits``, a view of ``cand_d``): for non-negative floats (a sum
+    the bits of the floats, as int64 (``cand_bits``): for non-negative floats (a sum
     of squares, never −0) and NaN their order is the floats' order, so the count, the nearest and the
     lowest index at it are integer reductions, which run in SIMD lanes where a float compare-and-keep
     would be one long dependency chain from candidate to candidate."""
     n = xs.shape[0]
-    tmp = cand_d.shape[0] - 1  # a slot past every candidate's, to read a float's bits through
-    cand_d[tmp] = cam2
-    cam2_key = cand_bits[tmp]
-    cand_d[tmp] = lim
-    lim_key = cand_bits[tmp]
+    cam2_key = np.float64(cam2).view(np.int64)
+    lim_key = np.float64(lim).view(np.int64)
     here = -1
     m = 0
     mp = 0
@@ -423,8 +419,7 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
             _ray_hits_disc(ir, j, rays, xj, yj, rr, reach, xs[q] - xj, ys[q] - yj, rr, True, xs[q], ys[q])
         count[j] = seen
         if kmin < _INF_BITS:
-            cand_bits[tmp] = kmin
-            best[j] = cand_d[tmp]
+            best[j] = np.int64(kmin).view(np.float64)
             best_j[j] = bq
         else:
             best[j] = cam2
@@ -449,7 +444,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
            sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
-           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_x, sc.cand_y, sc.cand_d, sc.cand_bits, sc.cand_q)
+           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_x, sc.cand_y, sc.cand_bits, sc.cand_q)
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
@@ -457,7 +452,7 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
 @kernel(nrt=False)
 def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
            ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_d, cand_bits,
+           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_bits,
            cand_q):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
@@ -537,7 +532,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
     if by_grid:
         _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
-                        best_j, cand, ir, rays, rr, reach, cand_x, cand_y, cand_d, cand_bits, cand_q)
+                        best_j, cand, ir, rays, rr, reach, cand_x, cand_y, cand_bits, cand_q)
     else:
         for q in range(n):  # robot q as the object every other robot j sees
             _squared_distances(xs[q], ys[q], xs, ys, d2)
