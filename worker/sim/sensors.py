@@ -248,9 +248,8 @@ def _ray_ends(px, py, ux, uy, start, reach):
 
 
 @kernel(inline=True)
-def _ray_hits_disc(ir, i, rays, px, py, start, reach, dx, dy, radius, behind, cx, cy):
-    """Robot i's rays (``_ray_ends``: its centre (px, py)) against a disc centred at (cx, cy), which is
-    (dx, dy) from robot i's centre.
+def _ray_hits_disc(ir, i, rays, px, py, start, reach, cx, cy, radius, behind):
+    """Robot i's rays (``_ray_ends``: its centre (px, py)) against a disc centred at (cx, cy).
 
     The filter is the one the recorded results used: a disc farther than its radius from a ray's line, or
     (``behind``: its centre, else its whole extent) before the ray's start, or past its end, is not tested.
@@ -263,6 +262,8 @@ def _ray_hits_disc(ir, i, rays, px, py, start, reach, dx, dy, radius, behind, cx
     """
     ux, uy = _ray_rows(rays, i)
     hit = ir[i]
+    dx = cx - px
+    dy = cy - py
     for k in range(hit.shape[0]):
         along = dx * ux[k] + dy * uy[k]
         perp = dx * uy[k] - dy * ux[k]
@@ -416,7 +417,7 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
             k += np.int64((keys[t] < lim_key) & (qs[t] != j))
         for c in range(k):
             q = near[c]
-            _ray_hits_disc(ir, j, rays, xj, yj, rr, reach, xs[q] - xj, ys[q] - yj, rr, True, xs[q], ys[q])
+            _ray_hits_disc(ir, j, rays, xj, yj, rr, reach, xs[q], ys[q], rr, True)
         count[j] = seen
         if kmin < _INF_BITS:
             best[j] = np.int64(kmin).view(np.float64)
@@ -548,8 +549,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     for j in range(n):
         for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
             q = near[j, c]
-            _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q] - xs[j], ys[q] - ys[j], rr, True, xs[q],
-                           ys[q])
+            _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
                         robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
@@ -579,13 +579,11 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         if n_near[j] > near.shape[1]:  # more resources within reach than the list holds: test them all
             for q in range(n_res):
                 if res_state[q] == ob.FREE:
-                    _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0] - xs[j],
-                                   res_pos[q, 1] - ys[j], res_r, False, res_pos[q, 0], res_pos[q, 1])
+                    _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0], res_pos[q, 1], res_r, False)
         else:
             for c in range(n_near[j]):
                 q = near[j, c]
-                _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0] - xs[j], res_pos[q, 1] - ys[j],
-                               res_r, False, res_pos[q, 0], res_pos[q, 1])
+                _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0], res_pos[q, 1], res_r, False)
         _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
                         robot_angle[j], cam)
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
