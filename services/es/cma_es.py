@@ -19,6 +19,7 @@ import pickle
 import numpy as np
 
 from services.es import document
+from services.es.normals import standard_normal
 from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
                                ranked_fitness)
 
@@ -35,7 +36,7 @@ class _Normals:
     def __call__(self, *shape) -> np.ndarray:
         if self.rng is None:
             raise RuntimeError("CMA-ES drew outside an ask")
-        return self.rng.standard_normal(shape)
+        return standard_normal(self.rng, shape)
 
     def __getstate__(self):
         return {"rng": None}  # a stored state never carries a generator: the next ask brings its own

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es import document
+from services.es.normals import standard_normal
 from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
                                ranked_fitness)
 
@@ -36,8 +37,8 @@ class Draws:
 
 def draw(params: ESParams, rng: np.random.Generator) -> Draws:
     parent = rng.integers(0, params.mu, size=params.lam)
-    z_sigma = rng.standard_normal(params.lam)
-    return Draws(parent, z_sigma, rng.standard_normal((params.lam, params.n)))
+    z_sigma = standard_normal(rng, params.lam)
+    return Draws(parent, z_sigma, standard_normal(rng, (params.lam, params.n)))
 
 
 _ROWS = 32
