@@ -22,6 +22,7 @@ import pymunk
 
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
+from worker.heap import settle
 from worker.seeding import generator
 from worker.sim import kernels
 from worker.sim.config import WorldConfig
@@ -130,6 +131,7 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     # timed one (the same seed), because some kernels compile only at the first grip or body event.
     _episode(world, controller, seed, steps)
     _episode(world, controller, seed, steps, _Timers())
+    settle()  # as a worker does after its first evaluation
     full, bare, parts = [], [], {p: [] for p in PARTS}
     for rep in range(repetitions):
         full.append(_episode(world, controller, seed + rep, steps))

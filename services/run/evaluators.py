@@ -22,6 +22,7 @@ import numpy as np
 from services.loopback import keep_ray_on_loopback  # first: before anything imports ray
 from services.run.granularity import TaskPlan, plan_tasks, task_units
 from worker.evaluate import CandidateResult, EvalSpec, evaluate, merge
+from worker.heap import settle
 
 log = logging.getLogger("swarmevo.evaluators")
 
@@ -51,12 +52,14 @@ class LocalEvaluator:
         t0 = time.perf_counter()
         try:
             if stop is None:
-                return evaluate(genomes, spec, seeds)
-            seeds = np.asarray(seeds)
-            out = []
-            for i in range(len(genomes)):
-                stop()
-                out += evaluate(genomes[i:i + 1], spec, seeds[i:i + 1] if seeds.ndim == 2 else seeds)
+                out = evaluate(genomes, spec, seeds)
+            else:
+                seeds = np.asarray(seeds)
+                out = []
+                for i in range(len(genomes)):
+                    stop()
+                    out += evaluate(genomes[i:i + 1], spec, seeds[i:i + 1] if seeds.ndim == 2 else seeds)
+            settle()  # as a Ray worker does after its first chunk (worker/heap.py)
             return out
         finally:
             self.compute_seconds += time.perf_counter() - t0
