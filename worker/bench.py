@@ -3,7 +3,7 @@
 The paper world (30 robots, or ``robots``) driven by random Elman networks of SingleB size (20-20-3).
 Each repetition runs a full episode twice over identical states (the episode is deterministic): once
 as an evaluation runs it (``World.run``: the controller and the world in one compiled loop, which Python
-enters only for grips, body events and coverage samples), timing nothing but the whole episode; once a
+enters only for body events and coverage samples), timing nothing but the whole episode; once a
 step at a time, each step part by part, with a timer around each (the controller, the compiled
 sensors-and-accounting pass, the drive pass, the body reads, writes and contacts, and pymunk's own
 ``Space.step``). The ratio is the whole step of the first run over the ``Space.step`` of the second; the
@@ -52,8 +52,8 @@ class _Timers:
 @contextmanager
 def _instrumented(world: World, controller: SingleController, timers: _Timers):
     """The step taken part by part (``World.fused`` off), a timer around each part, for one episode."""
-    names = {"drive": "drive_and_gripper", "account": "sensors_and_accounting", "write_bodies": "body_io",
-             "write_controls": "body_io", "read_poses": "body_io", "read_velocities": "body_io",
+    names = {"drive": "drive_and_gripper", "apply_grip": "drive_and_gripper", "account": "sensors_and_accounting",
+             "write_bodies": "body_io", "write_controls": "body_io", "read_poses": "body_io", "read_velocities": "body_io",
              "contacts_begun": "body_io"}
     saved = {name: getattr(kernels, name) for name in names}
     for name, part in names.items():

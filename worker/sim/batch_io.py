@@ -36,8 +36,8 @@ VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 # Entries of BodyIO.native.
 (N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
  N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_VELOCITY_CAPACITY, N_GET_ROTATION,
- N_GET_POSITION, N_GET_ANGLE) = range(17)
-N_NATIVE = 17
+ N_GET_POSITION, N_GET_ANGLE, N_SET_POSITION, N_SET_FILTER) = range(19)
+N_NATIVE = 19
 
 
 def body_ids(space: pymunk.Space) -> np.ndarray:
@@ -91,6 +91,8 @@ class BodyIO:
         nat[N_GET_ROTATION] = fn("cpBodyGetRotation", native.GET_BODY_VECT)
         nat[N_GET_POSITION] = fn("cpBodyGetPosition", native.GET_BODY_VECT)
         nat[N_GET_ANGLE] = fn("cpBodyGetAngle", native.GET_BODY_DOUBLE)
+        nat[N_SET_POSITION] = fn("cpBodySetPosition", native.BODY_VECT)
+        nat[N_SET_FILTER] = fn("cpShapeSetFilter", native.SHAPE_FILTER)
         nat[N_BODIES] = n_bodies
         nat[N_VELOCITY_CAPACITY] = self._velocity_buf._float_arr.max
 

@@ -3,9 +3,9 @@ own step, the contacts and the body reads; then events, coverage and sensors.
 
 A whole step is one call (``step``) with one struct of arrays (``world_arrays``): handing arrays to a
 compiled function costs about 0.1 µs each, and a call from Python a few more. Under a compiled
-controller, many steps are one call (``run_steps``), the controller's included. Python only creates or
-removes pymunk bodies, or swaps a resource's shape filter, when something was gripped, collected or
-unpacked; then the step is finished by ``advance``. The parts are kernels of their own as well, which
+controller, many steps are one call (``run_steps``), the controller's included. A grip changes shapes and
+bodies through Chipmunk's own setters, in the step (``apply_grip``); Python only creates or removes pymunk
+bodies, when something was collected or unpacked. The parts are kernels of their own as well, which
 ``bench sim`` times one by one around pymunk's own ``Space.step``; both ways compute the same bits.
 """
 
@@ -22,10 +22,10 @@ from worker.sim import grid
 from worker.sim import observation as ob
 from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ANGLE, N_GET_ARBITER,
                                  N_GET_BODY, N_GET_POSITION, N_GET_ROTATION, N_SET_ANGULAR, N_SET_BODY,
-                                 N_SET_VELOCITY, N_SPACE, N_STEP, N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ,
-                                 VELOCITY_WIDTH)
-from worker.sim.native import (call_ptr_double, call_ptr_get_double, call_ptr_get_vect, call_ptr_vect,
-                               call_space_visit, int64_pointer)
+                                 N_SET_FILTER, N_SET_POSITION, N_SET_VELOCITY, N_SPACE, N_STEP,
+                                 N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, VELOCITY_WIDTH)
+from worker.sim.native import (call_ptr_double, call_ptr_filter, call_ptr_get_double, call_ptr_get_vect,
+                               call_ptr_vect, call_space_visit, int64_pointer)
 from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
 
 # Scalars of the world handed to the kernels in one vector.
@@ -39,40 +39,59 @@ N_TOTALS = 2
 E_TAKEN, E_DROPPED, E_HELD, E_FREE, E_UNPACKED = range(5)
 N_EVENTS = 5
 
-# What ``step``/``advance`` return: nothing for Python to do, a grip to apply before the physics, or
-# collected resources and unpacked packages whose bodies must be removed or made.
-QUIET, GRIP, BODIES = 0, 1, 2
+# What ``step``/``advance`` return: nothing for Python to do, or collected resources and unpacked packages
+# whose bodies Python must remove or make.
+QUIET, BODIES = 0, 1
 
 
 @kernel
 def run_steps(st, program, samples, row, steps, dt):
     """Up to ``steps`` whole steps under a compiled controller (``Program.arrays``), coverage rows from
-    ``row`` on. Returns (steps done, QUIET) after all of them, or stops at the first step that needs Python:
-    (steps done before it, GRIP), halfway as ``step`` stops, or (steps done including it, BODIES)."""
+    ``row`` on. Returns (steps done, QUIET) after all of them, or stops after the first step whose bodies
+    Python must remove or make: (steps done including it, BODIES)."""
     for i in range(steps):
         run_arrays(program, st.obs)
         what = step(st, program.wheels, program.gripper, program.subtask, samples, row + i, dt)
-        if what == GRIP:
-            return i, GRIP
         if what != QUIET:
             return i + 1, what
     return steps, QUIET
 
 
 @kernel
-def advance_program(st, program, samples, row, dt):
-    """``advance`` for a step of ``run_steps`` that stopped for a grip."""
-    return advance(st, program.subtask, samples, row, dt, True)
+def step(st, wheels, gripper, subtask, samples, row, dt):
+    """One whole world step. When the gripper took or dropped a resource, every body's velocity is read,
+    the resource's shape and body changed (``apply_grip``) and every body's velocity written back."""
+    if drive(st, wheels, gripper):
+        read_velocities(st)
+        apply_grip(st)
+        return advance(st, subtask, samples, row, dt, True)
+    return advance(st, subtask, samples, row, dt, False)
 
 
 @kernel
-def step(st, wheels, gripper, subtask, samples, row, dt):
-    """One whole world step; stops before the physics (GRIP) when the gripper took or dropped a resource,
-    with every body's velocity read, for Python to move the resource's body and then call ``advance``."""
-    if drive(st, wheels, gripper):
-        read_velocities(st)
-        return GRIP
-    return advance(st, subtask, samples, row, dt, False)
+def apply_grip(st):
+    """What a grip changes in Chipmunk, straight through its setters: a taken resource's shape becomes a
+    ghost that nothing collides with or sees (its body stays in the space, so that the body order and the
+    record map survive); a dropped one's body is put where it was dropped, at rest, and its shape made solid.
+    The same calls in the same order as pymunk's setters made from Python before, so the same bits."""
+    nat = st.native
+    set_filter = nat[N_SET_FILTER]
+    filters = st.grip_filters
+    shapes = st.res_shapes
+    bodies = st.res_bodies
+    res_pos = st.res_pos
+    e = st.events
+    taken = st.taken
+    for t in range(e[E_TAKEN]):
+        call_ptr_filter(set_filter, shapes[taken[t]], filters[0], filters[1])
+    dropped = st.dropped
+    for t in range(e[E_DROPPED]):
+        s = dropped[t]
+        body = bodies[s]
+        call_ptr_vect(nat[N_SET_POSITION], body, res_pos[s, 0], res_pos[s, 1])
+        call_ptr_vect(nat[N_SET_VELOCITY], body, 0.0, 0.0)
+        call_ptr_double(nat[N_SET_ANGULAR], body, 0.0)
+        call_ptr_filter(set_filter, shapes[s], filters[2], filters[3])
 
 
 @kernel
@@ -92,18 +111,9 @@ def advance(st, subtask, samples, row, dt, write_all):
 @kernel
 def step_actions(st, actions, wheels, gripper, subtask, samples, row, dt, carried, rewards):
     """``step`` from an (n, 3) matrix of (left, right, gripper on above 0) rows, the env's actions, with each
-    robot's part of ΣD_ir over the step in ``rewards`` (unless it stops for a grip: then ``advance_actions``)."""
+    robot's part of ΣD_ir over the step in ``rewards``."""
     read_actions(st, actions, wheels, gripper, carried, rewards)
     what = step(st, wheels, gripper, subtask, samples, row, dt)
-    if what != GRIP:
-        finish_rewards(st, carried, rewards)
-    return what
-
-
-@kernel
-def advance_actions(st, subtask, samples, row, dt, carried, rewards):
-    """``advance`` for a step of ``step_actions`` that stopped for a grip, and its rewards."""
-    what = advance(st, subtask, samples, row, dt, True)
     finish_rewards(st, carried, rewards)
     return what
 

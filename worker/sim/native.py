@@ -9,6 +9,8 @@ addresses are taken (``chipmunk_function``), so a pymunk that changed one fails 
 
 from __future__ import annotations
 
+import sys
+
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -26,6 +28,7 @@ GET_BODY_DOUBLE = "double(*)(struct cpBody *)"
 EACH_BODY = "void(*)(struct cpSpace *, void(*)(struct cpBody *, void *), void *)"
 EACH_ARBITER = "void(*)(struct cpSpace *, void(*)(struct cpArbiter *, void *), void *)"
 BODY_VISITOR = "void(*)(struct cpBody *, void *)"
+SHAPE_FILTER = "void(*)(struct cpShape *, struct cpShapeFilter)"
 ARBITER_VISITOR = "void(*)(struct cpArbiter *, void *)"
 
 
@@ -59,7 +62,7 @@ def call_ptr_double(typingctx, fn, ptr, x):
 
 @intrinsic
 def call_ptr_vect(typingctx, fn, ptr, x, y):
-    """``fn(ptr, cpv(x, y))`` for a C function ``void(T *, cpVect)``: cpBodySetVelocity.
+    """``fn(ptr, cpv(x, y))`` for a C function ``void(T *, cpVect)``: cpBodySetVelocity, cpBodySetPosition.
 
     A cpVect (two doubles) passed by value travels as two doubles in both the x86-64 and the AArch64
     calling conventions, which is how it is declared here.
@@ -69,6 +72,42 @@ def call_ptr_vect(typingctx, fn, ptr, x, y):
     def codegen(context, builder, signature, args):
         f, p, a, b = args
         fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, ir.DoubleType(), ir.DoubleType()])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P), a, b])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def shape_filter_words(f) -> tuple[int, int]:
+    """A pymunk ``ShapeFilter`` as the two 64-bit words of Chipmunk's cpShapeFilter (for ``call_ptr_filter``),
+    each as the int64 with its bits: the group, then categories in the low half and mask in the high half."""
+    ffi = pb.ffi
+    layout = (ffi.sizeof("cpShapeFilter"), ffi.offsetof("cpShapeFilter", "group"),
+              ffi.offsetof("cpShapeFilter", "categories"), ffi.offsetof("cpShapeFilter", "mask"))
+    if layout != (16, 0, 8, 12) or sys.byteorder != "little":
+        raise RuntimeError(f"cpShapeFilter is laid out as {layout} ({sys.byteorder}-endian); "
+                           "the world's kernels pass it as two little-endian words (16, 0, 8, 12)")
+    return _signed(int(f.group)), _signed(int(f.categories) | int(f.mask) << 32)
+
+
+def _signed(word: int) -> int:
+    """A 64-bit word as the int64 that holds the same bits."""
+    return word - (1 << 64) if word >= 1 << 63 else word
+
+
+@intrinsic
+def call_ptr_filter(typingctx, fn, ptr, group, bits):
+    """``fn(ptr, filter)`` for cpShapeSetFilter, the filter as the two words of ``shape_filter_words``.
+
+    A 16-byte struct of integers passed by value travels as two integer registers in both the x86-64 and
+    the AArch64 calling conventions, which is how it is declared here.
+    """
+    sig = types.void(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, p, a, b = args
+        word = ir.IntType(64)
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, word, word])
         builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P), a, b])
         return context.get_dummy_value()
 

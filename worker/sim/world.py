@@ -4,9 +4,9 @@
 one control step (wheel speeds, gripper, the subtask label used for accounting), advances the physics by
 ``dt`` and returns the observation matrix. A step is one compiled call (``kernels.step``) over one struct
 of the world's arrays (``world_arrays``): gripper and drive, the bulk body writes, Chipmunk's step, the
-contacts, the bulk body reads (``batch_io``), events, coverage and sensors. Python only swaps a resource's
-shape filter when it is gripped or dropped, and makes or removes pymunk bodies when a resource is
-collected or a package unpacked.
+contacts, the bulk body reads (``batch_io``), events, coverage and sensors; a grip swaps the resource's
+shape filter through Chipmunk's setter in the same call (``kernels.apply_grip``). Python only makes or
+removes pymunk bodies when a resource is collected or a package unpacked.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from worker.sim.batch_io import BodyIO, body_ids
 from worker.sim.config import WorldConfig
 from worker.sim.layout import Layout, sample_layout
 from worker.sim.metrics import EpisodeResult
-from worker.sim.native import address
+from worker.sim.native import address, shape_filter_words
 from worker.sim.sensors import geometry_vector, step_scratch
 from worker.sim.world_arrays import new_world_arrays
 
@@ -55,6 +55,8 @@ class World:
         self._geo = geometry_vector(c)
         self._k = _scalars(c)
         self._bollard_y = np.array(c.bollard_ys, dtype=np.float64)
+        self._grip_filters = np.array(shape_filter_words(space_builder.GHOST) + shape_filter_words(space_builder.SOLID),
+                                      dtype=np.int64)
         self.obs = np.zeros((n, ob.N_OBS))
         self.robot_pos = np.zeros((n, 2))
         self.robot_angle = np.zeros(n)
@@ -142,9 +144,8 @@ class World:
         st = self._arrays
         if not self.fused:
             what = self._step_in_parts(wheels, gripper, subtask, row)
-        elif (what := kernels.step(st, wheels, gripper, subtask, self._samples, row, self.config.dt)) == kernels.GRIP:
-            self._apply_grip()
-            what = kernels.advance(st, subtask, self._samples, row, self.config.dt, True)
+        else:
+            what = kernels.step(st, wheels, gripper, subtask, self._samples, row, self.config.dt)
         return self._end_step(what)
 
     def step_actions(self, actions: np.ndarray, subtask: np.ndarray, rewards: np.ndarray) -> np.ndarray:
@@ -166,9 +167,6 @@ class World:
         st = self._arrays
         what = kernels.step_actions(st, actions, wheels, gripper, subtask, self._samples, row, self.config.dt,
                                     carried, rewards)
-        if what == kernels.GRIP:
-            self._apply_grip()
-            what = kernels.advance_actions(st, subtask, self._samples, row, self.config.dt, carried, rewards)
         return self._end_step(what)
 
     def _end_step(self, what: int) -> np.ndarray:
@@ -179,7 +177,7 @@ class World:
 
     def run(self, program, steps: int) -> np.ndarray:
         """``steps`` steps under a compiled controller (a ``controllers.program.Program``), which runs in the
-        same compiled loop as the world; Python comes in only for a grip, a body event or the next coverage
+        same compiled loop as the world; Python comes in only for a body event or the next coverage
         samples. The same bits as ``step`` with the program's actions, one step at a time."""
         if program.n != self.config.n_robots:  # compiled code checks no bounds: refuse before it runs
             raise ValueError(f"the controller drives {program.n} robots, the world has {self.config.n_robots}")
@@ -191,10 +189,6 @@ class World:
             row = self._next_row()
             chunk = min(left, self._samples_end - self.step_count)
             done, what = kernels.run_steps(st, arrays, self._samples, row, chunk, dt)
-            if what == kernels.GRIP:
-                self._apply_grip()
-                what = kernels.advance_program(st, arrays, self._samples, row + done, dt)
-                done += 1
             self.step_count += done
             left -= done
             if what == kernels.BODIES:
@@ -207,7 +201,7 @@ class World:
         st = self._arrays
         if kernels.drive(st, wheels, gripper):
             kernels.read_velocities(st)
-            self._apply_grip()
+            kernels.apply_grip(st)
             kernels.write_bodies(st)
         else:
             kernels.write_controls(st)
@@ -277,6 +271,7 @@ class World:
         # the struct borrows every array it is given: these are kept here for as long as it lives
         self._robot_bodies = self._addresses(self._robots)
         self._res_bodies = self._addresses(self._resources)
+        self._res_shapes = self._addresses(self._resources, shapes=True)
         self._pkg_bodies = self._addresses(self._packages)
         self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots])
         self._arrays = new_world_arrays(
@@ -284,26 +279,15 @@ class World:
             self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
             self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
             self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.velocity_records,
-            io.control_addresses, self._robot_bodies, self._res_bodies, self._pkg_bodies, io.native,
+            io.control_addresses, self._robot_bodies, self._res_bodies, self._res_shapes, self._pkg_bodies,
+            self._grip_filters, io.native,
             io.velocity_header, io.write_header, io.arbiter_header, io.arbiter_words, self._scratch)
 
-    def _addresses(self, movables: list) -> np.ndarray:
-        """The address of each slot's body while it is in the space, else 0 (``kernels.read_poses``)."""
-        return np.array([address(m.body._body) if m is not None and m.body.id in self._slot_of_body else 0
+    def _addresses(self, movables: list, shapes: bool = False) -> np.ndarray:
+        """The address of each slot's body (or shape) while it is in the space, else 0."""
+        return np.array([address(m.shape._shape if shapes else m.body._body)
+                         if m is not None and m.body.id in self._slot_of_body else 0
                          for m in movables], dtype=np.int64)
-
-    def _apply_grip(self) -> None:
-        # A held resource stays in the space as a ghost that nothing collides with or sees, so that the
-        # body order (and with it the record map) survives; it reappears where it is dropped.
-        n_taken, n_dropped = self._events[kernels.E_TAKEN], self._events[kernels.E_DROPPED]
-        for s in self._taken[:n_taken].tolist():
-            self._resources[s].shape.filter = space_builder.GHOST
-        for s in self._dropped[:n_dropped].tolist():
-            res = self._resources[s]
-            res.body.position = tuple(self.res_pos[s].tolist())
-            res.body.velocity = (0.0, 0.0)
-            res.body.angular_velocity = 0.0
-            res.shape.filter = space_builder.SOLID
 
     def _apply_events(self) -> None:
         c = self.config

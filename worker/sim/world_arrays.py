@@ -33,10 +33,12 @@ FIELDS = (
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
     ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
     # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, velocities
-    # read, the control bodies' addresses; then World's addresses of the robots' bodies and of each resource
-    # slot's and package's body (0: none in the space)
+    # read, the control bodies' addresses; then World's addresses of the robots' bodies, of each resource
+    # slot's body and shape and of each package's body (0: none in the space), and the shape filters a grip
+    # sets (ghost, then solid, each as native.shape_filter_words)
     ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("velocity_records", _F2),
-    ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("pkg_bodies", _I1),
+    ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1), ("pkg_bodies", _I1),
+    ("grip_filters", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
     ("native", _I1), ("velocity_header", _I4), ("write_header", _I4),
     ("arbiter_header", _I4), ("arbiter_words", _I1),
@@ -61,7 +63,8 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
                      events, rec_slot, ctrl_rec, vel, velocity_records, control_bodies, robot_bodies, res_bodies,
-                     pkg_bodies, native, velocity_header, write_header, arbiter_header, arbiter_words, scratch):
+                     res_shapes, pkg_bodies, grip_filters, native, velocity_header, write_header, arbiter_header,
+                     arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
     st.robot_pos = borrowed(robot_pos)
@@ -92,7 +95,9 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.control_bodies = borrowed(control_bodies)
     st.robot_bodies = borrowed(robot_bodies)
     st.res_bodies = borrowed(res_bodies)
+    st.res_shapes = borrowed(res_shapes)
     st.pkg_bodies = borrowed(pkg_bodies)
+    st.grip_filters = borrowed(grip_filters)
     st.native = borrowed(native)
     st.velocity_header = borrowed(velocity_header)
     st.write_header = borrowed(write_header)

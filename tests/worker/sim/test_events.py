@@ -7,6 +7,7 @@ import pytest
 
 from tests.worker.sim.helpers import idle, small_world, steer_to
 from worker.sim import observation as ob
+from worker.sim import space_builder
 
 
 def test_package_entering_the_area_becomes_seven_resources_in_the_same_step():
@@ -80,10 +81,21 @@ def test_gripper_takes_only_within_reach_and_angle_and_drops_where_held():
     assert w.holding[0] == 0 and w.res_state[1] == w.res_state[2] == ob.FREE
     held_at = w.res_pos[0].copy()
     assert math.dist(held_at, (20.4, 20.0)) < 1e-6
+    # in Chipmunk (the step set it through cpShapeSetFilter): a ghost, its body left in the space
+    shape = w._resources[0].shape
+    assert shape.filter == space_builder.GHOST and shape.body in w.space.bodies
+    assert w._resources[1].shape.filter == space_builder.SOLID
+    for _ in range(3):
+        w.step(wheels, grip, sub)
+    held_at = w.res_pos[0].copy()
     grip[:] = False
     w.step(wheels, grip, sub)
     assert w.holding[0] == -1 and w.res_state[0] == ob.FREE
     assert math.dist(w.res_pos[0], held_at) < 0.05
+    # dropped where it was held, at rest (cpBodySetPosition, cpBodySetVelocity, ...), and solid again
+    assert shape.filter == space_builder.SOLID
+    assert math.dist(shape.body.position, w.res_pos[0]) < 0.05
+    assert shape.body.velocity.length < 0.05 and abs(shape.body.angular_velocity) < 0.5
 
 
 def test_collisions_count_begins_once_per_contact():
