@@ -53,8 +53,7 @@ class _Timers:
 def _instrumented(world: World, controller: SingleController, timers: _Timers):
     """The step taken part by part (``World.fused`` off), a timer around each part, for one episode."""
     names = {"drive": "drive_and_gripper", "apply_grip": "drive_and_gripper", "account": "sensors_and_accounting",
-             "write_bodies": "body_io", "write_controls": "body_io", "read_poses": "body_io", "read_velocities": "body_io",
-             "contacts_begun": "body_io"}
+             "write_controls": "body_io", "read_poses": "body_io", "contacts_begun": "body_io"}
     saved = {name: getattr(kernels, name) for name in names}
     for name, part in names.items():
         setattr(kernels, name, timers.wrap(part, saved[name]))

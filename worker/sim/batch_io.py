@@ -1,22 +1,20 @@
 """What the compiled step needs to read and write the bodies of a space: pymunk.batch, and Chipmunk direct.
 
-pymunk.batch fills a float array with one record per body (``cpSpaceEachBody`` with pymunk's own visitor
-function) and writes velocities back the same way. ``BodyIO`` builds the requests once and hands the
-kernels their addresses (``native``, indexed by the ``N_*`` constants), views of the arrays' headers
-(``num``, ``max``), and numpy views of the arrays' own storage, which keep their place because every read
-has the same size (pymunk grows an array only when a read needs more room, and then the read refuses).
-The calls themselves are made by the kernels (``kernels.read_poses`` and the rest).
+``BodyIO`` hands the kernels Chipmunk's addresses (``native``, indexed by the ``N_*`` constants): the
+space, the functions they call, and pymunk.batch's arbiter request, whose records (one per cached arbiter,
+``cpSpaceEachCachedArbiter`` with pymunk's own visitor) say which contacts began; with views of that
+array's header (``num``, ``max``). The calls themselves are made by the kernels (``kernels.read_poses``
+and the rest).
 
 A step reads the poses of the bodies it needs, the robots, the free resources and the packages, with one
 Chipmunk call each (cpBodyGetPosition, cpBodyGetAngle: the values pymunk's visitor packs, without visiting
 the control bodies and parked ghosts too), and sets the velocities of the robots' control bodies directly
-(cpBodySetVelocity), since nothing else changes a velocity between two steps: a write-back
-of the values Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). A
-step in which the gripper took or dropped a resource, whose body Python then moves, writes back every
-body's velocity as read just before (``velocity_records`` into ``velocities``), as every step once did:
-the bits stay those of the golden episodes. The robots' headings' cosines and sines are Chipmunk's own
-(cpBodyGetRotation), which it computed from the same angle with the same libm call when it moved the body.
-A space whose bodies change gets a new BodyIO; their record order changes anyway.
+(cpBodySetVelocity), since nothing else changes a velocity between two steps: a write-back of the values
+Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). So a grip, too,
+writes no velocity but the control bodies' (``kernels.apply_grip``). The robots' headings' cosines and
+sines are Chipmunk's own (cpBodyGetRotation), which it computed from the same angle with the same libm
+call when it moved the body. A space whose bodies change gets a new BodyIO; their record order changes
+anyway.
 """
 
 from __future__ import annotations
@@ -34,10 +32,9 @@ ARBITER_FIELDS = pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.Ar
 VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 
 # Entries of BodyIO.native.
-(N_SPACE, N_STEP, N_EACH_BODY, N_GET_BODY, N_SET_BODY, N_VELOCITY_REQ, N_WRITE_REQ, N_EACH_ARBITER,
- N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_BODIES, N_VELOCITY_CAPACITY, N_GET_ROTATION,
- N_GET_POSITION, N_GET_ANGLE, N_SET_POSITION, N_SET_FILTER) = range(19)
-N_NATIVE = 19
+(N_SPACE, N_STEP, N_EACH_ARBITER, N_GET_ARBITER, N_ARBITER_REQ, N_SET_VELOCITY, N_SET_ANGULAR, N_GET_ROTATION,
+ N_GET_POSITION, N_GET_ANGLE, N_SET_POSITION, N_SET_FILTER) = range(12)
+N_NATIVE = 12
 
 
 def body_ids(space: pymunk.Space) -> np.ndarray:
@@ -60,17 +57,9 @@ class BodyIO:
         self._space_owner = space  # keeps the space's C object alive while its address is in use
         self._controls = control_bodies  # … and the control bodies'
         self.n = n_bodies
-        self.velocities = np.zeros((n_bodies, VELOCITY_WIDTH))
-        self._write_buf = pb.Buffer()
-        self._write_buf.set_float_buf(self.velocities.reshape(-1))
-        self._write_req = self._request(VELOCITY_FIELDS, self._write_buf)
-        self._velocity_buf, self._velocity_req, self.velocity_records = self._sized_read(
-            space, VELOCITY_FIELDS, VELOCITY_WIDTH)
-        self.velocities[:] = self.velocity_records
+        self.velocities = self._read_velocities(space)
         self._arbiter_buf = pb.Buffer()
         self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiter_buf)
-        self.velocity_header = _header(self._velocity_buf._float_arr, np.int32)
-        self.write_header = _header(self._write_buf._float_arr, np.int32)
         self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
         self.arbiter_words = _header(self._arbiter_buf._int_arr, np.int64)  # word 1: the storage's address
         self.control_addresses = np.array([native.address(b._body) for b in control_bodies], dtype=np.int64)
@@ -78,11 +67,6 @@ class BodyIO:
         nat = self.native = np.zeros(N_NATIVE, dtype=np.int64)
         nat[N_SPACE] = native.address(space._space)
         nat[N_STEP] = fn("cpSpaceStep", native.SPACE_DOUBLE)
-        nat[N_EACH_BODY] = fn("cpSpaceEachBody", native.EACH_BODY)
-        nat[N_GET_BODY] = fn("pmSpaceBodyGetIteratorFuncBatched", native.BODY_VISITOR)
-        nat[N_SET_BODY] = fn("pmSpaceBodySetIteratorFuncBatched", native.BODY_VISITOR)
-        nat[N_VELOCITY_REQ] = native.address(self._velocity_req)
-        nat[N_WRITE_REQ] = native.address(self._write_req)
         nat[N_EACH_ARBITER] = fn("cpSpaceEachCachedArbiter", native.EACH_ARBITER)
         nat[N_GET_ARBITER] = fn("pmSpaceArbiterIteratorFuncBatched", native.ARBITER_VISITOR)
         nat[N_ARBITER_REQ] = native.address(self._arbiter_req)
@@ -93,20 +77,19 @@ class BodyIO:
         nat[N_GET_ANGLE] = fn("cpBodyGetAngle", native.GET_BODY_DOUBLE)
         nat[N_SET_POSITION] = fn("cpBodySetPosition", native.BODY_VECT)
         nat[N_SET_FILTER] = fn("cpShapeSetFilter", native.SHAPE_FILTER)
-        nat[N_BODIES] = n_bodies
-        nat[N_VELOCITY_CAPACITY] = self._velocity_buf._float_arr.max
 
-    def _sized_read(self, space: pymunk.Space, fields, width: int):
-        """A read buffer and its request, sized by one read through cffi; its storage then viewed, never copied."""
+    def _read_velocities(self, space: pymunk.Space) -> np.ndarray:
+        """Every body's velocity and angular velocity as records, read once through cffi (the drive then
+        writes the control bodies' rows, the only ones a step hands to Chipmunk)."""
         buf = pb.Buffer()
-        req = self._request(fields, buf)
+        req = self._request(VELOCITY_FIELDS, buf)
         pb.lib.cpSpaceEachBody(space._space, pb.ffi.addressof(pb.lib, "pmSpaceBodyGetIteratorFuncBatched"), req)
         floats = buf._float_arr
-        if floats.num != self.n * width:
-            raise RuntimeError(f"space has {floats.num // width} bodies, expected {self.n}")
+        if floats.num != self.n * VELOCITY_WIDTH:
+            raise RuntimeError(f"space has {floats.num // VELOCITY_WIDTH} bodies, expected {self.n}")
         size = pb.ffi.sizeof("cpFloat") * floats.num
-        view = np.frombuffer(pb.ffi.buffer(floats.arr, size), dtype=np.float64).reshape(self.n, width)
-        return buf, req, view
+        view = np.frombuffer(pb.ffi.buffer(floats.arr, size), dtype=np.float64)
+        return view.reshape(self.n, VELOCITY_WIDTH).copy()
 
     @staticmethod
     def _request(fields, buf: pb.Buffer):

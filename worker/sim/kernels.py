@@ -20,10 +20,9 @@ from worker.controllers.program import run_arrays
 from worker.jit import kernel
 from worker.sim import grid
 from worker.sim import observation as ob
-from worker.sim.batch_io import (N_ARBITER_REQ, N_BODIES, N_EACH_ARBITER, N_EACH_BODY, N_GET_ANGLE, N_GET_ARBITER,
-                                 N_GET_BODY, N_GET_POSITION, N_GET_ROTATION, N_SET_ANGULAR, N_SET_BODY,
-                                 N_SET_FILTER, N_SET_POSITION, N_SET_VELOCITY, N_SPACE, N_STEP,
-                                 N_VELOCITY_CAPACITY, N_VELOCITY_REQ, N_WRITE_REQ, VELOCITY_WIDTH)
+from worker.sim.batch_io import (N_ARBITER_REQ, N_EACH_ARBITER, N_GET_ANGLE, N_GET_ARBITER, N_GET_POSITION,
+                                 N_GET_ROTATION, N_SET_ANGULAR, N_SET_FILTER, N_SET_POSITION, N_SET_VELOCITY, N_SPACE,
+                                 N_STEP)
 from worker.sim.native import (call_ptr_double, call_ptr_filter, call_ptr_get_double, call_ptr_get_vect,
                                call_ptr_vect, call_space_visit, int64_pointer)
 from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
@@ -59,21 +58,23 @@ def run_steps(st, program, samples, row, steps, dt):
 
 @kernel
 def step(st, wheels, gripper, subtask, samples, row, dt):
-    """One whole world step. When the gripper took or dropped a resource, every body's velocity is read,
-    the resource's shape and body changed (``apply_grip``) and every body's velocity written back."""
+    """One whole world step; when the gripper took or dropped a resource, its shape and body are changed
+    (``apply_grip``) before the physics."""
     if drive(st, wheels, gripper):
-        read_velocities(st)
         apply_grip(st)
-        return advance(st, subtask, samples, row, dt, True)
-    return advance(st, subtask, samples, row, dt, False)
+    return advance(st, subtask, samples, row, dt)
 
 
 @kernel
 def apply_grip(st):
     """What a grip changes in Chipmunk, straight through its setters: a taken resource's shape becomes a
     ghost that nothing collides with or sees (its body stays in the space, so that the body order and the
-    record map survive); a dropped one's body is put where it was dropped, at rest, and its shape made solid.
-    The same calls in the same order as pymunk's setters made from Python before, so the same bits."""
+    record map survive); a dropped one's body is put where it was dropped and its shape made solid.
+
+    The dropped body keeps the velocity its ghost had, as it always has: until 2026-12 Python set it at rest
+    between a read and a write-back of every body's velocity, and the write-back restored it. Dropping the
+    set and the write-back together leaves every body's velocity as it was (a write of the value Chipmunk
+    holds changes nothing with sleeping off), so the golden episodes keep their bits."""
     nat = st.native
     set_filter = nat[N_SET_FILTER]
     filters = st.grip_filters
@@ -87,21 +88,15 @@ def apply_grip(st):
     dropped = st.dropped
     for t in range(e[E_DROPPED]):
         s = dropped[t]
-        body = bodies[s]
-        call_ptr_vect(nat[N_SET_POSITION], body, res_pos[s, 0], res_pos[s, 1])
-        call_ptr_vect(nat[N_SET_VELOCITY], body, 0.0, 0.0)
-        call_ptr_double(nat[N_SET_ANGULAR], body, 0.0)
+        call_ptr_vect(nat[N_SET_POSITION], bodies[s], res_pos[s, 0], res_pos[s, 1])
         call_ptr_filter(set_filter, shapes[s], filters[2], filters[3])
 
 
 @kernel
-def advance(st, subtask, samples, row, dt, write_all):
-    """The rest of a step after the drive: velocities written (every body's after a grip, else the control
-    bodies'), Chipmunk's step, contacts, poses read, accounting."""
-    if write_all:
-        write_bodies(st)
-    else:
-        write_controls(st)
+def advance(st, subtask, samples, row, dt):
+    """The rest of a step after the drive and grip: the control bodies' velocities written, Chipmunk's step,
+    contacts, poses read, accounting."""
+    write_controls(st)
     call_ptr_double(st.native[N_STEP], st.native[N_SPACE], dt)
     collisions = contacts_begun(st)
     read_poses(st)
@@ -193,16 +188,6 @@ def write_controls(st):
 
 
 @kernel
-def write_bodies(st):
-    """Every body's velocity and angular velocity from ``vel`` (pymunk's batch visitor, as ``batch.set``)."""
-    header = st.write_header
-    header[0] = 0
-    nat = st.native
-    call_space_visit(nat[N_EACH_BODY], nat[N_SPACE], nat[N_SET_BODY], nat[N_WRITE_REQ])
-    header[0] = header[1]
-
-
-@kernel
 def read_poses(st):
     """The poses of the robots, the free resources and the packages into the world's arrays, from Chipmunk.
     A held resource is a parked ghost: its position is its robot's, not its body's."""
@@ -226,32 +211,6 @@ def read_poses(st):
                 raise RuntimeError("a package has no body in the space")
             pkg_pos[j, 0], pkg_pos[j, 1] = call_ptr_get_vect(get_position, pkg_bodies[j])
             pkg_angle[j] = call_ptr_get_double(get_angle, pkg_bodies[j])
-
-
-@kernel
-def read_velocities(st):
-    """Every body's velocities, into ``vel`` for all but the control bodies (whose velocities the drive set)."""
-    _read(st, st.velocity_header, st.native[N_VELOCITY_REQ], VELOCITY_WIDTH, st.native[N_VELOCITY_CAPACITY])
-    n = st.ctrl_rec.shape[0]
-    records = st.velocity_records
-    vel = st.vel
-    rec_slot = st.rec_slot
-    for r in range(records.shape[0]):
-        s = rec_slot[r]
-        if n <= s < 2 * n:
-            continue
-        vel[r, 0] = records[r, 0]
-        vel[r, 1] = records[r, 1]
-        vel[r, 2] = records[r, 2]
-
-
-@kernel(inline=True)
-def _read(st, header, request, width, capacity):
-    header[0] = 0
-    nat = st.native
-    call_space_visit(nat[N_EACH_BODY], nat[N_SPACE], nat[N_GET_BODY], request)
-    if header[0] != nat[N_BODIES] * width or header[1] != capacity:
-        raise RuntimeError("the space's bodies changed behind the world's back")
 
 
 @kernel

@@ -25,9 +25,7 @@ BODY_DOUBLE = "void(*)(struct cpBody *, double)"
 BODY_VECT = "void(*)(struct cpBody *, struct cpVect)"
 GET_BODY_VECT = "struct cpVect(*)(struct cpBody *)"
 GET_BODY_DOUBLE = "double(*)(struct cpBody *)"
-EACH_BODY = "void(*)(struct cpSpace *, void(*)(struct cpBody *, void *), void *)"
 EACH_ARBITER = "void(*)(struct cpSpace *, void(*)(struct cpArbiter *, void *), void *)"
-BODY_VISITOR = "void(*)(struct cpBody *, void *)"
 SHAPE_FILTER = "void(*)(struct cpShape *, struct cpShapeFilter)"
 ARBITER_VISITOR = "void(*)(struct cpArbiter *, void *)"
 
@@ -149,7 +147,7 @@ def call_ptr_get_vect(typingctx, fn, ptr):
 
 @intrinsic
 def call_space_visit(typingctx, fn, space, visitor, data):
-    """``fn(space, visitor, data)`` for cpSpaceEachBody / cpSpaceEachCachedArbiter."""
+    """``fn(space, visitor, data)`` for cpSpaceEachCachedArbiter."""
     sig = types.void(types.int64, types.int64, types.int64, types.int64)
 
     def codegen(context, builder, signature, args):

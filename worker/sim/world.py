@@ -200,11 +200,8 @@ class World:
         """The same step as ``kernels.step``, a kernel per part and pymunk's own ``Space.step``, for timing."""
         st = self._arrays
         if kernels.drive(st, wheels, gripper):
-            kernels.read_velocities(st)
             kernels.apply_grip(st)
-            kernels.write_bodies(st)
-        else:
-            kernels.write_controls(st)
+        kernels.write_controls(st)
         self.space.step(self.config.dt)
         collisions = kernels.contacts_begun(st)
         kernels.read_poses(st)
@@ -278,10 +275,9 @@ class World:
             self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
             self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
             self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
-            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.velocity_records,
-            io.control_addresses, self._robot_bodies, self._res_bodies, self._res_shapes, self._pkg_bodies,
-            self._grip_filters, io.native,
-            io.velocity_header, io.write_header, io.arbiter_header, io.arbiter_words, self._scratch)
+            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.control_addresses,
+            self._robot_bodies, self._res_bodies, self._res_shapes, self._pkg_bodies, self._grip_filters,
+            io.native, io.arbiter_header, io.arbiter_words, self._scratch)
 
     def _addresses(self, movables: list, shapes: bool = False) -> np.ndarray:
         """The address of each slot's body (or shape) while it is in the space, else 0."""

@@ -36,12 +36,11 @@ FIELDS = (
     # read, the control bodies' addresses; then World's addresses of the robots' bodies, of each resource
     # slot's body and shape and of each package's body (0: none in the space), and the shape filters a grip
     # sets (ghost, then solid, each as native.shape_filter_words)
-    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2), ("velocity_records", _F2),
+    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2),
     ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1), ("pkg_bodies", _I1),
     ("grip_filters", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
-    ("native", _I1), ("velocity_header", _I4), ("write_header", _I4),
-    ("arbiter_header", _I4), ("arbiter_words", _I1),
+    ("native", _I1), ("arbiter_header", _I4), ("arbiter_words", _I1),
     # what the kernels compute and keep between calls (sensors.StepScratch)
     ("scratch", STEP_SCRATCH),
 )
@@ -62,8 +61,8 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 @kernel
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, rec_slot, ctrl_rec, vel, velocity_records, control_bodies, robot_bodies, res_bodies,
-                     res_shapes, pkg_bodies, grip_filters, native, velocity_header, write_header, arbiter_header,
+                     events, rec_slot, ctrl_rec, vel, control_bodies, robot_bodies, res_bodies,
+                     res_shapes, pkg_bodies, grip_filters, native, arbiter_header,
                      arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
@@ -91,7 +90,6 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.rec_slot = borrowed(rec_slot)
     st.ctrl_rec = borrowed(ctrl_rec)
     st.vel = borrowed(vel)
-    st.velocity_records = borrowed(velocity_records)
     st.control_bodies = borrowed(control_bodies)
     st.robot_bodies = borrowed(robot_bodies)
     st.res_bodies = borrowed(res_bodies)
@@ -99,8 +97,6 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.pkg_bodies = borrowed(pkg_bodies)
     st.grip_filters = borrowed(grip_filters)
     st.native = borrowed(native)
-    st.velocity_header = borrowed(velocity_header)
-    st.write_header = borrowed(write_header)
     st.arbiter_header = borrowed(arbiter_header)
     st.arbiter_words = borrowed(arbiter_words)
     st.scratch = scratch

@@ -92,7 +92,8 @@ def test_gripper_takes_only_within_reach_and_angle_and_drops_where_held():
     w.step(wheels, grip, sub)
     assert w.holding[0] == -1 and w.res_state[0] == ob.FREE
     assert math.dist(w.res_pos[0], held_at) < 0.05
-    # dropped where it was held, at rest (cpBodySetPosition, cpBodySetVelocity, ...), and solid again
+    # its body put where it was held (cpBodySetPosition), solid again, with the velocity its ghost had
+    # (at rest here: taken from rest, and nothing touches a ghost)
     assert shape.filter == space_builder.SOLID
     assert math.dist(shape.body.position, w.res_pos[0]) < 0.05
     assert shape.body.velocity.length < 0.05 and abs(shape.body.angular_velocity) < 0.5
