@@ -159,3 +159,58 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
         "pymunk": pymunk.version,
         "numpy": np.__version__,
     }
+
+
+def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rounds: int = 5, steps: int = 3000,
+                  seed: int = 0) -> dict:
+    """How the step grows with the swarm, measured so that a drifting host cannot tilt it.
+
+    Every size gets its own world in this one process, and their episodes are interleaved: each round runs
+    one episode of every size (the order reversed every other round), first as an evaluation runs it, then
+    part by part for bare ``Space.step``. A round's sizes so meet the same host, and the growth is the
+    median over the rounds of each round's ratio to the first size, for the whole step and for bare
+    ``Space.step`` (Chipmunk's own growth, the floor for the whole step's)."""
+    if rounds < 1 or steps < 1:
+        raise ValueError("rounds and steps must be at least 1")
+    if len(sizes) < 2 or len(set(sizes)) != len(sizes):
+        raise ValueError(f"give at least two different swarm sizes, got {list(sizes)}")
+    genome = generator(seed, 99).uniform(-1.0, 1.0, 883)
+    runs = []
+    for robots in sizes:
+        config = bench_world(robots, arena)
+        world = World(config)
+        controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
+        _episode(world, controller, seed, steps)  # compile or load both ways outside the timing
+        _episode(world, controller, seed, steps, _Timers())
+        runs.append((world, controller))
+    settle()
+    full = [[] for _ in sizes]
+    bare = [[] for _ in sizes]
+    for r in range(rounds):
+        order = range(len(sizes)) if r % 2 == 0 else reversed(range(len(sizes)))
+        for k in order:
+            world, controller = runs[k]
+            full[k].append(_episode(world, controller, seed + r, steps))
+            timers = _Timers()
+            _episode(world, controller, seed + r, steps, timers)
+            bare[k].append(timers.spent["physics"] / steps * 1e6)
+
+    def growth(times: list[list[float]], k: int) -> list[float]:
+        return [t / t0 for t, t0 in zip(times[k], times[0])]
+
+    return {
+        "benchmark": "scaling",
+        "arena": arena,
+        "controller": "random single-b Elman 20-20-3",
+        "steps": steps,
+        "rounds": rounds,
+        "sizes": [
+            {"robots": robots,
+             "us_per_step_median": round(statistics.median(full[k]), 2),
+             "us_per_step_min": round(min(full[k]), 2),
+             "us_space_step_median": round(statistics.median(bare[k]), 2),
+             "growth_median": round(statistics.median(growth(full, k)), 3),
+             "growth_rounds": [round(g, 3) for g in growth(full, k)],
+             "space_step_growth_median": round(statistics.median(growth(bare, k)), 3)}
+            for k, robots in enumerate(sizes)],
+    }

@@ -1,4 +1,4 @@
-"""Benchmarks: bench sim, bench granularity, bench evolve."""
+"""Benchmarks: bench sim, bench scaling, bench granularity, bench evolve."""
 
 from __future__ import annotations
 
@@ -21,6 +21,15 @@ def register(sub) -> None:
                    help="same: the paper's arena for every swarm size; scaled: the arena and its objects grow "
                         "with the swarm, at the paper's density (default same)")
     b.set_defaults(func=_cmd_bench_sim)
+    b = bench.add_parser("scaling", help="growth of the step with the swarm, sizes interleaved round by round")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--robots", type=positive, nargs="+", default=[30, 300],
+                   help="swarm sizes, the first the reference (default 30 300)")
+    b.add_argument("--arena", choices=("same", "scaled"), default="scaled",
+                   help="as for bench sim (default scaled: every robot the paper's neighbourhood)")
+    b.add_argument("--rounds", type=positive, default=5)
+    b.add_argument("--steps", type=positive, default=3000)
+    b.set_defaults(func=_cmd_bench_scaling)
     b = bench.add_parser("granularity", help="simulated efficiency of the task cut at cluster scale (λ, workers)")
     b.add_argument("--json", action="store_true")
     b.add_argument("--sampled", type=positive, default=16, help="episodes timed for the spread (default 16)")
@@ -52,6 +61,22 @@ def _cmd_bench_sim(args: argparse.Namespace) -> int:
             print(f"  {part:24s} {us:8.1f} µs")
     return 0
 
+
+
+def _cmd_bench_scaling(args: argparse.Namespace) -> int:
+    from worker.bench import bench_scaling
+
+    report = bench_scaling(tuple(args.robots), args.arena, args.rounds, args.steps)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    first = args.robots[0]
+    print(f"arena {args.arena}, {args.rounds} rounds of {args.steps} steps, sizes interleaved")
+    print(f"{'robots':>7} {'µs/step':>9} {'min':>9} {'× ' + str(first):>9} {'Space.step ×':>13}")
+    for row in report["sizes"]:
+        print(f"{row['robots']:>7} {row['us_per_step_median']:>9.1f} {row['us_per_step_min']:>9.1f} "
+              f"{row['growth_median']:>9.2f} {row['space_step_growth_median']:>13.2f}")
+    return 0
 
 
 def _cmd_bench_granularity(args: argparse.Namespace) -> int:

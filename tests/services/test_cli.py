@@ -102,6 +102,21 @@ def test_bench_sim_scales_the_arena_with_the_swarm():
     assert bad.returncode == 2 and "--arena" in bad.stderr
 
 
+def test_bench_scaling_interleaves_the_sizes_and_reports_their_growth():
+    out = swarmevo("bench", "scaling", "--json", "--robots", "10", "40", "--rounds", "3", "--steps", "60")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    small, large = report["sizes"]
+    assert (small["robots"], large["robots"], report["rounds"], report["arena"]) == (10, 40, 3, "scaled")
+    assert small["growth_median"] == 1.0 and small["growth_rounds"] == [1.0] * 3
+    assert len(large["growth_rounds"]) == 3 and large["growth_median"] > 1.0
+    assert large["us_per_step_median"] >= large["us_per_step_min"] > small["us_per_step_min"] > 0
+    assert large["space_step_growth_median"] > 1.0
+    same = swarmevo("bench", "scaling", "--robots", "30", "30")
+    assert same.returncode == 2 and "two different swarm sizes" in same.stderr
+    assert swarmevo("bench", "scaling", "--robots", "30").returncode == 2
+
+
 @pytest.mark.parametrize("make, needle", [
     (lambda p: p.write_text("[" * 5000 + "]" * 5000), "nested too deeply"),
     (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", '
