@@ -13,8 +13,7 @@ the control bodies and parked ghosts too), and sets the velocities of the robots
 Chipmunk holds changes nothing, because sleeping is off (it resets the idle timer only). So a grip, too,
 writes no velocity but the control bodies' (``kernels.apply_grip``). The robots' headings' cosines and
 sines are Chipmunk's own (cpBodyGetRotation), which it computed from the same angle with the same libm
-call when it moved the body. A space whose bodies change gets a new BodyIO; their record order changes
-anyway.
+call when it moved the body. A space whose bodies change gets a new BodyIO with the new struct.
 """
 
 from __future__ import annotations
@@ -27,7 +26,6 @@ import pymunk.batch as pb
 
 from worker.sim import native
 
-VELOCITY_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 ARBITER_FIELDS = pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID | pb.ArbiterFields.IS_FIRST_CONTACT
 VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 
@@ -37,13 +35,6 @@ VELOCITY_WIDTH = 3  # vx, vy, angular velocity
 N_NATIVE = 12
 
 
-def body_ids(space: pymunk.Space) -> np.ndarray:
-    """The ids of the space's bodies in native iteration order (the order of every batch record)."""
-    buf = pb.Buffer()
-    pb.get_space_bodies(space, pb.BodyFields.BODY_ID, buf)
-    return np.frombuffer(buf.int_buf(), dtype=np.int64).copy()
-
-
 def _header(array, dtype) -> np.ndarray:
     """A numpy view of a pmFloatArray/pmIntArray header: (num, max) as int32, or its words as int64."""
     size = pb.ffi.sizeof(pb.ffi.typeof(array).item)
@@ -51,13 +42,13 @@ def _header(array, dtype) -> np.ndarray:
 
 
 class BodyIO:
-    def __init__(self, space: pymunk.Space, n_bodies: int, control_bodies: list[pymunk.Body]) -> None:
+    def __init__(self, space: pymunk.Space, control_bodies: list[pymunk.Body]) -> None:
         if space.sleep_time_threshold != math.inf:
             raise RuntimeError("a step writes only the control bodies' velocities, which needs sleeping off")
         self._space_owner = space  # keeps the space's C object alive while its address is in use
         self._controls = control_bodies  # … and the control bodies'
-        self.n = n_bodies
-        self.velocities = self._read_velocities(space)
+        # a row per control body, in robot order, which the drive fills each step before it is written
+        self.velocities = np.zeros((len(control_bodies), VELOCITY_WIDTH))
         self._arbiter_buf = pb.Buffer()
         self._arbiter_req = self._request(ARBITER_FIELDS, self._arbiter_buf)
         self.arbiter_header = _header(self._arbiter_buf._int_arr, np.int32)
@@ -77,19 +68,6 @@ class BodyIO:
         nat[N_GET_ANGLE] = fn("cpBodyGetAngle", native.GET_BODY_DOUBLE)
         nat[N_SET_POSITION] = fn("cpBodySetPosition", native.BODY_VECT)
         nat[N_SET_FILTER] = fn("cpShapeSetFilter", native.SHAPE_FILTER)
-
-    def _read_velocities(self, space: pymunk.Space) -> np.ndarray:
-        """Every body's velocity and angular velocity as records, read once through cffi (the drive then
-        writes the control bodies' rows, the only ones a step hands to Chipmunk)."""
-        buf = pb.Buffer()
-        req = self._request(VELOCITY_FIELDS, buf)
-        pb.lib.cpSpaceEachBody(space._space, pb.ffi.addressof(pb.lib, "pmSpaceBodyGetIteratorFuncBatched"), req)
-        floats = buf._float_arr
-        if floats.num != self.n * VELOCITY_WIDTH:
-            raise RuntimeError(f"space has {floats.num // VELOCITY_WIDTH} bodies, expected {self.n}")
-        size = pb.ffi.sizeof("cpFloat") * floats.num
-        view = np.frombuffer(pb.ffi.buffer(floats.arr, size), dtype=np.float64)
-        return view.reshape(self.n, VELOCITY_WIDTH).copy()
 
     @staticmethod
     def _request(fields, buf: pb.Buffer):

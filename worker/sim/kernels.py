@@ -153,8 +153,8 @@ def drive(st, wheels, gripper):
     """Gripper and drive (``before_step``); returns how many resources were taken or dropped."""
     e = st.events
     e[E_TAKEN], e[E_DROPPED] = before_step(st.robot_pos, st.robot_angle, st.holding, gripper, wheels,
-                                           st.res_pos, st.res_state, st.k, st.ctrl_rec, st.vel, st.taken,
-                                           st.dropped, st.geo, st.scratch)
+                                           st.res_pos, st.res_state, st.k, st.vel, st.taken, st.dropped,
+                                           st.geo, st.scratch)
     return e[E_TAKEN] + e[E_DROPPED]
 
 
@@ -175,16 +175,14 @@ def account(st, subtask, samples, row, collisions, count):
 
 @kernel
 def write_controls(st):
-    """The control bodies' velocities from ``vel``, straight into Chipmunk."""
+    """The control bodies' velocities from ``vel`` (a row per robot), straight into Chipmunk."""
     nat = st.native
     vel = st.vel
-    ctrl_rec = st.ctrl_rec  # read once: a field read is a call to the reference count (a no-op, borrowed)
-    bodies = st.control_bodies
-    for i in range(ctrl_rec.shape[0]):
-        r = ctrl_rec[i]
+    bodies = st.control_bodies  # read once: a field read is a call to the reference count (a no-op, borrowed)
+    for i in range(bodies.shape[0]):
         body = bodies[i]
-        call_ptr_vect(nat[N_SET_VELOCITY], body, vel[r, 0], vel[r, 1])
-        call_ptr_double(nat[N_SET_ANGULAR], body, vel[r, 2])
+        call_ptr_vect(nat[N_SET_VELOCITY], body, vel[i, 0], vel[i, 1])
+        call_ptr_double(nat[N_SET_ANGULAR], body, vel[i, 2])
 
 
 @kernel
@@ -246,7 +244,7 @@ def _grip_test(s, px, py, th, res_pos, res_state, half, best, best_s):
 
 @kernel
 def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_state, k,
-                ctrl_rec, vel, taken, dropped, geo, sc):
+                vel, taken, dropped, geo, sc):
     """Gripper commands, robots in index order, then the drive velocities of the control bodies.
 
     The headings' cosines and sines are the ones the last ``after_step`` computed (``sc``, the step's
@@ -319,10 +317,9 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
         left = min(max(left, -vmax), vmax)
         right = min(max(right, -vmax), vmax)
         v = 0.5 * (left + right)
-        r = ctrl_rec[i]
-        vel[r, 0] = v * cth
-        vel[r, 1] = v * sth
-        vel[r, 2] = (right - left) / base
+        vel[i, 0] = v * cth
+        vel[i, 1] = v * sth
+        vel[i, 2] = (right - left) / base
     return n_taken, n_dropped
 
 

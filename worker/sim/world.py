@@ -17,7 +17,7 @@ import pymunk
 from worker.seeding import COVERAGE_STREAM, LAYOUT_STREAM, generator
 from worker.sim import kernels, space_builder
 from worker.sim import observation as ob
-from worker.sim.batch_io import BodyIO, body_ids
+from worker.sim.batch_io import BodyIO
 from worker.sim.config import WorldConfig
 from worker.sim.layout import Layout, sample_layout
 from worker.sim.metrics import EpisodeResult
@@ -256,26 +256,18 @@ class World:
         self._samples_end = self._samples_start + _SAMPLE_CHUNK - 1
 
     def _remap(self) -> None:
-        """Rebuild the record→slot map after bodies entered or left the space (their order changes)."""
-        ids = body_ids(self.space)
-        self._rec_slot = np.array([self._slot_of_body.get(int(b), -1) for b in ids], dtype=np.int64)
-        n = self.config.n_robots
-        ctrl_rec = np.empty(n, dtype=np.int64)
-        for r, s in enumerate(self._rec_slot.tolist()):
-            if n <= s < 2 * n:
-                ctrl_rec[s - n] = r
-        self._ctrl_rec = ctrl_rec
+        """Rebuild the bodies' addresses and the struct after bodies entered or left the space."""
         # the struct borrows every array it is given: these are kept here for as long as it lives
         self._robot_bodies = self._addresses(self._robots)
         self._res_bodies = self._addresses(self._resources)
         self._res_shapes = self._addresses(self._resources, shapes=True)
         self._pkg_bodies = self._addresses(self._packages)
-        self._io = io = BodyIO(self.space, len(ids), [robot.control for robot in self._robots])
+        self._io = io = BodyIO(self.space, [robot.control for robot in self._robots])
         self._arrays = new_world_arrays(
             self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
             self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
             self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
-            self._totals, self._events, self._rec_slot, ctrl_rec, io.velocities, io.control_addresses,
+            self._totals, self._events, io.velocities, io.control_addresses,
             self._robot_bodies, self._res_bodies, self._res_shapes, self._pkg_bodies, self._grip_filters,
             io.native, io.arbiter_header, io.arbiter_words, self._scratch)
 

@@ -3,9 +3,9 @@
 Handing a compiled function an array costs about 0.1 µs, for each array on each call; a struct costs the
 same as one array. The struct holds the very memory of ``World``'s numpy arrays (no copies), so the Python
 side keeps reading and writing them as before. It holds them borrowed (``worker.sim.borrowed``), so reading
-a field costs no atomic reference count, and ``World`` keeps the owners. The body I/O part (record map,
-velocities, records, Chipmunk's addresses) changes whenever bodies enter or leave the space, and the struct
-is made anew then, with the new owners.
+a field costs no atomic reference count, and ``World`` keeps the owners. The body I/O part (Chipmunk's
+addresses) changes whenever bodies enter or leave the space, and the struct is made anew then, with the new
+owners.
 """
 
 from __future__ import annotations
@@ -32,12 +32,11 @@ FIELDS = (
     ("k", _F1), ("geo", _F1), ("bollard_y", _F1), ("robot_ids", _I1),
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
     ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
-    # body I/O (batch_io.BodyIO): record → slot, control body → record, velocities to write, velocities
-    # read, the control bodies' addresses; then World's addresses of the robots' bodies, of each resource
-    # slot's body and shape and of each package's body (0: none in the space), and the shape filters a grip
-    # sets (ghost, then solid, each as native.shape_filter_words)
-    ("rec_slot", _I1), ("ctrl_rec", _I1), ("vel", _F2),
-    ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1), ("pkg_bodies", _I1),
+    # body I/O (batch_io.BodyIO): the control bodies' velocities to write (a row per robot) and their
+    # addresses; then World's addresses of the robots' bodies, of each resource slot's body and shape and of
+    # each package's body (0: none in the space), and the shape filters a grip sets (ghost, then solid, each
+    # as native.shape_filter_words)
+    ("vel", _F2), ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1), ("pkg_bodies", _I1),
     ("grip_filters", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
     ("native", _I1), ("arbiter_header", _I4), ("arbiter_words", _I1),
@@ -61,7 +60,7 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 @kernel
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, rec_slot, ctrl_rec, vel, control_bodies, robot_bodies, res_bodies,
+                     events, vel, control_bodies, robot_bodies, res_bodies,
                      res_shapes, pkg_bodies, grip_filters, native, arbiter_header,
                      arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
@@ -87,8 +86,6 @@ def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0
     st.unpacked = borrowed(unpacked)
     st.totals = borrowed(totals)
     st.events = borrowed(events)
-    st.rec_slot = borrowed(rec_slot)
-    st.ctrl_rec = borrowed(ctrl_rec)
     st.vel = borrowed(vel)
     st.control_bodies = borrowed(control_bodies)
     st.robot_bodies = borrowed(robot_bodies)
