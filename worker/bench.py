@@ -117,27 +117,37 @@ def bench_world(robots: int = 30, arena: str = "same") -> WorldConfig:
         placement_attempts=max(base.placement_attempts, round(base.placement_attempts * k)))
 
 
+def _warmed(robots: int, arena: str, seed: int, steps: int) -> tuple[WorldConfig, World, SingleController]:
+    """The bench's world and its random SingleB-sized controller, with the kernels of both ways compiled
+    (or loaded) outside the timing: a whole first episode, as the first timed one (the same seed), because
+    some kernels compile only at the first grip or body event."""
+    config = bench_world(robots, arena)
+    world = World(config)
+    genome = generator(seed, 99).uniform(-1.0, 1.0, 883)
+    controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
+    _episode(world, controller, seed, steps)
+    _episode(world, controller, seed, steps, _Timers())
+    return config, world, controller
+
+
+def _parts(world: World, controller: SingleController, seed: int, steps: int) -> dict[str, float]:
+    """µs per step of each part (``PARTS``) in one episode taken part by part."""
+    timers = _Timers()
+    _episode(world, controller, seed, steps, timers)
+    return {p: timers.spent[p] / steps * 1e6 for p in PARTS}
+
+
 def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30,
               arena: str = "same") -> dict:
     if repetitions < 1 or steps < 1:
         raise ValueError("repetitions and steps must be at least 1")
-    config = bench_world(robots, arena)
-    world = World(config)
-    rng = generator(seed, 99)
-    genome = rng.uniform(-1.0, 1.0, 883)
-    controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
-    # Compile (or load) the kernels of both ways outside the timing: a whole first episode, as the first
-    # timed one (the same seed), because some kernels compile only at the first grip or body event.
-    _episode(world, controller, seed, steps)
-    _episode(world, controller, seed, steps, _Timers())
+    config, world, controller = _warmed(robots, arena, seed, steps)
     settle()  # as a worker does after its first evaluation
     full, bare, parts = [], [], {p: [] for p in PARTS}
     for rep in range(repetitions):
         full.append(_episode(world, controller, seed + rep, steps))
-        timers = _Timers()
-        _episode(world, controller, seed + rep, steps, timers)
-        for p in PARTS:
-            parts[p].append(timers.spent[p] / steps * 1e6)
+        for p, us in _parts(world, controller, seed + rep, steps).items():
+            parts[p].append(us)
         bare.append(parts["physics"][-1])
     full_median = statistics.median(full)
     bare_median = statistics.median(bare)
@@ -174,15 +184,7 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         raise ValueError("rounds and steps must be at least 1")
     if len(sizes) < 2 or len(set(sizes)) != len(sizes):
         raise ValueError(f"give at least two different swarm sizes, got {list(sizes)}")
-    genome = generator(seed, 99).uniform(-1.0, 1.0, 883)
-    runs = []
-    for robots in sizes:
-        config = bench_world(robots, arena)
-        world = World(config)
-        controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
-        _episode(world, controller, seed, steps)  # compile or load both ways outside the timing
-        _episode(world, controller, seed, steps, _Timers())
-        runs.append((world, controller))
+    runs = [_warmed(robots, arena, seed, steps)[1:] for robots in sizes]
     settle()
     full = [[] for _ in sizes]
     bare = [[] for _ in sizes]
@@ -191,9 +193,7 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         for k in order:
             world, controller = runs[k]
             full[k].append(_episode(world, controller, seed + r, steps))
-            timers = _Timers()
-            _episode(world, controller, seed + r, steps, timers)
-            bare[k].append(timers.spent["physics"] / steps * 1e6)
+            bare[k].append(_parts(world, controller, seed + r, steps)["physics"])
 
     def growth(times: list[list[float]], k: int) -> list[float]:
         return [t / t0 for t, t0 in zip(times[k], times[0])]
