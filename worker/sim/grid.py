@@ -80,14 +80,21 @@ def around(x, y, inv, gw, gh, start, items, out):
 
 
 @kernel(inline=True)
-def pairs_around(cell_of, gw, gh, start):
+def pairs_around(cell_of, gw, gh, start, items):
     """How many (object, neighbour-cell object) pairs the grid leaves to compare: the work of a grid pass,
-    against n² for all pairs."""
+    against n² for all pairs. Counted a cell at a time (the objects of one cell share their nine cells, and
+    ``items`` holds them side by side), which saves the divisions and row runs of all but one of them."""
     total = 0
-    for j in range(cell_of.shape[0]):
-        cx = cell_of[j] % gw
-        r0, r1 = rows_around(cell_of[j] // gw, gh)
+    s = 0
+    while s < start[start.shape[0] - 1]:  # the objects binned (those left out are not in items)
+        c = cell_of[items[s]]
+        cx = c % gw
+        r0, r1 = rows_around(c // gw, gh)
+        seen = 0
         for row in range(r0, r1):
             lo, hi = row_run(start, gw, row, cx)
-            total += hi - lo
+            seen += hi - lo
+        here = start[c + 1] - start[c]
+        total += here * seen
+        s += here
     return total

@@ -530,7 +530,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         for t in range(n):  # positions in the grid's order, so each row of three cells is one contiguous run
             cell_x[t] = xs[cell_items[t]]
             cell_y[t] = ys[cell_items[t]]
-        by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start) < n * n
+        by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start, cell_items) < n * n
     if by_grid:
         _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
                         best_j, cand, ir, rays, rr, reach, cand_x, cand_y, cand_bits, cand_q)

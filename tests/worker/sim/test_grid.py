@@ -83,8 +83,13 @@ def test_every_point_within_a_cell_side_is_in_the_nine_cells_around():
         near = {j for j, (px, py) in enumerate(points) if (px - x) ** 2 + (py - y) ** 2 <= (side - 1e-6) ** 2}
         assert near <= found
     # the work a grid pass would do: the objects around each object's own cell
-    assert grid.pairs_around(cell_of, gw, gh, start) == sum(
+    assert grid.pairs_around(cell_of, gw, gh, start, items) == sum(
         grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points)
+    left_out = cell_of.copy()
+    left_out[::3] = -1  # not binned: neither counted nor around anything
+    grid.sort_into_cells(left_out, start, items)
+    assert grid.pairs_around(left_out, gw, gh, start, items) == sum(
+        grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points[left_out >= 0]) > 0
 
 
 def test_the_scaled_bench_arena_of_30_robots_is_the_paper_world():
