@@ -176,27 +176,38 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
     """How the step grows with the swarm, measured so that a drifting host cannot tilt it.
 
     Every size gets its own world in this one process, and their episodes are interleaved: each round runs
-    one episode of every size (the order reversed every other round), first as an evaluation runs it, then
-    part by part for bare ``Space.step``. A round's sizes so meet the same host, and the growth is the
-    median over the rounds of each round's ratio to the first size, for the whole step and for bare
-    ``Space.step`` (Chipmunk's own growth, the floor for the whole step's)."""
+    every size (the order reversed every other round), first as an evaluation runs it, then part by part
+    for bare ``Space.step`` and the other parts. A smaller swarm runs as many episodes in a round as make
+    about the largest one's time (largest / size, rounded), so that each size's time in a round is an
+    average over the same stretch of the host's weather, not a tenth of it. The growth is the median over
+    the rounds of each round's ratio to the first size, for the whole step, for bare ``Space.step``
+    (Chipmunk's own growth, the floor for the whole step's) and for each part."""
     if rounds < 1 or steps < 1:
         raise ValueError("rounds and steps must be at least 1")
     if len(sizes) < 2 or len(set(sizes)) != len(sizes):
         raise ValueError(f"give at least two different swarm sizes, got {list(sizes)}")
+    if min(sizes) < 1:
+        raise ValueError(f"swarm sizes must be at least 1, got {list(sizes)}")
     runs = [_warmed(robots, arena, seed, steps)[1:] for robots in sizes]
+    episodes = [max(1, round(max(sizes) / robots)) for robots in sizes]
     settle()
     full = [[] for _ in sizes]
-    bare = [[] for _ in sizes]
+    parts = [{p: [] for p in PARTS} for _ in sizes]
     for r in range(rounds):
         order = range(len(sizes)) if r % 2 == 0 else reversed(range(len(sizes)))
         for k in order:
             world, controller = runs[k]
-            full[k].append(_episode(world, controller, seed + r, steps))
-            bare[k].append(_parts(world, controller, seed + r, steps)["physics"])
+            seeds = [seed + r * episodes[k] + e for e in range(episodes[k])]
+            full[k].append(statistics.fmean(_episode(world, controller, s, steps) for s in seeds))
+            by_seed = [_parts(world, controller, s, steps) for s in seeds]
+            for p in PARTS:
+                parts[k][p].append(statistics.fmean(d[p] for d in by_seed))
 
     def growth(times: list[list[float]], k: int) -> list[float]:
         return [t / t0 for t, t0 in zip(times[k], times[0])]
+
+    def part_growth(k: int, p: str) -> float:
+        return round(statistics.median(growth([parts[i][p] for i in range(len(sizes))], k)), 3)
 
     return {
         "benchmark": "scaling",
@@ -206,11 +217,14 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         "rounds": rounds,
         "sizes": [
             {"robots": robots,
+             "episodes_per_round": episodes[k],
              "us_per_step_median": round(statistics.median(full[k]), 2),
              "us_per_step_min": round(min(full[k]), 2),
-             "us_space_step_median": round(statistics.median(bare[k]), 2),
+             "us_space_step_median": round(statistics.median(parts[k]["physics"]), 2),
              "growth_median": round(statistics.median(growth(full, k)), 3),
              "growth_rounds": [round(g, 3) for g in growth(full, k)],
-             "space_step_growth_median": round(statistics.median(growth(bare, k)), 3)}
+             "space_step_growth_median": part_growth(k, "physics"),
+             "us_parts_median": {p: round(statistics.median(parts[k][p]), 2) for p in PARTS},
+             "parts_growth_median": {p: part_growth(k, p) for p in PARTS}}
             for k, robots in enumerate(sizes)],
     }

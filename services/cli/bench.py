@@ -76,6 +76,10 @@ def _cmd_bench_scaling(args: argparse.Namespace) -> int:
     for row in report["sizes"]:
         print(f"{row['robots']:>7} {row['us_per_step_median']:>9.1f} {row['us_per_step_min']:>9.1f} "
               f"{row['growth_median']:>9.2f} {row['space_step_growth_median']:>13.2f}")
+    print(f"each part's growth (µs per step at {report['sizes'][-1]['robots']} robots):")
+    last = report["sizes"][-1]
+    for part, g in last["parts_growth_median"].items():
+        print(f"  {part:24s} {g:6.2f}×  {last['us_parts_median'][part]:8.1f} µs")
     return 0
 
 

@@ -111,7 +111,11 @@ def test_bench_scaling_interleaves_the_sizes_and_reports_their_growth():
     assert small["growth_median"] == 1.0 and small["growth_rounds"] == [1.0] * 3
     assert len(large["growth_rounds"]) == 3 and large["growth_median"] > 1.0
     assert large["us_per_step_median"] >= large["us_per_step_min"] > small["us_per_step_min"] > 0
-    assert large["space_step_growth_median"] > 1.0
+    assert large["space_step_growth_median"] == large["parts_growth_median"]["physics"] > 1.0
+    # the small swarm runs four episodes a round, so that both sizes meet the same stretch of the host
+    assert (small["episodes_per_round"], large["episodes_per_round"]) == (4, 1)
+    assert set(large["us_parts_median"]) == set(large["parts_growth_median"]) >= {"controller", "physics"}
+    assert all(us > 0 for us in large["us_parts_median"].values())
     same = swarmevo("bench", "scaling", "--robots", "30", "30")
     assert same.returncode == 2 and "two different swarm sizes" in same.stderr
     assert swarmevo("bench", "scaling", "--robots", "30").returncode == 2
