@@ -66,7 +66,8 @@ def _instrumented(world: World, controller: SingleController, timers: _Timers):
         world.fused = True
         for name, fn in saved.items():
             setattr(kernels, name, fn)
-        del controller.act  # back to the class's method
+        del controller.act  # back to the classes' methods: a second wrapping would time a part twice
+        del world.space.step
 
 
 def _run_in_parts(world: World, controller: SingleController, obs, steps: int) -> float:
@@ -171,17 +172,56 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     }
 
 
+class _Stream:
+    """One swarm size's episodes as a stream of slices, for ``bench_scaling``: a slice continues the
+    episode where the last one stopped (``World.run`` continues it bit for bit), and the next episode, with
+    the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
+    steps are taken part by part, each part's time added to them."""
+
+    def __init__(self, world: World, controller: SingleController, steps: int, seed: int,
+                 timers: _Timers | None = None) -> None:
+        self.world, self.controller, self.steps, self.seed, self.timers = world, controller, steps, seed, timers
+        self.left = 0
+        self.obs = None
+
+    def run(self, n: int) -> float:
+        """Seconds spent in the next ``n`` steps."""
+        spent = 0.0
+        while n > 0:
+            if self.left == 0:
+                self.obs = self.world.reset(self.seed)
+                self.controller.reset()
+                self.seed += 1
+                self.left = self.steps
+            k = min(n, self.left)
+            if self.timers is None:
+                t0 = time.perf_counter()
+                self.world.run(self.controller.program, k)
+                spent += time.perf_counter() - t0
+            else:
+                with _instrumented(self.world, self.controller, self.timers):
+                    t0 = time.perf_counter()
+                    for _ in range(k):
+                        wheels, gripper, subtask = self.controller.act(self.obs)
+                        self.obs = self.world.step(wheels, gripper, subtask)
+                    spent += time.perf_counter() - t0
+            self.left -= k
+            n -= k
+        return spent
+
+
 def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rounds: int = 5, steps: int = 3000,
                   seed: int = 0) -> dict:
     """How the step grows with the swarm, measured so that a drifting host cannot tilt it.
 
-    Every size gets its own world in this one process, and their episodes are interleaved: each round runs
-    every size (the order reversed every other round), first as an evaluation runs it, then part by part
-    for bare ``Space.step`` and the other parts. A smaller swarm runs as many episodes in a round as make
-    about the largest one's time (largest / size, rounded), so that each size's time in a round is an
-    average over the same stretch of the host's weather, not a tenth of it. The growth is the median over
-    the rounds of each round's ratio to the first size, for the whole step, for bare ``Space.step``
-    (Chipmunk's own growth, the floor for the whole step's) and for each part."""
+    Every size gets its own world in this one process. In a round the largest swarm runs one episode and
+    a smaller one as many as take about as long (largest / size, rounded), all cut into the same number
+    of slices that take about the same time (a tenth of a second for 30 and 300 robots), and the sizes
+    take turns slice by slice (the order reversed every other slice): the sizes of a round so meet the
+    same host, to within a slice. Each round is run twice, as an evaluation runs it (``World.run``) and
+    part by part (bare ``Space.step`` and the other parts). The growth is the median over the rounds of
+    each round's ratio to the first size, for the whole step, for bare ``Space.step`` (Chipmunk's own
+    growth, the floor for the whole step's) and for each part."""
     if rounds < 1 or steps < 1:
         raise ValueError("rounds and steps must be at least 1")
     if len(sizes) < 2 or len(set(sizes)) != len(sizes):
@@ -190,18 +230,30 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         raise ValueError(f"swarm sizes must be at least 1, got {list(sizes)}")
     runs = [_warmed(robots, arena, seed, steps)[1:] for robots in sizes]
     episodes = [max(1, round(max(sizes) / robots)) for robots in sizes]
+    slices = min(max(episodes), steps)
     settle()
     full = [[] for _ in sizes]
     parts = [{p: [] for p in PARTS} for _ in sizes]
     for r in range(rounds):
-        order = range(len(sizes)) if r % 2 == 0 else reversed(range(len(sizes)))
-        for k in order:
-            world, controller = runs[k]
-            seeds = [seed + r * episodes[k] + e for e in range(episodes[k])]
-            full[k].append(statistics.fmean(_episode(world, controller, s, steps) for s in seeds))
-            by_seed = [_parts(world, controller, s, steps) for s in seeds]
+        first = [seed + r * e for e in episodes]
+        streams = [_Stream(w, c, steps, s) for (w, c), s in zip(runs, first)]
+        timers = [_Timers() for _ in sizes]
+        in_parts = [_Stream(w, c, steps, s, t) for (w, c), s, t in zip(runs, first, timers)]
+        spent = [0.0 for _ in sizes]
+        for kind in (streams, in_parts):
+            for i in range(slices):
+                order = range(len(sizes)) if i % 2 == 0 else reversed(range(len(sizes)))
+                for k in order:
+                    total = episodes[k] * steps  # cut into ``slices`` near-equal slices
+                    n = total * (i + 1) // slices - total * i // slices
+                    seconds = kind[k].run(n)
+                    if kind is streams:  # the parts' times are in their timers
+                        spent[k] += seconds
+        for k in range(len(sizes)):
+            taken = episodes[k] * steps
+            full[k].append(spent[k] / taken * 1e6)
             for p in PARTS:
-                parts[k][p].append(statistics.fmean(d[p] for d in by_seed))
+                parts[k][p].append(timers[k].spent[p] / taken * 1e6)
 
     def growth(times: list[list[float]], k: int) -> list[float]:
         return [t / t0 for t, t0 in zip(times[k], times[0])]

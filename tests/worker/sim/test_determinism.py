@@ -66,3 +66,24 @@ def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
                 np.zeros((3, n)).T):
         with pytest.raises(ValueError, match="actions must be"):
             w.step_actions(bad, np.full(n, -1), np.zeros(n))
+
+
+def test_a_compiled_run_in_slices_is_the_run_in_one_go():
+    """``World.run`` continues an episode where the last call stopped (``bench scaling`` takes turns between
+    swarm sizes this way): slices of uneven length give the bits of one call, and of a step at a time."""
+    genome = generator(11).uniform(-1, 1, 883)
+    ends = []
+    for slices in ((400,), (1, 99, 150, 150), None):
+        w = World()
+        ctl = SingleController(elman_artefact("single-b", genome, 0.05), w.config.n_robots)
+        obs = w.reset(5)
+        ctl.reset()
+        if slices is None:
+            for _ in range(400):
+                obs = w.step(*ctl.act(obs))
+        else:
+            for n in slices:
+                obs = w.run(ctl.program, n)
+        ends.append((np.concatenate([obs.ravel(), w.robot_pos.ravel(), w.res_pos.ravel()]).tobytes(), w.result()))
+    assert ends[0] == ends[1] == ends[2]
+    assert ends[0][1].steps == 400
