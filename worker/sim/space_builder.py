@@ -74,10 +74,13 @@ def add_bollards(space: pymunk.Space, config: WorldConfig) -> None:
 
 def _ground_joints(static: pymunk.Body, body: pymunk.Body, force: float, torque: float):
     pivot = pymunk.PivotJoint(static, body, (0.0, 0.0), (0.0, 0.0))
-    pivot.max_bias = 0.0
-    pivot.max_force = force
     gear = pymunk.GearJoint(static, body, 0.0, 1.0)
-    gear.max_bias = 0.0
+    for joint in (pivot, gear):
+        joint.max_bias = 0.0
+        # With max_bias 0 the bias velocity is clamped to a (signed) zero that does not depend on the
+        # error bias, only on the error's sign; 0 spares Chipmunk its pow(error_bias, dt) per joint and step.
+        joint.error_bias = 0.0
+    pivot.max_force = force
     gear.max_force = torque
     return pivot, gear
 
