@@ -6,8 +6,9 @@ as an evaluation runs it (``World.run``: the controller and the world in one com
 enters only for body events and coverage samples), timing nothing but the whole episode; once a
 step at a time, each step part by part, with a timer around each (the controller, the compiled
 sensors-and-accounting pass, the drive pass, the body reads, writes and contacts, and pymunk's own
-``Space.step``). The ratio is the whole step of the first run over the ``Space.step`` of the second; the
-parts say where a regression is.
+``Space.step``). The two runs go in two worlds built alike and take turns in tenths of the episode, so
+that both meet the same stretch of a shared host. The ratio is the whole step of the first run over the
+``Space.step`` of the second; the parts say where a regression is.
 """
 
 from __future__ import annotations
@@ -70,27 +71,46 @@ def _instrumented(world: World, controller: SingleController, timers: _Timers):
         del world.space.step
 
 
-def _run_in_parts(world: World, controller: SingleController, obs, steps: int) -> float:
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        wheels, gripper, subtask = controller.act(obs)
-        obs = world.step(wheels, gripper, subtask)
-    return time.perf_counter() - t0
+class _Stream:
+    """A world's episodes as a stream of slices, so that two runs can take turns: a slice continues the
+    episode where the last one stopped (``World.run`` continues it bit for bit), and the next episode, with
+    the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
+    steps are taken part by part, each part's time added to them."""
+
+    def __init__(self, world: World, controller: SingleController, steps: int, seed: int,
+                 timers: _Timers | None = None) -> None:
+        self.world, self.controller, self.steps, self.seed, self.timers = world, controller, steps, seed, timers
+        self.left = 0
+        self.obs = None
+
+    def run(self, n: int) -> float:
+        """Seconds spent in the next ``n`` steps."""
+        spent = 0.0
+        while n > 0:
+            if self.left == 0:
+                self.obs = self.world.reset(self.seed)
+                self.controller.reset()
+                self.seed += 1
+                self.left = self.steps
+            k = min(n, self.left)
+            if self.timers is None:
+                t0 = time.perf_counter()
+                self.world.run(self.controller.program, k)
+                spent += time.perf_counter() - t0
+            else:
+                with _instrumented(self.world, self.controller, self.timers):
+                    t0 = time.perf_counter()
+                    for _ in range(k):
+                        wheels, gripper, subtask = self.controller.act(self.obs)
+                        self.obs = self.world.step(wheels, gripper, subtask)
+                    spent += time.perf_counter() - t0
+            self.left -= k
+            n -= k
+        return spent
 
 
-def _episode(world: World, controller: SingleController, seed: int, steps: int,
-             timers: _Timers | None = None) -> float:
-    """µs per step of one episode, as an evaluation runs it (``World.run``, the controller in the world's
-    compiled loop); with ``timers``, a step at a time and part by part, each part's time added to them."""
-    obs = world.reset(seed)
-    controller.reset()
-    if timers is None:
-        t0 = time.perf_counter()
-        world.run(controller.program, steps)
-        return (time.perf_counter() - t0) / steps * 1e6
-    with _instrumented(world, controller, timers):
-        return _run_in_parts(world, controller, obs, steps) / steps * 1e6
-
+SLICES = 10
+"""``bench sim`` cuts each episode into this many slices, its two runs taking turns slice by slice."""
 
 ARENAS = ("same", "scaled")
 """``same``: every swarm in the paper's 60 × 40 m arena, so density grows with the swarm; ``scaled``: the arena,
@@ -126,16 +146,9 @@ def _warmed(robots: int, arena: str, seed: int, steps: int) -> tuple[WorldConfig
     world = World(config)
     genome = generator(seed, 99).uniform(-1.0, 1.0, 883)
     controller = SingleController(elman_artefact(Experiment.SINGLE_B, genome, 0.05), config.n_robots)
-    _episode(world, controller, seed, steps)
-    _episode(world, controller, seed, steps, _Timers())
+    _Stream(world, controller, steps, seed).run(steps)
+    _Stream(world, controller, steps, seed, _Timers()).run(steps)
     return config, world, controller
-
-
-def _parts(world: World, controller: SingleController, seed: int, steps: int) -> dict[str, float]:
-    """µs per step of each part (``PARTS``) in one episode taken part by part."""
-    timers = _Timers()
-    _episode(world, controller, seed, steps, timers)
-    return {p: timers.spent[p] / steps * 1e6 for p in PARTS}
 
 
 def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30,
@@ -143,12 +156,25 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     if repetitions < 1 or steps < 1:
         raise ValueError("repetitions and steps must be at least 1")
     config, world, controller = _warmed(robots, arena, seed, steps)
+    _, twin, twin_controller = _warmed(robots, arena, seed, steps)  # the part-by-part run's own world
     settle()  # as a worker does after its first evaluation
     full, bare, parts = [], [], {p: [] for p in PARTS}
+    slices = min(SLICES, steps)
     for rep in range(repetitions):
-        full.append(_episode(world, controller, seed + rep, steps))
-        for p, us in _parts(world, controller, seed + rep, steps).items():
-            parts[p].append(us)
+        timers = _Timers()
+        fused = _Stream(world, controller, steps, seed + rep)
+        in_parts = _Stream(twin, twin_controller, steps, seed + rep, timers)
+        spent = 0.0
+        for i in range(slices):
+            n = steps * (i + 1) // slices - steps * i // slices
+            if i % 2:
+                in_parts.run(n)
+            spent += fused.run(n)
+            if not i % 2:
+                in_parts.run(n)
+        full.append(spent / steps * 1e6)
+        for p in PARTS:
+            parts[p].append(timers.spent[p] / steps * 1e6)
         bare.append(parts["physics"][-1])
     full_median = statistics.median(full)
     bare_median = statistics.median(bare)
@@ -162,7 +188,8 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
         "repetitions": repetitions,
         "us_per_step_median": round(full_median, 2),
         "us_space_step_median": round(bare_median, 2),
-        "ratio": round(full_median / bare_median, 3),
+        # each repetition's two runs took turns on the host, so the ratio is taken within a repetition
+        "ratio": round(statistics.median(f / b for f, b in zip(full, bare)), 3),
         "us_parts_median": {p: round(statistics.median(v), 2) for p, v in parts.items()},
         "us_per_step_runs": [round(v, 2) for v in full],
         "us_space_step_runs": [round(v, 2) for v in bare],
@@ -170,44 +197,6 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
         "pymunk": pymunk.version,
         "numpy": np.__version__,
     }
-
-
-class _Stream:
-    """One swarm size's episodes as a stream of slices, for ``bench_scaling``: a slice continues the
-    episode where the last one stopped (``World.run`` continues it bit for bit), and the next episode, with
-    the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
-    steps are taken part by part, each part's time added to them."""
-
-    def __init__(self, world: World, controller: SingleController, steps: int, seed: int,
-                 timers: _Timers | None = None) -> None:
-        self.world, self.controller, self.steps, self.seed, self.timers = world, controller, steps, seed, timers
-        self.left = 0
-        self.obs = None
-
-    def run(self, n: int) -> float:
-        """Seconds spent in the next ``n`` steps."""
-        spent = 0.0
-        while n > 0:
-            if self.left == 0:
-                self.obs = self.world.reset(self.seed)
-                self.controller.reset()
-                self.seed += 1
-                self.left = self.steps
-            k = min(n, self.left)
-            if self.timers is None:
-                t0 = time.perf_counter()
-                self.world.run(self.controller.program, k)
-                spent += time.perf_counter() - t0
-            else:
-                with _instrumented(self.world, self.controller, self.timers):
-                    t0 = time.perf_counter()
-                    for _ in range(k):
-                        wheels, gripper, subtask = self.controller.act(self.obs)
-                        self.obs = self.world.step(wheels, gripper, subtask)
-                    spent += time.perf_counter() - t0
-            self.left -= k
-            n -= k
-        return spent
 
 
 def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rounds: int = 5, steps: int = 3000,

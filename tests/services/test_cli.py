@@ -2,6 +2,7 @@
 
 import json
 import os
+import statistics
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +79,9 @@ def test_bench_sim_reports_medians_and_the_ratio():
     report = json.loads(out.stdout)
     assert report["repetitions"] == 2 and len(report["us_per_step_runs"]) == 2
     assert report["us_per_step_median"] > report["us_space_step_median"] > 0
-    assert report["ratio"] == pytest.approx(report["us_per_step_median"] / report["us_space_step_median"], rel=1e-2)
+    # the median of each repetition's ratio: its two runs took turns, slice by slice
+    ratios = [f / b for f, b in zip(report["us_per_step_runs"], report["us_space_step_runs"])]
+    assert report["ratio"] == pytest.approx(statistics.median(ratios), rel=1e-2)
     parts = report["us_parts_median"]
     assert set(parts) == {"controller", "sensors_and_accounting", "drive_and_gripper", "body_io", "physics"}
     assert parts["physics"] == report["us_space_step_median"] and all(v > 0 for v in parts.values())
