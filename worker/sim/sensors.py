@@ -43,6 +43,11 @@ GRID_MIN_ROBOTS = 64
 every pair: below it, the all-pairs pass (vectorised over the robots) is cheaper than binning them. Both give
 the same bits (``tests/worker/sim/test_grid.py``)."""
 
+NEAR_WIDTH = 128
+"""Each robot's list of the objects within IR reach holds at most this many (``near``): the memory is n × this,
+not n × n (72 MB at 3,000 robots). A robot with more is tested against every object instead, with the same
+filter, so the rays see the same objects (``tests/worker/sim/test_grid.py``)."""
+
 CAND_BLOCK = 8
 """The grid's robot pass pads each robot's candidates to a multiple of this (``_robots_by_grid``)."""
 
@@ -115,10 +120,11 @@ def grid_frame(g):
 
 
 @kernel
-def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
+def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g, near_width):
     """The scratch of a world of ``n`` robots and ``n_res`` resource slots; ``max_count``: the most objects
-    of one kind a camera can count; ``g``: the world's geometry vector, for the grid's size. Returns the
-    struct, whose arrays are borrowed (``worker.sim.borrowed``), and their owners, to be kept with it."""
+    of one kind a camera can count; ``g``: the world's geometry vector, for the grid's size; ``near_width``:
+    the length of each robot's list of objects within IR reach. Returns the struct, whose arrays are
+    borrowed (``worker.sim.borrowed``), and their owners, to be kept with it."""
     ray_cos = np.empty(n_ir)
     ray_sin = np.empty(n_ir)
     for k in range(n_ir):
@@ -139,7 +145,7 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
     xs = np.empty(n)
     ys = np.empty(n)
     d2 = np.empty(n)
-    near = np.empty((n, max(n, 1)), np.int64)
+    near = np.empty((n, max(min(n, near_width), 1) + 1), np.int64)  # the last column takes stores past a full list
     n_near = np.zeros(n, np.int64)
     count = np.zeros(n, np.int64)
     best = np.empty(n)
@@ -198,11 +204,11 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g):
 structref.define_boxing(StepScratchType, StepScratch)
 
 
-def step_scratch(config: WorldConfig) -> StepScratch:
+def step_scratch(config: WorldConfig, near_width: int = NEAR_WIDTH) -> StepScratch:
     # a camera counts at most every other robot, every resource slot and the held one, or every package
     most = max(config.max_resources + 1, config.n_packages, config.n_robots)
     sc, owners = new_step_scratch(config.n_robots, config.max_resources, config.ir_count, most,
-                                  config.robot_count_scale, geometry_vector(config))
+                                  config.robot_count_scale, geometry_vector(config), near_width)
     sc.owners = owners  # the struct's arrays are borrowed: these keep their memory for as long as it lives
     return sc
 
@@ -511,7 +517,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
     for j in range(n):
         xs[j] = robot_pos[j, 0]
         ys[j] = robot_pos[j, 1]
-    # near: per robot, the objects within IR reach
+    # near: per robot, the objects within IR reach, ``cap`` of them at most (``NEAR_WIDTH``)
+    cap = near.shape[1] - 1
     n_near[:] = 0
 
     count[:] = 0
@@ -543,13 +550,20 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
             m = 0
             for j in range(n):
-                near[q, m] = j
+                near[q, min(m, cap)] = j  # past a full list only counted (and its robot tested by a scan)
                 m += 1 if d2[j] < lim else 0
             n_near[q] = m
     for j in range(n):
-        for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
-            q = near[j, c]
-            _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
+        if not by_grid and n_near[j] > cap:  # more robots within reach than the list holds: scan
+            for q in range(n):
+                dx = xs[j] - xs[q]  # as the pass that made j's list (j the object) computed it
+                dy = ys[j] - ys[q]
+                if q != j and dx * dx + dy * dy < lim:
+                    _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
+        else:
+            for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
+                q = near[j, c]
+                _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
                         robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
@@ -572,11 +586,11 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         for t in range(m):
             j = cand[t] if by_grid else t
             if d2[j] < lim:
-                if n_near[j] < near.shape[1]:
+                if n_near[j] < cap:
                     near[j, n_near[j]] = q
                 n_near[j] += 1
     for j in range(n):
-        if n_near[j] > near.shape[1]:  # more resources within reach than the list holds: test them all
+        if n_near[j] > cap:  # more resources within reach than the list holds: test them all
             for q in range(n_res):
                 if res_state[q] == ob.FREE:
                     _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0], res_pos[q, 1], res_r, False)

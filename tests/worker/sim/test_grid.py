@@ -24,10 +24,14 @@ from worker.sim.scripted import ScriptedPolicy
 from worker.sim.world import World
 
 
-def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted: bool):
+def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted: bool,
+             near_width: int = sensors.NEAR_WIDTH):
     w = World(config)
     w._geo[sensors.G_GRID_MIN] = 1 if grid_on else 10**9
     w._geo[sensors.G_GRID_CROWD] = 0.0
+    if near_width != sensors.NEAR_WIDTH:
+        w._scratch = sensors.step_scratch(config, near_width)
+        assert w._scratch.owners[9].shape == (config.n_robots, near_width + 1)  # ``near`` and its spill column
     obs = w.reset(seed)
     if scripted:
         policy = ScriptedPolicy(w, generator(seed, 0))
@@ -66,6 +70,22 @@ def _sorted(points, side, width, height):
     start, items = np.zeros(gw * gh + 1, np.int64), np.empty(len(points), np.int64)
     grid.sort_into_cells(cell_of, start, items)
     return inv, gw, gh, cell_of, start, items
+
+
+@pytest.mark.parametrize("robots, scripted, steps, width", [
+    (30, True, 1500, 1),  # the paper world: a robot often has two robots or two resources within reach
+    (150, False, 400, 2),  # a crowd in the nest: 17 to 31 robots within reach of each
+])
+def test_a_full_list_of_objects_within_reach_gives_way_to_a_scan_with_the_same_bits(robots, scripted, steps,
+                                                                                       width):
+    """Each robot's list of what lies within IR reach holds ``NEAR_WIDTH`` objects, not n; a robot with more
+    is tested against every object. Lists of one or two, which overflow all the time, give the bits of
+    lists as long as the swarm."""
+    config = bench_world(robots, "same")
+    short = _episode(config, False, 4, steps, scripted, near_width=width)
+    full = _episode(config, False, 4, steps, scripted, near_width=robots)
+    assert short[:2] == full[:2]
+    assert sensors.step_scratch(bench_world(3000, "scaled")).owners[9].shape == (3000, sensors.NEAR_WIDTH + 1)
 
 
 def test_every_point_within_a_cell_side_is_in_the_nine_cells_around():
