@@ -145,7 +145,7 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g, near_width):
     xs = np.empty(n)
     ys = np.empty(n)
     d2 = np.empty(n)
-    near = np.empty((n, max(min(n, near_width), 1) + 1), np.int64)  # the last column takes stores past a full list
+    near = np.empty((n, max(min(n, near_width), 1)), np.int64)
     n_near = np.zeros(n, np.int64)
     count = np.zeros(n, np.int64)
     best = np.empty(n)
@@ -518,7 +518,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         xs[j] = robot_pos[j, 0]
         ys[j] = robot_pos[j, 1]
     # near: per robot, the objects within IR reach, ``cap`` of them at most (``NEAR_WIDTH``)
-    cap = near.shape[1] - 1
+    cap = near.shape[1]
     n_near[:] = 0
 
     count[:] = 0
@@ -550,7 +550,8 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
             m = 0
             for j in range(n):
-                near[q, min(m, cap)] = j  # past a full list only counted (and its robot tested by a scan)
+                if m < cap:  # a full list only counts (its robot is then tested by a scan): rare, so predicted
+                    near[q, m] = j
                 m += 1 if d2[j] < lim else 0
             n_near[q] = m
     for j in range(n):

@@ -31,7 +31,7 @@ def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted
     w._geo[sensors.G_GRID_CROWD] = 0.0
     if near_width != sensors.NEAR_WIDTH:
         w._scratch = sensors.step_scratch(config, near_width)
-        assert w._scratch.owners[9].shape == (config.n_robots, near_width + 1)  # ``near`` and its spill column
+        assert w._scratch.owners[9].shape == (config.n_robots, near_width)  # ``near``, which reset takes up
     obs = w.reset(seed)
     if scripted:
         policy = ScriptedPolicy(w, generator(seed, 0))
@@ -85,7 +85,7 @@ def test_a_full_list_of_objects_within_reach_gives_way_to_a_scan_with_the_same_b
     short = _episode(config, False, 4, steps, scripted, near_width=width)
     full = _episode(config, False, 4, steps, scripted, near_width=robots)
     assert short[:2] == full[:2]
-    assert sensors.step_scratch(bench_world(3000, "scaled")).owners[9].shape == (3000, sensors.NEAR_WIDTH + 1)
+    assert sensors.step_scratch(bench_world(3000, "scaled")).owners[9].shape == (3000, sensors.NEAR_WIDTH)
 
 
 def test_every_point_within_a_cell_side_is_in_the_nine_cells_around():
