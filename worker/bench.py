@@ -52,7 +52,7 @@ class _Timers:
 
 @contextmanager
 def _instrumented(world: World, controller: SingleController, timers: _Timers):
-    """The step taken part by part (``World.fused`` off), a timer around each part, for one episode."""
+    """The step taken part by part (``World.fused`` off), a timer around each part, while the block runs."""
     names = {"drive": "drive_and_gripper", "apply_grip": "drive_and_gripper", "account": "sensors_and_accounting",
              "write_controls": "body_io", "read_poses": "body_io", "contacts_begun": "body_io"}
     saved = {name: getattr(kernels, name) for name in names}
@@ -107,6 +107,17 @@ class _Stream:
             self.left -= k
             n -= k
         return spent
+
+
+def _take_turns(streams: list[_Stream], totals: list[int], slices: int) -> list[float]:
+    """Run ``totals[k]`` steps of each stream, each cut into ``slices`` near-equal slices, the streams taking
+    turns slice by slice (the order reversed every other slice); returns each stream's seconds."""
+    spent = [0.0] * len(streams)
+    for i in range(slices):
+        order = range(len(streams)) if i % 2 == 0 else reversed(range(len(streams)))
+        for k in order:
+            spent[k] += streams[k].run(totals[k] * (i + 1) // slices - totals[k] * i // slices)
+    return spent
 
 
 SLICES = 10
@@ -164,14 +175,7 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
         timers = _Timers()
         fused = _Stream(world, controller, steps, seed + rep)
         in_parts = _Stream(twin, twin_controller, steps, seed + rep, timers)
-        spent = 0.0
-        for i in range(slices):
-            n = steps * (i + 1) // slices - steps * i // slices
-            if i % 2:
-                in_parts.run(n)
-            spent += fused.run(n)
-            if not i % 2:
-                in_parts.run(n)
+        spent, _ = _take_turns([fused, in_parts], [steps, steps], slices)  # the parts' times are in timers
         full.append(spent / steps * 1e6)
         for p in PARTS:
             parts[p].append(timers.spent[p] / steps * 1e6)
@@ -228,18 +232,11 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         streams = [_Stream(w, c, steps, s) for (w, c), s in zip(runs, first)]
         timers = [_Timers() for _ in sizes]
         in_parts = [_Stream(w, c, steps, s, t) for (w, c), s, t in zip(runs, first, timers)]
-        spent = [0.0 for _ in sizes]
-        for kind in (streams, in_parts):
-            for i in range(slices):
-                order = range(len(sizes)) if i % 2 == 0 else reversed(range(len(sizes)))
-                for k in order:
-                    total = episodes[k] * steps  # cut into ``slices`` near-equal slices
-                    n = total * (i + 1) // slices - total * i // slices
-                    seconds = kind[k].run(n)
-                    if kind is streams:  # the parts' times are in their timers
-                        spent[k] += seconds
+        totals = [e * steps for e in episodes]
+        spent = _take_turns(streams, totals, slices)
+        _take_turns(in_parts, totals, slices)  # their parts' times are in their timers
         for k in range(len(sizes)):
-            taken = episodes[k] * steps
+            taken = totals[k]
             full[k].append(spent[k] / taken * 1e6)
             for p in PARTS:
                 parts[k][p].append(timers[k].spent[p] / taken * 1e6)
