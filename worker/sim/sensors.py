@@ -547,7 +547,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             d2[q] = np.inf  # not itself
             _camera_update(d2, q, cam2, count, best, best_j)
             # The robots within reach of q, in index order: by symmetry (|q − j|² has the same bits as |j − q|²)
-            # the same list as collecting q for each such j. Stored unconditionally, counted branch-free.
+            # the same list as collecting q for each such j. Counted branch-free.
             m = 0
             for j in range(n):
                 if m < cap:  # a full list only counts (its robot is then tested by a scan): rare, so predicted
