@@ -69,7 +69,8 @@ def step(st, wheels, gripper, subtask, samples, row, dt):
 def apply_grip(st):
     """What a grip changes in Chipmunk, straight through its setters: a taken resource's shape becomes a
     ghost that nothing collides with or sees (its body stays in the space: taking it out and back would
-    change the space's body order, and with it Chipmunk's results); a dropped one's body is put where it was dropped and its shape made solid.
+    change the space's body order, and with it Chipmunk's results); a dropped one's body is put where it
+    was dropped and its shape made solid.
 
     The dropped body keeps the velocity its ghost had, as it always has: until 2026-12 Python set it at rest
     between a read and a write-back of every body's velocity, and the write-back restored it. Dropping the

@@ -36,8 +36,8 @@ FIELDS = (
     # addresses; then World's addresses of the robots' bodies, of each resource slot's body and shape and of
     # each package's body (0: none in the space), and the shape filters a grip sets (ghost, then solid, each
     # as native.shape_filter_words)
-    ("vel", _F2), ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1), ("pkg_bodies", _I1),
-    ("grip_filters", _I1),
+    ("vel", _F2), ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1),
+    ("pkg_bodies", _I1), ("grip_filters", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
     ("native", _I1), ("arbiter_header", _I4), ("arbiter_words", _I1),
     # what the kernels compute and keep between calls (sensors.StepScratch)
@@ -60,9 +60,8 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 @kernel
 def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
                      subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, vel, control_bodies, robot_bodies, res_bodies,
-                     res_shapes, pkg_bodies, grip_filters, native, arbiter_header,
-                     arbiter_words, scratch):
+                     events, vel, control_bodies, robot_bodies, res_bodies, res_shapes, pkg_bodies, grip_filters,
+                     native, arbiter_header, arbiter_words, scratch):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
     st.robot_pos = borrowed(robot_pos)
