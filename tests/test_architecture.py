@@ -27,3 +27,16 @@ def test_worker_imports_only_numpy_pymunk_numba_and_itself():
             if len(words) >= 2 and words[0] in ("import", "from"):
                 top = words[1].split(".")[0]
                 assert top in allowed or top in stdlib, f"{path.relative_to(ROOT)} imports {top}"
+
+
+def test_nothing_that_feeds_a_result_calls_numpys_cpu_dispatched_maths():
+    # numpy's transcendental loops round differently on X86_V3 and X86_V4 hosts: worker/portable_math.py
+    import re
+
+    dispatched = re.compile(r"\bnp\.(cos|sin|tan|arc\w+|hypot|exp\w*|log\w*|tanh|sinh|cosh|power|cbrt)\(")
+    for folder in ("worker", "services/es", "services/run"):
+        for path in (ROOT / folder).rglob("*.py"):
+            if path.name in ("plots.py", "render.py"):
+                continue  # pictures only
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                assert not dispatched.search(line), f"{path.relative_to(ROOT)}:{n} calls numpy's {line.strip()}"

@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 
 import numba
-from numba import njit
+from numba import njit, vectorize
 
 
 def _source_hash() -> str:
@@ -27,6 +27,11 @@ def _source_hash() -> str:
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
+
+if numba.config.USING_SVML:
+    # SVML's vector maths rounds differently from the C library's scalar functions, CPU by CPU
+    raise ImportError("numba is using Intel's SVML, which makes results depend on the CPU: set "
+                      "NUMBA_DISABLE_INTEL_SVML=1 (or uninstall icc_rt) before starting swarmevo")
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
@@ -46,3 +51,8 @@ def kernel(fn=None, *, inline: bool = False, nrt: bool = True):
     if fn is None:
         return lambda f: njit(**options)(f)
     return njit(**options)(fn)
+
+
+def ufunc(signature: str):
+    """A numpy ufunc of one scalar function, compiled with ``kernel``'s options (broadcasting, out=)."""
+    return vectorize([signature], cache=True)

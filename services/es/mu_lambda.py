@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es import document
+from worker import portable_math
 from services.es.normals import standard_normal
 from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
                                ranked_fitness)
@@ -54,7 +55,7 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> O
     given = isinstance(rng, Draws)
     d = rng if given else draw(params, rng)
     parent = d.parent
-    sigma = state.sigmas[parent] * np.exp(params.tau * d.z_sigma)
+    sigma = state.sigmas[parent] * portable_math.exp(params.tau * d.z_sigma)
     sigma = np.clip(sigma, params.sigma_min, params.sigma_max)
     # Draws made here are this call's own: the genes overwrite their normals, sparing a fresh 2.8 MB array
     # (at λ 400, n 883), whose first touch of each page costs more than the arithmetic.

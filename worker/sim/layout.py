@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker import portable_math
 from worker.errors import PlacementError
 from worker.sim.config import WorldConfig
 
@@ -78,7 +79,7 @@ def sample_layout(config: WorldConfig, rng: np.random.Generator) -> Layout:
                                      f"in {c.placement_attempts} attempts")
             x = rng.uniform(margin, x_hi)
             y = rng.uniform(margin, c.arena_height - margin)
-            if j and np.min(np.hypot(robot_pos[:j, 0] - x, robot_pos[:j, 1] - y)) < 2 * c.robot_radius + c.robot_gap:
+            if j and np.min(portable_math.hypot(robot_pos[:j, 0] - x, robot_pos[:j, 1] - y)) < 2 * c.robot_radius + c.robot_gap:
                 continue
             break
         robot_pos[j] = x, y

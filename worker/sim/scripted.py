@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker import portable_math as pm
 from worker.sim import observation as ob
 from worker.sim.world import World
 
@@ -51,7 +52,7 @@ class ScriptedPolicy:
         gripper = np.zeros(n, dtype=np.bool_)
 
         # 4. exploration: new waypoint on arrival
-        arrived = np.hypot(*(self.waypoint - p).T) < 2.0
+        arrived = pm.hypot(*(self.waypoint - p).T) < 2.0
         if arrived.any():
             self.waypoint[arrived] = self._random_points(int(arrived.sum()))
             target[arrived] = self.waypoint[arrived]
@@ -59,12 +60,12 @@ class ScriptedPolicy:
         # 3. packages in camera range
         alive = np.flatnonzero(w.pkg_alive)
         if alive.size:
-            d = np.hypot(p[:, None, 0] - w.pkg_pos[None, alive, 0], p[:, None, 1] - w.pkg_pos[None, alive, 1])
+            d = pm.hypot(p[:, None, 0] - w.pkg_pos[None, alive, 0], p[:, None, 1] - w.pkg_pos[None, alive, 1])
             nearest = alive[np.argmin(d, axis=1)]
             seen = d.min(axis=1) <= c.camera_range
             centre = w.pkg_pos[nearest]
             to_area = np.asarray(c.decomp_center) - centre
-            u = to_area / np.maximum(np.hypot(*to_area.T), 1e-9)[:, None]
+            u = to_area / np.maximum(pm.hypot(*to_area.T), 1e-9)[:, None]
             rel = p - centre
             along = np.sum(rel * u, axis=1)
             perp = np.stack([-u[:, 1], u[:, 0]], axis=1)
@@ -83,7 +84,7 @@ class ScriptedPolicy:
         # 2. a free resource close by
         free = np.flatnonzero(w.res_state == ob.FREE)
         if free.size:
-            d = np.hypot(p[:, None, 0] - w.res_pos[None, free, 0], p[:, None, 1] - w.res_pos[None, free, 1])
+            d = pm.hypot(p[:, None, 0] - w.res_pos[None, free, 0], p[:, None, 1] - w.res_pos[None, free, 1])
             nearest = free[np.argmin(d, axis=1)]
             close = (d.min(axis=1) <= self.resource_reach) & (w.holding < 0)
             target[close] = w.res_pos[nearest[close]]
@@ -101,9 +102,9 @@ class ScriptedPolicy:
             subtask[hold] = ob.TRANSPORTATION
             gripper[hold] = True
 
-        err = np.arctan2(target[:, 1] - p[:, 1], target[:, 0] - p[:, 0]) - th
+        err = pm.arctan2(target[:, 1] - p[:, 1], target[:, 0] - p[:, 0]) - th
         err = (err + np.pi) % (2 * np.pi) - np.pi
-        forward = speed * np.clip(np.cos(err), 0.0, 1.0) ** 2
+        forward = speed * np.clip(pm.cos(err), 0.0, 1.0) ** 2
         turn = np.clip(4.0 * err, -8.0, 8.0)  # rad/s
 
         # Steer away from whatever the front rays see, except when pushing or gripping on purpose.

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
+from worker import portable_math
 from worker.seeding import COVERAGE_STREAM, LAYOUT_STREAM, generator
 from worker.sim import kernels, space_builder
 from worker.sim import observation as ob
@@ -236,7 +237,7 @@ class World:
     def _area_distance(self, pos: np.ndarray) -> np.ndarray:
         c = self.config
         centre = np.asarray(c.decomp_center)
-        return np.maximum(0.0, np.hypot(*(pos - centre).T) - c.decomp_radius)
+        return np.maximum(0.0, portable_math.hypot(*(pos - centre).T) - c.decomp_radius)
 
     def _next_row(self) -> int:
         """The row of ``_samples`` that the next step's coverage uses, drawing the next chunk when it is due;
