@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from services.cli.arguments import parse_overrides, positive, positive_float
+from services.cli.arguments import non_negative, parse_overrides, positive, positive_float
 from worker.names import FINAL_FITNESS, PRESET_NAMES
 
 
@@ -28,6 +28,11 @@ def register(sub) -> None:
     c.add_argument("--baseline", type=Path, metavar="DIR",
                    help="another comparison folder whose report supplies the arms this one does not run "
                         "(same report layouts and steps), e.g. a new setting of composite-F2 against its singles")
+    c.add_argument("--first-seed", type=non_negative, default=1000, metavar="SEED",
+                   help="trial t runs with seed SEED + t (default 1000, the v1 and v2 comparisons' seeds)")
+    c.add_argument("--layout-seed", type=non_negative, default=2_718_281, metavar="SEED",
+                   help="the seed the report's layouts are drawn from (default: the v1 and v2 report layouts); "
+                        "a protocol keeps tuning layouts and report layouts apart with two seeds")
     c.add_argument("--step-us", type=positive_float, metavar="µS",
                    help="µs per world step for the paper preset's cost (default: measured during the report; "
                         "give `swarmevo bench sim`'s figure from a quiet machine)")
@@ -44,5 +49,5 @@ def _cmd_comparison(args) -> int:
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
                    report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
                    overrides=parse_overrides(args.set), step_us=args.step_us,
-                   baseline=args.baseline)
+                   baseline=args.baseline, first_seed=args.first_seed, layout_seed=args.layout_seed)
     return 0

@@ -136,7 +136,9 @@ def _write_readme(summary, out: Path, snapshot) -> None:
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     base = summary.get("baseline")
     arms_flags = ((f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else "")
-                  + (f" --baseline {base['folder']}" if base else ""))
+                  + (f" --baseline {base['folder']}" if base else "")
+                  + "".join(f" --{k.replace('_', '-')} {summary[k]}" for k in ("first_seed", "layout_seed")
+                            if summary.get(k) is not None))
     settings = (f"Preset `{summary['preset']}` with overrides: "
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
     base_note = (f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "

@@ -38,10 +38,14 @@ SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20
 REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
+"""The layouts of the v1 and v2 reports (and of the probes that tuned v2's composite setting)."""
+FIRST_TRIAL_SEED = 1000
 
 
-def report_seeds(n: int = REPORT_LAYOUTS) -> list[int]:
-    rng = generator(REPORT_SEED)
+def report_seeds(n: int = REPORT_LAYOUTS, layout_seed: int = REPORT_SEED) -> list[int]:
+    """The ``n`` layouts a comparison reports on, drawn from ``layout_seed`` (a protocol names one set for
+    tuning and another for the report, docs/results/small/PROTOCOL.md)."""
+    rng = generator(layout_seed)
     return [int(s) for s in rng.integers(0, 2**31, n)]
 
 
@@ -63,13 +67,16 @@ def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tupl
 def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = (FinalFitness.F1, FinalFitness.F2),
                    log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None,
-                   step_us: float | None = None, baseline: Path | None = None) -> dict:
+                   step_us: float | None = None, baseline: Path | None = None, first_seed: int = FIRST_TRIAL_SEED,
+                   layout_seed: int = REPORT_SEED) -> dict:
+    """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses."""
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
-    base = load_baseline(baseline, report_seeds(report_layouts), report_steps) if baseline is not None else None
+    seeds = report_seeds(report_layouts, layout_seed)
+    base = load_baseline(baseline, seeds, report_steps) if baseline is not None else None
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
     # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
-    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, 1000 + t, overrides)
+    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, first_seed + t, overrides)
              for t in range(trials) for arm in chosen}
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
@@ -91,9 +98,10 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
     finished = {key for key, st in status.items() if st == SUCCEEDED}
-    return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, report_layouts,
+    return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, seeds,
                         report_steps, overrides, arms_subset=arms is not None, step_us=step_us,
-                        baseline=(baseline, base) if base is not None else None)
+                        baseline=(baseline, base) if base is not None else None,
+                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed})
 
 
 def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -204,13 +212,14 @@ def _run_seconds(repo, run_ids) -> float:
     return total
 
 
-def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, n_layouts, steps, overrides=None,
-                 arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None) -> dict:
-    """The report over the ``finished`` (arm, trial) runs; the other runs were cancelled by their user.
-    ``baseline``: (folder, its summary), whose rows stand in for the arms not run here."""
+def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, seeds, steps, overrides=None,
+                 arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None,
+                 seeds_of_trials: dict | None = None) -> dict:
+    """The report over the ``finished`` (arm, trial) runs on the layout ``seeds``; the other runs were
+    cancelled by their user. ``baseline``: (folder, its summary), whose rows stand in for the arms not run
+    here."""
     from services.experiments.paper_comparison.report import render_report
 
-    seeds = report_seeds(n_layouts)
     table = {}
     histories = {}
     best_composite = None
@@ -273,7 +282,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
                "left_out": left_out,
-               "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
+               **(seeds_of_trials or {}), "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
                "report_world_steps": report_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
