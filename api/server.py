@@ -73,7 +73,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
         log.info("demo run %s queued", run.id)
     coordinator = None
     if with_coordinator:
-        coordinator = build_coordinator(settings)
+        coordinator = build_coordinator(settings, check=False)  # the api's open_repository checked the file
         threading.Thread(target=coordinator.serve, name="coordinator", daemon=True).start()
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False)
     server = uvicorn.Server(config)

@@ -51,12 +51,17 @@ def network_filesystem(path: str | Path, mounts: str | None = None) -> str | Non
     return fstype if fstype in NETWORK_FILESYSTEMS else None
 
 
-SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
 def check_database(url: str) -> None:
     """Before a service opens ``url``: a file (not ``:memory:``, not a directory), SQLite if it exists, not
-    locked by another process, and intact (``PRAGMA quick_check``). Each failure is one StorageError."""
+    locked by another process, and intact (``PRAGMA quick_check``). Each failure is one StorageError.
+
+    The file is read through SQLite only, never opened by this process itself: POSIX locks belong to the
+    process, so closing any descriptor of the file would drop every lock an open engine holds on it, and
+    another process would then take itself for the last user and delete the WAL under the service (SQLite's
+    "How To Corrupt An SQLite Database File", 2.2). SQLite's own connections share their locks per file and
+    keep a closed one's descriptor until the locks are gone. Call it before any engine of the file exists all
+    the same (``services/run/runtime.py``): the check is once per process.
+    """
     import sqlite3
 
     path = url.split("///", 1)[1] if "///" in url else ""
@@ -69,14 +74,9 @@ def check_database(url: str) -> None:
     if p.exists():
         if not p.is_file():
             raise StorageError(f"the database {path} is not a regular file")
-        try:
-            with p.open("rb") as f:
-                head = f.read(len(SQLITE_MAGIC))
-        except OSError as exc:
-            raise StorageError(f"cannot read the database {path}: {exc.strerror}") from None
-        if head and head != SQLITE_MAGIC:
-            raise StorageError(f"{path} is not a SQLite database (its first bytes say otherwise)")
-        if not head:
+        if not os.access(p, os.R_OK):
+            raise StorageError(f"cannot read the database {path}: Permission denied")
+        if p.stat().st_size == 0:
             return  # an empty file: SQLite makes it a database
         try:
             conn = sqlite3.connect(f"file:{p}?mode=ro", uri=True, timeout=2.0)
@@ -89,6 +89,8 @@ def check_database(url: str) -> None:
                 raise StorageError(f"the database {path} is locked by another process") from None
             raise StorageError(f"cannot read the database {path}: {exc}") from None
         except sqlite3.DatabaseError as exc:
+            if "not a database" in str(exc):
+                raise StorageError(f"{path} is not a SQLite database (its first bytes say otherwise)") from None
             raise StorageError(f"the database {path} is corrupted ({exc}); restore it from a backup") from None
         if result != "ok":
             raise StorageError(f"the database {path} is corrupted (quick_check: {result}); restore it from a backup")

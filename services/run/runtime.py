@@ -12,10 +12,13 @@ from storage.records import StorageError
 from storage.repository import SqlRepository
 
 
-def open_repository(settings: Settings, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> SqlRepository:
-    """The service's repository; any problem with the database is one StorageError that says what it is."""
+def open_repository(settings: Settings, busy_timeout_ms: int = BUSY_TIMEOUT_MS, check: bool = True) -> SqlRepository:
+    """The service's repository; any problem with the database is one StorageError that says what it is.
+    ``check=False`` for a second engine in a process whose first one is open: the file's check happens once,
+    before any engine exists (``storage.engine.check_database``)."""
     url = settings.database_url
-    check_database(url)
+    if check:
+        check_database(url)
     try:
         engine = make_engine(url, busy_timeout_ms)
         ensure_schema(engine, url)
@@ -28,9 +31,10 @@ def make_evaluator(settings: Settings):
     return evaluator_for(settings.workers, settings.ray_address, settings.ray_node_ip)
 
 
-def build_coordinator(settings: Settings | None = None, **flags) -> Coordinator:
+def build_coordinator(settings: Settings | None = None, check: bool = True, **flags) -> Coordinator:
+    """``check=False`` beside an api whose repository already checked the file (``open_repository``)."""
     settings = settings or settings_from(**flags)
-    repo = open_repository(settings)
+    repo = open_repository(settings, check=check)
     coordinator = Coordinator(repo, make_evaluator(settings), lease_seconds=settings.lease_seconds,
                               max_runs=settings.max_runs, artefact_dir=settings.artefact_dir)
     coordinator.settings = settings
