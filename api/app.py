@@ -53,6 +53,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
                               "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
     app.state.settings = settings
     app.state.repo = repo
+    app.state.service_problem = lambda: None  # what keeps the service from going on; serve sets it
     app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)
     app.add_middleware(RequestGuards, settings=settings)
     for router in (runs.router, champions.router, ops.router):

@@ -51,3 +51,21 @@ def require_json(request: Request) -> None:
 
 
 JsonBody = Depends(require_json)
+
+RETRY_AFTER_S = 5
+
+
+def service_problem(request: Request) -> str | None:
+    """What keeps the service from going on right now (a busy or full database, a stopped coordinator)."""
+    return request.app.state.service_problem()
+
+
+def require_service(request: Request) -> None:
+    """Submissions wait while the coordinator cannot write: 503 with Retry-After, naming the cause."""
+    problem = service_problem(request)
+    if problem:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"the service cannot take runs now: {problem}",
+                            headers={"Retry-After": str(RETRY_AFTER_S)})
+
+
+Serving = Depends(require_service)

@@ -74,7 +74,11 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     coordinator = None
     if with_coordinator:
         coordinator = build_coordinator(settings, check=False)  # the api's open_repository checked the file
-        threading.Thread(target=coordinator.serve, name="coordinator", daemon=True).start()
+        loop = threading.Thread(target=coordinator.serve, name="coordinator", daemon=True)
+        loop.start()
+        app.state.service_problem = lambda: (coordinator.health.problem() or
+                                             (None if loop.is_alive() or coordinator.stop.is_set()
+                                              else "the coordinator has stopped (the server's log says why)"))
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False)
     server = uvicorn.Server(config)
     log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)

@@ -33,6 +33,9 @@ class Settings(BaseSettings):
     """Local Ray workers (CPUs); None: all CPUs."""
     lease_seconds: float = Field(default=30.0, gt=0)
     """How long a coordinator's claim on a run lasts without a heartbeat."""
+    busy_timeout_seconds: float = Field(default=30.0, gt=0, le=3600)
+    """How long one of the coordinator's statements waits for another process's lock before the coordinator
+    backs off and tries again (services/run/patience.py); the run keeps its lease meanwhile."""
     max_runs: int = Field(default=2, ge=1)
     """Runs one coordinator executes at once."""
     max_streams: int = Field(default=64, ge=1)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import logging
 
-from fastapi import APIRouter, HTTPException, Response, status
+from fastapi import APIRouter, HTTPException, Request, Response, status
 
-from api.deps import RepoDep
+from api.deps import RETRY_AFTER_S, RepoDep, service_problem
 from api.schemas import UNAVAILABLE, Health, Names, PresetCost
 from services.es.strategy import STRATEGY_NAMES
 from storage.records import STATUSES, RunStatus
@@ -17,9 +17,15 @@ log = logging.getLogger("swarmevo.api")
 
 
 @router.get("/health", response_model=Health, responses=UNAVAILABLE)
-def health(repo: RepoDep) -> Health:
-    """Whether the database answers, and its schema revision. No path or URL: the reply is public."""
+def health(repo: RepoDep, request: Request) -> Health:
+    """Whether the database answers and the coordinator can write, and the schema revision: 503 naming the
+    cause when not (a busy or full database, a stopped coordinator). No path or URL: the reply is public."""
     from storage.engine import current_revision
+
+    problem = service_problem(request)
+    if problem:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"degraded: {problem}",
+                            headers={"Retry-After": str(RETRY_AFTER_S)})
 
     engine = getattr(repo, "engine", None)
     try:

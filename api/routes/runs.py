@@ -13,8 +13,9 @@ from fastapi import APIRouter, Header, HTTPException, Query, Request, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from api.deps import Authorized, JsonBody, RepoDep, SettingsDep
-from api.schemas import BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, GenerationsPublic, RunCreate, RunPublic, RunsPublic
+from api.deps import Authorized, JsonBody, RepoDep, Serving, SettingsDep
+from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationsPublic, RunCreate,
+                         RunPublic, RunsPublic)
 from api.views import generation_public, run_public
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
@@ -40,8 +41,8 @@ def _get(repo, run_id: str):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id!r} not found") from None
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic, dependencies=[Authorized, JsonBody],
-             responses={**UNAUTHORIZED, **BAD_BODY, **NOT_JSON})
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic,
+             dependencies=[Authorized, JsonBody, Serving], responses={**UNAUTHORIZED, **BAD_BODY, **NOT_JSON, **UNAVAILABLE})
 def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPublic:
     try:
         spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())

@@ -19,6 +19,7 @@ from typing import Callable
 from services.run.checkpoint import Cancelled
 from services.run.evaluators import Evaluator
 from services.run.experiment import ExperimentSpec
+from services.run.patience import FIRST_DELAY, MAX_DELAY, ServiceHealth, Stopping, patiently
 from services.run.pipeline import run_experiment
 from services.run.sql_store import RepositoryCheckpoint
 from storage.records import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, LeaseLost, RunRecord
@@ -45,29 +46,56 @@ class Coordinator:
         self.max_runs = max_runs
         self._threads: dict[str, threading.Thread] = {}
         self.stop = threading.Event()
+        self.health = ServiceHealth()
+        """What the coordinator cannot do now (a busy or full database): /health and submissions say it."""
+
+    def _patiently(self, call, where: str):
+        return patiently(call, self.health, where, self.stop)
 
     # ------------------------------------------------------------------------------------------------
     def serve(self, exit_when_idle: bool = False, on_idle: Callable[[], None] | None = None) -> None:
         """Claim and run until stopped; with ``exit_when_idle``, until no run is queued or running anywhere
-        (a run another coordinator held when it died is waited for until its lease expires, then taken)."""
+        (a run another coordinator held when it died is waited for until its lease expires, then taken).
+        The loop never dies of an error: it logs it, names it in ``health``, waits and goes on."""
+        delay = FIRST_DELAY
         while not self.stop.is_set():
-            self._threads = {k: t for k, t in self._threads.items() if t.is_alive()}
-            claimed = None
-            if len(self._threads) < self.max_runs:
-                claimed = self.repo.claim_run(self.owner, self.lease_seconds)
-            if claimed is not None:
-                t = threading.Thread(target=self.execute, args=(claimed,), name=f"run-{claimed.id[:8]}", daemon=True)
-                self._threads[claimed.id] = t
-                t.start()
-                continue
-            if exit_when_idle and not self._threads and not self._pending():
+            try:
+                if self._serve_once(exit_when_idle, on_idle):
+                    return
+                self.health.recovered("loop")
+                delay = FIRST_DELAY
+            except Stopping:
                 return
-            if on_idle:
-                on_idle()
-            self.stop.wait(self.poll_seconds)
+            except Exception as exc:
+                log.exception("the coordinator's loop failed; going on in %.1f s", delay)
+                self.health.failing("loop", f"{type(exc).__name__}: {exc}")
+                self.stop.wait(delay)
+                delay = min(2 * delay, MAX_DELAY)
+
+    def _serve_once(self, exit_when_idle: bool, on_idle) -> bool:
+        """One claim (or one wait); True when an idle coordinator may exit."""
+        self._threads = {k: t for k, t in self._threads.items() if t.is_alive()}
+        claimed = None
+        if len(self._threads) < self.max_runs:
+            claimed = self._patiently(lambda: self.repo.claim_run(self.owner, self.lease_seconds), "claim")
+        if claimed is not None and claimed.id in self._threads:
+            # our own run, whose lease ran out while the database was busy or full: the claim renewed it
+            return False
+        if claimed is not None:
+            t = threading.Thread(target=self.execute, args=(claimed,), name=f"run-{claimed.id[:8]}", daemon=True)
+            self._threads[claimed.id] = t
+            t.start()
+            return False
+        if exit_when_idle and not self._threads and not self._pending():
+            return True
+        if on_idle:
+            on_idle()
+        self.stop.wait(self.poll_seconds)
+        return False
 
     def _pending(self) -> bool:
-        return any(self.repo.list_runs(status=s, limit=1)[1] for s in (QUEUED, RUNNING))
+        return any(self._patiently(lambda: self.repo.list_runs(status=s, limit=1)[1], "claim")
+                   for s in (QUEUED, RUNNING))
 
     def join(self, timeout: float | None = None) -> None:
         for t in list(self._threads.values()):
@@ -81,10 +109,13 @@ class Coordinator:
         beat.start()
         try:
             spec = spec_of(run)
-            checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost, self.artefact_dir)
+            checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost, self.artefact_dir,
+                                              self.health, self.stop)
             run_experiment(spec, self.evaluator, run_id=run.id, checkpoint=checkpoint)
-            self.repo.finish_run(run.id, self.owner, SUCCEEDED)
+            self._patiently(lambda: self.repo.finish_run(run.id, self.owner, SUCCEEDED), f"run {run.id[:8]}")
             log.info("run %s succeeded", run.id)
+        except Stopping as exc:
+            log.info("run %s stays RUNNING for the next coordinator: %s", run.id, exc)
         except Cancelled:
             self._finish(run.id, CANCELLED, "cancelled by request")
         except LeaseLost:
@@ -100,8 +131,8 @@ class Coordinator:
 
     def _finish(self, run_id: str, status: str, reason: str) -> None:
         try:
-            self.repo.finish_run(run_id, self.owner, status, reason)
-        except LeaseLost:
+            self._patiently(lambda: self.repo.finish_run(run_id, self.owner, status, reason), f"run {run_id[:8]}")
+        except (LeaseLost, Stopping):
             pass
 
     def _heartbeat(self, run_id: str, lease_lost: threading.Event, done: threading.Event) -> None:
@@ -109,9 +140,11 @@ class Coordinator:
         while not done.wait(interval):
             try:
                 ok = self.repo.renew_lease(run_id, self.owner, self.lease_seconds)
-            except Exception:  # a busy database: try again on the next beat, the lease has slack
-                log.exception("heartbeat of run %s failed", run_id)
+            except Exception as exc:  # a busy database: try again on the next beat; the lease stays ours
+                log.warning("heartbeat of run %s failed: %s", run_id, exc)
+                self.health.failing(f"heartbeat of run {run_id[:8]}", str(exc))
                 continue
+            self.health.recovered(f"heartbeat of run {run_id[:8]}")
             if not ok:
                 lease_lost.set()
                 return

@@ -11,6 +11,7 @@ from services import es
 from services.run.checkpoint import (Cancelled, artefact_from, artefact_sha, episodes_to_json, genome_bytes,
                                  result_from_row, state_from_row, state_to_row)
 from services.run.experiment import ExperimentSpec
+from services.run.patience import ServiceHealth, patiently
 from services.run.pipeline import GenerationRecord, StageOutcome
 from storage.records import LeaseLost
 from storage.repository import CandidateResultRow, NewChampion, Repository
@@ -27,9 +28,12 @@ def _clean(x: float) -> float | None:
 
 
 class RepositoryCheckpoint:
+    """Every call waits out a busy or full database (``services/run/patience.py``) until ``stop`` is set."""
+
     def __init__(self, repo: Repository, run_id: str, owner: str, spec: ExperimentSpec,
-                 lease_lost: threading.Event | None = None, artefact_dir: Path | None = None) -> None:
-        self.repo = repo
+                 lease_lost: threading.Event | None = None, artefact_dir: Path | None = None,
+                 health: ServiceHealth | None = None, stop: threading.Event | None = None) -> None:
+        self.repo = _Patient(repo, health or ServiceHealth(), f"run {run_id[:8]}", stop or threading.Event())
         self.artefact_dir = artefact_dir
         self.run_id = run_id
         self.owner = owner
@@ -98,9 +102,29 @@ class RepositoryCheckpoint:
             self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(plan.strategy, state), metrics,
                                         progress, champion)
         if champion is not None and self.artefact_dir is not None:
-            # A copy beside the database, for tools that read files; the database stays the source.
-            folder = self.artefact_dir / self.run_id
-            folder.mkdir(parents=True, exist_ok=True)
-            tmp = folder / f".{stage}.json.tmp"
-            tmp.write_text(champion.artefact_document, encoding="utf-8")
+            self.repo.wait(lambda: self._copy_artefact(stage, champion.artefact_document))
+
+    def _copy_artefact(self, stage: str, document: str) -> None:
+        """A copy beside the database, for tools that read files; the database stays the source."""
+        folder = self.artefact_dir / self.run_id
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / f".{stage}.json.tmp"
+        try:
+            tmp.write_text(document, encoding="utf-8")
             os.replace(tmp, folder / f"{stage}.json")
+        finally:
+            tmp.unlink(missing_ok=True)
+
+
+class _Patient:
+    """The repository, each of its calls made ``patiently``."""
+
+    def __init__(self, repo: Repository, health: ServiceHealth, where: str, stop: threading.Event) -> None:
+        self._repo, self._health, self._where, self._stop = repo, health, where, stop
+
+    def wait(self, call):
+        return patiently(call, self._health, self._where, self._stop)
+
+    def __getattr__(self, name):
+        method = getattr(self._repo, name)
+        return lambda *a, **k: self.wait(lambda: method(*a, **k))
