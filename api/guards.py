@@ -1,7 +1,10 @@
 """Checks every request meets before a route sees it, as one ASGI middleware.
 
+* a request with both Content-Length and Transfer-Encoding is answered 400 (RFC 9112 §6.3);
+* with a token, a mutating request without it is answered 401 before any of its body is read;
 * a body larger than ``max_body_bytes`` is answered 413 at once, from its Content-Length or while it is
-  read, never parsed;
+  read, counting the bytes that actually arrive; a body that takes longer than ``body_timeout_seconds``
+  is answered 408. Nothing is buffered here;
 * a server without a token answers only requests whose Host is a loopback name or address: a page on
   another site that rebinds its DNS name to 127.0.0.1 must not reach it (DNS rebinding).
 
@@ -11,8 +14,12 @@ that a method no route takes still gets 405: ``api.deps.JsonBody``.)
 
 from __future__ import annotations
 
+import asyncio
+import hmac
 import ipaddress
 import json
+
+from starlette.exceptions import HTTPException
 
 from services.settings import Settings
 
@@ -32,20 +39,37 @@ def loopback_host(host: str) -> bool:
         return False
 
 
+MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
+
+def bearer_matches(authorization: str, token: str) -> bool:
+    """``Authorization: Bearer <token>`` names ``token`` (compared in constant time)."""
+    scheme, _, given = authorization.strip().partition(" ")
+    return scheme.lower() == "bearer" and hmac.compare_digest(given.strip().encode(), token.encode())
+
+
 class RequestGuards:
     def __init__(self, app, settings: Settings) -> None:
         self.app = app
         self.limit = settings.max_body_bytes
-        self.tokenless = settings.api_token is None
+        self.body_timeout = settings.body_timeout_seconds
+        self.token = settings.api_token.get_secret_value() if settings.api_token is not None else None
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         headers = {k.lower(): v for k, v in scope.get("headers", [])}
-        if self.tokenless and not loopback_host(headers.get(b"host", b"").decode("latin-1")):
+        if self.token is None and not loopback_host(headers.get(b"host", b"").decode("latin-1")):
             return await _answer(send, 400, "this server has no token and answers only loopback Host names "
                                             "(localhost, 127.0.0.1, [::1]); set SWARMEVO_API_TOKEN to serve others")
         length = headers.get(b"content-length")
+        if length is not None and b"transfer-encoding" in headers:
+            # RFC 9112 §6.3: a request with both is a smuggling attempt or a broken client; never guess
+            return await _answer(send, 400, "a request may not carry both Content-Length and Transfer-Encoding")
+        if (self.token is not None and scope["method"] in MUTATING
+                and not bearer_matches(headers.get(b"authorization", b"").decode("latin-1"), self.token)):
+            # before a byte of the body is read (the route checks again, for its own 401 in the docs)
+            return await _answer(send, 401, "missing or wrong bearer token", [(b"www-authenticate", b"Bearer")])
         if length is not None:
             try:
                 declared = int(length)
@@ -54,34 +78,39 @@ class RequestGuards:
             if declared > self.limit:
                 return await _answer(send, 413, f"the body has {declared} bytes; at most {self.limit} are read "
                                                 "(SWARMEVO_MAX_BODY_BYTES)")
-            return await self.app(scope, receive, send)
-        # No Content-Length (a chunked body): read it here, stopping one chunk past the limit, then hand it on.
-        chunks, seen = [], 0
-        while True:
-            message = await receive()
-            if message["type"] != "http.request":
-                return  # the client went away
-            chunks.append(message.get("body", b""))
-            seen += len(chunks[-1])
-            if seen > self.limit:
-                return await _answer(send, 413, f"the body has more than {self.limit} bytes (SWARMEVO_MAX_BODY_BYTES)")
-            if not message.get("more_body", False):
-                break
-        body = b"".join(chunks)
-        sent = False
+        await self.app(scope, self._counted(receive), send)
 
-        async def replay():
-            nonlocal sent
-            if sent:
-                return await receive()
-            sent = True
-            return {"type": "http.request", "body": body, "more_body": False}
+    def _counted(self, receive):
+        """``receive``, counting the body's bytes as they arrive (413 past the limit) within one deadline for
+        the whole body (408): nothing is buffered here, the route reads as it goes."""
+        seen, deadline = 0, None
+        loop = asyncio.get_running_loop()
 
-        await self.app(scope, replay, send)
+        async def counted():
+            nonlocal seen, deadline
+            if deadline is None:
+                deadline = loop.time() + self.body_timeout
+            try:
+                message = await asyncio.wait_for(receive(), max(0.0, deadline - loop.time()))
+            except asyncio.TimeoutError:
+                raise HTTPException(408, f"the body did not arrive within {self.body_timeout:.0f} s "
+                                         "(SWARMEVO_BODY_TIMEOUT_SECONDS)", headers=_CLOSE) from None
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.limit:
+                    raise HTTPException(413, f"the body has more than {self.limit} bytes (SWARMEVO_MAX_BODY_BYTES)",
+                                        headers=_CLOSE)
+            return message
+
+        return counted
 
 
-async def _answer(send, status: int, detail: str) -> None:
+_CLOSE = {"Connection": "close"}
+
+
+async def _answer(send, status: int, detail: str, extra: list | None = None) -> None:
     body = json.dumps({"detail": detail}).encode()
     await send({"type": "http.response.start", "status": status,
-                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                            (b"connection", b"close"), *(extra or [])]})
     await send({"type": "http.response.body", "body": body})

@@ -52,6 +52,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
     import uvicorn
 
     from api.app import BUSY_TIMEOUT_MS, create_app
+    from api.connections import bounded_protocol
     from services.run.runtime import build_coordinator, open_repository
 
     check_listen(settings)
@@ -79,7 +80,8 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
         app.state.service_problem = lambda: (coordinator.health.problem() or
                                              (None if loop.is_alive() or coordinator.stop.is_set()
                                               else "the coordinator has stopped (the server's log says why)"))
-    config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False)
+    config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False,
+                            http=bounded_protocol(settings))  # its own head deadline and connection bound
     server = uvicorn.Server(config)
     log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)
     try:

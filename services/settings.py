@@ -42,6 +42,12 @@ class Settings(BaseSettings):
     """Server-Sent Event streams open at once; one more gets 503 with Retry-After."""
     max_body_bytes: int = Field(default=1_048_576, ge=1024)
     """Largest request body the api reads; a larger one gets 413 before it is parsed."""
+    header_timeout_seconds: float = Field(default=10.0, gt=0, le=600)
+    """How long a connection may take to send a request's head; a slower one is dropped."""
+    body_timeout_seconds: float = Field(default=30.0, gt=0, le=3600)
+    """How long a request's whole body may take to arrive; a slower one gets 408."""
+    max_connections: int = Field(default=256, ge=1, le=100_000)
+    """HTTP connections open at once; one more is answered 503 and closed."""
     max_run_world_steps: int = Field(default=20_000_000_000, ge=1)
     """Most world steps one submitted run may take (training and held-out); the paper preset's largest
     trial, a single network, is 6.0·10⁹."""

@@ -66,9 +66,12 @@ def test_a_large_body_gets_413_at_once_and_the_server_stays_responsive(servers):
     base = servers["guarded"]
     huge = json.dumps({f"k{i}": i for i in range(300_000)})  # 4.9 MB, as the probe sent
     t0 = time.monotonic()
-    r = httpx.post(f"{base}/champions/1/replays", content=huge, headers={"Content-Type": "application/json"})
+    r = httpx.post(f"{base}/champions/1/replays", content=huge, headers={**AUTH, "Content-Type": "application/json"})
     assert r.status_code == 413 and time.monotonic() - t0 < 2.0
     assert len(r.content) < 1000
+    # without the token: 401, before a byte of the body is read
+    r = httpx.post(f"{base}/champions/1/replays", content=huge, headers={"Content-Type": "application/json"})
+    assert r.status_code == 401
 
     def chunks():  # no Content-Length: counted while read
         for _ in range(40):
