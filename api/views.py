@@ -17,7 +17,21 @@ def _utc(t: datetime | None) -> datetime | None:
 
 
 def _finite(x):
-    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+    return x if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) else None
+
+
+# What a database holds may predate the checks on what is stored (an imported file's provenance once went in
+# unchecked): a field of the wrong type is shown as empty, so that no stored row can make a route fail.
+def _text(x) -> str:
+    return x if isinstance(x, str) else ""
+
+
+def _int(x) -> int:
+    return x if isinstance(x, int) and not isinstance(x, bool) else -1
+
+
+def _object(x) -> dict | None:
+    return x if isinstance(x, dict) else None
 
 
 def run_public(r: RunRecord) -> RunPublic:
@@ -33,15 +47,16 @@ def run_public(r: RunRecord) -> RunPublic:
         end = now if r.status == RunStatus.RUNNING else r.updated_at
         seconds = (end - r.started_at).total_seconds()
         rate = r.world_steps_done / seconds if seconds > 0 else None
-    s = r.spec
+    s = r.spec if isinstance(r.spec, dict) else {}
     return RunPublic(
-        id=r.id, name=r.name, experiment=s["experiment"], fitness=s["fitness"], preset=s["preset"], seed=s["seed"],
-        overrides=s.get("overrides") or {}, status=r.status, reason=r.reason, cancel_requested=r.cancel_requested,
+        id=r.id, name=_text(r.name), experiment=_text(s.get("experiment")), fitness=_text(s.get("fitness")),
+        preset=_text(s.get("preset")), seed=_int(s.get("seed")), overrides=_object(s.get("overrides")) or {},
+        status=r.status, reason=r.reason, cancel_requested=r.cancel_requested,
         stage=r.stage, generation=r.generations_done, generations_total=r.generations_total,
         evaluations_done=r.evaluations_done, best_fitness=_finite(r.best_fitness), mean_fitness=_finite(r.mean_fitness),
         evals_per_second=_finite(r.evals_per_second), world_steps_done=r.world_steps_done,
         world_steps_total=r.world_steps_total, eta_seconds=eta, world_steps_per_second=rate,
-        reference=s.get("reference"), lease_owner=r.lease_owner,
+        reference=_object(s.get("reference")), lease_owner=r.lease_owner,
         lease_fresh=(r.lease_expires_at > now) if r.lease_expires_at else None,
         heartbeat_age_seconds=(now - r.heartbeat_at).total_seconds() if r.heartbeat_at else None,
         created_at=_utc(r.created_at), updated_at=_utc(r.updated_at))
@@ -57,8 +72,9 @@ def generation_public(g: GenerationMetrics) -> GenerationPublic:
 
 
 def champion_public(c: ChampionRecord) -> ChampionPublic:
-    return ChampionPublic(id=c.id, run_id=c.run_id, stage=c.stage, task=c.stage, experiment=c.experiment,
-                          fitness=c.final_fitness, fitness_function=c.fitness_function,
-                          heldout_fitness=c.heldout_fitness, heldout=c.heldout,
+    return ChampionPublic(id=c.id, run_id=c.run_id, stage=_text(c.stage), task=_text(c.stage),
+                          experiment=_text(c.experiment), fitness=_text(c.final_fitness),
+                          fitness_function=_text(c.fitness_function),
+                          heldout_fitness=_finite(c.heldout_fitness) or 0.0, heldout=_object(c.heldout) or {},
                           artefact_url=f"/api/v1/champions/{c.id}/artefact", created_at=_utc(c.created_at),
-                          reference=c.reference)
+                          reference=_object(c.reference))

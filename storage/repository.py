@@ -79,9 +79,22 @@ class Repository(Protocol):
         ...
 
 
+def _object(value) -> dict:
+    """A stored JSON object as a dict; anything else (a row written before its fields were checked) as {}."""
+    return dict(value) if isinstance(value, dict) else {}
+
+
+def _reference(text: str | None) -> dict | None:
+    try:
+        value = json.loads(text) if text else None
+    except ValueError:  # json_extract gives a stored string unquoted
+        return None
+    return value if isinstance(value, dict) else None
+
+
 def _run(r: m.Run) -> RunRecord:
     values = {f.name: getattr(r, f.name) for f in fields(RunRecord)}
-    return RunRecord(**{**values, "spec": dict(r.spec), "cancel_requested": bool(r.cancel_requested)})
+    return RunRecord(**{**values, "spec": _object(r.spec), "cancel_requested": bool(r.cancel_requested)})
 
 
 def _generation(g: m.Generation) -> GenerationRow:
@@ -96,8 +109,8 @@ def _candidate(c: m.Candidate) -> CandidateRow:
 
 def _champion(c: m.Champion, reference: str | None = None) -> ChampionRecord:
     return ChampionRecord(c.id, c.run_id, c.stage, c.experiment, c.fitness_function, c.final_fitness,
-                          c.heldout_fitness, dict(c.heldout), c.artefact_sha256, c.created_at,
-                          json.loads(reference) if reference else None)
+                          c.heldout_fitness, _object(c.heldout), c.artefact_sha256, c.created_at,
+                          _reference(reference))
 
 
 def _with_reference(q):

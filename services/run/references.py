@@ -12,6 +12,7 @@ run's id is derived from the artefact's digest, so importing the same file again
 from __future__ import annotations
 
 import json
+import math
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,8 +21,12 @@ from services.run.checkpoint import artefact_sha
 from storage.records import ChampionRecord
 from storage.repository import NewChampion
 from worker.controllers import artefact as artefacts
-from worker.errors import ArtefactError
-from worker.names import Experiment, PresetName, Stage
+from services.run.experiment import STAGE_FITNESS as STAGE_FITNESS_OF
+from services.run.presets import resolve
+from worker.errors import ArtefactError, ConfigError
+from worker.names import FINAL_FITNESS, PRESET_NAMES, Experiment, PresetName, Stage
+
+STAGE_FITNESS = tuple(STAGE_FITNESS_OF.values())
 
 SHIPPED = Path(__file__).resolve().parents[2] / "docs" / "results" / PresetName.SMALL / "champions"
 """The comparison's shipped champions in a checkout (absent from an installed package)."""
@@ -54,8 +59,53 @@ def import_champions(repo, paths: list[Path]) -> list[Imported]:
         if artefact.kind != Experiment.COMPOSITE and artefact.task not in (Stage.SINGLE_A, Stage.SINGLE_B):
             raise ArtefactError("task", f"{path}: a {artefact.task} network is a part of a composite controller, "
                                 "not a champion of an arm")
+        _check_provenance(Path(path), artefact.provenance or {})
         loaded.append((Path(path), artefact))
     return [_import(repo, path, artefact) for path, artefact in loaded]
+
+
+def _check_provenance(path: Path, prov: dict) -> None:
+    """Every provenance field the import stores has its type and a known name; else one ArtefactError that
+    names the file and the field (a string seed once imported fine and then broke every list route)."""
+
+    def bad(field: str, message: str):
+        raise ArtefactError(f"provenance.{field}", f"{path}: {message}")
+
+    experiment = prov.get("experiment", {})
+    if not isinstance(experiment, dict):
+        bad("experiment", "must be a JSON object")
+    fitness = experiment.get("fitness")
+    if fitness is not None and fitness not in FINAL_FITNESS:
+        bad("experiment.fitness", f"must be one of {list(FINAL_FITNESS)}")
+    preset = experiment.get("preset")
+    if preset is not None and preset not in PRESET_NAMES:
+        bad("experiment.preset", f"must be one of {list(PRESET_NAMES)}")
+    seed = experiment.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63):
+        bad("experiment.seed", "must be a non-negative integer below 2**63")
+    overrides = experiment.get("overrides", {})
+    if overrides is not None:
+        if not isinstance(overrides, dict):
+            bad("experiment.overrides", "must be a JSON object")
+        try:
+            resolve(preset or PresetName.SMALL, overrides)
+        except ConfigError as exc:
+            bad(f"experiment.{exc.field}", exc.message)
+    if prov.get("fitness_function") is not None and prov["fitness_function"] not in (*FINAL_FITNESS, *STAGE_FITNESS):
+        bad("fitness_function", f"must be one of {[*FINAL_FITNESS, *STAGE_FITNESS]}")
+    heldout = prov.get("heldout", {})
+    if heldout is not None:
+        if not isinstance(heldout, dict):
+            bad("heldout", "must be a JSON object")
+        value = heldout.get("fitness")
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not math.isfinite(value)):
+            bad("heldout.fitness", "must be a finite number")
+    value = prov.get("fitness")
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)):
+        bad("fitness", "must be a finite number")
+    if prov.get("run_id") is not None and not isinstance(prov["run_id"], str):
+        bad("run_id", "must be a string")
 
 
 def _import(repo, path: Path, artefact) -> Imported:
