@@ -8,7 +8,21 @@ let cleanup = [];
 
 const $ = (sel, root = document) => root.querySelector(sel);
 const fmt = (x, d = 3) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
-const esc = (s) => String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" }[c]));
+// Every element with text from the api is built here: strings become text nodes, never HTML.
+function h(tag, attrs = {}, ...children) {
+  const el = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "class") el.className = v;
+    else if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
+    else if (k === "dataset") Object.assign(el.dataset, v);
+    else el.setAttribute(k, v === true ? "" : String(v));
+  }
+  el.append(...children.flat().filter((c) => c !== null && c !== undefined && c !== false)
+    .map((c) => (c instanceof Node ? c : document.createTextNode(String(c)))));
+  return el;
+}
+const statusClass = (st) => `status status-${String(st).replace(/[^A-Z]/g, "")}`;
 
 function token() { return localStorage.getItem("swarmevo-token") || ""; }
 async function api(path, options = {}) {
@@ -56,17 +70,15 @@ function showRuns() {
     const link = $("#start-demo");
     if (link && demo) link.href = `#/runs/${demo.id}`;
     const chosen = new Set([...document.querySelectorAll("#runs-table input.pick:checked")].map((c) => c.value));
-    const rows = page.data.map((r) => `<tr class="clickable" data-id="${r.id}"><td><input type="checkbox" class="pick"
-      value="${r.id}" ${chosen.has(r.id) ? "checked" : ""}></td><td>${esc(r.name)}</td><td>${r.experiment}</td>
-      <td>${r.fitness}</td><td>${r.preset}</td><td class="status status-${r.status}">${r.status}</td><td>${r.stage || "–"}</td>
-      <td>${r.generation}/${r.generations_total}</td><td>${fmt(r.best_fitness)}</td><td>${eta(r.eta_seconds)}</td></tr>`);
+    const rows = page.data.map((r) => h("tr", { class: "clickable", dataset: { id: r.id },
+      onclick: (ev) => { if (!ev.target.classList.contains("pick")) location.hash = `#/runs/${encodeURIComponent(r.id)}`; } },
+      h("td", {}, h("input", { type: "checkbox", class: "pick", value: r.id, checked: chosen.has(r.id), onchange: pickedChanged })),
+      h("td", {}, r.name), h("td", {}, r.experiment), h("td", {}, r.fitness), h("td", {}, r.preset),
+      h("td", { class: statusClass(r.status) }, r.status), h("td", {}, r.stage || "–"),
+      h("td", {}, `${r.generation}/${r.generations_total}`), h("td", {}, fmt(r.best_fitness)), h("td", {}, eta(r.eta_seconds))));
     const body = $("#runs-table tbody");
     if (!body) return;
-    body.innerHTML = rows.join("");
-    body.querySelectorAll("tr").forEach((tr) => tr.addEventListener("click", (ev) => {
-      if (!ev.target.classList.contains("pick")) location.hash = `#/runs/${tr.dataset.id}`;
-    }));
-    body.querySelectorAll("input.pick").forEach((c) => c.addEventListener("change", pickedChanged));
+    body.replaceChildren(...rows);
     pickedChanged();
   });
   $("#compare-runs", view).addEventListener("click", () => {
@@ -83,11 +95,10 @@ function pickedChanged() {
 // Fitness curves with uPlot (vendored from npm, api/static/vendor/): axes with ticks, a legend, hover values.
 const RUN_COLOURS = ["#285adc", "#dc2828", "#1ea03c", "#7a3fb0", "#e08a00", "#00838f", "#555"];
 function chartFor(container, stage) {
-  let fig = container.querySelector(`figure[data-stage="${stage}"]`);
+  let fig = [...container.querySelectorAll("figure")].find((f) => f.dataset.stage === stage);
   if (!fig) {
-    fig = document.createElement("figure");
+    fig = h("figure", {}, h("figcaption", {}, stage), h("div", { class: "plot" }));
     fig.dataset.stage = stage;
-    fig.innerHTML = `<figcaption>${esc(stage)}</figcaption><div class="plot"></div>`;
     container.appendChild(fig);
   }
   return fig;
@@ -121,8 +132,8 @@ function showRun(id) {
   const update = (r) => {
     const changed = Object.entries(r.overrides || {}).map(([k, v]) => `${k} ${v}`).join(", ");
     $("#run-title").textContent = `${r.name} — ${r.experiment} ${r.fitness} (${r.preset}${changed ? `: ${changed}` : ""}, seed ${r.seed})`;
-    $("#run-summary").innerHTML = `<span class="status status-${r.status}">${r.status}</span> ${r.reason ? esc(r.reason) : ""}
-      · stage ${r.stage || "–"} · best ${fmt(r.best_fitness)} · mean ${fmt(r.mean_fitness)} · ${fmt(r.evals_per_second, 1)} eval/s`;
+    $("#run-summary").replaceChildren(h("span", { class: statusClass(r.status) }, r.status), ` ${r.reason || ""}`,
+      ` · stage ${r.stage || "–"} · best ${fmt(r.best_fitness)} · mean ${fmt(r.mean_fitness)} · ${fmt(r.evals_per_second, 1)} eval/s`);
     const frac = r.world_steps_total ? r.world_steps_done / r.world_steps_total : 0;
     $("#run-progress-bar").style.width = `${(100 * frac).toFixed(1)}%`;
     $("#run-progress-text").textContent = `generation ${r.generation} of ${r.generations_total} · ${(100 * frac).toFixed(0)}% of the world steps · ETA ${eta(r.eta_seconds)}`;
@@ -157,19 +168,20 @@ async function runNote(r) {
   presetCosts = presetCosts || await api("/presets");
   const small = presetCosts.find((p) => p.preset === "small");
   const hours = (steps) => (r.world_steps_per_second ? `about ${(steps / r.world_steps_per_second / 3600).toFixed(1)} h` : "(known once this run has started)");
-  note.innerHTML = `A smoke-sized demo run: it shows the machinery (a coordinator, Ray workers, SQLite, live curves) in a
-    few minutes, and at this budget its champions collect next to nothing. What evolution reaches at the small preset:
-    <a href="#/champions">the reference champions</a> and <a href="/results/small/runs-f2/README.md">the report</a>.
-    At this run's pace (${r.world_steps_per_second ? Math.round(r.world_steps_per_second).toLocaleString("en") : "–"} world steps per second),
-    one composite trial of the small preset (${small.world_steps.composite.toLocaleString("en")} world steps) takes
-    ${hours(small.world_steps.composite)} on this machine, a single-network trial ${hours(small.world_steps["single-a"])}.`;
+  note.replaceChildren("A smoke-sized demo run: it shows the machinery (a coordinator, Ray workers, SQLite, live curves) in a "
+    + "few minutes, and at this budget its champions collect next to nothing. What evolution reaches at the small preset: ",
+    h("a", { href: "#/champions" }, "the reference champions"), " and ",
+    h("a", { href: "/results/small/runs-f2/README.md" }, "the report"),
+    `. At this run's pace (${r.world_steps_per_second ? Math.round(r.world_steps_per_second).toLocaleString("en") : "–"} world steps per second), `
+    + `one composite trial of the small preset (${Number(small.world_steps.composite).toLocaleString("en")} world steps) takes `
+    + `${hours(small.world_steps.composite)} on this machine, a single-network trial ${hours(small.world_steps["single-a"])}.`);
   note.hidden = false;
 }
 async function loadRunChampions(runId) {
   const page = await api(`/champions?limit=500`);
   const mine = page.data.filter((c) => c.run_id === runId);
   const el = $("#run-champions");
-  if (el) el.innerHTML = mine.length ? championTable(mine) : "<p>none yet</p>";
+  if (el) el.replaceChildren(mine.length ? championTable(mine) : h("p", {}, "none yet"));
 }
 
 // --- runs side by side -----------------------------------------------------------------------------
@@ -187,30 +199,35 @@ async function showCompare(ids) {
   const page = await api("/champions?limit=500");
   const mine = page.data.filter((c) => ids.includes(c.run_id));
   const names = Object.fromEntries(runs.map((r) => [r.id, r.name]));
-  $("#compare-champions", view).innerHTML = mine.length ? championTable(mine, names) : "<p>none yet</p>";
+  $("#compare-champions", view).replaceChildren(mine.length ? championTable(mine, names) : h("p", {}, "none yet"));
 }
 
 // --- champions -------------------------------------------------------------------------------------
 function championTable(rows, runNames) {
-  const run = runNames ? "<th>run</th>" : "";
-  return `<table><thead><tr>${run}<th>id</th><th>experiment</th><th>fitness</th><th>task</th><th>held-out fitness</th><th>collected</th>
-    <th>unpacked</th><th>coverage</th><th>source</th><th></th><th></th></tr></thead><tbody>${rows.map((c) => championRow(c, runNames)).join("")}</tbody></table>`;
+  const heads = [...(runNames ? ["run"] : []), "id", "experiment", "fitness", "task", "held-out fitness", "collected",
+                 "unpacked", "coverage", "source", "", ""];
+  return h("table", {}, h("thead", {}, h("tr", {}, heads.map((t) => h("th", {}, t)))),
+           h("tbody", {}, rows.map((c) => championRow(c, runNames))));
 }
 function championRow(c, runNames) {
-  const h = c.heldout || {};
-  const run = runNames ? `<td>${esc(runNames[c.run_id] || c.run_id)}</td>` : "";
-  return `<tr>${run}<td>${c.id}</td><td>${c.experiment}</td><td>${c.fitness}</td><td>${c.task}</td><td>${fmt(c.heldout_fitness)}</td>
-    <td>${fmt(h.resources_collected, 2)}</td><td>${fmt(h.packages_unpacked, 2)}</td><td>${fmt(h.coverage, 1)}</td>
-    <td>${source(c)}</td><td><a href="${c.artefact_url}" download>download</a></td><td><a href="#/replay/${c.id}" class="replay-link">replay</a></td></tr>`;
+  const held = c.heldout || {};
+  return h("tr", {}, runNames ? h("td", {}, runNames[c.run_id] || c.run_id) : null,
+    h("td", {}, c.id), h("td", {}, c.experiment), h("td", {}, c.fitness), h("td", {}, c.task), h("td", {}, fmt(c.heldout_fitness)),
+    h("td", {}, fmt(held.resources_collected, 2)), h("td", {}, fmt(held.packages_unpacked, 2)), h("td", {}, fmt(held.coverage, 1)),
+    h("td", {}, source(c)),
+    h("td", {}, h("a", { href: `${API}/champions/${encodeURIComponent(c.id)}/artefact`, download: true }, "download")),
+    h("td", {}, h("a", { href: `#/replay/${encodeURIComponent(c.id)}`, class: "replay-link" }, "replay")));
 }
 function source(c) {
   const r = c.reference;
   if (!r) return "evolved here";
   const trial = r.trial !== undefined && r.trials ? `, best of ${r.trials} trials` : "";
-  const report = r.report ? ` (<a href="/results/${esc(r.report.replace(/^docs\/results\//, ""))}">report</a>)` : "";
   const set = Object.entries(r.overrides || {}).map(([k, v]) => `${k}=${v}`).join(", ");
   const overrides = set ? ` with ${set}` : "";
-  return `<span class="reference">reference: ${esc(r.preset || "?")} preset${esc(overrides)}${trial}</span>${report}`;
+  const report = typeof r.report === "string" && r.report
+    ? [" (", h("a", { href: `/results/${r.report.replace(/^docs\/results\//, "").split("/").map(encodeURIComponent).join("/")}` }, "report"), ")"]
+    : [];
+  return h("span", {}, h("span", { class: "reference" }, `reference: ${r.preset || "?"} preset${overrides}${trial}`), ...report);
 }
 function showChampions() {
   const view = mount("#tpl-champions");
@@ -218,7 +235,7 @@ function showChampions() {
     const f = new FormData($("#champion-filter"));
     const q = new URLSearchParams([...f.entries()].filter(([, v]) => v));
     const page = await api(`/champions?limit=200&${q}`);
-    $("#champions-table").innerHTML = championTable(page.data);
+    $("#champions-table").replaceChildren(championTable(page.data));
   };
   $("#champion-filter", view).addEventListener("change", load);
   load();

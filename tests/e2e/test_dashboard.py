@@ -144,3 +144,46 @@ def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
         expect(page.locator("#compare-champions tbody tr")).to_have_count(2)
         expect(page.locator("#compare-champions")).to_contain_text("over http")
         page.screenshot(path=str(tmp_path / "compare.png"))
+
+
+XSS = '<img src=x onerror="window.__xss=1">'
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (make test installs it)")
+def test_strings_from_the_api_are_shown_literally_and_run_no_script(tmp_path):
+    import json
+    import sqlite3
+    import subprocess
+
+    from playwright.sync_api import expect
+
+    from tests.e2e.processes import ROOT, environment
+
+    db = tmp_path / "d.db"
+    shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
+    subprocess.run([str(BIN / "swarmevo"), "champions", "import", str(shipped), "--database-url", f"sqlite:///{db}"],
+                   check=True, env=environment(), capture_output=True)
+    conn = sqlite3.connect(db)  # hostile fields, as a database may hold them
+    conn.execute("update champions set experiment = ?, final_fitness = ?, stage = ?", (XSS, XSS, XSS))
+    spec = json.loads(conn.execute("select spec from runs").fetchone()[0])
+    spec["reference"].update(preset=XSS, trials=XSS, report=XSS, overrides={XSS: XSS})
+    conn.execute("update runs set spec = ?, name = ?", (json.dumps(spec), XSS))
+    conn.commit()
+    conn.close()
+    with dashboard(tmp_path) as (base, page, browser, errors):
+        r = httpx.post(f"{base}/api/v1/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
+                                                    "name": XSS})
+        assert r.status_code == 201, r.text
+        run_id = r.json()["id"]
+        expect(page.locator("#runs-table tbody tr")).to_have_count(2, timeout=10_000)
+        expect(page.locator("#runs-table tbody").get_by_text(XSS).first).to_be_visible()
+        page.goto(f"{base}/#/runs/{run_id}")
+        expect(page.locator("#run-title")).to_contain_text(XSS)
+        page.goto(f"{base}/#/champions")
+        expect(page.locator("#champions-table tbody").get_by_text(XSS).first).to_be_visible(timeout=10_000)
+        expect(page.locator("#champions-table .reference")).to_contain_text(XSS)
+        page.goto(f"{base}/#/compare/{run_id},{run_id}")
+        page.wait_for_timeout(1000)
+        assert page.evaluate("() => window.__xss") is None
+        assert page.evaluate("() => document.querySelectorAll('#view img').length") == 0
