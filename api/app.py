@@ -14,8 +14,9 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from api.guards import RequestGuards
-from api.routes import champions, ops, runs
+from api.routes import champions, ops, playbacks, runs
 from api.schemas import GUARDED
+from services.playback.jobs import Playback
 from services.settings import Settings
 from storage.records import StorageError, StorageUnavailable
 from worker.errors import SwarmEvoError
@@ -53,10 +54,11 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
                               "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
     app.state.settings = settings
     app.state.repo = repo
+    app.state.playback = Playback(settings.max_playbacks, settings.playback_time_limit_seconds)
     app.state.service_problem = lambda: None  # what keeps the service from going on; serve sets it
     app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)
     app.add_middleware(RequestGuards, settings=settings)
-    for router in (runs.router, champions.router, ops.router):
+    for router in (runs.router, champions.router, playbacks.router, ops.router):
         app.include_router(router, prefix=PREFIX)
 
     @app.exception_handler(StarletteHTTPException)

@@ -11,8 +11,7 @@ from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
 from worker.names import Experiment, FinalFitness, PresetName
 
 # Limits on what one replay may ask the api to compute (a run's are services.run.presets.OVERRIDES).
-MAX_REPLAY_STEPS = 6_000  # the paper's longest episode; a replay is a full simulation on the api's core
-MAX_REPLAY_FRAMES = 600
+from services.playback.jobs import MAX_REPLAY_FRAMES, MAX_REPLAY_STEPS, frames_error  # one bound for api and CLI
 
 
 class _OverridesBase(BaseModel):
@@ -155,10 +154,9 @@ class ReplayCreate(BaseModel):
 
     @model_validator(mode="after")
     def _bounded_frames(self):
-        frames = (self.steps or MAX_REPLAY_STEPS) // self.every
-        if frames > MAX_REPLAY_FRAMES:
-            raise ValueError(f"every: {self.steps or MAX_REPLAY_STEPS} steps at every={self.every} are {frames} "
-                             f"frames; at most {MAX_REPLAY_FRAMES} (raise every)")
+        error = frames_error(self.steps or MAX_REPLAY_STEPS, self.every)
+        if error:
+            raise ValueError(f"every: {error}")
         return self
 
 

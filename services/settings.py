@@ -48,6 +48,12 @@ class Settings(BaseSettings):
     """How long a request's whole body may take to arrive; a slower one gets 408."""
     max_connections: int = Field(default=256, ge=1, le=100_000)
     """HTTP connections open at once; one more is answered 503 and closed."""
+    max_playbacks: int = Field(default=2, ge=1, le=64)
+    """Replays and videos admitted at once (they simulate one at a time); one more gets 503 with Retry-After."""
+    playback_wait_seconds: float = Field(default=8.0, ge=0, le=60)
+    """How long a replay or video request waits for its result before it answers 202 with a URL to poll."""
+    playback_time_limit_seconds: float = Field(default=120.0, gt=0, le=3600)
+    """How long one replay or video may take before it is stopped."""
     max_run_world_steps: int = Field(default=20_000_000_000, ge=1)
     """Most world steps one submitted run may take (training and held-out); the paper preset's largest
     trial, a single network, is 6.0·10⁹."""

@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Header, HTTPException, Path as PathParam, Query, Response, status
+from fastapi import APIRouter, Header, HTTPException, Path as PathParam, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 
 from api.deps import Authorized, JsonBody, RepoDep
 from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
+from api.routes.playbacks import BUSY, PENDING, PlaybackResult, answer
 from api.views import champion_public
+from services.playback.jobs import PlaybackKey
 from services.playback.replays import replay, replay_video
+from services.run.checkpoint import artefact_sha
 from storage.records import NotFound
 from worker import portable_controller as portable_module
 from worker.names import Experiment, FinalFitness, Stage
@@ -68,34 +71,48 @@ def artefact(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoD
 
 
 @router.post("/{champion_id}/replays", response_model=ReplayPublic, dependencies=[Authorized, JsonBody],
-             responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT})
+             responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT, **PENDING, **BUSY})
 async def create_replay(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], body: ReplayCreate,
-                        repo: RepoDep) -> ReplayPublic:
-    """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics."""
-    document, explorer = await run_in_threadpool(_documents, repo, champion_id)
-    steps, metrics, trajectory = await run_in_threadpool(replay, document, body.seed, body.steps, body.every, explorer)
-    return ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps, metrics=metrics, trajectory=trajectory)
+                        repo: RepoDep, request: Request) -> Response:
+    """Simulate the champion on ``seed``: the trajectory (a frame every ``every`` steps) and the metrics. A
+    repeated request is answered from a cache; one that takes longer than the server waits answers 202 with
+    the URL to poll (``GET /playbacks/{id}``)."""
+    return await _play(request, repo, champion_id, body, "replay")
 
 
 @router.post("/{champion_id}/videos", response_class=Response, dependencies=[Authorized, JsonBody],
              responses={200: {"content": {"video/mp4": {}}, "description": "The replay as an MP4 video"},
-                        **NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT})
+                        **NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT, **PENDING, **BUSY})
 async def create_video(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], body: ReplayCreate,
-                       repo: RepoDep) -> Response:
+                       repo: RepoDep, request: Request) -> Response:
     """The same episode as a replay, as an MP4 video: a frame every ``every`` steps at 25 frames per second,
-    robots coloured by subtask, the time and the score in a caption."""
-    document, explorer = await run_in_threadpool(_documents, repo, champion_id)
-    video = await run_in_threadpool(replay_video, document, body.seed, body.steps, body.every, explorer)
-    return Response(video, media_type="video/mp4", headers={
-        "Content-Disposition": f'attachment; filename="champion-{champion_id}-seed-{body.seed}.mp4"'})
+    robots coloured by subtask, the time and the score in a caption. Cached and polled like a replay."""
+    return await _play(request, repo, champion_id, body, "video")
 
 
-def _documents(repo, champion_id: int) -> tuple[str, str | None]:
-    """The champion's artefact, and beside a decomposition or transportation champion its run's explorer."""
+async def _play(request: Request, repo, champion_id: int, body: ReplayCreate, kind: str) -> Response:
+    champ, document, explorer = await run_in_threadpool(_documents, repo, champion_id)
+    key = PlaybackKey(kind, champ.artefact_sha256, artefact_sha(explorer) if explorer else None, body.seed,
+                      body.steps, body.every)
+    make = replay if kind == "replay" else replay_video
+
+    def work(deadline: float):
+        out = make(document, body.seed, body.steps, body.every, explorer, deadline)
+        if kind == "video":
+            return PlaybackResult(champion_id, body.seed, None, video=out)
+        steps, metrics, trajectory = out
+        return PlaybackResult(champion_id, body.seed, ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps,
+                                                                   metrics=metrics, trajectory=trajectory))
+
+    return await answer(request, key, work)
+
+
+def _documents(repo, champion_id: int):
+    """The champion, its artefact, and beside a decomposition or transportation champion its run's explorer."""
     champ = _get(repo, champion_id)
     document = repo.artefact(champ.artefact_sha256)
     explorer = None
     if champ.stage in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
         ex = repo.champion_of(champ.run_id, Stage.EXPLORATION)
         explorer = repo.artefact(ex.artefact_sha256) if ex else None
-    return document, explorer
+    return champ, document, explorer

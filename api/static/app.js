@@ -28,13 +28,22 @@ function token() { return localStorage.getItem("swarmevo-token") || ""; }
 async function api(path, options = {}) {
   const headers = Object.assign({ "Content-Type": "application/json" }, options.headers || {});
   if (token()) headers.Authorization = `Bearer ${token()}`;
-  const r = await fetch(API + path, Object.assign({}, options, { headers }));
+  const r = await pollWhilePending(await fetch(API + path, Object.assign({}, options, { headers })), headers);
   const body = r.headers.get("content-type")?.includes("json") ? await r.json() : await r.text();
   if (!r.ok) {
     const d = body && body.detail;
     throw new Error(Array.isArray(d) ? d.map((e) => `${(e.loc || []).slice(1).join(".")}: ${e.msg}`).join("; ") : (d || r.status));
   }
   return body;
+}
+// A replay or video that takes longer than the server waits answers 202 with the URL of its result.
+async function pollWhilePending(r, headers) {
+  while (r.status === 202) {
+    const url = r.headers.get("Location");
+    await new Promise((done) => setTimeout(done, 1000));
+    r = await fetch(url, { headers: { Authorization: headers.Authorization || "" } });
+  }
+  return r;
 }
 function mount(id) {
   cleanup.forEach((f) => f()); cleanup = [];
@@ -302,7 +311,7 @@ function showReplay(id) {
     $("#replay-error").textContent = ""; $("#replay-status").textContent = "rendering the video…";
     const headers = { "Content-Type": "application/json" };
     if (token()) headers.Authorization = `Bearer ${token()}`;
-    const r = await fetch(`${API}/champions/${id}/videos`, { method: "POST", headers, body: JSON.stringify(body) });
+    const r = await pollWhilePending(await fetch(`${API}/champions/${id}/videos`, { method: "POST", headers, body: JSON.stringify(body) }), headers);
     if (!r.ok) { $("#replay-error").textContent = `video: ${r.status}`; $("#replay-status").textContent = ""; return; }
     const a = document.createElement("a");
     a.href = URL.createObjectURL(await r.blob());

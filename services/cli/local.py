@@ -10,7 +10,7 @@ from pathlib import Path
 from services.cli.arguments import (add_controller_choice, non_negative, parse_overrides, positive,
                                     writable_file)
 from services.run.presets import OVERRIDES
-from worker.errors import SwarmEvoError
+from worker.errors import ConfigError, SwarmEvoError
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES
 
 
@@ -83,9 +83,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from services.playback.video import save_mp4
     from worker.render import save
 
+    from services.playback.jobs import MAX_REPLAY_STEPS, frames_error
+
     suffix = args.out.suffix.lower()
     if suffix not in (".png", ".gif", ".mp4"):
         raise SwarmEvoError(f"--out must end in .png, .gif or .mp4, got {args.out.name!r}")
+    too_many = frames_error(args.steps or MAX_REPLAY_STEPS, args.every)  # the api's bound
+    if too_many:
+        raise ConfigError("--every", too_many)
     result, trajectory = _episode(args, args.every)
     if suffix == ".mp4":
         save_mp4(trajectory, args.out)
