@@ -19,7 +19,7 @@ from api.schemas import GUARDED
 from services.playback.jobs import Playback
 from services.settings import Settings
 from storage.records import StorageError, StorageUnavailable
-from worker.errors import SwarmEvoError
+from worker.errors import SwarmEvoError, clipped
 from storage.repository import Repository
 
 STATIC = Path(__file__).resolve().parent / "static"
@@ -83,7 +83,9 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     async def _invalid(_request: Request, exc: RequestValidationError):
         # Name what is wrong without echoing it back: an error per field of a huge body was a huge reply.
         errors = exc.errors()
-        shown = [{k: v for k, v in e.items() if k not in ("input", "url", "ctx")} for e in errors[:MAX_ERRORS]]
+        shown = [{**{k: v for k, v in e.items() if k not in ("input", "url", "ctx")},
+                  "loc": [clipped(x) if isinstance(x, str) else x for x in e.get("loc", ())]}  # keys are input too
+                 for e in errors[:MAX_ERRORS]]
         detail = jsonable_encoder(shown)
         if len(errors) > MAX_ERRORS:
             detail.append({"loc": ["body"], "msg": f"… and {len(errors) - MAX_ERRORS} more errors", "type": "value_error"})

@@ -1,6 +1,7 @@
 """Checks every request meets before a route sees it, as one ASGI middleware.
 
 * a request with both Content-Length and Transfer-Encoding is answered 400 (RFC 9112 §6.3);
+* HEAD is answered as GET, without the body;
 * with a token, a mutating request without it is answered 401 before any of its body is read;
 * a body larger than ``max_body_bytes`` is answered 413 at once, from its Content-Length or while it is
   read, counting the bytes that actually arrive; a body that takes longer than ``body_timeout_seconds``
@@ -78,6 +79,9 @@ class RequestGuards:
             if declared > self.limit:
                 return await _answer(send, 413, f"the body has {declared} bytes; at most {self.limit} are read "
                                                 "(SWARMEVO_MAX_BODY_BYTES)")
+        if scope["method"] == "HEAD":
+            # HEAD answers like GET without the body (RFC 9110 9.3.2); the routes declare GET only
+            return await self.app({**scope, "method": "GET"}, self._counted(receive), _headers_only(send))
         await self.app(scope, self._counted(receive), send)
 
     def _counted(self, receive):
@@ -106,6 +110,17 @@ class RequestGuards:
 
 
 _CLOSE = {"Connection": "close"}
+
+
+def _headers_only(send):
+    async def head(message):
+        if message["type"] == "http.response.body":
+            if message.get("more_body", False):
+                return  # the rest of a streamed body is dropped too
+            message = {"type": "http.response.body", "body": b""}
+        await send(message)
+
+    return head
 
 
 async def _answer(send, status: int, detail: str, extra: list | None = None) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from urllib.parse import quote
 
 import httpx
 
@@ -20,11 +21,13 @@ class Client:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self.http = httpx.Client(base_url=server.rstrip("/") + "/api/v1", headers=headers, timeout=timeout)
 
-    def _call(self, method: str, path: str, **kw) -> httpx.Response:
+    def _call(self, method: str, path: str, missing: str | None = None, **kw) -> httpx.Response:
         try:
             r = self.http.request(method, path, **kw)
         except httpx.HTTPError as exc:
             raise ApiError(f"cannot reach {self.http.base_url}: {exc}") from None
+        if r.status_code == 404 and missing:
+            raise ApiError(missing)
         if r.status_code >= 400:
             try:
                 detail = r.json().get("detail")
@@ -37,7 +40,12 @@ class Client:
         return self._call("POST", "/runs", json=body).json()
 
     def run(self, run_id: str) -> dict:
-        return self._call("GET", f"/runs/{run_id}").json()
+        # one path segment whatever the id holds: "../champions" must not become another route
+        r = self._call("GET", f"/runs/{quote(run_id, safe='')}", missing=f"no run {run_id!r} on this server")
+        body = r.json()
+        if not isinstance(body, dict) or body.get("id") != run_id:
+            raise ApiError(f"no run {run_id!r} on this server")
+        return body
 
     def runs(self, **params) -> dict:
         return self._call("GET", "/runs", params={k: v for k, v in params.items() if v is not None}).json()

@@ -51,6 +51,16 @@ def network_filesystem(path: str | Path, mounts: str | None = None) -> str | Non
     return fstype if fstype in NETWORK_FILESYSTEMS else None
 
 
+def in_memory(url: str) -> bool:
+    """Whether ``url`` names an in-memory SQLite database, in any of its forms: ``sqlite://``,
+    ``sqlite:///:memory:``, ``sqlite:///file::memory:…`` and any ``file:`` URI with ``mode=memory``."""
+    path = url.split("///", 1)[1] if "///" in url else ""
+    if not path or path == ":memory:" or path.startswith("file::memory:"):
+        return True
+    query = path.partition("?")[2]
+    return path.startswith("file:") and "mode=memory" in query.split("&")
+
+
 def check_database(url: str) -> None:
     """Before a service opens ``url``: a file (not ``:memory:``, not a directory), SQLite if it exists, not
     locked by another process, and intact (``PRAGMA quick_check``). Each failure is one StorageError.
@@ -65,7 +75,7 @@ def check_database(url: str) -> None:
     import sqlite3
 
     path = url.split("///", 1)[1] if "///" in url else ""
-    if not path or path == ":memory:" or path.startswith("file::memory:"):
+    if in_memory(url):
         raise StorageError(f"{url} is an in-memory database, which vanishes with the process and cannot be shared "
                            "with the coordinator; give a file, e.g. sqlite:///var/swarmevo.db")
     p = Path(path)

@@ -13,6 +13,24 @@ Errors carry the offending field so that CLIs and HTTP routes can report it with
 from __future__ import annotations
 
 
+ECHO_LIMIT = 200
+"""Characters of a client's input an error message may repeat back."""
+
+
+def shown(value) -> str:
+    """``repr(value)`` for an error message, cut to ECHO_LIMIT characters: a reply never echoes a huge input."""
+    r = repr(value)
+    if len(r) <= ECHO_LIMIT:
+        return r
+    size = f"{len(value)} characters" if isinstance(value, str) else f"{len(r)} characters as written"
+    return f"{r[:ECHO_LIMIT]}… ({size})"
+
+
+def clipped(name: str) -> str:
+    """A name from a client (an override's key) cut to ECHO_LIMIT characters."""
+    return name if len(name) <= ECHO_LIMIT else f"{name[:ECHO_LIMIT]}…"
+
+
 class SwarmEvoError(Exception):
     """Root of every error swarmevo raises deliberately."""
 

@@ -18,6 +18,7 @@ from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZ
                          RunPublic, RunsPublic)
 from api.views import generation_public, run_public
 from services.run.experiment import ExperimentSpec
+from worker.errors import shown
 from services.run.submit import submit
 from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError
@@ -38,7 +39,7 @@ def _get(repo, run_id: str):
     try:
         return repo.get_run(run_id)
     except NotFound:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id!r} not found") from None
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {shown(run_id)} not found") from None
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic,

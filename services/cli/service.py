@@ -31,9 +31,12 @@ def register(sub) -> None:
 
 def _cmd_db_upgrade(args: argparse.Namespace) -> int:
     from services.settings import settings_from
-    from storage.engine import upgrade
+    from storage.engine import in_memory, upgrade
 
     settings = settings_from(database_url=args.database_url)
+    if in_memory(settings.database_url):
+        raise StorageError(f"{settings.database_url} is an in-memory database: an upgrade of it would vanish with "
+                           "this command; give the service's database file")
     try:
         revision = upgrade(settings.database_url)
     except SQLAlchemyError as exc:

@@ -9,7 +9,7 @@ import numpy as np
 
 from services.es.strategy import DEFAULT_STRATEGY
 from services.run.presets import Budget, Preset, resolve
-from worker.errors import ConfigError
+from worker.errors import ConfigError, shown
 from worker.protocols import NEEDS, STAGES
 from worker.names import Experiment, FinalFitness, Stage
 
@@ -61,11 +61,11 @@ class ExperimentSpec:
 
     def __post_init__(self) -> None:
         if self.experiment not in EXPERIMENTS:
-            raise ConfigError("experiment", f"must be one of {EXPERIMENTS}, got {self.experiment!r}")
+            raise ConfigError("experiment", f"must be one of {EXPERIMENTS}, got {shown(self.experiment)}")
         if self.fitness not in FINAL_FITNESS:
-            raise ConfigError("fitness", f"must be one of {FINAL_FITNESS}, got {self.fitness!r}")
+            raise ConfigError("fitness", f"must be one of {FINAL_FITNESS}, got {shown(self.fitness)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
-            raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {self.seed!r}")
+            raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {shown(self.seed)}")
         p = self.resolved()  # validates preset and overrides
         budgets = ({"subtask": p.composite, Stage.ALLOCATION: p.allocation} if self.experiment == Experiment.COMPOSITE
                    else {"single-network": p.single})

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from services.es.strategy import DEFAULT_STRATEGY, STRATEGY_NAMES
-from worker.errors import ConfigError
+from worker.errors import ConfigError, clipped, shown
 from worker.names import PresetName
 
 
@@ -94,25 +94,25 @@ def _is_number(name: str) -> bool:
 def resolve(preset: str, overrides: dict | None = None) -> Preset:
     """The named preset with ``overrides`` applied; an unknown name or a bad value names the field."""
     if preset not in PRESETS:
-        raise ConfigError("preset", f"must be one of {tuple(PRESETS)}, got {preset!r}")
+        raise ConfigError("preset", f"must be one of {tuple(PRESETS)}, got {shown(preset)}")
     p = PRESETS[preset]
     overrides = dict(overrides or {})
     for name, value in overrides.items():
         if name not in OVERRIDES:
-            raise ConfigError(f"overrides.{name}", f"unknown override; known: {sorted(OVERRIDES)}")
+            raise ConfigError(f"overrides.{clipped(name)}", f"unknown override; known: {sorted(OVERRIDES)}")
         bounds = OVERRIDES[name]
         if bounds is None:
             if not isinstance(value, bool):
-                raise ConfigError(f"overrides.{name}", f"must be true or false, got {value!r}")
+                raise ConfigError(f"overrides.{clipped(name)}", f"must be true or false, got {shown(value)}")
         elif is_choice(bounds):
             if value not in bounds or not isinstance(value, str):
-                raise ConfigError(f"overrides.{name}", f"must be one of {bounds}, got {value!r}")
+                raise ConfigError(f"overrides.{clipped(name)}", f"must be one of {bounds}, got {shown(value)}")
         elif _is_number(name):
             if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
                     or not bounds[0] <= value <= bounds[1]):
-                raise ConfigError(f"overrides.{name}", f"must be a number in {bounds[0]}..{bounds[1]}, got {value!r}")
+                raise ConfigError(f"overrides.{clipped(name)}", f"must be a number in {bounds[0]}..{bounds[1]}, got {shown(value)}")
         elif isinstance(value, bool) or not isinstance(value, int) or not bounds[0] <= value <= bounds[1]:
-            raise ConfigError(f"overrides.{name}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {value!r}")
+            raise ConfigError(f"overrides.{clipped(name)}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {shown(value)}")
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
     allocation = {**budget, **{k[len(ALLOCATION_PREFIX):]: v for k, v in overrides.items()
@@ -131,7 +131,7 @@ def parse_overrides(items: list[str]) -> dict:
     for item in items:
         name, sep, value = item.partition("=")
         if not sep or not name:
-            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
+            raise ConfigError("--set", f"expects NAME=VALUE, got {shown(item)}")
         out[name] = (value == "true") if value in ("true", "false") else _int_or_text(value)
     return out
 

@@ -162,3 +162,42 @@ def test_event_streams_are_capped_with_503_and_retry_after(servers):
 def _opens(url: str) -> bool:
     with httpx.Client(timeout=10) as client, client.stream("GET", url) as r:
         return r.status_code == 200
+
+
+def test_head_answers_like_get_without_the_body(servers):
+    base = servers["open"]
+    for path in ("/health", "/runs", "/champions", "/names"):
+        got = httpx.get(f"{base}{path}")
+        head = httpx.head(f"{base}{path}")
+        assert head.status_code == got.status_code == 200, path
+        assert head.content == b"" and head.headers["content-type"] == got.headers["content-type"], path
+        assert head.headers["content-length"] == got.headers["content-length"], path
+    assert httpx.head(f"{base}/runs/no-such-run").status_code == 404
+
+
+def test_4xx_replies_echo_at_most_200_characters_of_the_input(servers):
+    base = servers["open"]
+    huge = "x" * 100_000
+    for body in ({**RUN, "overrides": {"strategy": huge}}, {**RUN, "overrides": {huge: 1}}):
+        r = httpx.post(f"{base}/runs", json=body)
+        assert r.status_code == 422 and len(r.content) < 1200 and huge[:201] not in r.text, r.text[:300]
+    r = httpx.get(f"{base}/runs/{'y' * 5000}")
+    assert r.status_code == 404 and len(r.content) < 600, r.text[:300]
+
+
+def test_status_of_an_unknown_or_odd_run_id_is_one_line(servers):
+    base = servers["open"].removesuffix("/api/v1")
+    for run_id in ("no-such-run", "../champions", "a/b?c=d#e"):
+        out = subprocess.run([str(BIN / "swarmevo"), "status", run_id, "--server", base], capture_output=True,
+                             text=True, env=environment(), timeout=60)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and len(lines) == 1 and "no run" in lines[0], (run_id, out.stderr)
+
+
+@pytest.mark.parametrize("url", ["sqlite:///file:x?mode=memory&uri=true", "sqlite:///:memory:",
+                                 "sqlite:///file::memory:?cache=shared"])
+def test_in_memory_urls_are_refused_by_the_service_and_by_db_upgrade(url):
+    for command in (["db", "upgrade"], ["coordinator", "--exit-when-idle"]):
+        out = subprocess.run([str(BIN / "swarmevo"), *command, "--database-url", url], capture_output=True,
+                             text=True, env=environment(), timeout=60)
+        assert out.returncode == 2 and "in-memory" in out.stderr, (command, out.stderr)
