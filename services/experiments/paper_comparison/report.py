@@ -131,7 +131,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
             facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
                          f"(best single arm {best_single_u:.2f}): the expectation "
                          f"{'holds' if holds else 'does not hold'} at this scale.")
-    sections = _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
+    sections = _trial_section(summary) + _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     base = summary.get("baseline")
@@ -201,6 +201,29 @@ ten trials per arm as in the paper:
     (out / "README.md").write_text(text)
 
 
+def _trial_section(summary) -> str:
+    rows = summary.get("trial_tests") or []
+    if not rows:
+        return ""
+    lines = [f"| {r['arm']} − {r['against']} | {r['metric']} | {r['trials'][0]} / {r['trials'][1]} | "
+             f"{r['bootstrap']['difference']:+.2f} [{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | "
+             f"{r['mann_whitney']['u']:.1f} | {r['mann_whitney']['p']:.3g} | {r['p_holm']:.3g} | {r['a12']:.2f} | "
+             f"{'yes' if r['holds'] else 'no'} |" for r in rows]
+    return f"""## Composite against the single arms, over trials
+
+The unit is the trial: each trial's value is its champion's mean over the report layouts. Exact two-sided
+Mann–Whitney U on the trial values (every split of the pooled trials enumerated, mid-ranks for ties), Holm's
+correction over the {len(rows)} tests, Vargha–Delaney A₁₂ (the chance that a composite trial beats a single
+one), and the difference of the arm means with a 95 % bootstrap interval that resamples whole trials. A claim
+holds where the adjusted p is below 0.05 and A₁₂ > 0.5 (`docs/results/small/PROTOCOL.md`).
+
+| comparison | metric | trials | difference [95 % CI] | U | p | p (Holm) | A₁₂ | holds |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
+{chr(10).join(lines)}
+
+"""
+
+
 def _significance_section(summary) -> str:
     rows = summary.get("significance") or []
     if not rows:
@@ -209,7 +232,7 @@ def _significance_section(summary) -> str:
     lines = [f"| {r['arm']} − {r['against']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
              f"[{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | {r['mann_whitney']['u']:.0f} | "
              f"{r['mann_whitney']['p']:.3g} |" for r in rows]
-    return f"""## Composite against the single arms
+    return f"""## Per layout (secondary, conditional on these champions)
 
 Every trial's per-layout results pooled ({n} layouts × the arm's trials per group): the difference of the means
 with its 95 % percentile bootstrap interval (10,000 resamples), and the Mann–Whitney U test (two-sided, normal

@@ -25,7 +25,7 @@ from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from services.experiments.paper_comparison.arms import ARMS, arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
-from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u
+from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
@@ -162,6 +162,21 @@ def significance(table: dict, arms) -> list[dict]:
     return rows
 
 
+def trial_significance(table: dict, arms) -> list[dict]:
+    """Each composite arm against each single arm of the same fitness over the per-trial values (the
+    protocol's primary tests), where both arms have at least two trials."""
+    groups = {}
+    for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
+        for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
+                       and a.name in table):
+            for key in ("collected", "unpacked"):
+                x = [t[key] for t in table[comp.name]["trials"]]
+                y = [t[key] for t in table[single.name]["trials"]]
+                if len(x) >= 2 and len(y) >= 2 and len(x) + len(y) <= 20:
+                    groups[(comp.name, single.name, key)] = (x, y)
+    return trial_tests(groups)
+
+
 def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dict | None = None) -> dict:
     """The best trial's champion of every arm (chosen on held-out fitness) as ``out/champions/<arm>.json``,
     with the preset's ``overrides`` the arm ran under in the index."""
@@ -288,6 +303,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
                                                       "arms": paper_cost(us * 1e-6)},
                "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
+               "trial_tests": trial_significance(table, [*arms, *pulled]),
                "significance": significance(table, [*arms, *pulled]),
                "champions": ship_champions(repo, arms, trials, runs, finished, out, overrides)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
