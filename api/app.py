@@ -32,8 +32,18 @@ coordinator's writes take milliseconds, so only a foreign lock lasts this long."
 log = logging.getLogger("swarmevo.api")
 
 
+REPORT_SUFFIXES = frozenset({".md", ".png", ".gif", ".svg", ".json", ".csv", ".txt", ".html"})
+"""What /results serves: reports and their figures, never a database (opening one raw in the process that
+holds an engine on it would drop that engine's locks: storage/engine.py)."""
+
+
 class _Reports(StaticFiles):
     """The reports as files; Markdown as UTF-8 text, which a browser shows instead of downloading."""
+
+    def lookup_path(self, path: str):
+        if Path(path).suffix.lower() not in REPORT_SUFFIXES:
+            return "", None  # 404, the file never opened
+        return super().lookup_path(path)
 
     def file_response(self, full_path, stat_result, scope, status_code=200):
         response = super().file_response(full_path, stat_result, scope, status_code)

@@ -81,17 +81,23 @@ class RequestGuards:
                                                 "(SWARMEVO_MAX_BODY_BYTES)")
         if scope["method"] == "HEAD":
             # HEAD answers like GET without the body (RFC 9110 9.3.2); the routes declare GET only
-            return await self.app({**scope, "method": "GET"}, self._counted(receive), _headers_only(send))
+            try:
+                await self.app({**scope, "method": "GET"}, self._counted(receive), _headers_only(send))
+            except _HeadDone:
+                pass
+            return
         await self.app(scope, self._counted(receive), send)
 
     def _counted(self, receive):
         """``receive``, counting the body's bytes as they arrive (413 past the limit) within one deadline for
         the whole body (408): nothing is buffered here, the route reads as it goes."""
-        seen, deadline = 0, None
+        seen, deadline, complete = 0, None, False
         loop = asyncio.get_running_loop()
 
         async def counted():
-            nonlocal seen, deadline
+            nonlocal seen, deadline, complete
+            if complete:  # after the body, receive only waits for the client to leave (SSE, downloads)
+                return await receive()
             if deadline is None:
                 deadline = loop.time() + self.body_timeout
             try:
@@ -99,6 +105,8 @@ class RequestGuards:
             except asyncio.TimeoutError:
                 raise HTTPException(408, f"the body did not arrive within {self.body_timeout:.0f} s "
                                          "(SWARMEVO_BODY_TIMEOUT_SECONDS)", headers=_CLOSE) from None
+            if message["type"] != "http.request" or not message.get("more_body", False):
+                complete = True
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.limit:
@@ -112,12 +120,15 @@ class RequestGuards:
 _CLOSE = {"Connection": "close"}
 
 
+class _HeadDone(Exception):
+    """A HEAD response's head is out: the route (an event stream, say) need not produce its body."""
+
+
 def _headers_only(send):
     async def head(message):
         if message["type"] == "http.response.body":
-            if message.get("more_body", False):
-                return  # the rest of a streamed body is dropped too
-            message = {"type": "http.response.body", "body": b""}
+            await send({"type": "http.response.body", "body": b""})
+            raise _HeadDone
         await send(message)
 
     return head

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import AliasChoices, Field, SecretStr, ValidationError, field_validator
+from pydantic import AliasChoices, Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from worker.errors import ConfigError
@@ -33,9 +33,10 @@ class Settings(BaseSettings):
     """Local Ray workers (CPUs); None: all CPUs."""
     lease_seconds: float = Field(default=30.0, gt=0)
     """How long a coordinator's claim on a run lasts without a heartbeat."""
-    busy_timeout_seconds: float = Field(default=30.0, gt=0, le=3600)
+    busy_timeout_seconds: float | None = Field(default=None, gt=0, le=3600)
     """How long one of the coordinator's statements waits for another process's lock before the coordinator
-    backs off and tries again (services/run/patience.py); the run keeps its lease meanwhile."""
+    backs off and tries again (services/run/patience.py). Below half the lease, so that a heartbeat that
+    waits this long still renews the lease before it runs out; None: 5 s, or a third of a shorter lease."""
     max_runs: int = Field(default=2, ge=1)
     """Runs one coordinator executes at once."""
     max_streams: int = Field(default=64, ge=1)
@@ -57,6 +58,18 @@ class Settings(BaseSettings):
     max_run_world_steps: int = Field(default=20_000_000_000, ge=1)
     """Most world steps one submitted run may take (training and held-out); the paper preset's largest
     trial, a single network, is 6.0·10⁹."""
+
+    @property
+    def coordinator_busy_timeout_seconds(self) -> float:
+        return self.busy_timeout_seconds or min(5.0, self.lease_seconds / 3)
+
+    @model_validator(mode="after")
+    def _busy_within_the_lease(self):
+        if self.busy_timeout_seconds is not None and self.busy_timeout_seconds >= self.lease_seconds / 2:
+            raise ValueError(f"busy_timeout_seconds ({self.busy_timeout_seconds:g}) must be below half of "
+                             f"lease_seconds ({self.lease_seconds:g}): a heartbeat that waits that long on a lock "
+                             "would let the lease run out")
+        return self
 
     @field_validator("api_token")
     @classmethod
@@ -81,7 +94,7 @@ def settings_from(**flags) -> Settings:
         return Settings(**{k: v for k, v in flags.items() if v is not None})
     except ValidationError as exc:
         first = exc.errors()[0]
-        name = ".".join(str(p) for p in first["loc"]) or "settings"
+        name = ".".join(str(p) for p in first["loc"])
         message = first["msg"].removeprefix("Value error, ")
         more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-        raise ConfigError(f"{name} (SWARMEVO_{name.upper()})", message + more) from None
+        raise ConfigError(f"{name} (SWARMEVO_{name.upper()})" if name else "settings", message + more) from None

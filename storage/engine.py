@@ -57,8 +57,8 @@ def in_memory(url: str) -> bool:
     path = url.split("///", 1)[1] if "///" in url else ""
     if not path or path == ":memory:" or path.startswith("file::memory:"):
         return True
-    query = path.partition("?")[2]
-    return path.startswith("file:") and "mode=memory" in query.split("&")
+    query = path.partition("?")[2].split("&")
+    return path.startswith("file:") and ("mode=memory" in query or "vfs=memdb" in query)
 
 
 def check_database(url: str) -> None:

@@ -33,7 +33,8 @@ def test_nothing_that_feeds_a_result_calls_numpys_cpu_dispatched_maths():
     # numpy's transcendental loops round differently on X86_V3 and X86_V4 hosts: worker/portable_math.py
     import re
 
-    dispatched = re.compile(r"\bnp\.(cos|sin|tan|arc\w+|hypot|exp\w*|log\w*|tanh|sinh|cosh|power|cbrt)\(")
+    maths = r"(cos|sin|tan|arc\w+|hypot|exp\w*|log\w*|tanh|sinh|cosh|power|cbrt)"
+    dispatched = re.compile(rf"\b(np|numpy)\.{maths}\(|from numpy import .*\b{maths}\b")
     for folder in ("worker", "services/es", "services/run"):
         for path in (ROOT / folder).rglob("*.py"):
             if path.name in ("plots.py", "render.py"):

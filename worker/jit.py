@@ -54,5 +54,6 @@ def kernel(fn=None, *, inline: bool = False, nrt: bool = True):
 
 
 def ufunc(signature: str):
-    """A numpy ufunc of one scalar function, compiled with ``kernel``'s options (broadcasting, out=)."""
+    """A numpy ufunc of one scalar function (broadcasting, out=), cached on disk like a kernel and, like
+    every kernel, without fast-math flags."""
     return vectorize([signature], cache=True)

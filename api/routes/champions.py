@@ -10,7 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 
 from api.deps import Authorized, JsonBody, RepoDep
 from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
-from api.routes.playbacks import BUSY, PENDING, PlaybackResult, answer
+from api.playback_answers import BUSY, PENDING, answer
 from api.views import champion_public
 from services.playback.jobs import PlaybackKey
 from services.playback.replays import replay, replay_video
@@ -95,16 +95,8 @@ async def _play(request: Request, repo, champion_id: int, body: ReplayCreate, ki
     key = PlaybackKey(kind, champ.artefact_sha256, artefact_sha(explorer) if explorer else None, body.seed,
                       body.steps, body.every)
     make = replay if kind == "replay" else replay_video
-
-    def work(deadline: float):
-        out = make(document, body.seed, body.steps, body.every, explorer, deadline)
-        if kind == "video":
-            return PlaybackResult(champion_id, body.seed, None, video=out)
-        steps, metrics, trajectory = out
-        return PlaybackResult(champion_id, body.seed, ReplayPublic(champion_id=champion_id, seed=body.seed, steps=steps,
-                                                                   metrics=metrics, trajectory=trajectory))
-
-    return await answer(request, key, work)
+    return await answer(request, key, champion_id,
+                        lambda deadline: make(document, body.seed, body.steps, body.every, explorer, deadline))
 
 
 def _documents(repo, champion_id: int):

@@ -18,10 +18,9 @@ from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZ
                          RunPublic, RunsPublic)
 from api.views import generation_public, run_public
 from services.run.experiment import ExperimentSpec
-from worker.errors import shown
 from services.run.submit import submit
 from storage.records import FINAL, STATUSES, NotFound
-from worker.errors import ConfigError
+from worker.errors import ConfigError, shown
 from worker.names import Experiment
 
 router = APIRouter(prefix="/runs", tags=["runs"])

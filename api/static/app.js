@@ -149,14 +149,14 @@ function showRun(id) {
     $("#run-cancel").disabled = ["SUCCEEDED", "FAILED", "CANCELLED"].includes(r.status);
     runNote(r);
   };
-  $("#run-cancel").addEventListener("click", async () => { try { update(await api(`/runs/${id}/cancel`, { method: "POST" })); } catch (e) { alert(e.message); } });
+  $("#run-cancel").addEventListener("click", async () => { try { update(await api(`/runs/${encodeURIComponent(id)}/cancel`, { method: "POST" })); } catch (e) { alert(e.message); } });
   const stages = async () => {
-    const spec = await api(`/runs/${id}`);
+    const spec = await api(`/runs/${encodeURIComponent(id)}`);
     update(spec);
     total = spec.generations_total;
   };
   stages();
-  const source = new EventSource(`${API}/runs/${id}/events`);
+  const source = new EventSource(`${API}/runs/${encodeURIComponent(id)}/events`);
   source.addEventListener("generation", (ev) => {
     const g = JSON.parse(ev.data);
     (byStage[g.stage] = byStage[g.stage] || []).push(g);
@@ -165,7 +165,7 @@ function showRun(id) {
   source.addEventListener("status", (ev) => update(JSON.parse(ev.data)));
   source.addEventListener("end", () => { source.close(); loadRunChampions(id); });
   cleanup.push(() => source.close());
-  every(3000, async () => { try { update(await api(`/runs/${id}`)); } catch (e) { /* shown by the next tick */ } });
+  every(3000, async () => { try { update(await api(`/runs/${encodeURIComponent(id)}`)); } catch (e) { /* shown by the next tick */ } });
   loadRunChampions(id);
   return view;
 }
@@ -196,8 +196,8 @@ async function loadRunChampions(runId) {
 // --- runs side by side -----------------------------------------------------------------------------
 async function showCompare(ids) {
   const view = mount("#tpl-compare");
-  const runs = await Promise.all(ids.map((id) => api(`/runs/${id}`)));
-  const gens = await Promise.all(ids.map((id) => api(`/runs/${id}/generations?limit=5000`)));
+  const runs = await Promise.all(ids.map((id) => api(`/runs/${encodeURIComponent(id)}`)));
+  const gens = await Promise.all(ids.map((id) => api(`/runs/${encodeURIComponent(id)}/generations?limit=5000`)));
   $("#compare-title", view).textContent = `Runs side by side: ${runs.map((r) => r.name).join(", ")}`;
   const stages = [...new Set(gens.flatMap((g) => g.data.map((row) => row.stage)))];
   for (const stage of stages) {
@@ -278,7 +278,7 @@ function drawFrame(canvas, traj, frame) {
 }
 function showReplay(id) {
   const view = mount("#tpl-replay");
-  api(`/champions/${id}`).then((c) => { $("#replay-title").textContent = `Replay of champion ${c.id}: ${c.experiment} ${c.fitness} ${c.task}`; });
+  api(`/champions/${encodeURIComponent(id)}`).then((c) => { $("#replay-title").textContent = `Replay of champion ${c.id}: ${c.experiment} ${c.fitness} ${c.task}`; });
   let timer = null;
   cleanup.push(() => clearInterval(timer));
   $("#replay-form", view).addEventListener("submit", async (ev) => {
@@ -289,7 +289,7 @@ function showReplay(id) {
     $("#replay-error").textContent = ""; $("#replay-status").textContent = "simulating…";
     clearInterval(timer);
     try {
-      const rep = await api(`/champions/${id}/replays`, { method: "POST", body: JSON.stringify(body) });
+      const rep = await api(`/champions/${encodeURIComponent(id)}/replays`, { method: "POST", body: JSON.stringify(body) });
       const traj = rep.trajectory, canvas = $("#arena");
       let k = 0;
       const m = rep.metrics;
@@ -311,7 +311,7 @@ function showReplay(id) {
     $("#replay-error").textContent = ""; $("#replay-status").textContent = "rendering the video…";
     const headers = { "Content-Type": "application/json" };
     if (token()) headers.Authorization = `Bearer ${token()}`;
-    const r = await pollWhilePending(await fetch(`${API}/champions/${id}/videos`, { method: "POST", headers, body: JSON.stringify(body) }), headers);
+    const r = await pollWhilePending(await fetch(`${API}/champions/${encodeURIComponent(id)}/videos`, { method: "POST", headers, body: JSON.stringify(body) }), headers);
     if (!r.ok) { $("#replay-error").textContent = `video: ${r.status}`; $("#replay-status").textContent = ""; return; }
     const a = document.createElement("a");
     a.href = URL.createObjectURL(await r.blob());

@@ -15,8 +15,8 @@ import threading
 import time
 import uuid
 from collections import OrderedDict
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 from typing import Callable
 
 from worker.errors import ReplayError
@@ -55,10 +55,15 @@ class PlaybackKey:
 
 @dataclass
 class Job:
+    """One admitted piece of work; its result is kept in the cache (by ``key``), not here, and its error here."""
+
     id: str
     key: PlaybackKey
-    future: Future
     started: float
+    done: threading.Event = field(default_factory=threading.Event)
+    error: BaseException | None = None
+    champion_id: int = 0
+    """The champion it was asked for (several with one artefact share the job: the first names it)."""
 
 
 class Playback:
@@ -72,41 +77,48 @@ class Playback:
 
     def cached(self, key: PlaybackKey):
         with self._lock:
-            if key in self._cache:
-                self._cache.move_to_end(key)
-                return self._cache[key]
+            return self._hit(key)
+
+    def _hit(self, key: PlaybackKey):
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
         return None
 
-    def start(self, key: PlaybackKey, work: Callable[[float], object]) -> Job:
-        """The job computing ``work(deadline)`` for ``key``: the one already running for it, or a new one;
-        ``Busy`` if every slot is taken."""
+    def start(self, key: PlaybackKey, work: Callable[[float], object]):
+        """(the cached result, None), or (None, the job computing ``work(deadline)`` for ``key``: the one
+        already running for it, or a new one); ``Busy`` if every slot is taken."""
         with self._lock:
+            hit = self._hit(key)
+            if hit is not None:
+                return hit, None
             if key in self._running:
-                return self._running[key]
+                return None, self._running[key]
             if len(self._running) >= self.slots:
                 raise Busy(f"{self.slots} replays or videos are being made; retry later")
-            job = Job(uuid.uuid4().hex, key, Future(), time.monotonic())
+            job = Job(uuid.uuid4().hex, key, time.monotonic())
             self._running[key] = job
             self._jobs[job.id] = job
-            while len(self._jobs) > 4 * self.cache_entries:  # finished jobs are kept a while for their pollers
-                self._jobs.popitem(last=False)
+            finished = [i for i, j in self._jobs.items() if j.done.is_set()]
+            for i in finished[:max(0, len(self._jobs) - 4 * self.cache_entries)]:  # a running job is never dropped
+                del self._jobs[i]
         self._pool.submit(self._run, job, work)
-        return job
+        return None, job
 
     def _run(self, job: Job, work) -> None:
         try:
             result = work(job.started + self.time_limit_s)
         except BaseException as exc:  # the job's poller gets the error
+            job.error = exc
+        else:
+            with self._lock:
+                self._cache[job.key] = result
+                while len(self._cache) > self.cache_entries:
+                    self._cache.popitem(last=False)
+        finally:
             with self._lock:
                 self._running.pop(job.key, None)
-            job.future.set_exception(exc)
-            return
-        with self._lock:
-            self._running.pop(job.key, None)
-            self._cache[job.key] = result
-            while len(self._cache) > self.cache_entries:
-                self._cache.popitem(last=False)
-        job.future.set_result(result)
+            job.done.set()
 
     def job(self, job_id: str) -> Job | None:
         with self._lock:

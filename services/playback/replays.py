@@ -45,7 +45,7 @@ def replay_video(document: str, seed: int, steps: int | None = None, every: int 
     """The same episode as an MP4 video (services/playback/video.py)."""
     from services.playback.video import mp4_bytes
 
-    return mp4_bytes(_episode(document, seed, steps, every, explorer_document, deadline)[2])
+    return mp4_bytes(_episode(document, seed, steps, every, explorer_document, deadline)[2], deadline=deadline)
 
 
 def _episode(document: str, seed: int, steps: int | None, every: int, explorer_document: str | None,

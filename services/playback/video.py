@@ -20,8 +20,13 @@ def _even(image: np.ndarray) -> np.ndarray:
     return np.pad(image, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
 
 
-def save_mp4(traj: Trajectory, out: Path, fps: int = FPS) -> int:
-    """Write one video frame per recorded frame; returns the number of frames written."""
+def save_mp4(traj: Trajectory, out: Path, fps: int = FPS, deadline: float = float("inf")) -> int:
+    """Write one video frame per recorded frame; returns the number of frames written. Past ``deadline``
+    (time.monotonic) it stops with PlaybackTimeout."""
+    import time
+
+    from services.playback.jobs import PlaybackTimeout
+
     import imageio.v2 as imageio
 
     if not traj.frames:
@@ -29,14 +34,17 @@ def save_mp4(traj: Trajectory, out: Path, fps: int = FPS) -> int:
     with imageio.get_writer(out, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
                             macro_block_size=1, ffmpeg_log_level="error") as writer:
         for frame in traj.frames:
+            if time.monotonic() > deadline:
+                raise PlaybackTimeout("the video was stopped while it was drawn: it took longer than this server "
+                                      "allows (SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS)")
             writer.append_data(_even(np.asarray(draw_frame(traj, frame, SCALE))))
     return len(traj.frames)
 
 
-def mp4_bytes(traj: Trajectory, fps: int = FPS) -> bytes:
+def mp4_bytes(traj: Trajectory, fps: int = FPS, deadline: float = float("inf")) -> bytes:
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "replay.mp4"
-        save_mp4(traj, path, fps)
+        save_mp4(traj, path, fps, deadline)
         return path.read_bytes()

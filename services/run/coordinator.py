@@ -136,6 +136,12 @@ class Coordinator:
             pass
 
     def _heartbeat(self, run_id: str, lease_lost: threading.Event, done: threading.Event) -> None:
+        try:
+            self._beat(run_id, lease_lost, done)
+        finally:  # a run that ended between two failed beats must not leave its problem behind
+            self.health.recovered(f"heartbeat of run {run_id[:8]}")
+
+    def _beat(self, run_id: str, lease_lost: threading.Event, done: threading.Event) -> None:
         interval = self.lease_seconds / 3
         while not done.wait(interval):
             try:

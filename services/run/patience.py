@@ -62,21 +62,24 @@ def patiently(call: Callable[[], T], health: ServiceHealth, where: str, stop: th
     """``call()``, retried with backoff while it fails for a busy or full database; ``Stopping`` if the
     coordinator is stopped meanwhile. Any other error is raised at once."""
     delay = FIRST_DELAY
-    while True:
-        try:
-            result = call()
-        except Exception as exc:
-            if not transient(exc):
-                raise
-            cause = str(exc) if isinstance(exc, StorageUnavailable) else f"the disk is full ({exc.strerror})"
-            if delay == FIRST_DELAY:
-                log.warning("%s: %s; retrying until it answers", where, cause)
-            health.failing(where, cause)
-            if stop.wait(delay):
-                raise Stopping(f"stopped while {where} waited: {cause}") from exc
-            delay = min(2 * delay, MAX_DELAY)
-            continue
-        if delay != FIRST_DELAY:
-            log.warning("%s: the database answers again", where)
-        health.recovered(where)
-        return result
+    key = f"{where} [{threading.current_thread().name}]"  # two stages of a run wait side by side
+    try:
+        while True:
+            try:
+                result = call()
+            except Exception as exc:
+                if not transient(exc):
+                    raise
+                cause = str(exc) if isinstance(exc, StorageUnavailable) else f"the disk is full ({exc.strerror})"
+                if delay == FIRST_DELAY:
+                    log.warning("%s: %s; retrying until it answers", where, cause)
+                health.failing(key, cause)
+                if stop.wait(delay):
+                    raise Stopping(f"stopped while {where} waited: {cause}") from exc
+                delay = min(2 * delay, MAX_DELAY)
+                continue
+            if delay != FIRST_DELAY:
+                log.warning("%s: the database answers again", where)
+            return result
+    finally:  # however the call ends, this wait no longer holds the service up
+        health.recovered(key)

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.run.checkpoint import artefact_sha
+from services.run.experiment import STAGE_FITNESS as STAGE_FITNESS_OF
+from services.run.presets import resolve
 from storage.records import ChampionRecord
 from storage.repository import NewChampion
 from worker.controllers import artefact as artefacts
-from services.run.experiment import STAGE_FITNESS as STAGE_FITNESS_OF
-from services.run.presets import resolve
 from worker.errors import ArtefactError, ConfigError
 from worker.names import FINAL_FITNESS, PRESET_NAMES, Experiment, PresetName, Stage
 
@@ -137,7 +137,12 @@ def _index_entry(path: Path) -> dict:
         return {}
     if not isinstance(entries, dict):
         return {}
-    entry = next((e for e in entries.values() if isinstance(e, dict) and e.get("file", "").endswith(path.name)), None)
+    entry = next((e for e in entries.values() if isinstance(e, dict) and isinstance(e.get("file"), str)
+                  and e["file"].endswith(path.name)), None)
     if entry is None:
         return {}
-    return {k: entry[k] for k in ("arm", "trial", "trials", "report") if k in entry}
+    # an index is untrusted too: only fields of the expected type and size are kept
+    kept = {k: entry[k] for k in ("arm", "report") if isinstance(entry.get(k), str) and len(entry[k]) <= 200}
+    kept.update({k: entry[k] for k in ("trial", "trials")
+                 if isinstance(entry.get(k), int) and not isinstance(entry[k], bool) and 0 <= entry[k] < 10**6})
+    return kept

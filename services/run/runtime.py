@@ -34,7 +34,7 @@ def make_evaluator(settings: Settings):
 def build_coordinator(settings: Settings | None = None, check: bool = True, **flags) -> Coordinator:
     """``check=False`` beside an api whose repository already checked the file (``open_repository``)."""
     settings = settings or settings_from(**flags)
-    repo = open_repository(settings, round(settings.busy_timeout_seconds * 1000), check=check)
+    repo = open_repository(settings, round(settings.coordinator_busy_timeout_seconds * 1000), check=check)
     coordinator = Coordinator(repo, make_evaluator(settings), lease_seconds=settings.lease_seconds,
                               max_runs=settings.max_runs, artefact_dir=settings.artefact_dir)
     coordinator.settings = settings

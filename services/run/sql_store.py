@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import threading
@@ -17,6 +18,7 @@ from storage.records import LeaseLost
 from storage.repository import CandidateResultRow, NewChampion, Repository
 
 _RECORD_FIELDS = set(GenerationRecord.__dataclass_fields__)
+log = logging.getLogger("swarmevo.coordinator")
 
 
 def _record(metrics: dict) -> GenerationRecord:
@@ -102,7 +104,10 @@ class RepositoryCheckpoint:
             self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(plan.strategy, state), metrics,
                                         progress, champion)
         if champion is not None and self.artefact_dir is not None:
-            self.repo.wait(lambda: self._copy_artefact(stage, champion.artefact_document))
+            try:  # a full disk is waited out; any other trouble with the copy leaves the run as it is
+                self.repo.wait(lambda: self._copy_artefact(stage, champion.artefact_document))
+            except OSError as exc:
+                log.warning("run %s: the champion of %s stays in the database only: %s", self.run_id, stage, exc)
 
     def _copy_artefact(self, stage: str, document: str) -> None:
         """A copy beside the database, for tools that read files; the database stays the source."""

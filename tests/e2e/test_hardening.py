@@ -201,3 +201,11 @@ def test_in_memory_urls_are_refused_by_the_service_and_by_db_upgrade(url):
         out = subprocess.run([str(BIN / "swarmevo"), *command, "--database-url", url], capture_output=True,
                              text=True, env=environment(), timeout=60)
         assert out.returncode == 2 and "in-memory" in out.stderr, (command, out.stderr)
+
+
+def test_results_serve_reports_and_never_a_database(servers):
+    root = servers["open"].removesuffix("/api/v1")
+    assert httpx.get(f"{root}/results/small/README.md").status_code == 200
+    for path in ("/results/small/runs-f2/comparison.db", "/results/small/runs-f2/comparison.db-wal"):
+        assert httpx.get(f"{root}{path}").status_code == 404, path
+        assert httpx.head(f"{root}{path}").status_code == 404, path

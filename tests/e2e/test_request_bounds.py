@@ -193,3 +193,22 @@ def test_connections_beyond_the_bound_get_503(servers):
         for c in idle:
             c.close()
     wait_until(lambda: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 10, 0.2, "the api again")
+
+
+@pytest.mark.slow
+def test_an_event_stream_outlives_the_body_deadline_and_head_does_not_hold_one(servers):
+    import httpx
+
+    port, _ = servers["open"]
+    base = f"http://127.0.0.1:{port}/api/v1"
+    run = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke"}).json()
+    with httpx.stream("GET", f"{base}/runs/{run['id']}/events", params={"poll": 0.2}, timeout=10) as r:
+        assert r.status_code == 200
+        time.sleep(4)  # twice the body deadline; then the run's end must still reach this stream
+        httpx.post(f"{base}/runs/{run['id']}/cancel", json={})
+        text = b"".join(r.iter_raw()).decode()
+    assert "event: end" in text and "CANCELLED" in text, text[-500:]
+    t0 = time.monotonic()
+    head = httpx.head(f"{base}/runs/{run['id']}/events", timeout=10)
+    assert head.status_code == 200 and head.content == b"" and time.monotonic() - t0 < 2
+    assert "text/event-stream" in head.headers["content-type"]

@@ -62,7 +62,24 @@ def test_the_loop_survives_an_error_and_goes_on():
     deadline = time.monotonic() + 10
     while len(problems) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert loop.is_alive() and problems and problems[-1] is None  # logged, waited, went on, recovered
+    assert "a bug in claim" in problems[0]  # named while it lasted
+    assert loop.is_alive() and problems[-1] is None  # logged, waited, went on, recovered
     coordinator.stop.set()
     loop.join(5)
     assert not loop.is_alive()
+
+
+def test_a_wait_that_ends_in_another_error_leaves_no_problem_behind():
+    health, stop, calls = ServiceHealth(), threading.Event(), []
+
+    def busy_then_bug():
+        calls.append(1)
+        if len(calls) == 1:
+            raise StorageUnavailable("the database is unavailable (database is locked)")
+        raise KeyError("lease lost")
+
+    try:
+        patiently(busy_then_bug, health, "run x", stop)
+    except KeyError:
+        pass
+    assert health.problem() is None

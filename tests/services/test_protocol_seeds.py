@@ -10,7 +10,8 @@ TUNING_LAYOUTS, FINAL_LAYOUTS = 1_618_033, 1_414_213
 SETTINGS = {"composite": [{}, {"allocation_lam": 100, "allocation_episodes": 1},
                           {"generations": 30, "allocation_generations": 17, "allocation_lam": 100,
                            "allocation_episodes": 1}],
-            "single-a": [{}, {"mu": 10, "lam": 60, "generations": 40}, {"episodes": 1, "generations": 40}]}
+            "single-a": [{}, {"mu": 10, "lam": 60, "generations": 40}, {"episodes": 1, "generations": 40}],
+            "single-b": [{}, {"mu": 10, "lam": 60, "generations": 40}, {"episodes": 1, "generations": 40}]}
 
 
 def _run_layouts(seeds) -> set[int]:
