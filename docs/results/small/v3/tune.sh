@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The tuning runs of PROTOCOL.md, one comparison folder per (arm, setting), 2 tuning trials each, scored on
 # the tuning layouts. Resumable: run it again and every folder goes on from its last committed generation;
-# a folder with a summary.json is done and skipped. WORKERS (default 2) sets the local Ray's workers.
+# a folder with a summary.json is done and skipped, and one without its database starts from its committed
+# snapshot (comparison.snapshot.db). WORKERS (default 2) sets the local Ray's workers. To commit a running
+# folder: python -m services.experiments.paper_comparison.snapshot docs/results/small/v3/tuning/<folder>
 set -euo pipefail
 cd "$(dirname "$0")/../../../.."
 SWARMEVO=${SWARMEVO:-.venv/bin/swarmevo}
@@ -16,6 +18,8 @@ run() {  # arm setting flags...
   local arm=$1 setting=$2; shift 2
   local dir=$OUT/$arm-$setting
   [ -f "$dir/summary.json" ] && { echo "done: $dir"; return; }
+  # a committed snapshot (services/experiments/paper_comparison/snapshot.py) stands in for a lost database
+  [ ! -f "$dir/comparison.db" ] && [ -f "$dir/comparison.snapshot.db" ] && cp "$dir/comparison.snapshot.db" "$dir/comparison.db"
   echo "== $arm $setting $(date -u +%H:%M:%S)"
   # shellcheck disable=SC2086
   "$SWARMEVO" experiment paper-comparison "${COMMON[@]}" --arms "$arm" "$@" --out "$dir"
