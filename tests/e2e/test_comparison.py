@@ -41,6 +41,16 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
     assert tests == {(s, m) for s in ("single-a-F2", "single-b-F2") for m in ("collected", "unpacked")}
     assert all(r["mann_whitney"]["n"] == [4, 4] and 0.0 <= r["mann_whitney"]["p"] <= 1.0 for r in summary["significance"])
     assert "## Composite against the single arms" in readme and "## The evolved arbitrators' use" in readme
+    # the primary tests are over trials (2 against 2 here: exact p at least 1/3), Holm-corrected
+    assert {(r["against"], r["metric"]) for r in summary["trial_tests"]} == tests
+    assert all(r["trials"] == [2, 2] and r["mann_whitney"]["splits"] == 6 and r["p_holm"] >= r["mann_whitney"]["p"]
+               for r in summary["trial_tests"])
+    assert "over trials" in readme and "## Per layout (secondary" in readme
+    # every trial's champion is shipped, with its run, seed and held-out fitness
+    for arm in ("composite-F2", "single-a-F2", "single-b-F2"):
+        index = json.loads((out / "champions" / arm / "index.json").read_text())
+        assert sorted(index) == ["trial-0", "trial-1"] and index["trial-1"]["seed"] == 1001
+        assert all((out / "champions" / arm / e["file"]).is_file() for e in index.values())
     for trial in summary["table"]["composite-F2"]["trials"]:
         assert len(trial["shares_by_window"]) == 1 and abs(sum(trial["subtask_shares"]) - 1.0) < 1e-3
     # every arm's champion is shipped, and a user can simulate it

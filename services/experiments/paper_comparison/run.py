@@ -178,16 +178,28 @@ def trial_significance(table: dict, arms) -> list[dict]:
 
 
 def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dict | None = None) -> dict:
-    """The best trial's champion of every arm (chosen on held-out fitness) as ``out/champions/<arm>.json``,
-    with the preset's ``overrides`` the arm ran under in the index."""
+    """Every trial's champion as ``out/champions/<arm>/trial-<k>.json`` (with ``index.json``: run id, seed,
+    setting, held-out fitness), and the best trial's (chosen on held-out fitness, never on report layouts)
+    as ``out/champions/<arm>.json``, with the preset's ``overrides`` the arm ran under in the index."""
     shipped = {}
     for arm in arms:
         top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
         best = None
+        per_trial = {}
         for t in (t for t in range(trials) if (arm.name, t) in finished):
-            champ = repo.champion_of(runs[(arm.name, t)], top)
+            run = repo.get_run(runs[(arm.name, t)])
+            champ = repo.champion_of(run.id, top)
+            folder = out / "champions" / arm.name
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / f"trial-{t}.json").write_text(repo.artefact(champ.artefact_sha256))
+            per_trial[f"trial-{t}"] = {"trial": t, "run_id": run.id, "seed": run.spec["seed"],
+                                       "overrides": run.spec.get("overrides") or {},
+                                       "heldout_fitness": champ.heldout_fitness,
+                                       "artefact_sha256": champ.artefact_sha256, "file": f"trial-{t}.json"}
             if best is None or champ.heldout_fitness > best[1].heldout_fitness:
                 best = (t, champ)
+        if per_trial:
+            (out / "champions" / arm.name / "index.json").write_text(json.dumps(per_trial, indent=2))
         if best is None:
             continue
         t, champ = best
