@@ -5,12 +5,14 @@ taken. The cache holds the episode (steps, metrics, trajectory) or the video, no
 from __future__ import annotations
 
 import asyncio
+import time
 
 from fastapi import HTTPException, Request, Response, status
 from fastapi.responses import JSONResponse
 
 from api.schemas import ReplayPublic
 from services.playback.jobs import Busy, Job, PlaybackKey, PlaybackTimeout
+from worker.errors import SwarmEvoError
 
 RETRY_S = 2
 PENDING = {202: {"description": "Still being made: poll the URL in Location (and in the body)"}}
@@ -34,10 +36,13 @@ def pending_response(job: Job) -> Response:
 
 
 def finished_response(request: Request, job: Job, champion_id: int) -> Response:
-    if job.error is not None:
+    if job.error is not None:  # answered afresh each time: the stored error is shared by every poller
         if isinstance(job.error, PlaybackTimeout):
             raise HTTPException(status.HTTP_504_GATEWAY_TIMEOUT, str(job.error))
-        raise job.error
+        if isinstance(job.error, SwarmEvoError):  # what is stored does not fit the request (SPEC v1, …)
+            raise HTTPException(status.HTTP_409_CONFLICT, str(job.error))
+        raise HTTPException(status.HTTP_500_INTERNAL_SERVER_ERROR,
+                            "internal server error (the server's log has the cause)")
     result = request.app.state.playback.cached(job.key)
     if result is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, "this playback's result has left the cache; ask for it again")
@@ -53,5 +58,7 @@ async def answer(request: Request, key: PlaybackKey, champion_id: int, work) -> 
     if job is None:
         return result_response(key, champion_id, hit, "hit")
     job.champion_id = job.champion_id or champion_id  # for its pollers
-    done = await asyncio.to_thread(job.done.wait, request.app.state.settings.playback_wait_seconds)
-    return finished_response(request, job, champion_id) if done else pending_response(job)
+    deadline = time.monotonic() + request.app.state.settings.playback_wait_seconds
+    while not job.done.is_set() and time.monotonic() < deadline:  # no thread held per waiting request
+        await asyncio.sleep(0.05)
+    return finished_response(request, job, champion_id) if job.done.is_set() else pending_response(job)

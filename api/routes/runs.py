@@ -138,5 +138,16 @@ async def events(run_id: str, request: Request, repo: RepoDep, settings: Setting
                 return
             await asyncio.sleep(poll)
 
-    return StreamingResponse(stream(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    return _ClosingStream(stream(), media_type="text/event-stream",
+                          headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+class _ClosingStream(StreamingResponse):
+    """A stream whose generator is closed however the response ends (a HEAD stops it after the head), so
+    that its stream slot is given back at once, not when the garbage collector finds the generator."""
+
+    async def __call__(self, scope, receive, send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            await self.body_iterator.aclose()

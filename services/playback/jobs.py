@@ -11,6 +11,7 @@ poll (``api/routes/playbacks.py``).
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 import uuid
@@ -20,6 +21,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from worker.errors import ReplayError
+
+log = logging.getLogger("swarmevo.api")
 
 MAX_REPLAY_STEPS = 6_000
 """The paper's longest episode."""
@@ -108,8 +111,9 @@ class Playback:
     def _run(self, job: Job, work) -> None:
         try:
             result = work(job.started + self.time_limit_s)
-        except BaseException as exc:  # the job's poller gets the error
-            job.error = exc
+        except Exception as exc:  # the job's pollers get the error, without the episode's frames
+            log.error("playback %s failed", job.id, exc_info=exc)
+            job.error = exc.with_traceback(None)
         else:
             with self._lock:
                 self._cache[job.key] = result

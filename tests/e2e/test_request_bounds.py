@@ -16,7 +16,7 @@ from tests.e2e.processes import BIN, Processes, api_healthy, environment, free_p
 
 TOKEN = "bounds-token"
 LIMITS = {"SWARMEVO_HEADER_TIMEOUT_SECONDS": "2", "SWARMEVO_BODY_TIMEOUT_SECONDS": "2",
-          "SWARMEVO_MAX_CONNECTIONS": "40"}
+          "SWARMEVO_MAX_CONNECTIONS": "40", "SWARMEVO_MAX_STREAMS": "2"}
 
 
 @pytest.fixture(scope="module")
@@ -208,7 +208,11 @@ def test_an_event_stream_outlives_the_body_deadline_and_head_does_not_hold_one(s
         httpx.post(f"{base}/runs/{run['id']}/cancel", json={})
         text = b"".join(r.iter_raw()).decode()
     assert "event: end" in text and "CANCELLED" in text, text[-500:]
-    t0 = time.monotonic()
-    head = httpx.head(f"{base}/runs/{run['id']}/events", timeout=10)
-    assert head.status_code == 200 and head.content == b"" and time.monotonic() - t0 < 2
-    assert "text/event-stream" in head.headers["content-type"]
+    run = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke"}).json()
+    for _ in range(3):  # more HEADs than the 2 stream slots: each gives its slot back at once
+        t0 = time.monotonic()
+        head = httpx.head(f"{base}/runs/{run['id']}/events", timeout=10)
+        assert head.status_code == 200 and head.content == b"" and time.monotonic() - t0 < 2
+        assert "text/event-stream" in head.headers["content-type"]
+    with httpx.stream("GET", f"{base}/runs/{run['id']}/events", timeout=10) as r:
+        assert r.status_code == 200

@@ -80,7 +80,7 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
              for t in range(trials) for arm in chosen}
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
-    engine = make_engine(url)
+    engine = make_engine(url, busy_timeout_ms=3000)  # below half the coordinator's 10 s lease, as the service's
     if current_revision(engine) not in (None, head_revision()):
         # The folder's own database, made by an earlier swarmevo: brought up to date, as resuming it needs.
         log(f"upgrading {url} from schema {current_revision(engine)} to {head_revision()}")

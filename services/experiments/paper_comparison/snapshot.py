@@ -26,7 +26,7 @@ def snapshot(folder: Path) -> Path:
     out = folder / SNAPSHOT
     tmp = folder / f".{SNAPSHOT}.tmp"
     tmp.unlink(missing_ok=True)
-    src = sqlite3.connect(f"file:{source}?mode=ro", uri=True, timeout=60)
+    src = sqlite3.connect(source.resolve().as_uri() + "?mode=ro", uri=True, timeout=60)
     dst = sqlite3.connect(tmp)
     try:
         src.backup(dst)
@@ -34,7 +34,9 @@ def snapshot(folder: Path) -> Path:
         dst.commit()
         dst.execute("PRAGMA journal_mode=DELETE")  # one self-contained file, no -wal beside it
         dst.execute("VACUUM")
-        assert dst.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        check = dst.execute("PRAGMA integrity_check").fetchone()[0]
+        if check != "ok":
+            raise SystemExit(f"{folder}: the snapshot failed its integrity check ({check})")
     finally:
         dst.close()
         src.close()

@@ -19,7 +19,10 @@ run() {  # arm setting flags...
   local dir=$OUT/$arm-$setting
   [ -f "$dir/summary.json" ] && { echo "done: $dir"; return; }
   # a committed snapshot (services/experiments/paper_comparison/snapshot.py) stands in for a lost database
-  [ ! -f "$dir/comparison.db" ] && [ -f "$dir/comparison.snapshot.db" ] && cp "$dir/comparison.snapshot.db" "$dir/comparison.db"
+  if [ ! -f "$dir/comparison.db" ] && [ -f "$dir/comparison.snapshot.db" ]; then
+    rm -f "$dir/comparison.db-wal" "$dir/comparison.db-shm"  # a stale WAL must not be replayed into it
+    cp "$dir/comparison.snapshot.db" "$dir/comparison.db"
+  fi
   echo "== $arm $setting $(date -u +%H:%M:%S)"
   # shellcheck disable=SC2086
   "$SWARMEVO" experiment paper-comparison "${COMMON[@]}" --arms "$arm" "$@" --out "$dir"
