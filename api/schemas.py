@@ -80,6 +80,9 @@ class RunPublic(BaseModel):
     """World steps done per second of the run's own time (from its first claim), on this service's workers."""
     reference: dict | None = None
     """Set for the finished run that holds an imported reference champion (``swarmevo champions import``)."""
+    cached_stages: dict[str, str] | None = None
+    """Stage → the run it was copied from by the stage cache, for the stages this run did not evolve itself;
+    given by ``GET /runs/{id}`` only ({} when none)."""
     lease_owner: str | None
     lease_fresh: bool | None
     """True while a coordinator's lease is unexpired."""

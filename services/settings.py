@@ -39,6 +39,9 @@ class Settings(BaseSettings):
     waits this long still renews the lease before it runs out; None: 5 s, or a third of a shorter lease."""
     max_runs: int = Field(default=2, ge=1)
     """Runs one coordinator executes at once."""
+    stage_cache: bool = True
+    """A stage that another run in the database has evolved with the same plan, seed, frozen champions, world
+    and software is copied from it, not evolved again (services/run/stage_cache.py)."""
     max_streams: int = Field(default=64, ge=1)
     """Server-Sent Event streams open at once; one more gets 503 with Retry-After."""
     max_body_bytes: int = Field(default=1_048_576, ge=1024)

@@ -24,6 +24,8 @@ class MemoryRepository:
         self._generations: dict[str, list[GenerationRow]] = {}
         self._champions: list[ChampionRecord] = []
         self._artefacts: dict[str, str] = {}
+        self._stage_keys: dict[tuple[str, str], str] = {}
+        self._cached_from: dict[tuple[str, str], str] = {}
 
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = self._now()
@@ -142,6 +144,48 @@ class MemoryRepository:
     def generation_metrics(self, run_id, after=-1, limit=1000):
         return [GenerationMetrics(g.run_id, g.stage, g.index, g.seq, dict(g.metrics), g.committed_at)
                 for g in self.generations(run_id, after, limit)]
+
+    # --- the stage cache, as SqlRepository's ------------------------------------------------------
+    def mark_stage(self, run_id, owner, stage, cache_key):
+        with self._lock:
+            self._owned(run_id, owner)
+            self._stage_keys.setdefault((run_id, stage), cache_key)
+
+    def cached_stage(self, cache_key, exclude_run):
+        with self._lock:
+            done = [c for c in self._champions if c.run_id != exclude_run
+                    and self._stage_keys.get((c.run_id, c.stage)) == cache_key]
+            done.sort(key=lambda c: ((c.run_id, c.stage) in self._cached_from, c.created_at, c.id))
+            return done[0].run_id if done else None
+
+    def adopt_stage(self, run_id, owner, stage, cache_key, source_run, world_steps):
+        with self._lock:
+            self._owned(run_id, owner)
+            rows = self._generations.setdefault(run_id, [])
+            source = next((c for c in self._champions if c.run_id == source_run and c.stage == stage), None)
+            if any(g.stage == stage for g in rows) or source is None:
+                return False
+            copied = sorted((g for g in self._generations.get(source_run, []) if g.stage == stage),
+                            key=lambda g: g.index)
+            now = self._now()
+            for g in copied:
+                rows.append(GenerationRow(run_id, stage, g.index, len(rows), dict(g.state), copy.deepcopy(g.metrics), now))
+            self._stage_keys[(run_id, stage)] = cache_key
+            self._cached_from[(run_id, stage)] = source_run
+            run = self._runs[run_id]
+            self._champions.append(replace(source, id=len(self._champions) + 1, run_id=run_id, created_at=now,
+                                           experiment=run.spec.get("experiment", source.experiment),
+                                           final_fitness=run.spec.get("fitness", source.final_fitness),
+                                           heldout=copy.deepcopy(source.heldout), reference=None))
+            last = copied[-1].metrics if copied else {}
+            self._set(run_id, stage=stage, generations_done=run.generations_done + len(copied),
+                      world_steps_total=max(run.world_steps_total - world_steps, run.world_steps_done),
+                      **({"best_fitness": last.get("best"), "mean_fitness": last.get("mean")} if copied else {}))
+            return True
+
+    def stage_sources(self, run_id):
+        with self._lock:
+            return {stage: src for (rid, stage), src in self._cached_from.items() if rid == run_id}
 
     def _referenced(self, c: ChampionRecord) -> ChampionRecord:
         ref = self._runs[c.run_id].spec.get("reference")

@@ -43,6 +43,10 @@ class Stage(Base):
     name: Mapped[str] = mapped_column(String(32), primary_key=True)
     status: Mapped[str] = mapped_column(String(16))
     generations_done: Mapped[int] = mapped_column(Integer, default=0)
+    cache_key: Mapped[str | None] = mapped_column(String(64), index=True)
+    """SHA-256 of what fixes the stage's outcome (services/run/stage_cache.py); None before revision 0003."""
+    cached_from: Mapped[str | None] = mapped_column(String(36))
+    """The run whose stage of the same key this one was copied from; None for a stage evolved here."""
 
 
 class Generation(Base):

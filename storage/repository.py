@@ -72,6 +72,24 @@ class Repository(Protocol):
                   limit: int = 50, offset: int = 0) -> tuple[list[ChampionRecord], int]: ...
     def get_champion(self, champion_id: int) -> ChampionRecord: ...
     def artefact(self, sha256: str) -> str: ...
+    def mark_stage(self, run_id: str, owner: str, stage: str, cache_key: str) -> None:
+        """The cache key of a stage this run evolves, written as it starts (under the lease)."""
+        ...
+    def cached_stage(self, cache_key: str, exclude_run: str) -> str | None:
+        """The id of another run whose stage of this key is finished (the first finished; one evolved there
+        before a copy), or None."""
+        ...
+    def adopt_stage(self, run_id: str, owner: str, stage: str, cache_key: str, source_run: str,
+                    world_steps: int) -> bool:
+        """The source run's generations and champion of ``stage``, copied into ``run_id`` as its own in one
+        transaction (under the lease), with ``cached_from``. The run's progress counts the generations, and
+        the stage's ``world_steps`` are taken off its total: they were spent by the source, so the run's
+        world steps, rate and ETA stay those it computes itself. False, and nothing written, when ``run_id``
+        has begun the stage already or the source has no champion of it."""
+        ...
+    def stage_sources(self, run_id: str) -> dict[str, str]:
+        """Stage → the run it was copied from, for the stages of ``run_id`` that came from the cache."""
+        ...
     def import_champion(self, run_id: str, name: str, spec: dict, champion: NewChampion) -> tuple[ChampionRecord, bool]:
         """A champion made elsewhere, as the one champion of a finished run ``run_id`` whose ``spec`` says
         where it comes from (``spec["reference"]``). Idempotent: a run that exists is left as it is, and its
@@ -289,6 +307,68 @@ class SqlRepository:
             rows = s.execute(select(g.run_id, g.stage, g.index, g.seq, g.metrics, g.committed_at)
                              .where(g.run_id == run_id, g.seq > after).order_by(g.seq).limit(limit)).all()
             return [GenerationMetrics(r.run_id, r.stage, r.index, r.seq, dict(r.metrics), r.committed_at) for r in rows]
+
+    # --- the stage cache (services/run/stage_cache.py) ----------------------------------------------
+    def mark_stage(self, run_id, owner, stage, cache_key):
+        with write_session(self.engine) as s:
+            self._owned(s, run_id, owner)
+            row = s.get(m.Stage, (run_id, stage))
+            if row is None:
+                s.add(m.Stage(run_id=run_id, name=stage, status=RUNNING, generations_done=0, cache_key=cache_key))
+            elif row.cache_key is None:
+                row.cache_key = cache_key
+
+    def cached_stage(self, cache_key, exclude_run):
+        q = (select(m.Stage.run_id).join(m.Champion, (m.Champion.run_id == m.Stage.run_id)
+                                         & (m.Champion.stage == m.Stage.name))
+             .where(m.Stage.cache_key == cache_key, m.Stage.run_id != exclude_run)
+             .order_by(m.Stage.cached_from.is_not(None), m.Champion.created_at, m.Champion.id).limit(1))
+        with read_session(self.engine) as s:
+            return s.scalar(q)
+
+    def adopt_stage(self, run_id, owner, stage, cache_key, source_run, world_steps):
+        now = self._now()
+        with write_session(self.engine) as s:
+            run = self._owned(s, run_id, owner)
+            if s.scalar(select(func.count()).select_from(m.Generation).where(
+                    m.Generation.run_id == run_id, m.Generation.stage == stage)):
+                return False
+            source = s.scalars(select(m.Champion).where(m.Champion.run_id == source_run,
+                                                        m.Champion.stage == stage)).first()
+            if source is None:
+                return False
+            copied = s.scalars(select(m.Generation).where(m.Generation.run_id == source_run,
+                                                         m.Generation.stage == stage)
+                               .order_by(m.Generation.index)).all()
+            seq = s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id))
+            for g in copied:
+                seq += 1
+                s.add(m.Generation(run_id=run_id, stage=stage, index=g.index, seq=seq, strategy=g.strategy,
+                                   state=g.state, metrics=dict(g.metrics), committed_at=now))
+            row = s.get(m.Stage, (run_id, stage))
+            if row is None:
+                row = m.Stage(run_id=run_id, name=stage)
+                s.add(row)
+            row.status, row.generations_done, row.cache_key, row.cached_from = "DONE", len(copied), cache_key, source_run
+            spec = _object(run.spec)  # this run's experiment and final fitness, the source's stage
+            s.add(m.Champion(run_id=run_id, stage=stage, experiment=spec.get("experiment", source.experiment),
+                             fitness_function=source.fitness_function,
+                             final_fitness=spec.get("fitness", source.final_fitness),
+                             heldout_fitness=source.heldout_fitness, heldout=dict(source.heldout),
+                             artefact_sha256=source.artefact_sha256, created_at=now))
+            run.generations_done += len(copied)
+            run.world_steps_total = max(run.world_steps_total - world_steps, run.world_steps_done)
+            run.stage, run.updated_at = stage, now
+            if copied:
+                last = copied[-1].metrics
+                run.best_fitness, run.mean_fitness = last.get("best"), last.get("mean")
+            return True
+
+    def stage_sources(self, run_id):
+        with read_session(self.engine) as s:
+            rows = s.execute(select(m.Stage.name, m.Stage.cached_from).where(
+                m.Stage.run_id == run_id, m.Stage.cached_from.is_not(None))).all()
+            return {name: source for name, source in rows}
 
     # --- champions ----------------------------------------------------------------------------------
     def champion_of(self, run_id, stage):

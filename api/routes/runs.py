@@ -68,7 +68,7 @@ def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(
 
 @router.get("/{run_id}", response_model=RunPublic, responses=NOT_FOUND)
 def get_run(run_id: str, repo: RepoDep) -> RunPublic:
-    return run_public(_get(repo, run_id))
+    return run_public(_get(repo, run_id), repo.stage_sources(run_id))
 
 
 @router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized, JsonBody],

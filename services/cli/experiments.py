@@ -33,6 +33,15 @@ def register(sub) -> None:
     c.add_argument("--layout-seed", type=non_negative, default=2_718_281, metavar="SEED",
                    help="the seed the report's layouts are drawn from (default: the v1 and v2 report layouts); "
                         "a protocol keeps tuning layouts and report layouts apart with two seeds")
+    c.add_argument("--settings", type=Path, metavar="DIR",
+                   help="a folder of frozen settings files, DIR/<arm>.json for every arm run, each "
+                        '{"arm": ARM, "setting": NAME, "overrides": {...}}: the arm runs with those overrides '
+                        "(on top of --set), e.g. docs/results/small/v3/settings")
+    c.add_argument("--arm-trials", action="append", default=[], metavar="ARM=N",
+                   help="run N trials of ARM instead of --trials (e.g. composite-F1=5); repeat for more arms")
+    c.add_argument("--no-stage-cache", action="store_true",
+                   help="evolve every stage, even one that another run in the folder has evolved with the same "
+                        "plan, seed and frozen champions (by default it is copied from that run)")
     c.add_argument("--step-us", type=positive_float, metavar="µS",
                    help="µs per world step for the paper preset's cost (default: measured during the report; "
                         "give `swarmevo bench sim`'s figure from a quiet machine)")
@@ -49,5 +58,20 @@ def _cmd_comparison(args) -> int:
     run_comparison(args.preset, args.trials, args.out, args.workers, fitness, log=lambda m: print(m, flush=True),
                    report_layouts=args.report_layouts, report_steps=args.report_steps, arms=args.arms,
                    overrides=parse_overrides(args.set), step_us=args.step_us,
-                   baseline=args.baseline, first_seed=args.first_seed, layout_seed=args.layout_seed)
+                   baseline=args.baseline, first_seed=args.first_seed, layout_seed=args.layout_seed,
+                   settings=args.settings, arm_trials=parse_arm_trials(args.arm_trials),
+                   stage_cache=not args.no_stage_cache)
     return 0
+
+
+def parse_arm_trials(items: list[str]) -> dict[str, int]:
+    """``ARM=N`` pairs of ``--arm-trials``; the arm names are checked against the arms run."""
+    from worker.errors import ConfigError, shown
+
+    out = {}
+    for item in items:
+        arm, sep, n = item.partition("=")
+        if not sep or not arm or not n.isdigit() or int(n) < 1:
+            raise ConfigError("--arm-trials", f"expects ARM=N with N a positive integer, got {shown(item)}")
+        out[arm] = int(n)
+    return out

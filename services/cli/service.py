@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--lease-seconds", type=float)
     p.add_argument("--max-runs", type=positive)
     p.add_argument("--exit-when-idle", action="store_true", help="stop once no run is left to claim")
+    p.add_argument("--no-stage-cache", action="store_true",
+                   help="evolve every stage, even one another run in the database has evolved with the same "
+                        "plan, seed and inputs (SWARMEVO_STAGE_CACHE=false)")
     p.set_defaults(func=_cmd_coordinator)
 
 
@@ -82,7 +85,8 @@ def _cmd_coordinator(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     coordinator = build_coordinator(database_url=args.database_url, workers=args.workers,
-                                    lease_seconds=args.lease_seconds, max_runs=args.max_runs)
+                                    lease_seconds=args.lease_seconds, max_runs=args.max_runs,
+                                    stage_cache=False if args.no_stage_cache else None)
     print(f"coordinator {coordinator.owner} on {coordinator.settings.database_url}", flush=True)
     try:
         coordinator.serve(exit_when_idle=args.exit_when_idle)

@@ -49,6 +49,14 @@ class Checkpoint(Protocol):
     def completed(self, stage: str):
         """The StageOutcome of a stage already finished, or None."""
 
+    def cached(self, stage: str, key: str):
+        """The StageOutcome of the same stage (same ``key``, services/run/stage_cache.py) finished by another
+        run, now recorded as this run's; None when there is none, this run has begun the stage, or the
+        cache is off."""
+
+    def begin(self, stage: str, key: str) -> None:
+        """The stage is evolved here, under ``key``: later runs may take it from the cache once it is done."""
+
     def resume(self, stage: str, params: es.ESParams):
         """(next generation, ES state, history so far) of a stage in progress, or None."""
 
@@ -68,6 +76,12 @@ class Checkpoint(Protocol):
 class NullCheckpoint:
     def completed(self, stage):
         return None
+
+    def cached(self, stage, key):
+        return None
+
+    def begin(self, stage, key):
+        pass
 
     def resume(self, stage, params):
         return None

@@ -36,8 +36,10 @@ def spec_of(run: RunRecord) -> ExperimentSpec:
 
 class Coordinator:
     def __init__(self, repo: Repository, evaluator: Evaluator, owner: str | None = None, lease_seconds: float = 30.0,
-                 poll_seconds: float = 1.0, max_runs: int = 2, artefact_dir=None) -> None:
+                 poll_seconds: float = 1.0, max_runs: int = 2, artefact_dir=None, stage_cache: bool = True) -> None:
         self.repo = repo
+        self.stage_cache = stage_cache
+        """Take a stage another run has evolved with the same key from the store (services/run/stage_cache.py)."""
         self.artefact_dir = artefact_dir
         self.evaluator = evaluator
         self.owner = owner or f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
@@ -110,7 +112,7 @@ class Coordinator:
         try:
             spec = spec_of(run)
             checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost, self.artefact_dir,
-                                              self.health, self.stop)
+                                              self.health, self.stop, stage_cache=self.stage_cache)
             run_experiment(spec, self.evaluator, run_id=run.id, checkpoint=checkpoint)
             self._patiently(lambda: self.repo.finish_run(run.id, self.owner, SUCCEEDED), f"run {run.id[:8]}")
             log.info("run %s succeeded", run.id)

@@ -22,6 +22,7 @@ from services import es
 from services.run.checkpoint import Checkpoint, NullCheckpoint
 from services.run.evaluators import Evaluator
 from services.run.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
+from services.run.stage_cache import stage_key
 from worker.controllers.artefact import Artefact
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import TASKS, allocation_inputs
@@ -146,6 +147,11 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
     if done is not None:
         return done
     world = world or WorldConfig()
+    key = stage_key(spec.seed, plan, frozen, world, software())
+    cached = checkpoint.cached(plan.stage, key)
+    if cached is not None:
+        return cached
+    checkpoint.begin(plan.stage, key)
     b = plan.budget
     params = es.ESParams(b.mu, b.lam, genome_length(plan.stage))
     strategy = es.strategy(plan.strategy)

@@ -34,7 +34,9 @@ class RepositoryCheckpoint:
 
     def __init__(self, repo: Repository, run_id: str, owner: str, spec: ExperimentSpec,
                  lease_lost: threading.Event | None = None, artefact_dir: Path | None = None,
-                 health: ServiceHealth | None = None, stop: threading.Event | None = None) -> None:
+                 health: ServiceHealth | None = None, stop: threading.Event | None = None,
+                 stage_cache: bool = True) -> None:
+        self.stage_cache = stage_cache
         self.repo = _Patient(repo, health or ServiceHealth(), f"run {run_id[:8]}", stop or threading.Event())
         self.artefact_dir = artefact_dir
         self.run_id = run_id
@@ -59,6 +61,21 @@ class RepositoryCheckpoint:
             return None
         return StageOutcome(stage, artefact_from(self.repo.artefact(champ.artefact_sha256)), champ.heldout,
                             tuple(self._history(stage)))
+
+    def cached(self, stage, key):
+        if not self.stage_cache:
+            return None
+        source = self.repo.cached_stage(key, self.run_id)
+        if source is None or not self.repo.adopt_stage(self.run_id, self.owner, stage, key, source,
+                                                        self.plans[stage].world_steps()):
+            return None
+        log.info("run %s: %s taken from the stage cache (evolved by run %s)", self.run_id, stage, source)
+        outcome = self.completed(stage)
+        self._keep_copy(stage, outcome.champion.to_json())
+        return outcome
+
+    def begin(self, stage, key):
+        self.repo.mark_stage(self.run_id, self.owner, stage, key)
 
     def resume(self, stage, params: es.ESParams):
         last = self.repo.last_generation(self.run_id, stage)
@@ -103,11 +120,16 @@ class RepositoryCheckpoint:
             }
             self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(plan.strategy, state), metrics,
                                         progress, champion)
-        if champion is not None and self.artefact_dir is not None:
-            try:  # a full disk is waited out; any other trouble with the copy leaves the run as it is
-                self.repo.wait(lambda: self._copy_artefact(stage, champion.artefact_document))
-            except OSError as exc:
-                log.warning("run %s: the champion of %s stays in the database only: %s", self.run_id, stage, exc)
+        if champion is not None:
+            self._keep_copy(stage, champion.artefact_document)
+
+    def _keep_copy(self, stage: str, document: str) -> None:
+        if self.artefact_dir is None:
+            return
+        try:  # a full disk is waited out; any other trouble with the copy leaves the run as it is
+            self.repo.wait(lambda: self._copy_artefact(stage, document))
+        except OSError as exc:
+            log.warning("run %s: the champion of %s stays in the database only: %s", self.run_id, stage, exc)
 
     def _copy_artefact(self, stage: str, document: str) -> None:
         """A copy beside the database, for tools that read files; the database stays the source."""

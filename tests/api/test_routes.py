@@ -4,8 +4,13 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api.app import create_app
+from services.run.coordinator import Coordinator
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.submit import submit
 from services.settings import Settings
 from tests.api.conftest import LOOPBACK
+from tests.helpers import sqlite_repository
 from worker.controllers import artefact as art
 
 V1 = "/api/v1"
@@ -188,3 +193,20 @@ def test_a_server_bug_is_a_logged_500_not_a_client_error(finished, caplog):
         assert c.get(f"{V1}/runs/{run_id}").status_code == 200  # the rest still works
     assert r.status_code == 500 and "bug" not in r.text and "log" in r.json()["detail"]
     assert any("GET /api/v1/runs failed" in m.getMessage() for m in caplog.records)
+
+
+def test_a_run_names_the_stages_it_took_from_the_stage_cache(tmp_path):
+    url = f"sqlite:///{tmp_path / 'cache.db'}"
+    repo = sqlite_repository(url)
+    spec = {"steps_subtask": 40, "steps_full": 40}
+    first = submit(repo, ExperimentSpec.make("composite", "F1", "smoke", 5, spec), "first")
+    second = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 5, spec), "second")
+    coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10, max_runs=1, poll_seconds=0.05)
+    coordinator.serve(exit_when_idle=True)
+    coordinator.join()
+    with TestClient(create_app(Settings(database_url=url), repo), base_url=LOOPBACK) as c:
+        assert c.get(f"/api/v1/runs/{first.id}").json()["cached_stages"] == {}
+        body = c.get(f"/api/v1/runs/{second.id}").json()
+        assert body["cached_stages"] == {s: first.id for s in ("exploration", "decomposition", "transportation")}
+        assert body["world_steps_done"] == body["world_steps_total"] < first.world_steps_total
+        assert c.get("/api/v1/runs").json()["data"][0]["cached_stages"] is None  # listed without the lookup

@@ -85,3 +85,57 @@ def test_a_baseline_folder_supplies_the_arms_not_run_here_and_is_checked_first(t
     with pytest.raises(ConfigError, match="baseline.*JSON"):
         _run(tmp_path / "other", baseline=tmp_path / "bad")
     assert not (tmp_path / "other").exists()
+
+
+def _settings(folder, **arms):
+    folder.mkdir(parents=True, exist_ok=True)
+    for arm, (setting, overrides) in arms.items():
+        (folder / f"{arm}.json").write_text(json.dumps({"arm": arm, "setting": setting, "overrides": overrides}))
+    return folder
+
+
+def test_each_arm_runs_its_settings_file_and_composite_f1_takes_f2s_leaves_from_the_cache(tmp_path):
+    settings = _settings(tmp_path / "settings", **{"composite-F1": ("A", {**TINY, "allocation_lam": 3}),
+                                                   "composite-F2": ("A", {**TINY, "allocation_lam": 3}),
+                                                   "single-a-F2": ("P", {**TINY, "lam": 3})})
+    out = tmp_path / "out"
+    summary = _run(out, fitness=("F1", "F2"), arms=("composite-F1", "composite-F2", "single-a-F2"), overrides={},
+                   settings=settings, trials=2, arm_trials={"composite-F1": 1})
+    repo = SqlRepository(make_engine(f"sqlite:///{out / 'comparison.db'}"))
+    runs = {r.name: r for r in repo.list_runs()[0]}
+    assert sorted(runs) == ["composite-F1-trial0", "composite-F2-trial0", "composite-F2-trial1",
+                            "single-a-F2-trial0", "single-a-F2-trial1"]
+    assert runs["single-a-F2-trial1"].spec["overrides"] == {**TINY, "lam": 3}
+    assert runs["composite-F2-trial0"].spec["overrides"] == {**TINY, "allocation_lam": 3}
+    # composite-F1 ran first (the arms' order), so composite-F2's trial of the same seed took its leaves
+    trial0 = summary["table"]["composite-F2"]["trials"][0]
+    assert trial0["cached_stages"] == {s: "composite-F1-trial0" for s in ("decomposition", "exploration",
+                                                                          "transportation")}
+    assert summary["table"]["composite-F2"]["trials"][1]["cached_stages"] == {}  # seed 1001 has no F1 trial
+    assert summary["arm_settings"]["arms"]["composite-F1"] == {"setting": "A", "trials": 1,
+                                                               "overrides": {**TINY, "allocation_lam": 3}}
+    index = json.loads((out / "champions" / "composite-F2" / "index.json").read_text())
+    assert set(index["trial-0"]["cached_stages"]) == {"exploration", "decomposition", "transportation"}
+    assert json.loads((out / "champions" / "index.json").read_text())["single-a-F2"]["overrides"] == {**TINY, "lam": 3}
+    readme = (out / "README.md").read_text()
+    assert f"--settings {settings}" in readme and "--arm-trials composite-F1=1" in readme
+    assert "--report-layouts 1 --report-steps 40" in readme
+    assert "composite-F2 trial 0: exploration, decomposition, transportation from composite-F1-trial0" in readme
+    assert "* single-a-F2: P, " in readme and "; 2 trials" in readme
+
+
+def test_bad_settings_files_and_arm_trials_are_named_and_nothing_is_written(tmp_path):
+    folder = _settings(tmp_path / "settings", **{"composite-F2": ("A", {"allocation_lam": 0})})
+    with pytest.raises(ConfigError, match=r"composite-F2.json: overrides.allocation_lam"):
+        _run(tmp_path / "out", settings=folder)
+    (folder / "composite-F2.json").write_text('{"arm": "single-a-F2", "overrides": {}}')
+    with pytest.raises(ConfigError, match="arm: is 'single-a-F2'"):
+        _run(tmp_path / "out", settings=folder)
+    (folder / "composite-F2.json").write_text("[1, 2")
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        _run(tmp_path / "out", settings=folder)
+    with pytest.raises(ConfigError, match=r"single-a-F2.json: missing"):
+        _run(tmp_path / "out", settings=folder, arms=("single-a-F2",))
+    with pytest.raises(ConfigError, match="arm-trials"):
+        _run(tmp_path / "out", arm_trials={"single-b-F2": 3})
+    assert not (tmp_path / "out").exists()

@@ -147,3 +147,68 @@ def test_out_of_date_schema_refuses_and_names_the_upgrade_command(tmp_path):
     con.close()
     with pytest.raises(SchemaOutOfDate, match="swarmevo db upgrade"):
         ensure_schema(make_engine(url), url)
+
+
+def _evolve_stage(repo, run_id, owner, stage, key, generations=2, score=5.0):
+    """A stage evolved under ``key``: marked, its generations committed, the last with its champion."""
+    repo.mark_stage(run_id, owner, stage, key)
+    for g in range(generations):
+        champ = (NewChampion(stage, "composite", "F_ex", "F1", score, {"seeds": [1], "fitness": score},
+                             f"{run_id[:8]}{stage}".ljust(64, "0")[:64], '{"leaf": 1}')
+                 if g == generations - 1 else None)
+        repo.commit_generation(run_id, owner, stage, g, STATE, {"best": float(g), "mean": 0.5, "evaluations": 4},
+                               {"generations_done": g + 1, "world_steps_done": 100 * (g + 1)}, champion=champ)
+
+
+def test_a_finished_stage_is_found_by_its_key_and_copied_into_another_run_once(repo):
+    key = "k" * 64
+    source = repo.create_run("f1", {**SPEC, "fitness": "F1"}, 8, 1000)
+    repo.claim_run("c", 30)
+    repo.mark_stage(source.id, "c", "exploration", key)
+    assert repo.cached_stage(key, exclude_run="other") is None  # begun is not finished
+    _evolve_stage(repo, source.id, "c", "exploration", key)
+    repo.finish_run(source.id, "c", SUCCEEDED)
+    assert repo.cached_stage(key, exclude_run=source.id) is None  # a run never copies from itself
+    assert repo.cached_stage("x" * 64, exclude_run="other") is None
+
+    run = repo.create_run("f2", SPEC, 8, 1000)
+    repo.claim_run("c2", 30)
+    assert repo.cached_stage(key, exclude_run=run.id) == source.id
+    with pytest.raises(LeaseLost):
+        repo.adopt_stage(run.id, "not-the-owner", "exploration", key, source.id, 300)
+    assert repo.adopt_stage(run.id, "c2", "exploration", key, source.id, 300)
+    assert not repo.adopt_stage(run.id, "c2", "exploration", key, source.id, 300)  # once
+    assert repo.stage_sources(run.id) == {"exploration": source.id} and repo.stage_sources(source.id) == {}
+    copied, original = repo.generations(run.id), repo.generations(source.id)
+    assert [(g.stage, g.index, g.state, g.metrics) for g in copied] == \
+        [(g.stage, g.index, g.state, g.metrics) for g in original]
+    mine, theirs = repo.champion_of(run.id, "exploration"), repo.champion_of(source.id, "exploration")
+    assert (mine.artefact_sha256, mine.heldout, mine.heldout_fitness) == \
+        (theirs.artefact_sha256, theirs.heldout, theirs.heldout_fitness)
+    assert mine.final_fitness == "F2" and theirs.final_fitness == "F1"  # each run's own arm
+    after = repo.get_run(run.id)
+    # the generations count as progress; the world steps were the source's, so they leave the total
+    assert (after.generations_done, after.world_steps_done, after.world_steps_total) == (2, 0, 700)
+    # a run that has begun the stage evolves it itself
+    third = repo.create_run("f2b", SPEC, 8, 1000)
+    repo.claim_run("c3", 30)
+    repo.commit_generation(third.id, "c3", "exploration", 0, STATE, {}, {})
+    assert not repo.adopt_stage(third.id, "c3", "exploration", key, source.id, 300)
+    # a source without the stage's champion gives nothing
+    assert not repo.adopt_stage(third.id, "c3", "decomposition", key, source.id, 300)
+    assert repo.stage_sources(third.id) == {}
+
+
+def test_the_cache_hands_out_an_evolved_stage_before_a_copy_of_it(repo):
+    key = "q" * 64
+    first = repo.create_run("a", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    _evolve_stage(repo, first.id, "c", "exploration", key)
+    repo.finish_run(first.id, "c", SUCCEEDED)
+    copy_run = repo.create_run("b", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    assert repo.adopt_stage(copy_run.id, "c", "exploration", key, first.id, 0)
+    repo.finish_run(copy_run.id, "c", SUCCEEDED)
+    third = repo.create_run("c", SPEC, 8, 1000)
+    assert repo.cached_stage(key, exclude_run=third.id) == first.id
+    assert repo.cached_stage(key, exclude_run=first.id) == copy_run.id  # a copy serves when it is all there is

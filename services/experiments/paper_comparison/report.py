@@ -102,6 +102,47 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
     log(f"report written to {out / 'README.md'}")
 
 
+def _regenerate_flags(summary) -> str:
+    """The flags of the report's layouts, the settings files, per-arm trials and the stage cache, where they
+    differ from the command's defaults."""
+    from services.experiments.paper_comparison.run import REPORT_LAYOUTS, REPORT_STEPS
+
+    flags = ""
+    if len(summary["report_layouts"]) != REPORT_LAYOUTS:
+        flags += f" --report-layouts {len(summary['report_layouts'])}"
+    if summary["report_steps"] != REPORT_STEPS:
+        flags += f" --report-steps {summary['report_steps']}"
+    settings = summary.get("arm_settings") or {}
+    if settings.get("folder"):
+        flags += f" --settings {settings['folder']}"
+    for arm, v in (settings.get("arms") or {}).items():
+        if v.get("trials") not in (None, summary["trials"]):
+            flags += f" --arm-trials {arm}={v['trials']}"
+    if settings.get("stage_cache") is False:
+        flags += " --no-stage-cache"
+    return flags
+
+
+def _cache_note(summary) -> str:
+    """Which trials took stages from the stage cache, and from which run."""
+    lines = []
+    for arm, v in summary["table"].items():
+        if arm.startswith("rule allocation") or v.get("baseline"):
+            continue
+        for t, trial in enumerate(v.get("trials") or []):
+            cached = trial.get("cached_stages") or {}
+            by_source: dict[str, list[str]] = {}
+            for stage, source in cached.items():
+                by_source.setdefault(source, []).append(stage)
+            for source, stages in by_source.items():
+                lines.append(f"* {arm} trial {t}: {', '.join(stages)} from {source}")
+    if not lines:
+        return ""
+    return ("\nStages taken from the stage cache (the same plan, seed, frozen champions, world and software as a "
+            "stage another run here evolved, so the same bits; `services/run/stage_cache.py`):\n\n"
+            + "\n".join(lines) + "\n")
+
+
 def _fmt(ms):
     return f"{ms[0]:.2f} ± {ms[1]:.2f}"
 
@@ -138,9 +179,16 @@ def _write_readme(summary, out: Path, snapshot) -> None:
     arms_flags = ((f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else "")
                   + (f" --baseline {base['folder']}" if base else "")
                   + "".join(f" --{k.replace('_', '-')} {summary[k]}" for k in ("first_seed", "layout_seed")
-                            if summary.get(k) is not None))
+                            if summary.get(k) is not None)
+                  + _regenerate_flags(summary))
     settings = (f"Preset `{summary['preset']}` with overrides: "
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
+    per_arm = (summary.get("arm_settings") or {}).get("arms") or {}
+    if (summary.get("arm_settings") or {}).get("folder"):
+        settings = "Each arm's setting (its settings file):\n\n" + "\n".join(
+            f"* {arm}: {v.get('setting') or 'unnamed'}, "
+            + (", ".join(f"`{k} = {json.dumps(x)}`" for k, x in sorted(v["overrides"].items())) or "the preset")
+            + f"; {v['trials']} trials" for arm, v in per_arm.items()) + "\n\n"
     base_note = (f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "
                  "same report layouts and steps, run there with that folder's own settings, not this one's.\n"
                  if base and base["arms"] else "")
@@ -165,7 +213,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 | arm | trials | resources collected | packages unpacked | paper: collected | paper: unpacked |
 | --- | --- | --- | --- | --- | --- |
 {chr(10).join(rows)}
-{left_out}{base_note}{rule_note}
+{left_out}{base_note}{rule_note}{_cache_note(summary)}
 ![resources collected and packages unpacked per arm](results.png)
 
 ## Fitness trajectories

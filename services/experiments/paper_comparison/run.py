@@ -25,11 +25,12 @@ from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
 from services.experiments.paper_comparison.arms import ARMS, arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
+from services.experiments.paper_comparison.settings_files import load_arm_settings
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
-from worker.protocols import RuleAllocation
+from worker.protocols import STAGES, RuleAllocation
 from worker.seeding import generator
 from worker.sim.world import World
 from worker.names import Experiment, FinalFitness, PresetName, Stage
@@ -68,16 +69,29 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                    log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None,
                    step_us: float | None = None, baseline: Path | None = None, first_seed: int = FIRST_TRIAL_SEED,
-                   layout_seed: int = REPORT_SEED) -> dict:
-    """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses."""
+                   layout_seed: int = REPORT_SEED, settings: Path | None = None,
+                   arm_trials: dict[str, int] | None = None, stage_cache: bool = True) -> dict:
+    """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses;
+    ``settings``: a folder of each arm's frozen setting (settings_files.py), on top of ``overrides``;
+    ``arm_trials``: arms that run another number of trials than ``trials``; ``stage_cache``: take a stage
+    another run in the folder has evolved with the same key from it (services/run/stage_cache.py)."""
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
+    arm_trials = dict(arm_trials or {})
+    unknown = sorted(set(arm_trials) - {a.name for a in chosen})
+    if unknown:
+        raise ConfigError("arm-trials", f"{unknown} are not among the arms run: {[a.name for a in chosen]}")
+    count = {a.name: arm_trials.get(a.name, trials) for a in chosen}
+    frozen = load_arm_settings(settings, [a.name for a in chosen], preset) if settings is not None else {}
+    setting_of = {a.name: {**overrides, **(frozen[a.name].overrides if a.name in frozen else {})} for a in chosen}
     seeds = report_seeds(report_layouts, layout_seed)
     base = load_baseline(baseline, seeds, report_steps) if baseline is not None else None
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
     # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
-    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, first_seed + t, overrides)
-             for t in range(trials) for arm in chosen}
+    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, first_seed + t,
+                                                setting_of[arm.name])
+             for t in range(max(count.values())) for arm in chosen if t < count[arm.name]}
+    trials = max(count.values())
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url, busy_timeout_ms=3000)  # below half the coordinator's 10 s lease, as the service's
@@ -90,7 +104,7 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     runs = _queue(repo, specs, log)
     evaluator = evaluator_for(workers)
     # A short lease: after an interrupted invocation, the next one takes the runs over quickly.
-    coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1)
+    coordinator = Coordinator(repo, evaluator, lease_seconds=10, poll_seconds=0.5, max_runs=1, stage_cache=stage_cache)
     coordinator.serve(exit_when_idle=True)
     coordinator.join()
     status = {key: repo.get_run(rid).status for key, rid in runs.items()}
@@ -101,7 +115,12 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, seeds,
                         report_steps, overrides, arms_subset=arms is not None, step_us=step_us,
                         baseline=(baseline, base) if base is not None else None,
-                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed})
+                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed},
+                        arm_settings={"folder": str(settings) if settings is not None else None,
+                                      "arms": {a: {"setting": frozen[a].setting if a in frozen else "",
+                                                   "overrides": setting_of[a], "trials": count[a]}
+                                               for a in count},
+                                      "stage_cache": stage_cache})
 
 
 def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -177,10 +196,11 @@ def trial_significance(table: dict, arms) -> list[dict]:
     return trial_tests(groups)
 
 
-def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dict | None = None) -> dict:
+def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides: dict[str, dict] | None = None) -> dict:
     """Every trial's champion as ``out/champions/<arm>/trial-<k>.json`` (with ``index.json``: run id, seed,
-    setting, held-out fitness), and the best trial's (chosen on held-out fitness, never on report layouts)
-    as ``out/champions/<arm>.json``, with the preset's ``overrides`` the arm ran under in the index."""
+    setting, held-out fitness, the stages taken from the stage cache), and the best trial's (chosen on
+    held-out fitness, never on report layouts) as ``out/champions/<arm>.json``, with the preset overrides
+    the arm ran under (``arm_overrides``) in the index."""
     shipped = {}
     for arm in arms:
         top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
@@ -195,7 +215,8 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dic
             per_trial[f"trial-{t}"] = {"trial": t, "run_id": run.id, "seed": run.spec["seed"],
                                        "overrides": run.spec.get("overrides") or {},
                                        "heldout_fitness": champ.heldout_fitness,
-                                       "artefact_sha256": champ.artefact_sha256, "file": f"trial-{t}.json"}
+                                       "artefact_sha256": champ.artefact_sha256, "file": f"trial-{t}.json",
+                                       "cached_stages": repo.stage_sources(run.id)}
             if best is None or champ.heldout_fitness > best[1].heldout_fitness:
                 best = (t, champ)
         if per_trial:
@@ -207,7 +228,8 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, overrides: dic
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(repo.artefact(champ.artefact_sha256))
         shipped[arm.name] = {"arm": arm.name, "trial": t, "trials": trials, "heldout_fitness": champ.heldout_fitness,
-                             "overrides": dict(overrides or {}), "file": f"champions/{arm.name}.json",
+                             "overrides": dict((arm_overrides or {}).get(arm.name) or {}),
+                             "file": f"champions/{arm.name}.json",
                              "report": "README.md"}
     if shipped:  # what `swarmevo champions import` records of each file's origin (services/run/references.py)
         (out / "champions" / "index.json").write_text(json.dumps(
@@ -241,15 +263,18 @@ def _run_seconds(repo, run_ids) -> float:
 
 def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, seeds, steps, overrides=None,
                  arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None,
-                 seeds_of_trials: dict | None = None) -> dict:
+                 seeds_of_trials: dict | None = None, arm_settings: dict | None = None) -> dict:
     """The report over the ``finished`` (arm, trial) runs on the layout ``seeds``; the other runs were
     cancelled by their user. ``baseline``: (folder, its summary), whose rows stand in for the arms not run
-    here."""
+    here; ``arm_settings``: each arm's setting, overrides and trials (run_comparison)."""
     from services.experiments.paper_comparison.report import render_report
 
     table = {}
     histories = {}
     best_composite = None
+    arm_overrides = {a.name: ((arm_settings or {}).get("arms", {}).get(a.name) or {}).get("overrides", overrides or {})
+                     for a in arms}
+    names = {rid: f"{a}-trial{t}" for (a, t), rid in runs.items()}
     # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
     left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
     for arm in arms:
@@ -264,7 +289,9 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             else:
                 episodes, windows = evaluate_on_layouts(artefact, seeds, steps), None
             collected, unpacked = collected_and_unpacked(episodes)
-            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked,
+            sources = repo.stage_sources(rid)
+            cached = {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources}
+            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked, "cached_stages": cached,
                               "layouts": {"collected": [e["resources_collected"] for e in episodes],
                                           "unpacked": [e["packages_unpacked"] for e in episodes]}})
             if arm.experiment == Experiment.COMPOSITE:
@@ -317,7 +344,8 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
                "trial_tests": trial_significance(table, [*arms, *pulled]),
                "significance": significance(table, [*arms, *pulled]),
-               "champions": ship_champions(repo, arms, trials, runs, finished, out, overrides)}
+               "arm_settings": arm_settings,
+               "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary

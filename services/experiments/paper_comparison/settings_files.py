@@ -1,0 +1,60 @@
+"""Committed settings files: each arm's frozen setting (a protocol's tuning result), one JSON file per arm.
+
+``DIR/<arm>.json`` is ``{"arm": "<arm>", "setting": "<name>", "overrides": {...}}``; ``overrides`` are the
+preset overrides the arm runs with (as ``--set`` gives them), ``setting`` names the tuned setting for the
+report, and anything else (a note, the tuning folder) is kept but not read.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from services.run.presets import resolve
+from worker.errors import ConfigError, shown
+
+MAX_BYTES = 64 * 1024
+
+
+@dataclass(frozen=True)
+class ArmSetting:
+    arm: str
+    setting: str
+    overrides: dict
+    file: str
+
+
+def load_arm_settings(folder: Path, arms: list[str], preset: str) -> dict[str, ArmSetting]:
+    """Every arm's setting from ``folder``; a missing or bad file is one ConfigError that names it."""
+    if not folder.is_dir():
+        raise ConfigError("settings", f"{folder} is not a folder of settings files")
+    return {arm: _load(folder / f"{arm}.json", arm, preset) for arm in arms}
+
+
+def _load(path: Path, arm: str, preset: str) -> ArmSetting:
+    where = f"settings {path}"
+    if not path.is_file():
+        raise ConfigError(where, f"missing: every arm run with --settings needs its file ({arm}.json)")
+    raw = path.read_bytes()[:MAX_BYTES + 1]
+    if len(raw) > MAX_BYTES:
+        raise ConfigError(where, f"is larger than a settings file may be ({MAX_BYTES} bytes)")
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError(where, f"not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ConfigError(where, f"must be a JSON object, got {type(doc).__name__}")
+    if doc.get("arm", arm) != arm:
+        raise ConfigError(f"{where}: arm", f"is {shown(doc['arm'])}, but the file is {arm}'s")
+    overrides = doc.get("overrides")
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{where}: overrides", f"must be a JSON object of preset overrides, got {shown(overrides)}")
+    setting = doc.get("setting", "")
+    if not isinstance(setting, str):
+        raise ConfigError(f"{where}: setting", f"must be a name, got {shown(setting)}")
+    try:
+        resolve(preset, overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc.field}", exc.message) from None
+    return ArmSetting(arm, setting, dict(overrides), str(path))
