@@ -33,7 +33,7 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
                                      "rule allocation over composite-F2's leaves"}
     assert len(summary["table"]["composite-F2"]["trials"]) == 2
     readme = (out / "README.md").read_text()
-    assert "| composite-F2 |" in readme and "hours on 64 cores" in readme
+    assert "| composite-F2 |" in readme and "hours on 64 workers" in readme
     for png in ("fitness.png", "subtasks.png", "results.png", "snapshots.png"):
         assert (out / png).stat().st_size > 2000, png
     # composite against each single arm, per metric, over every trial's per-layout results

@@ -32,7 +32,18 @@ def test_one_arm_with_overrides_is_run_and_reported_with_them(tmp_path):
     readme = (tmp_path / "README.md").read_text()
     assert "--arms composite-F2" in readme and "--set collision_weight=0.5" in readme
     assert "| rule allocation over composite-F2's leaves | 1 |" in readme and "RuleAllocation" in readme
-    assert "At 80 µs per world step (given with `--step-us`)" in readme
+    # the paper preset's cost: the composite's stages timed in its own run, the single arms' not run here
+    own = summary["paper_cost"]["stage_step_seconds"]
+    assert set(own) == {"exploration", "decomposition", "transportation", "allocation"}
+    assert all(v["median"] > 0 and len(v["runs"]) == 1 for v in own.values())
+    assert own["decomposition"] == own["transportation"]  # timed together: they share the workers
+    rows = {r["arm"]: r for r in summary["paper_cost"]["arms"]}
+    assert rows["composite-F2"]["timed_by"] == ["exploration", "decomposition", "transportation", "allocation"]
+    assert rows["single-a-F2"]["timed_by"] == ["single-a (bench sim)"]
+    for r in rows.values():
+        assert all(0 < e <= 1 for w in (64, 256) for e in r[f"efficiency_{w}"])
+        assert r["hours_on_256"] < r["hours_on_64"] and r["hours_on_64"] >= r["core_hours"] / 64
+    assert "take 80 µs per world step (given with `--step-us`)" in readme and "hours on 256 workers" in readme
     assert json.loads((tmp_path / "summary.json").read_text())["arms"] == ["composite-F2"]
     index = json.loads((tmp_path / "champions" / "index.json").read_text())
     assert index["composite-F2"]["overrides"] == TINY  # what an import of the shipped champion records

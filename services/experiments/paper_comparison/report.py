@@ -143,6 +143,36 @@ def _cache_note(summary) -> str:
             + "\n".join(lines) + "\n")
 
 
+def _cost_section(summary) -> str:
+    """The paper preset's cost from this comparison's own step times, with the cluster efficiencies."""
+    cost = summary["paper_cost"]
+    own = cost.get("stage_step_seconds") or {}
+    bench = ("`swarmevo bench sim`, measured on this machine during the report" if cost.get("measured", True)
+             else "given with `--step-us`")
+    timed = "\n".join(f"| {stage} | {v['median'] * 1e6:.0f} | {len(v['runs'])} | "
+                       f"{min(v['runs']) * 1e6:.0f}–{max(v['runs']) * 1e6:.0f} |" for stage, v in own.items())
+    clusters = sorted(int(k.rsplit("_", 1)[1]) for k in (cost["arms"][0] if cost["arms"] else {})
+                      if k.startswith("hours_on_") and k != "hours_on_cores")
+    head = " | ".join(f"hours on {w} workers (efficiency by stage)" for w in clusters)
+    rows = "\n".join(
+        f"| {r['arm']} | {r['world_steps']:.3g} | {r['core_hours']:,.0f} | "
+        + " | ".join(f"{r[f'hours_on_{w}']:,.1f} ({', '.join(f'{e:.2f}' for e in r[f'efficiency_{w}'])})"
+                     for w in clusters) + " |" for r in cost["arms"])
+    untimed = sorted({s.split(" ")[0] for r in cost["arms"] for s in r.get("timed_by", []) if "bench sim" in s})
+    fallback = (f"\nStages not run here ({', '.join(untimed)}) take {cost['us_per_step']:.0f} µs per world step "
+                f"({bench}).\n" if untimed else "")
+    table = ("Core-µs per world step of each stage in this comparison's own runs (generation seconds × workers "
+             "over world steps, with the controllers being evolved; the two middle composite stages share "
+             "the workers and are timed together; median over runs):\n\n"
+             "| stage | core-µs per step | runs | range |\n| --- | --- | --- | --- |\n" + timed + "\n"
+             if own else "No stage was timed here.\n")
+    return (table + fallback + "\nTen trials per arm as in the paper; wall hours on a cluster are each stage's core "
+            "time over workers × the granularity model's predicted efficiency (`services/run/granularity.py`) "
+            "for its λ, episodes and episode time, the stages one after another:\n\n"
+            f"| arm | world steps | core-hours | {head} |\n| --- | --- | --- |{' --- |' * len(clusters)}\n"
+            + rows + "\n")
+
+
 def _fmt(ms):
     return f"{ms[0]:.2f} ± {ms[1]:.2f}"
 
@@ -235,13 +265,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 ## What the paper preset would cost
 
-At {summary['paper_cost']['us_per_step']:.0f} µs per world step ({"`swarmevo bench sim`, measured on this machine during the report" if summary['paper_cost'].get('measured', True) else "given with `--step-us`"}),
-ten trials per arm as in the paper:
-
-| arm | world steps | core-hours | hours on 64 cores |
-| --- | --- | --- | --- |
-{chr(10).join(f"| {r['arm']} | {r['world_steps']:.3g} | {r['core_hours']:,.0f} | {r['hours_on_cores']:,.1f} |" for r in summary['paper_cost']['arms'])}
-
+{_cost_section(summary)}
 ## What the numbers say
 
 {chr(10).join(facts) if facts else "Only one kind of arm was run."}

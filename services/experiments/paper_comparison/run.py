@@ -23,8 +23,9 @@ from services.run.submit import submit
 from storage.engine import current_revision, ensure_schema, head_revision, make_engine, upgrade
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
-from services.experiments.paper_comparison.arms import ARMS, arms_for
+from services.experiments.paper_comparison.arms import arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
+from services.experiments.paper_comparison.cost import paper_cost, step_seconds
 from services.experiments.paper_comparison.settings_files import load_arm_settings
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from worker.errors import ConfigError
@@ -33,7 +34,7 @@ from worker.episode import run_episode, run_scripted
 from worker.protocols import STAGES, RuleAllocation
 from worker.seeding import generator
 from worker.sim.world import World
-from worker.names import Experiment, FinalFitness, PresetName, Stage
+from worker.names import Experiment, FinalFitness, Stage
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20
@@ -333,6 +334,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
         us, measured = bench_sim(repetitions=3, steps=1000)["us_per_step_median"], True
     else:
         us, measured = step_us, False
+    own = step_seconds(repo, [runs[k] for k in sorted(finished)], workers)
     summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
                "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
                "left_out": left_out,
@@ -340,7 +342,8 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "report_world_steps": report_steps,
                "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
                "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
-                                                      "arms": paper_cost(us * 1e-6)},
+                                                      "stage_step_seconds": own,
+                                                      "arms": paper_cost(own, us * 1e-6)},
                "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
                "trial_tests": trial_significance(table, [*arms, *pulled]),
                "significance": significance(table, [*arms, *pulled]),
@@ -349,15 +352,3 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary
-
-
-def paper_cost(step_seconds: float, cores: int = 64) -> list[dict]:
-    """World steps and core-hours per arm of the paper preset (10 trials), at ``step_seconds`` per step."""
-    rows = []
-    for experiment, fitness in ARMS:
-        steps = ExperimentSpec.make(experiment, fitness, PresetName.PAPER, 0).world_steps() * 10
-        core_hours = steps * step_seconds / 3600
-        rows.append({"arm": f"{experiment}-{fitness}", "world_steps": steps, "core_hours": core_hours,
-                     "hours_on_cores": core_hours / cores})
-    return rows
-
