@@ -34,7 +34,8 @@ def _coordinator(url: str, log) -> subprocess.Popen:
 
 
 @pytest.mark.slow
-def test_a_snapshot_resumes_to_the_uninterrupted_result(tmp_path):
+@pytest.mark.parametrize("lean", [False, True])
+def test_a_snapshot_resumes_to_the_uninterrupted_result(tmp_path, lean):
     folder = tmp_path / "comparison"
     folder.mkdir()
     url = f"sqlite:///{folder / 'comparison.db'}"
@@ -49,13 +50,15 @@ def test_a_snapshot_resumes_to_the_uninterrupted_result(tmp_path):
         proc.wait()
         done_at_kill = repo.get_run(run.id).generations_done
         assert 3 <= done_at_kill < 8
-        snapshot(folder)
+        snapshot(folder, lean=lean)
         restored = tmp_path / "restored"
         restored.mkdir()
         shutil.copy(folder / SNAPSHOT, restored / "comparison.db")
         url2 = f"sqlite:///{restored / 'comparison.db'}"
         again = sqlite_repository(url2)
         assert again.candidates(run.id, SPEC.experiment, done_at_kill) == []  # dropped
+        states = [g.state["document"] for g in again.generations(run.id)]
+        assert all(states) if not lean else (all(s == b"" for s in states[:-1]) and states[-1])
         time.sleep(1.6)  # the killed coordinator's lease runs out
         _coordinator(url2, log).wait(timeout=300)
     final = again.get_run(run.id)
@@ -65,3 +68,29 @@ def test_a_snapshot_resumes_to_the_uninterrupted_result(tmp_path):
     assert np.array_equal(stored.genome, reference.champion.genome)
     got = [g.metrics["best"] for g in again.generations(run.id)]
     assert got == [r.best for r in reference.history]
+
+
+def test_a_committed_database_is_made_lean_in_place_and_keeps_what_a_report_reads(tmp_path):
+    folder = tmp_path / "done"
+    folder.mkdir()
+    url = f"sqlite:///{folder / 'comparison.db'}"
+    repo = sqlite_repository(url)
+    spec = ExperimentSpec.make("composite", "F2", "smoke", 5, {"steps_subtask": 40, "steps_full": 40, "generations": 3})
+    run = submit(repo, spec)
+    from services.run.coordinator import Coordinator
+
+    coordinator = Coordinator(repo, LocalEvaluator(), poll_seconds=0.05)
+    coordinator.serve(exit_when_idle=True)
+    coordinator.join()
+    before = [(g.stage, g.index, g.metrics) for g in repo.generations(run.id)]
+    champions = {s: repo.champion_of(run.id, s).artefact_sha256 for s in ("exploration", "allocation")}
+    last = {g.stage: g.state for g in repo.generations(run.id)}
+    repo.engine.dispose()
+    size = (folder / "comparison.db").stat().st_size
+    snapshot(folder, lean=True, in_place=True)
+    assert not (folder / "comparison.db-wal").exists() and not (folder / SNAPSHOT).exists()
+    assert (folder / "comparison.db").stat().st_size < size
+    again = sqlite_repository(url)
+    assert [(g.stage, g.index, g.metrics) for g in again.generations(run.id)] == before
+    assert {s: again.champion_of(run.id, s).artefact_sha256 for s in champions} == champions
+    assert {g.stage: g.state for g in again.generations(run.id) if g.state["document"]} == last

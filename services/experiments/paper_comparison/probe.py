@@ -16,6 +16,7 @@ W > 1 evaluates on a local Ray with that many workers (the same result, bit for 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -26,11 +27,21 @@ from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
 from services.run.presets import parse_overrides
 from services.run.pipeline import run_stage
+from services.run.stage_cache import behaviour
 from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName
 
 RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results" / PresetName.SMALL
 DEFAULT_LEAVES = RESULTS / "champions" / "composite-F2.json"
+
+
+def inputs_by_hash(path: Path, composite) -> dict:
+    """What a probe ran on, by content: the file's SHA-256 and each leaf's (its document without provenance,
+    services/run/stage_cache.py), so the record stays meaningful when the file moves or is replaced."""
+    return {"file_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "leaves_sha256": {c.task: hashlib.sha256(json.dumps(behaviour(c), sort_keys=True,
+                                                                separators=(",", ":")).encode()).hexdigest()
+                              for c in composite.children}}
 
 
 def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, log=print) -> dict:
@@ -55,7 +66,7 @@ def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, 
     episodes, windows = allocation_over_time(outcome.champion, seeds, 6000)
     collected, unpacked = collected_and_unpacked(episodes)
     rule = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000, rule_allocation=True))
-    result = {"leaves": str(leaves), "overrides": overrides, "seed": seed,
+    result = {"leaves": str(leaves), "inputs": inputs_by_hash(leaves, composite), "overrides": overrides, "seed": seed,
               "allocation_world_steps": plan.world_steps(), "seconds": round(time.perf_counter() - t0),
               "heldout": outcome.heldout, "report": {"collected": collected, "unpacked": unpacked},
               "subtask_shares": subtask_shares(episodes), "shares_by_window": windows,
