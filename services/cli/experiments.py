@@ -37,6 +37,10 @@ def register(sub) -> None:
                    help="a folder of frozen settings files, DIR/<arm>.json for every arm run, each "
                         '{"arm": ARM, "setting": NAME, "overrides": {...}}: the arm runs with those overrides '
                         "(on top of --set), e.g. docs/results/small/v3/settings")
+    c.add_argument("--variants", type=Path, metavar="DIR",
+                   help="an ablation's variants, DIR/<arm>+<variant>.json each "
+                        '{"arm": ARM, "variant": NAME, "overrides": {...}}, run beside the arms in the same '
+                        "folder (so their unchanged stages come from the stage cache) and described, not tested")
     c.add_argument("--arm-trials", action="append", default=[], metavar="ARM=N",
                    help="run N trials of ARM instead of --trials (e.g. composite-F1=5); repeat for more arms")
     c.add_argument("--no-stage-cache", action="store_true",
@@ -60,7 +64,7 @@ def _cmd_comparison(args) -> int:
                    overrides=parse_overrides(args.set), step_us=args.step_us,
                    baseline=args.baseline, first_seed=args.first_seed, layout_seed=args.layout_seed,
                    settings=args.settings, arm_trials=parse_arm_trials(args.arm_trials),
-                   stage_cache=not args.no_stage_cache)
+                   stage_cache=not args.no_stage_cache, variants=args.variants)
     return 0
 
 
@@ -70,7 +74,7 @@ def parse_arm_trials(items: list[str]) -> dict[str, int]:
 
     out = {}
     for item in items:
-        arm, sep, n = item.partition("=")
+        arm, sep, n = item.rpartition("=")  # a variant's name may hold "=" itself
         if not sep or not arm or not n.isdigit() or int(n) < 1:
             raise ConfigError("--arm-trials", f"expects ARM=N with N a positive integer, got {shown(item)}")
         out[arm] = int(n)

@@ -150,3 +150,48 @@ def test_bad_settings_files_and_arm_trials_are_named_and_nothing_is_written(tmp_
     with pytest.raises(ConfigError, match="arm-trials"):
         _run(tmp_path / "out", arm_trials={"single-b-F2": 3})
     assert not (tmp_path / "out").exists()
+
+
+def test_an_ablations_variants_run_beside_their_arm_take_its_leaves_and_are_described_not_tested(tmp_path):
+    variants = tmp_path / "variants"
+    variants.mkdir()
+    (variants / "composite-F2+allocation_lam=3.json").write_text(json.dumps(
+        {"arm": "composite-F2", "variant": "allocation_lam=3", "overrides": {**TINY, "allocation_lam": 3}}))
+    out = tmp_path / "out"
+    summary = _run(out, arms=("composite-F2", "single-a-F2"), trials=2, variants=variants,
+                   arm_trials={"composite-F2+allocation_lam=3": 1})
+    name = "composite-F2+allocation_lam=3"
+    assert summary["arms"] == ["composite-F2", "single-a-F2", name]
+    trial = summary["table"][name]["trials"][0]
+    assert trial["trial"] == 0 and trial["cached_stages"] == {
+        s: "composite-F2-trial0" for s in ("exploration", "decomposition", "transportation")}
+    assert "rule_collected" in trial and f"rule allocation over {name}'s leaves" in summary["table"]
+    assert {(r["arm"], r["against"]) for r in summary["trial_tests"]} == {("composite-F2", "single-a-F2")}
+    assert {r["arm"] for r in summary["significance"]} == {"composite-F2"}
+    readme = (out / "README.md").read_text()
+    assert "## Ablation" in readme and f"| {name} | `allocation_lam = 3`" in readme
+    assert f"--variants {variants}" in readme and f"--arm-trials {name}=1" in readme
+    assert "--arms composite-F2,single-a-F2 " in readme
+    assert (out / "champions" / name / "trial-0.json").is_file()
+
+
+def test_badly_named_variant_files_are_refused(tmp_path):
+    variants = tmp_path / "variants"
+    variants.mkdir()
+    (variants / "composite-F9+x.json").write_text(json.dumps({"overrides": {}}))
+    with pytest.raises(ConfigError, match=r"composite-F9\+x.json: must be named <arm>\+<variant>.json"):
+        _run(tmp_path / "out", variants=variants)
+    (variants / "composite-F9+x.json").unlink()
+    with pytest.raises(ConfigError, match="has no <arm>"):
+        _run(tmp_path / "out", variants=variants)
+    assert not (tmp_path / "out").exists()
+
+
+def test_arm_trials_parse_names_that_hold_an_equals_sign():
+    from services.cli.experiments import parse_arm_trials
+
+    assert parse_arm_trials(["composite-F1=5", "composite-F2+allocation_lam=100=3"]) == \
+        {"composite-F1": 5, "composite-F2+allocation_lam=100": 3}
+    for bad in ("composite-F1", "composite-F1=0", "=3", "composite-F1=x"):
+        with pytest.raises(ConfigError, match="--arm-trials"):
+            parse_arm_trials([bad])

@@ -15,10 +15,17 @@ PAPER = {(Experiment.COMPOSITE, FinalFitness.F1): (22.96, 2.32), (Experiment.COM
 class Arm:
     experiment: str
     fitness: str
+    variant: str = ""
+    """An ablation's name for a changed setting of one of the six arms ("" for the arm itself): described
+    beside its arm, never tested against the single arms."""
+
+    @property
+    def base(self) -> str:
+        return f"{self.experiment}-{self.fitness}"
 
     @property
     def name(self) -> str:
-        return f"{self.experiment}-{self.fitness}"
+        return f"{self.base}+{self.variant}" if self.variant else self.base
 
 
 def arms_for(fitness: tuple[str, ...], names: tuple[str, ...] | None = None) -> list[Arm]:

@@ -118,6 +118,8 @@ def _regenerate_flags(summary) -> str:
     for arm, v in (settings.get("arms") or {}).items():
         if v.get("trials") not in (None, summary["trials"]):
             flags += f" --arm-trials {arm}={v['trials']}"
+    if settings.get("variants"):
+        flags += f" --variants {settings['variants']}"
     if settings.get("stage_cache") is False:
         flags += " --no-stage-cache"
     return flags
@@ -141,6 +143,37 @@ def _cache_note(summary) -> str:
     return ("\nStages taken from the stage cache (the same plan, seed, frozen champions, world and software as a "
             "stage another run here evolved, so the same bits; `services/run/stage_cache.py`):\n\n"
             + "\n".join(lines) + "\n")
+
+
+def _ablation_section(summary) -> str:
+    """Each variant beside its arm, trial by trial on the same seeds, with the rule allocation over each
+    trial's leaves (described, not tested: 3 trials cannot reach significance)."""
+    t = summary["table"]
+    variants = [a for a in t if "+" in a and not a.startswith("rule allocation")]
+    if not variants:
+        return ""
+    per_arm = (summary.get("arm_settings") or {}).get("arms") or {}
+
+    def values(arm, key):
+        return {x.get("trial"): x[key] for x in t.get(arm, {}).get("trials", [])}
+
+    lines = []
+    for v in variants:
+        base = v.split("+", 1)[0]
+        shared = sorted(k for k in values(v, "collected") if k in values(base, "collected"))
+        change = ", ".join(f"`{k} = {json.dumps(x)}`" for k, x in sorted((per_arm.get(v, {}).get("overrides") or {}).items()))
+        for key, label in (("collected", "collected"), ("unpacked", "unpacked")):
+            mine, theirs = values(v, key), values(base, key)
+            rule = values(v, f"rule_{key}")
+            lines.append(f"| {v} | {change or 'the preset'} | {label} | "
+                         + ", ".join(f"{mine[k]:.2f}" for k in sorted(mine)) + f" | {_fmt(t[v][key])} | "
+                         + ", ".join(f"{theirs[k]:.2f}" for k in shared) + " | "
+                         + ", ".join(f"{rule[k]:.2f}" for k in sorted(rule)) + " |")
+    return ("## Ablation\n\nEach variant runs its setting against the preset on the first trials' seeds; beside it, "
+            "its arm's values on the same trials, and the variant's own leaves under the rule allocation. Three "
+            "trials describe, they do not test.\n\n"
+            "| variant | setting | metric | per trial | mean ± sd | its arm, same trials | rule allocation, per trial |\n"
+            "| --- | --- | --- | --- | --- | --- | --- |\n" + "\n".join(lines) + "\n\n")
 
 
 def _cost_section(summary) -> str:
@@ -190,8 +223,8 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         name = f"{arm} (baseline)" if v.get("baseline") else arm
         rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
-    composite = [a for a in t if a.startswith(Experiment.COMPOSITE)]
-    single = [a for a in t if a.startswith("single")]
+    composite = [a for a in t if a.startswith(Experiment.COMPOSITE) and "+" not in a]
+    single = [a for a in t if a.startswith("single") and "+" not in a]
     facts = []
     if composite and single:
         best_single_c = max(t[a]["collected"][0] for a in single)
@@ -202,11 +235,11 @@ def _write_readme(summary, out: Path, snapshot) -> None:
             facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
                          f"(best single arm {best_single_u:.2f}): the expectation "
                          f"{'holds' if holds else 'does not hold'} at this scale.")
-    sections = _trial_section(summary) + _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
+    sections = _trial_section(summary) + _ablation_section(summary) + _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     base = summary.get("baseline")
-    arms_flags = ((f" --arms {','.join(summary['arms'])}" if summary.get("arms_subset") else "")
+    arms_flags = ((f" --arms {','.join(a for a in summary['arms'] if '+' not in a)}" if summary.get("arms_subset") else "")
                   + (f" --baseline {base['folder']}" if base else "")
                   + "".join(f" --{k.replace('_', '-')} {summary[k]}" for k in ("first_seed", "layout_seed")
                             if summary.get(k) is not None)

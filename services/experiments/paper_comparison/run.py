@@ -26,7 +26,7 @@ from storage.repository import SqlRepository
 from services.experiments.paper_comparison.arms import arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
 from services.experiments.paper_comparison.cost import paper_cost, step_seconds
-from services.experiments.paper_comparison.settings_files import load_arm_settings
+from services.experiments.paper_comparison.settings_files import load_arm_settings, load_variants
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from worker.errors import ConfigError
 from worker.controllers.swarm import controller_from_artefact
@@ -71,19 +71,25 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                    arms: tuple[str, ...] | None = None, overrides: dict | None = None,
                    step_us: float | None = None, baseline: Path | None = None, first_seed: int = FIRST_TRIAL_SEED,
                    layout_seed: int = REPORT_SEED, settings: Path | None = None,
-                   arm_trials: dict[str, int] | None = None, stage_cache: bool = True) -> dict:
+                   arm_trials: dict[str, int] | None = None, stage_cache: bool = True,
+                   variants: Path | None = None) -> dict:
     """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses;
     ``settings``: a folder of each arm's frozen setting (settings_files.py), on top of ``overrides``;
     ``arm_trials``: arms that run another number of trials than ``trials``; ``stage_cache``: take a stage
-    another run in the folder has evolved with the same key from it (services/run/stage_cache.py)."""
+    another run in the folder has evolved with the same key from it (services/run/stage_cache.py);
+    ``variants``: a folder of an ablation's variants of the arms (settings_files.py), run beside them."""
     overrides = dict(overrides or {})
     chosen = arms_for(fitness, arms)
+    ablation = load_variants(variants, preset, fitness) if variants is not None else {}
+    chosen += list(ablation)
     arm_trials = dict(arm_trials or {})
     unknown = sorted(set(arm_trials) - {a.name for a in chosen})
     if unknown:
         raise ConfigError("arm-trials", f"{unknown} are not among the arms run: {[a.name for a in chosen]}")
     count = {a.name: arm_trials.get(a.name, trials) for a in chosen}
-    frozen = load_arm_settings(settings, [a.name for a in chosen], preset) if settings is not None else {}
+    frozen = (load_arm_settings(settings, [a.name for a in chosen if not a.variant], preset)
+              if settings is not None else {})
+    frozen.update({a.name: v for a, v in ablation.items()})
     setting_of = {a.name: {**overrides, **(frozen[a.name].overrides if a.name in frozen else {})} for a in chosen}
     seeds = report_seeds(report_layouts, layout_seed)
     base = load_baseline(baseline, seeds, report_steps) if baseline is not None else None
@@ -121,7 +127,8 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                                       "arms": {a: {"setting": frozen[a].setting if a in frozen else "",
                                                    "overrides": setting_of[a], "trials": count[a]}
                                                for a in count},
-                                      "stage_cache": stage_cache})
+                                      "stage_cache": stage_cache,
+                                      "variants": str(variants) if variants is not None else None})
 
 
 def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
@@ -171,6 +178,7 @@ def significance(table: dict, arms) -> list[dict]:
     """Each composite arm against each single arm of the same fitness, over every trial's per-layout
     results: Mann–Whitney U and a bootstrap interval of the difference of the means."""
     rows = []
+    arms = [a for a in arms if not a.variant]  # an ablation's variants are described, not tested
     for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
         for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
                        and a.name in table):
@@ -186,6 +194,7 @@ def trial_significance(table: dict, arms) -> list[dict]:
     """Each composite arm against each single arm of the same fitness over the per-trial values (the
     protocol's primary tests), where both arms have at least two trials."""
     groups = {}
+    arms = [a for a in arms if not a.variant]  # an ablation's variants are described, not tested
     for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
         for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
                        and a.name in table):
@@ -292,14 +301,14 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             collected, unpacked = collected_and_unpacked(episodes)
             sources = repo.stage_sources(rid)
             cached = {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources}
-            per_trial.append({"run_id": rid, "collected": collected, "unpacked": unpacked, "cached_stages": cached,
+            per_trial.append({"trial": t, "run_id": rid, "collected": collected, "unpacked": unpacked, "cached_stages": cached,
                               "layouts": {"collected": [e["resources_collected"] for e in episodes],
                                           "unpacked": [e["packages_unpacked"] for e in episodes]}})
             if arm.experiment == Experiment.COMPOSITE:
                 per_trial[-1].update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
                 c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
                 per_trial[-1].update(rule_collected=c, rule_unpacked=u)
-                if best_composite is None or collected > best_composite[0]:
+                if not arm.variant and (best_composite is None or collected > best_composite[0]):
                     best_composite = (collected, artefact, arm.name, t)
             histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
             log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")

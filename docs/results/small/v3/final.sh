@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The final runs of PROTOCOL.md: each arm at its frozen setting, and the ablation's variants, in one folder
+# (one database, so composite-F1 and the variants take the stages they share with another run from the
+# stage cache). Resumable: run it again and every run goes on from its last committed generation.
+#
+# Before it, once every tuning folder is done, freeze the settings by the protocol's rule:
+#   .venv/bin/python -m services.experiments.paper_comparison.select docs/results/small/v3/tuning docs/results/small/v3/settings
+# which writes settings/<arm>.json and, unless composite-F2 kept the preset, settings/ablation/*.json.
+# WORKERS (default 2) sets the local Ray's workers. To commit a running folder:
+#   .venv/bin/python -m services.experiments.paper_comparison.snapshot --lean docs/results/small/v3/final
+set -euo pipefail
+cd "$(dirname "$0")/../../../.."
+SWARMEVO=${SWARMEVO:-.venv/bin/swarmevo}
+V3=docs/results/small/v3
+OUT=$V3/final
+if [ ! -f "$V3/settings/composite-F2.json" ]; then
+  echo "final.sh: no frozen settings in $V3/settings yet; run the selection first (see the top of this file)" >&2
+  exit 2
+fi
+if [ ! -f "$OUT/comparison.db" ] && [ -f "$OUT/comparison.snapshot.db" ]; then
+  rm -f "$OUT/comparison.db-wal" "$OUT/comparison.db-shm"  # a stale WAL must not be replayed into it
+  cp "$OUT/comparison.snapshot.db" "$OUT/comparison.db"
+fi
+ABLATION=()
+if [ -d "$V3/settings/ablation" ]; then
+  ABLATION=(--variants "$V3/settings/ablation")
+  for f in "$V3"/settings/ablation/*.json; do
+    ABLATION+=(--arm-trials "$(basename "$f" .json)=3")  # 3 trials each, seeds 3000-3002
+  done
+fi
+"$SWARMEVO" experiment paper-comparison --preset small --fitness both \
+  --arms composite-F1,composite-F2,single-a-F2,single-b-F2 --trials 8 --arm-trials composite-F1=5 \
+  "${ABLATION[@]}" --settings "$V3/settings" --first-seed 3000 --layout-seed 1414213 \
+  --workers "${WORKERS:-2}" --out "$OUT"
