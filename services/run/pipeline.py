@@ -10,7 +10,7 @@ from __future__ import annotations
 import platform
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from typing import Callable
 
@@ -29,7 +29,8 @@ from worker.controllers.tasks import TASKS, allocation_inputs
 from worker.evaluate import CandidateResult, EvalSpec
 from worker.protocols import candidate_artefact
 from worker.sim.config import WorldConfig
-from worker.names import Experiment, Stage
+from worker.errors import ConfigError
+from worker.names import Stage
 
 SOFTWARE_VERSION = "0.1.0"
 
@@ -240,13 +241,20 @@ def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "",
                 on_stage(outcome)
         return outcome
 
-    if spec.experiment != Experiment.COMPOSITE:
-        stage(spec.experiment)
-        return outcomes
-    stage(Stage.EXPLORATION)
-    # Decomposition and transportation depend only on exploration (SPEC §4): run them side by side.
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        for future in [pool.submit(stage, Stage.DECOMPOSITION), pool.submit(stage, Stage.TRANSPORTATION)]:
-            future.result()
-    stage(Stage.ALLOCATION)
+    # Every stage starts as soon as the champions it needs are there (SPEC §4): a composite's exploration
+    # first, then decomposition and transportation side by side, then the arbitrator.
+    pending = dict(plans)
+    with ThreadPoolExecutor(max_workers=max(1, len(plans)), thread_name_prefix="stage") as pool:
+        running: dict = {}
+        while pending or running:
+            ready = [name for name, plan in pending.items() if all(n in outcomes for n in plan.needs)]
+            for name in ready:
+                running[pool.submit(stage, name)] = name
+                del pending[name]
+            if not running:
+                raise ConfigError("stages", f"{sorted(pending)} need champions no stage makes")
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                del running[future]
+                future.result()  # a failed or cancelled stage ends the run
     return outcomes
