@@ -28,10 +28,13 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_replay)
 
     p = sub.add_parser("evolve", help="evolve one experiment on this machine (no server), with a progress bar")
-    p.add_argument("--experiment", required=True, choices=EXPERIMENTS)
-    p.add_argument("--fitness", required=True, choices=FINAL_FITNESS)
-    p.add_argument("--preset", required=True, choices=PRESET_NAMES)
-    p.add_argument("--seed", type=non_negative, required=True)
+    p.add_argument("document", nargs="?", type=Path, metavar="FILE",
+                   help="an experiment document (YAML or JSON, format swarmevo.experiment/1, e.g. "
+                        "experiments/paper/composite-F2.yaml); --preset and --seed then default to its own")
+    p.add_argument("--experiment", choices=EXPERIMENTS, help="a built-in arm (without FILE)")
+    p.add_argument("--fitness", choices=FINAL_FITNESS, help="the built-in arm's final fitness (without FILE)")
+    p.add_argument("--preset", choices=PRESET_NAMES)
+    p.add_argument("--seed", type=non_negative)
     p.add_argument("--out", type=Path, required=True, metavar="DIR")
     p.add_argument("--workers", type=positive, default=os.cpu_count() or 1,
                    help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
@@ -41,11 +44,30 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_evolve)
 
 
-def _cmd_evolve(args: argparse.Namespace) -> int:
-    from services.run.evolve import evolve
+def spec_from_args(args: argparse.Namespace):
+    """A document's run (FILE, with --preset, --seed and --set on top), or a built-in arm's."""
+    from services.run.documents.compile import DocumentSpec
+    from services.run.documents.parse import load_source
     from services.run.experiment import ExperimentSpec
 
-    spec = ExperimentSpec.make(args.experiment, args.fitness, args.preset, args.seed, parse_overrides(args.set))
+    overrides = parse_overrides(args.set)
+    if args.document is not None:
+        given = [f"--{k}" for k in ("experiment", "fitness") if getattr(args, k) is not None]
+        if given:
+            raise ConfigError(given[0], "a document names its experiment and fitness itself; give FILE or "
+                              "--experiment and --fitness, not both")
+        return DocumentSpec.make(load_source(args.document), args.preset, args.seed, overrides)
+    missing = [f"--{k}" for k in ("experiment", "fitness", "preset", "seed") if getattr(args, k) is None]
+    if missing:
+        raise ConfigError(missing[0], "is required without an experiment document (FILE); missing: "
+                          + ", ".join(missing))
+    return ExperimentSpec.make(args.experiment, args.fitness, args.preset, args.seed, overrides)
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    from services.run.evolve import evolve
+
+    spec = spec_from_args(args)
     summary = evolve(spec, args.out, args.workers)
     for name, champion in summary["champions"].items():
         h = champion["heldout"]

@@ -71,9 +71,13 @@ class Progress:
 def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.stderr) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "champions").mkdir(exist_ok=True)
+    source = getattr(spec, "source", None)
+    if source is not None:  # a document's run keeps the document it ran, verbatim
+        (out / "experiment.json").write_text(json.dumps(source, indent=2, ensure_ascii=False) + "\n")
     step_seconds = measure_step_seconds()
     steps = spec.world_steps()
-    stream.write(f"{spec.experiment} {spec.fitness} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
+    what = f"{spec.document.name} ({spec.experiment} {spec.fitness})" if source is not None else f"{spec.experiment} {spec.fitness}"
+    stream.write(f"{what} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
                  f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
                  f"at {step_seconds * 1e6:.0f} µs/step measured here\n")
     evaluator = evaluator_for(workers)

@@ -11,6 +11,7 @@ from services.es.strategy import DEFAULT_STRATEGY
 from services.run.presets import Budget, Preset, resolve
 from worker.errors import ConfigError, shown
 from worker.protocols import NEEDS, STAGES
+from worker.sim.config import WorldConfig
 from worker.names import Experiment, FinalFitness, Stage
 
 EXPERIMENTS = tuple(Experiment)
@@ -92,6 +93,11 @@ class ExperimentSpec:
             return plans
         return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts,
                           strategy=p.strategy)]
+
+    @property
+    def world(self) -> WorldConfig:
+        """A built-in arm runs in the default world; a document (services/run/documents) names its own."""
+        return WorldConfig()
 
     def world_steps(self) -> int:
         """World steps the whole run takes: training plus the held-out re-evaluation."""

@@ -224,6 +224,7 @@ def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "",
                    on_stage: Callable[[StageOutcome], None] | None = None,
                    checkpoint: Checkpoint | None = None) -> dict[str, StageOutcome]:
     plans = {p.stage: p for p in spec.stages()}
+    world = world or spec.world
     outcomes: dict[str, StageOutcome] = {}
     lock = threading.Lock()
 

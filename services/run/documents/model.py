@@ -1,0 +1,83 @@
+"""An experiment document (format ``swarmevo.experiment/1``) once read and checked: the world, the task tree,
+each node's evolution, the seed (parse.py reads it; compile.py turns it into stage plans)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+FORMAT = "swarmevo.experiment/1"
+LEAF, ARBITRATOR = "leaf", "arbitrator"
+DRIVES = ("always", "package_in_view", "resource_at_hand")
+"""When a leaf's candidate drives a robot while the leaf is trained (SPEC §4): on every robot, where a
+package is in camera range, or where the robot holds or sees a free resource. Elsewhere ``otherwise``
+(a frozen champion) drives."""
+GRIPS = ("off", "on", "output")
+"""A leaf's gripper: always off, always on, or on while the network's third output is positive (SingleB)."""
+
+
+@dataclass(frozen=True)
+class Network:
+    inputs: tuple[str, ...]
+    hidden: int
+    outputs: int
+
+
+@dataclass(frozen=True)
+class Fitness:
+    term: str
+    """A named fitness of SPEC §5 (F_ex, F_de, F_tr, F1, F2)."""
+    collision_weight: float | None = None
+    """w of F_ex; None: 1/N (SPEC v2)."""
+
+
+@dataclass(frozen=True)
+class Evolution:
+    """A node's evolution; every field left None takes the preset's value for the node's role."""
+
+    mu: int | None = None
+    lam: int | None = None
+    generations: int | None = None
+    episodes: int | None = None
+    heldout: int | None = None
+    steps: int | None = None
+    strategy: str | None = None
+    common_layouts: bool | None = None
+
+
+@dataclass(frozen=True)
+class Training:
+    drives: str = "always"
+    otherwise: str | None = None
+    """The leaf whose frozen champion drives where the candidate does not."""
+
+
+@dataclass(frozen=True)
+class Node:
+    name: str
+    kind: str
+    network: Network
+    fitness: Fitness
+    evolution: Evolution = field(default_factory=Evolution)
+    training: Training = field(default_factory=Training)
+    """Leaves only."""
+    grip: str = "off"
+    """Leaves only."""
+    children: tuple["Node", ...] = ()
+    """Arbitrators only: the nodes it picks among, in the order of its outputs."""
+
+    def walk(self):
+        """This node and every node below it, children before their parent (the order they are evolved)."""
+        for child in self.children:
+            yield from child.walk()
+        yield self
+
+
+@dataclass(frozen=True)
+class Document:
+    name: str
+    seed: int
+    preset: str
+    world: dict
+    """WorldConfig fields that differ from the defaults (worker/sim/config.py)."""
+    tree: Node
+    description: str = ""

@@ -1,0 +1,170 @@
+"""Experiment documents: the paper's six arms as shipped files that are the built-in arms bit for bit, a
+60-robot world that runs, and a bad document refused in one line that names the bad element's path."""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from services.run.documents.compile import DocumentSpec, paper_document
+from services.run.documents.parse import from_dict, load_source, source_of
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.pipeline import run_experiment
+from tests.helpers import swarmevo
+from worker.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "experiments" / "paper"
+ARMS = [(e, f) for e in ("composite", "single-a", "single-b") for f in ("F1", "F2")]
+OVERRIDES = [{}, {"lam": 40, "mu": 8, "heldout": 3},
+             {"allocation_lam": 100, "allocation_episodes": 1, "generations": 30, "allocation_generations": 17,
+              "collision_weight": 0.5, "steps_subtask": 700, "steps_full": 900, "strategy": "cma",
+              "common_layouts": False}]
+TINY = {"steps_subtask": 60, "steps_full": 80}
+
+
+@pytest.mark.parametrize("experiment, fitness", ARMS)
+def test_each_shipped_paper_document_is_its_built_in_arm(experiment, fitness):
+    source = load_source(PAPER / f"{experiment}-{fitness}.yaml")
+    expected = paper_document(experiment, fitness)
+    assert {k: v for k, v in source.items() if k != "description"} == expected
+    for preset in ("smoke", "small", "paper"):
+        for overrides in OVERRIDES:
+            doc = DocumentSpec.make(source, preset, 1234, overrides)
+            arm = ExperimentSpec.make(experiment, fitness, preset, 1234, overrides)
+            assert doc.stages() == arm.stages() and doc.world_steps() == arm.world_steps()
+            assert (doc.experiment, doc.fitness, doc.world) == (arm.experiment, arm.fitness, arm.world)
+
+
+@pytest.mark.parametrize("experiment, fitness", [("composite", "F2"), ("single-b", "F1")])
+def test_a_paper_document_evolves_the_bits_of_its_built_in_arm(experiment, fitness):
+    source = load_source(PAPER / f"{experiment}-{fitness}.yaml")
+    mine = run_experiment(DocumentSpec.make(source, "smoke", 7, TINY), LocalEvaluator())
+    theirs = run_experiment(ExperimentSpec.make(experiment, fitness, "smoke", 7, TINY), LocalEvaluator())
+    assert set(mine) == set(theirs)
+    for stage, outcome in theirs.items():
+        assert np.array_equal(mine[stage].champion.genome, outcome.champion.genome), stage
+        assert mine[stage].heldout == outcome.heldout
+        assert [r.best for r in mine[stage].history] == [r.best for r in outcome.history]
+    top = "allocation" if experiment == "composite" else experiment
+    assert mine[top].champion.provenance["experiment"]["document"] == source
+    assert len(mine[top].champion.provenance["experiment"]["document_sha256"]) == 64
+
+
+def test_the_60_robot_example_evolves_in_its_own_world():
+    source = load_source(ROOT / "experiments" / "examples" / "swarm-60.yaml")
+    spec = DocumentSpec.make(source, "smoke", 3, TINY)
+    assert spec.world.n_robots == 60 and spec.world.arena_width == 85.0
+    outcomes = run_experiment(spec, LocalEvaluator())
+    held = outcomes["allocation"].heldout
+    # every robot-step is in one of the three subtasks: 60 robots × the episode's 80 steps
+    assert held["steps_exploration"] + held["steps_decomposition"] + held["steps_transportation"] == 60 * 80
+
+
+def _composite() -> dict:
+    return copy.deepcopy(paper_document("composite", "F2"))
+
+
+def _bad(change) -> dict:
+    doc = _composite()
+    change(doc)
+    return doc
+
+
+def _set(path, value):
+    def change(doc):
+        at = doc
+        for key in path[:-1]:
+            at = at[key]
+        at[path[-1]] = value
+    return change
+
+
+def _delete(path):
+    def change(doc):
+        at = doc
+        for key in path[:-1]:
+            at = at[key]
+        del at[path[-1]]
+    return change
+
+
+def _cycle(doc):
+    doc["tree"]["children"][1]["training"]["otherwise"] = "transportation"
+    doc["tree"]["children"][2]["training"]["otherwise"] = "decomposition"
+
+
+def _deeper(doc):
+    leaves = doc["tree"]["children"]
+    doc["tree"]["children"] = [leaves[0], {"name": "handling", "kind": "arbitrator", "fitness": "F2",
+                                           "children": leaves[1:]}]
+
+
+BAD = [
+    (_set(["tree", "children", 0, "netwrk"], {}), "tree.children[0].netwrk", "unknown field; known: name, kind"),
+    (_set(["tree", "children", 1, "fitness"], "F_xy"), "tree.children[1].fitness",
+     "unknown term 'F_xy'; known: F_ex, F_de, F_tr, F1, F2"),
+    (_delete(["tree", "children", 2, "fitness"]), "tree.children[2].fitness", "is missing"),
+    (_set(["tree", "children", 0, "network", "inputs", 1], "ir9"), "tree.children[0].network.inputs[1]",
+     "unknown input 'ir9'; known: ir0"),
+    (_cycle, "tree.children[1].training.otherwise", "a cycle: decomposition → transportation → decomposition"),
+    (_set(["tree", "children", 1, "training", "otherwise"], "allocation"), "tree.children[1].training.otherwise",
+     "'allocation' is not a leaf of this tree"),
+    (_set(["world"], {"n_packages": 200}), "world.n_packages", "the objects cannot be placed"),
+    (_set(["world"], {"n_robots": 5000}), "world.n_robots", "cannot be placed without overlap"),
+    (_set(["world"], {"arena_widht": 90.0}), "world.arena_widht", "unknown field"),
+    (_set(["world"], {"decomp_center": [50.0]}), "world.decomp_center", "must be a list of 2 numbers"),
+    (_set(["tree", "network"], {"hidden": 10, "outputs": 2}), "tree.network.outputs",
+     "one output per child (3), got 2"),
+    (_set(["tree", "children", 2, "network", "outputs"], 3), "tree.children[2].network.outputs",
+     "whose gripper is 'always' has 2 outputs"),
+    (_set(["tree", "children", 1, "name"], "exploration"), "tree.children[1].name",
+     "'exploration' is already the name of tree.children[0]"),
+    (_set(["tree", "children", 0, "evolution"], {"lam": 0}), "tree.children[0].evolution.lam",
+     "must be an integer in 1..1000"),
+    (_set(["tree", "children", 0, "evolution"], {"mu": 9, "lam": 4}), "tree.children[0].evolution.lam",
+     "must be at least mu (9)"),
+    (_set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
+     "tree.children[1].fitness.collision_weight", "applies to F_ex only"),
+    (_set(["format"], "swarmevo.experiment/9"), "format", "must be 'swarmevo.experiment/1'"),
+    (_deeper, "tree", "this swarmevo trains only the paper's trees so far"),
+]
+
+
+@pytest.mark.parametrize("change, field, message", BAD, ids=[b[1] + ":" + b[2][:20] for b in BAD])
+def test_a_bad_document_is_refused_naming_the_path_of_the_bad_element(change, field, message):
+    with pytest.raises(ConfigError) as info:
+        DocumentSpec.make(_bad(change))
+    assert info.value.field == field and message in info.value.message, str(info.value)
+
+
+def test_text_that_is_not_a_document_is_refused_in_one_line():
+    with pytest.raises(ConfigError, match="not valid YAML or JSON at line 3, column 7: expected ','"):
+        source_of("tree:\n  name: [1, 2\n  kind: leaf\n")
+    with pytest.raises(ConfigError, match="YAML aliases are not allowed"):
+        source_of("a: &x [1, 2]\nb: *x\n")
+    with pytest.raises(ConfigError, match="larger than an experiment document may be"):
+        source_of("#" * (300 * 1024))
+    with pytest.raises(ConfigError, match="must be a mapping, got list"):
+        from_dict(yaml.safe_load("[1, 2]"))
+
+
+def test_evolve_takes_a_document_and_refuses_a_bad_one_in_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_bad(_set(["tree", "children", 1, "fitness"], "F_xy"))))
+    out = swarmevo("evolve", str(bad), "--preset", "smoke", "--out", str(tmp_path / "out"))
+    assert out.returncode == 2 and not (tmp_path / "out").exists()
+    assert out.stderr.strip().count("\n") == 0 and "tree.children[1].fitness: unknown term 'F_xy'" in out.stderr
+    both = swarmevo("evolve", str(PAPER / "single-a-F2.yaml"), "--experiment", "single-a", "--out", str(tmp_path / "o"))
+    assert both.returncode == 2 and "--experiment" in both.stderr
+    none = swarmevo("evolve", "--out", str(tmp_path / "o"))
+    assert none.returncode == 2 and "missing: --experiment, --fitness, --preset, --seed" in none.stderr
+
+    good = swarmevo("evolve", str(PAPER / "single-a-F2.yaml"), "--preset", "smoke", "--seed", "4", "--workers", "1",
+                    "--set", "steps_full=60", "--out", str(tmp_path / "run"))
+    assert good.returncode == 0, good.stderr
+    kept = load_source(tmp_path / "run" / "experiment.json")
+    assert kept == load_source(PAPER / "single-a-F2.yaml")
