@@ -68,3 +68,11 @@ def metrics(repo: RepoDep) -> Response:
               "# HELP swarmevo_queue_depth Runs waiting for a coordinator.", "# TYPE swarmevo_queue_depth gauge",
               f"swarmevo_queue_depth {counts[RunStatus.QUEUED]}"]
     return Response("\n".join(lines) + "\n", media_type="text/plain; version=0.0.4")
+
+
+@router.get("/schemas/experiment", responses={200: {"content": {"application/schema+json": {}}}})
+def experiment_schema() -> Response:
+    """The JSON Schema of an experiment document (format swarmevo.experiment/1; experiments/schema.json)."""
+    from services.run.documents.schema import schema_text
+
+    return Response(schema_text(), media_type="application/schema+json")

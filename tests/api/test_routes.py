@@ -210,3 +210,11 @@ def test_a_run_names_the_stages_it_took_from_the_stage_cache(tmp_path):
         assert body["cached_stages"] == {s: first.id for s in ("exploration", "decomposition", "transportation")}
         assert body["world_steps_done"] == body["world_steps_total"] < first.world_steps_total
         assert c.get("/api/v1/runs").json()["data"][0]["cached_stages"] is None  # listed without the lookup
+
+
+def test_the_experiment_schema_is_served(client):
+    from services.run.documents.schema import experiment_schema
+
+    r = client.get(f"{V1}/schemas/experiment")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("application/schema+json")
+    assert r.json() == experiment_schema()

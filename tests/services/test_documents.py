@@ -168,3 +168,24 @@ def test_evolve_takes_a_document_and_refuses_a_bad_one_in_one_line(tmp_path):
     assert good.returncode == 0, good.stderr
     kept = load_source(tmp_path / "run" / "experiment.json")
     assert kept == load_source(PAPER / "single-a-F2.yaml")
+
+
+def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_document():
+    import json
+
+    import jsonschema
+
+    from services.run.documents.schema import experiment_schema, schema_text
+
+    assert (ROOT / "experiments" / "schema.json").read_text() == schema_text(), \
+        "regenerate: python -m services.run.documents.schema > experiments/schema.json"
+    validator = jsonschema.Draft202012Validator(experiment_schema())
+    for path in sorted((ROOT / "experiments").rglob("*.yaml")):
+        validator.validate(load_source(path))
+    for change, field, _ in BAD:
+        doc = _bad(change)
+        if not validator.is_valid(doc):  # what the schema can say, it says; parse.py says the rest
+            continue
+        assert field.endswith(("otherwise", "lam", "name", "tree", "world.n_packages", "world.n_robots",
+                               "outputs")), field
+    assert json.loads(schema_text())["properties"]["format"] == {"const": "swarmevo.experiment/1"}

@@ -1,0 +1,121 @@
+"""The JSON Schema of an experiment document, built from the same names and bounds parse.py checks, served at
+``/api/v1/schemas/experiment`` and checked in as ``experiments/schema.json`` (a test keeps them equal).
+
+The schema gives editors completion and a first check; parse.py stays the authority (it also checks what a
+schema cannot say: names that refer to other nodes, cycles, whether the world's objects can be placed).
+
+    python -m services.run.documents.schema > experiments/schema.json
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import fields
+
+from services.es.strategy import STRATEGY_NAMES
+from services.run.documents.model import ARBITRATOR, DRIVES, FORMAT, LEAF
+from services.run.documents.parse import (COUNTS, EVOLUTION_BOUNDS, GRIPPER, MAX_DEPTH, MAX_HIDDEN, NAME,
+                                          WORLD_FIELDS)
+from services.run.presets import OVERRIDES, PRESETS
+from worker.fitness import FITNESS
+from worker.sim.config import WorldConfig
+from worker.sim.observation import OBSERVATION_NAMES
+
+ID = "https://swarmevo.invalid/schemas/experiment/1"
+
+
+def _world() -> dict:
+    props = {}
+    default = WorldConfig()
+    for f in fields(WorldConfig):
+        value = getattr(default, f.name)
+        if isinstance(value, tuple):
+            props[f.name] = {"type": "array", "items": {"type": "number"}, "minItems": len(value),
+                             "maxItems": len(value), "default": list(value)}
+        elif isinstance(value, int) and not isinstance(value, bool):
+            props[f.name] = {"type": "integer", "default": value}
+        else:
+            props[f.name] = {"type": "number", "default": value}
+    assert set(props) == set(WORLD_FIELDS)
+    return {"type": "object", "description": "WorldConfig fields that differ from the defaults "
+            "(worker/sim/config.py)", "properties": props, "additionalProperties": False}
+
+
+def _evolution() -> dict:
+    props = {k: {"type": "integer", "minimum": lo, "maximum": hi} for k, (lo, hi) in EVOLUTION_BOUNDS.items()}
+    props["strategy"] = {"enum": list(STRATEGY_NAMES)}
+    props["common_layouts"] = {"type": "boolean"}
+    return {"type": "object", "description": "this node's budget; what is left out is the preset's for its role",
+            "properties": props, "additionalProperties": False}
+
+
+def _fitness() -> dict:
+    terms = {"enum": list(FITNESS)}
+    lo, hi = OVERRIDES["collision_weight"]
+    return {"oneOf": [terms, {"type": "object", "required": ["term"], "additionalProperties": False,
+                              "properties": {"term": terms,
+                                             "collision_weight": {"type": "number", "minimum": lo, "maximum": hi,
+                                                                  "description": "w of F_ex only"}},
+                              "if": {"properties": {"term": {"not": {"const": "F_ex"}}}},
+                              "then": {"not": {"required": ["collision_weight"]}}}]}
+
+
+def experiment_schema() -> dict:
+    node_common = {
+        "name": {"type": "string", "pattern": f"^{NAME.pattern}$"},
+        "fitness": {"$ref": "#/$defs/fitness"},
+        "evolution": {"$ref": "#/$defs/evolution"},
+    }
+    leaf = {
+        "type": "object", "required": ["name", "kind", "fitness", "network"], "additionalProperties": False,
+        "properties": {
+            **node_common, "kind": {"const": LEAF},
+            "network": {"type": "object", "required": ["inputs", "hidden"], "additionalProperties": False,
+                        "properties": {"inputs": {"type": "array", "minItems": 1, "uniqueItems": True,
+                                                  "items": {"enum": list(OBSERVATION_NAMES)}},
+                                       "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
+                                       "outputs": {"enum": [2, 3]}}},
+            "gripper": {"enum": list(GRIPPER)},
+            "training": {"type": "object", "additionalProperties": False,
+                         "properties": {"drives": {"enum": list(DRIVES)},
+                                        "otherwise": {"type": "string", "pattern": f"^{NAME.pattern}$"}}},
+        },
+    }
+    arbitrator = {
+        "type": "object", "required": ["name", "kind", "fitness", "children"], "additionalProperties": False,
+        "properties": {
+            **node_common, "kind": {"const": ARBITRATOR},
+            "network": {"type": "object", "additionalProperties": False,
+                        "properties": {"inputs": {"type": "array", "items": {"type": "string"},
+                                                  "description": f"{list(COUNTS)} and prev_out0 … one per child"},
+                                       "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
+                                       "outputs": {"type": "integer", "minimum": 2}}},
+            "children": {"type": "array", "minItems": 2, "items": {"$ref": "#/$defs/node"}},
+        },
+    }
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema", "$id": ID,
+        "title": "swarmevo experiment document", "type": "object", "required": ["format", "tree"],
+        "additionalProperties": False,
+        "description": f"An experiment as one document; trees nest at most {MAX_DEPTH} levels deep.",
+        "properties": {
+            "format": {"const": FORMAT},
+            "name": {"type": "string", "minLength": 1, "maxLength": 200},
+            "description": {"type": "string", "maxLength": 10_000},
+            "seed": {"type": "integer", "minimum": 0, "maximum": 2**63 - 1},
+            "preset": {"enum": list(PRESETS)},
+            "world": {"$ref": "#/$defs/world"},
+            "tree": {"$ref": "#/$defs/node"},
+        },
+        "$defs": {"node": {"oneOf": [{"$ref": "#/$defs/leaf"}, {"$ref": "#/$defs/arbitrator"}]},
+                  "leaf": leaf, "arbitrator": arbitrator, "fitness": _fitness(), "evolution": _evolution(),
+                  "world": _world()},
+    }
+
+
+def schema_text() -> str:
+    return json.dumps(experiment_schema(), indent=2, ensure_ascii=False) + "\n"
+
+
+if __name__ == "__main__":
+    print(schema_text(), end="")
