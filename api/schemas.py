@@ -39,13 +39,33 @@ Overrides = create_model("Overrides", __base__=_OverridesBase,
 
 
 class RunCreate(BaseModel):
+    """A built-in arm (``experiment`` and ``fitness``), or an experiment document (``document``, format
+    swarmevo.experiment/1, schema at /schemas/experiment); a bare document as the whole body is read as
+    ``{"document": …}``. ``preset`` and ``seed`` default to the document's, or to smoke and 0."""
+
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
-    experiment: Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B]
-    fitness: Literal[FinalFitness.F1, FinalFitness.F2]
-    preset: Literal[PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER] = PresetName.SMOKE
-    seed: int = Field(default=0, ge=0, lt=2**63)
+    experiment: Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None = None
+    fitness: Literal[FinalFitness.F1, FinalFitness.F2] | None = None
+    document: dict | None = None
+    preset: Literal[PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER] | None = None
+    seed: int | None = Field(default=None, ge=0, lt=2**63)
     name: str | None = Field(default=None, min_length=1, max_length=200)
     overrides: Overrides = Field(default_factory=Overrides)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bare_document(cls, data):
+        if isinstance(data, dict) and "format" in data:
+            return {"document": data}
+        return data
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        if self.document is not None and (self.experiment is not None or self.fitness is not None):
+            raise ValueError("give a document or experiment and fitness, not both: a document names its own")
+        if self.document is None and (self.experiment is None or self.fitness is None):
+            raise ValueError("give experiment and fitness (a built-in arm) or document (an experiment document)")
+        return self
 
     @field_validator("name")
     @classmethod
@@ -80,6 +100,10 @@ class RunPublic(BaseModel):
     """World steps done per second of the run's own time (from its first claim), on this service's workers."""
     reference: dict | None = None
     """Set for the finished run that holds an imported reference champion (``swarmevo champions import``)."""
+    document: dict | None = None
+    """The experiment document the run was submitted as, verbatim (None for a built-in arm); given by
+    ``GET /runs/{id}`` only."""
+    document_sha256: str | None = None
     cached_stages: dict[str, str] | None = None
     """Stage → the run it was copied from by the stage cache, for the stages this run did not evolve itself;
     given by ``GET /runs/{id}`` only ({} when none)."""

@@ -56,7 +56,10 @@ def run_public(r: RunRecord, cached_stages: dict[str, str] | None = None) -> Run
         evaluations_done=r.evaluations_done, best_fitness=_finite(r.best_fitness), mean_fitness=_finite(r.mean_fitness),
         evals_per_second=_finite(r.evals_per_second), world_steps_done=r.world_steps_done,
         world_steps_total=r.world_steps_total, eta_seconds=eta, world_steps_per_second=rate,
-        reference=_object(s.get("reference")), cached_stages=cached_stages, lease_owner=r.lease_owner,
+        reference=_object(s.get("reference")), cached_stages=cached_stages,
+        document=_object(s.get("document")) if cached_stages is not None else None,
+        document_sha256=s.get("document_sha256") if isinstance(s.get("document_sha256"), str) else None,
+        lease_owner=r.lease_owner,
         lease_fresh=(r.lease_expires_at > now) if r.lease_expires_at else None,
         heartbeat_age_seconds=(now - r.heartbeat_at).total_seconds() if r.heartbeat_at else None,
         created_at=_utc(r.created_at), updated_at=_utc(r.updated_at))

@@ -33,7 +33,7 @@ class Client:
                 detail = r.json().get("detail")
             except ValueError:
                 detail = r.text
-            raise ApiError(f"HTTP {r.status_code}: {json.dumps(detail) if not isinstance(detail, str) else detail}")
+            raise ApiError(f"HTTP {r.status_code}: {_detail(detail)}")
         return r
 
     def submit(self, body: dict) -> dict:
@@ -58,3 +58,19 @@ class Client:
         art = artefacts.loads(text)  # refuse to write something that is not a valid artefact
         out.write_text(text, encoding="utf-8")
         return art
+
+
+def _detail(detail) -> str:
+    """An error's detail in one line: a validation error as ``where: what`` (its path, e.g.
+    body.document.tree.children[1].fitness), anything else as it came."""
+    if isinstance(detail, str):
+        return detail
+    if isinstance(detail, list) and all(isinstance(d, dict) and "loc" in d and "msg" in d for d in detail):
+        def where(loc) -> str:
+            out = ""
+            for part in loc:
+                out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+            return out
+
+        return "; ".join(f"{where(d['loc'])}: {d['msg']}" for d in detail)
+    return json.dumps(detail)

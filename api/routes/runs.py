@@ -17,11 +17,12 @@ from api.deps import Authorized, JsonBody, RepoDep, Serving, SettingsDep
 from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationsPublic, RunCreate,
                          RunPublic, RunsPublic)
 from api.views import generation_public, run_public
+from services.run.documents.compile import DocumentSpec
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
 from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError, shown
-from worker.names import Experiment
+from worker.names import Experiment, PresetName
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 STREAM_THREADS = 4
@@ -41,13 +42,30 @@ def _get(repo, run_id: str):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {shown(run_id)} not found") from None
 
 
+def spec_of_body(body: RunCreate):
+    if body.document is not None:
+        return DocumentSpec.make(body.document, body.preset, body.seed, body.overrides.given())
+    return ExperimentSpec.make(body.experiment, body.fitness, body.preset or PresetName.SMOKE,
+                               0 if body.seed is None else body.seed, body.overrides.given())
+
+
+def field_path(field: str) -> list:
+    """``tree.children[1].fitness`` as the parts of an HTTP error's ``loc``: tree, children, 1, fitness."""
+    parts: list = []
+    for part in field.split("."):
+        name, *indices = part.replace("]", "").split("[")
+        parts += [name, *(int(i) for i in indices if i.isdigit())]
+    return [p for p in parts if p != ""]
+
+
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=RunPublic,
              dependencies=[Authorized, JsonBody, Serving], responses={**UNAUTHORIZED, **BAD_BODY, **NOT_JSON, **UNAVAILABLE})
 def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPublic:
     try:
-        spec = ExperimentSpec.make(body.experiment, body.fitness, body.preset, body.seed, body.overrides.given())
+        spec = spec_of_body(body)
     except ConfigError as exc:
-        loc = ["body", *exc.field.split(".")]
+        loc = ["body", *(["document"] if body.document is not None and not exc.field.startswith("overrides")
+                         else []), *field_path(exc.field)]
         raise HTTPException(422,
                             [{"loc": loc, "msg": exc.message, "type": "value_error"}]) from None
     steps = spec.world_steps()

@@ -154,6 +154,7 @@ function showRun(id) {
     const spec = await api(`/runs/${encodeURIComponent(id)}`);
     update(spec);
     total = spec.generations_total;
+    showDocument(spec);
   };
   stages();
   const source = new EventSource(`${API}/runs/${encodeURIComponent(id)}/events`);
@@ -168,6 +169,18 @@ function showRun(id) {
   every(3000, async () => { try { update(await api(`/runs/${encodeURIComponent(id)}`)); } catch (e) { /* shown by the next tick */ } });
   loadRunChampions(id);
   return view;
+}
+// A run submitted as an experiment document shows it, and a run names the stages it took from the cache.
+function showDocument(r) {
+  const cached = Object.entries(r.cached_stages || {});
+  const note = $("#run-cached");
+  note.hidden = cached.length === 0;
+  note.textContent = cached.length ? `from the stage cache: ${cached.map(([s, src]) => `${s} (run ${src.slice(0, 8)})`).join(", ")}` : "";
+  const box = $("#run-document");
+  box.hidden = !r.document;
+  if (!r.document) return;
+  box.querySelector("summary").textContent = `experiment document ${r.document.name || ""} · sha256 ${(r.document_sha256 || "").slice(0, 12)}`;
+  box.querySelector("pre").textContent = JSON.stringify(r.document, null, 2);
 }
 // A demo run says what it is, and what a real run would take here, from this run's own pace.
 let presetCosts = null;

@@ -10,7 +10,7 @@ from pathlib import Path
 from services.cli import service
 from services.cli.arguments import non_negative, parse_overrides, positive, server
 from storage.records import STATUSES
-from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES, PresetName
+from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 
 
 def register(sub) -> None:
@@ -23,10 +23,12 @@ def register(sub) -> None:
         return p
 
     p = client_parser("submit", "queue a run on a server")
-    p.add_argument("--experiment", required=True, choices=EXPERIMENTS)
-    p.add_argument("--fitness", required=True, choices=FINAL_FITNESS)
-    p.add_argument("--preset", default=PresetName.SMOKE, choices=PRESET_NAMES)
-    p.add_argument("--seed", type=non_negative, default=0)
+    p.add_argument("document", nargs="?", type=Path, metavar="FILE",
+                   help="an experiment document (YAML or JSON); --preset and --seed then default to its own")
+    p.add_argument("--experiment", choices=EXPERIMENTS, help="a built-in arm (without FILE)")
+    p.add_argument("--fitness", choices=FINAL_FITNESS, help="the built-in arm's final fitness (without FILE)")
+    p.add_argument("--preset", choices=PRESET_NAMES, help="default: the document's, or smoke")
+    p.add_argument("--seed", type=non_negative, help="default: the document's, or 0")
     p.add_argument("--name")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     p.set_defaults(func=_cmd_submit)
@@ -68,8 +70,21 @@ def _run_line(r: dict) -> str:
 
 
 def _cmd_submit(args) -> int:
-    body = {"experiment": args.experiment, "fitness": args.fitness, "preset": args.preset, "seed": args.seed,
-            "overrides": parse_overrides(args.set)}
+    from services.run.documents.parse import load_source
+    from worker.errors import ConfigError
+
+    body: dict = {"overrides": parse_overrides(args.set)}
+    if args.document is not None:
+        if args.experiment is not None or args.fitness is not None:
+            raise ConfigError("--experiment", "a document names its experiment and fitness itself; give FILE or "
+                              "--experiment and --fitness, not both")
+        body["document"] = load_source(args.document)
+    elif args.experiment is None or args.fitness is None:
+        raise ConfigError("--experiment" if args.experiment is None else "--fitness",
+                          "is required without an experiment document (FILE)")
+    else:
+        body.update(experiment=args.experiment, fitness=args.fitness)
+    body.update({k: getattr(args, k) for k in ("preset", "seed") if getattr(args, k) is not None})
     if args.name:
         body["name"] = args.name
     run = _client(args).submit(body)

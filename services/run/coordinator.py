@@ -17,6 +17,7 @@ import uuid
 from typing import Callable
 
 from services.run.checkpoint import Cancelled
+from services.run.documents.compile import DocumentSpec
 from services.run.evaluators import Evaluator
 from services.run.experiment import ExperimentSpec
 from services.run.patience import FIRST_DELAY, MAX_DELAY, ServiceHealth, Stopping, patiently
@@ -29,8 +30,11 @@ from worker.errors import SwarmEvoError
 log = logging.getLogger("swarmevo.coordinator")
 
 
-def spec_of(run: RunRecord) -> ExperimentSpec:
+def spec_of(run: RunRecord):
+    """The run's ExperimentSpec, or DocumentSpec for a run submitted as an experiment document."""
     s = run.spec
+    if isinstance(s.get("document"), dict):
+        return DocumentSpec.make(s["document"], s["preset"], int(s["seed"]), s.get("overrides") or {})
     return ExperimentSpec.make(s["experiment"], s["fitness"], s["preset"], int(s["seed"]), s.get("overrides") or {})
 
 

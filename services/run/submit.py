@@ -9,5 +9,6 @@ from storage.repository import Repository
 
 def submit(repo: Repository, spec: ExperimentSpec, name: str | None = None) -> RunRecord:
     total_generations = sum(p.budget.generations for p in spec.stages())
-    label = name or f"{spec.experiment}-{spec.fitness}-{spec.preset}-seed{spec.seed}"
+    what = spec.document.name if hasattr(spec, "document") else f"{spec.experiment}-{spec.fitness}"
+    label = name or f"{what}-{spec.preset}-seed{spec.seed}"
     return repo.create_run(label, spec.as_dict(), total_generations, spec.world_steps())

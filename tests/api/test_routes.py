@@ -218,3 +218,51 @@ def test_the_experiment_schema_is_served(client):
     r = client.get(f"{V1}/schemas/experiment")
     assert r.status_code == 200 and r.headers["content-type"].startswith("application/schema+json")
     assert r.json() == experiment_schema()
+
+
+def _paper_document(**changes):
+    from services.run.documents.compile import paper_document
+
+    return {**paper_document("single-a", "F2", preset="smoke", seed=11), **changes}
+
+
+def test_a_run_is_submitted_as_a_document_stored_verbatim_and_evolved(tmp_path):
+    url = f"sqlite:///{tmp_path / 'docs.db'}"
+    repo = sqlite_repository(url)
+    document = _paper_document(name="my single-a")
+    with TestClient(create_app(Settings(database_url=url), repo), base_url=LOOPBACK) as c:
+        wrapped = c.post(f"{V1}/runs", json={"document": document, "overrides": {"steps_full": 40}})
+        assert wrapped.status_code == 201, wrapped.text
+        bare = c.post(f"{V1}/runs", json=document)  # the document itself as the body
+        assert bare.status_code == 201 and bare.json()["seed"] == 11 and bare.json()["preset"] == "smoke"
+        run = wrapped.json()
+        assert (run["experiment"], run["fitness"], run["name"]) == ("single-a", "F2", "my single-a-smoke-seed11")
+        coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10, max_runs=1, poll_seconds=0.05)
+        repo.request_cancel(bare.json()["id"])  # only the first is run here
+        coordinator.serve(exit_when_idle=True)
+        coordinator.join()
+        got = c.get(f"{V1}/runs/{run['id']}").json()
+        assert got["status"] == "SUCCEEDED" and got["document"] == document and len(got["document_sha256"]) == 64
+        assert c.get(f"{V1}/runs").json()["data"][0]["document"] is None  # a list stays light
+        champion = c.get(f"{V1}/champions").json()["data"][0]
+        artefact = c.get(f"{V1}/champions/{champion['id']}/artefact").json()
+        assert artefact["provenance"]["experiment"]["document_sha256"] == got["document_sha256"]
+
+
+@pytest.mark.parametrize("body, loc, msg", [
+    ({"document": _paper_document(tree={**_paper_document()["tree"], "fitness": "F_xy"})},
+     ["body", "document", "tree", "fitness"], "unknown term 'F_xy'"),
+    ({"document": _paper_document(world={"n_packages": 300})}, ["body", "document", "world", "n_packages"],
+     "cannot be placed"),
+    ({"document": _paper_document(), "overrides": {"lam": 1, "mu": 2}}, ["body", "document", "tree", "evolution", "lam"],
+     "must be at least mu"),
+    ({"document": _paper_document(), "experiment": "single-a"}, ["body"], "not both"),
+    ({"preset": "smoke"}, ["body"], "give experiment and fitness"),
+])
+def test_a_bad_document_is_a_422_naming_its_path_and_nothing_is_stored(client, body, loc, msg):
+    before = client.get(f"{V1}/runs").json()["count"]
+    r = client.post(f"{V1}/runs", json=body)
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"][0]
+    assert detail["loc"][:len(loc)] == loc and msg in detail["msg"], detail
+    assert client.get(f"{V1}/runs").json()["count"] == before

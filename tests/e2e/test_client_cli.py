@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -35,10 +36,19 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         run_id = json.loads(out.stdout)["id"]
         bad = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--set", "lam=0")
         assert bad.returncode == 2 and "lam" in bad.stderr
+        paper = Path(__file__).resolve().parents[2] / "experiments" / "paper" / "single-a-F2.yaml"
+        doc = cli("submit", str(paper), "--server", server, "--preset", "smoke", "--set", "steps_full=40", "--json")
+        assert doc.returncode == 0, doc.stderr
+        doc_run = json.loads(doc.stdout)["id"]
+        broken = tmp_path / "broken.yaml"
+        broken.write_text(paper.read_text().replace("fitness: F2", "fitness: F_xy"))
+        refused = cli("submit", str(broken), "--server", server)
+        assert refused.returncode == 2 and "body.document.tree.fitness: unknown term 'F_xy'" in refused.stderr
         procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
                                     "--exit-when-idle"], env=environment(SWARMEVO_ARTEFACT_DIR=str(tmp_path / "art")))
         wait_until(lambda: "SUCCEEDED" in cli("status", run_id, "--server", server).stdout, 180, 0.5, "the run")
         assert run_id in cli("runs", "--server", server, "--status", "SUCCEEDED").stdout
+        wait_until(lambda: "SUCCEEDED" in cli("status", doc_run, "--server", server).stdout, 180, 0.5, "the document")
         champs = json.loads(cli("champions", "--server", server, "--task", "single-b", "--json").stdout)
         assert champs["count"] == 1
         target = tmp_path / "champion.json"
