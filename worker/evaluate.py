@@ -14,7 +14,7 @@ import numpy as np
 from worker.controllers.artefact import Artefact
 from worker.episode import run_episode
 from worker.fitness import fitness_function
-from worker.protocols import NEEDS, STAGES, candidate_artefact, protocol
+from worker.protocols import NEEDS, STAGES, TrainedNode, candidate_artefact, node_candidate, node_protocol, protocol
 from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
 from worker.sim.world import World
@@ -35,8 +35,19 @@ class EvalSpec:
     collision_weight: float | None = None
     """w of F_ex = ΣP_s/M − w·C (worker/fitness.py); None: 1/N, collisions per robot (SPEC v2). Only F_ex
     has a C term."""
+    node: TrainedNode | None = None
+    """A tree node read from an experiment document (its network, children and training as data); None for
+    the paper's stages, whose protocols their names give."""
 
     def __post_init__(self) -> None:
+        if self.node is not None:
+            missing = set(self.node.needs) - dict(self.frozen).keys()
+            if missing:
+                raise ValueError(f"node {self.stage!r} needs the champions of {sorted(missing)}")
+            fitness_function(self.fitness, self.collision_weight, self.world.n_robots)
+            if self.steps < 1:
+                raise ValueError(f"steps must be at least 1, got {self.steps}")
+            return
         if self.stage not in STAGES:
             raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
         fitness_function(self.fitness, self.collision_weight, self.world.n_robots)  # validates name and weight
@@ -82,8 +93,12 @@ def evaluate(genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray) -> list[Can
     score = fitness_function(spec.fitness, spec.collision_weight, spec.world.n_robots)
     out = []
     for genome, row in zip(genomes, per_candidate):
-        candidate = candidate_artefact(spec.stage, genome, 0.05, frozen, spec.hidden)
-        controller = protocol(spec.stage, candidate, frozen, spec.world.n_robots)
+        if spec.node is not None:
+            candidate = node_candidate(spec.node, genome, 0.05, frozen)
+            controller = node_protocol(spec.node, candidate, frozen, spec.world.n_robots)
+        else:
+            candidate = candidate_artefact(spec.stage, genome, 0.05, frozen, spec.hidden)
+            controller = protocol(spec.stage, candidate, frozen, spec.world.n_robots)
         episodes = tuple(run_episode(world, controller, int(s), spec.steps) for s in row)
         values = tuple(float(score(e)) for e in episodes)
         mean = float(np.mean(values))

@@ -11,13 +11,26 @@ A network's hidden state advances only on the steps it drives, as in the composi
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from worker.controllers.artefact import Artefact, composite_artefact, elman_artefact
-from worker.controllers.program import RULE, RULE_ALLOCATION, RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, Node
+
+from worker.controllers.elman import ElmanShape
+from worker.controllers.program import (RULE, RULE_ALLOCATION, RULE_OBJECT_IN_VIEW, RULE_PACKAGE_IN_VIEW,
+                                        RULE_RESOURCE_AT_HAND, Node)
 from worker.controllers.swarm import (ProgramController, SingleController, SwarmController, TreeController,
-                                      network_node)
+                                      network_node, tree_node)
+from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.names import Experiment, Stage
+
+RULES = {"package_in_view": RULE_PACKAGE_IN_VIEW, "resource_at_hand": RULE_RESOURCE_AT_HAND,
+         "object_in_view": RULE_OBJECT_IN_VIEW}
+"""When a candidate drives while it is trained, besides always: a package in view; a resource held or in
+view; either."""
+DRIVES = ("always", *RULES)
+LEAF, ARBITRATOR = "leaf", "arbitrator"
 
 STAGES = tuple(Stage)
 NEEDS = {
@@ -74,3 +87,56 @@ def protocol(stage: str, candidate: Artefact, frozen: dict[str, Artefact], n: in
     if stage == Stage.ALLOCATION:
         return TreeController(candidate, n)
     raise ValueError(f"unknown stage {stage!r}; expected one of {STAGES}")
+
+
+@dataclass(frozen=True)
+class TrainedNode:
+    """A node of a task tree as its stage trains it, for trees beyond the paper's (experiment documents):
+    the candidate's network, the frozen champions it picks among (an arbitrator), and when it drives.
+    The paper's own stages keep their names' protocols above; this one is read from data."""
+
+    kind: str
+    task: str
+    """A leaf's task (its SPEC §3 inputs and outputs, its gripper); Stage.ALLOCATION for an arbitrator."""
+    hidden: int
+    children: tuple[str, ...] = ()
+    """An arbitrator's children by stage name, in the order of its outputs."""
+    drives: str = "always"
+    otherwise: str | None = None
+    """The stage whose frozen champion drives where ``drives`` does not hold."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in (LEAF, ARBITRATOR):
+            raise ValueError(f"kind must be {LEAF!r} or {ARBITRATOR!r}, got {self.kind!r}")
+        if self.kind == LEAF and (self.task not in PRIMITIVES or self.children):
+            raise ValueError(f"a leaf is one of {PRIMITIVES} without children, got {self.task!r}")
+        if self.kind == ARBITRATOR and len(self.children) < 2:
+            raise ValueError("an arbitrator picks among at least two children")
+        if self.drives not in DRIVES or (self.drives == "always") != (self.otherwise is None):
+            raise ValueError(f"drives must be one of {DRIVES}, with otherwise set exactly when it is not always")
+
+    @property
+    def needs(self) -> tuple[str, ...]:
+        return self.children + ((self.otherwise,) if self.otherwise else ())
+
+    @property
+    def shape(self) -> ElmanShape:
+        if self.kind == ARBITRATOR:
+            return ElmanShape(len(allocation_inputs(len(self.children))), self.hidden, len(self.children))
+        spec = TASKS[self.task]
+        return ElmanShape(len(spec.inputs), self.hidden, spec.outputs)
+
+
+def node_candidate(node: TrainedNode, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
+                   provenance: dict | None = None) -> Artefact:
+    if node.kind == ARBITRATOR:
+        return composite_artefact(genome, sigma, [frozen[c] for c in node.children], provenance, hidden=node.hidden)
+    return elman_artefact(node.task, genome, sigma, provenance, hidden=node.hidden)
+
+
+def node_protocol(node: TrainedNode, candidate: Artefact, frozen: dict[str, Artefact], n: int) -> SwarmController:
+    """The candidate's subtree where ``drives`` holds, else the frozen ``otherwise`` (SPEC §4's rules as data)."""
+    mine = tree_node(candidate)
+    if node.otherwise is None:
+        return ProgramController(mine, n)
+    return ProgramController(Node(RULE, (mine, tree_node(frozen[node.otherwise])), rule=RULES[node.drives]), n)

@@ -3,6 +3,7 @@ it expands to, with the keys from which every random draw of the run derives (SP
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from services.es.strategy import DEFAULT_STRATEGY
 from services.run.presets import Budget, Preset, resolve
 from worker.errors import ConfigError, shown
-from worker.protocols import NEEDS, STAGES
+from worker.protocols import NEEDS, STAGES, TrainedNode
 from worker.sim.config import WorldConfig
 from worker.names import Experiment, FinalFitness, Stage
 
@@ -35,10 +36,17 @@ class StagePlan:
     """w of F_ex; None for the default 1/N (SPEC v2), and for every stage that does not use F_ex."""
     strategy: str = DEFAULT_STRATEGY
     """The evolution strategy that evolves this stage (services/es)."""
+    node: TrainedNode | None = None
+    """A document's tree node beyond the paper's (its network, children and training as data); None for the
+    paper's stages, whose names give their protocol (worker/protocols.py)."""
 
     @property
     def key(self) -> int:
-        return STAGE_ID[self.stage]
+        """The stage's part of every seed key: the paper's stages by their place, another node by its name
+        (from 64 on, so never one of theirs)."""
+        if self.stage in STAGE_ID:
+            return STAGE_ID[self.stage]
+        return 64 + int.from_bytes(hashlib.sha256(self.stage.encode()).digest()[:4], "little")
 
     def generation_steps(self) -> int:
         """World steps of one generation: λ candidates × episodes × M."""

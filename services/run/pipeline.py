@@ -27,7 +27,7 @@ from worker.controllers.artefact import Artefact
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import TASKS, allocation_inputs
 from worker.evaluate import CandidateResult, EvalSpec
-from worker.protocols import candidate_artefact
+from worker.protocols import candidate_artefact, node_candidate
 from worker.sim.config import WorldConfig
 from worker.errors import ConfigError
 from worker.names import Stage
@@ -73,7 +73,12 @@ def software() -> dict:
             "pymunk": pymunk.version, "numba": numba.__version__}
 
 
-def genome_length(stage: str) -> int:
+def genome_length(stage: "str | StagePlan") -> int:
+    """Genes of a stage's candidate: a document's node by its own network, a paper stage by SPEC §3."""
+    if isinstance(stage, StagePlan):
+        if stage.node is not None:
+            return stage.node.shape.n_genes
+        stage = stage.stage
     if stage == Stage.ALLOCATION:
         return ElmanShape(len(allocation_inputs(3)), TASKS[Stage.ALLOCATION].hidden, 3).n_genes
     spec = TASKS[stage]
@@ -82,7 +87,7 @@ def genome_length(stage: str) -> int:
 
 def eval_spec(plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig) -> EvalSpec:
     return EvalSpec(plan.stage, plan.fitness, plan.steps, world, tuple((n, frozen[n]) for n in plan.needs),
-                    collision_weight=plan.collision_weight)
+                    collision_weight=plan.collision_weight, node=plan.node)
 
 
 def _fitness(results: list[CandidateResult]) -> np.ndarray:
@@ -154,7 +159,7 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
         return cached
     checkpoint.begin(plan.stage, key)
     b = plan.budget
-    params = es.ESParams(b.mu, b.lam, genome_length(plan.stage))
+    params = es.ESParams(b.mu, b.lam, genome_length(plan))
     strategy = es.strategy(plan.strategy)
     evaluation = eval_spec(plan, frozen, world)
     resumed = checkpoint.resume(plan.stage, params)
@@ -215,7 +220,10 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
                   "experiment": spec.as_dict(), "fitness": float(results[best].fitness),
                   "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,
                   "software": software()}
-    champion = candidate_artefact(plan.stage, candidates[best], float(sigmas[best]), frozen, provenance=provenance)
+    if plan.node is not None:
+        champion = node_candidate(plan.node, candidates[best], float(sigmas[best]), frozen, provenance)
+    else:
+        champion = candidate_artefact(plan.stage, candidates[best], float(sigmas[best]), frozen, provenance=provenance)
     return champion, heldout
 
 

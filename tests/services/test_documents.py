@@ -112,7 +112,11 @@ BAD = [
      "unknown input 'ir9'; known: ir0"),
     (_cycle, "tree.children[1].training.otherwise", "a cycle: decomposition → transportation → decomposition"),
     (_set(["tree", "children", 1, "training", "otherwise"], "allocation"), "tree.children[1].training.otherwise",
-     "'allocation' is not a leaf of this tree"),
+     "a cycle: decomposition → allocation → decomposition"),
+    (_set(["tree", "children", 1, "training", "otherwise"], "pushing"), "tree.children[1].training.otherwise",
+     "'pushing' is not another node of this tree"),
+    (_set(["tree", "training"], {"drives": "package_in_view", "otherwise": "exploration"}), "tree.training",
+     "the root drives always"),
     (_set(["world"], {"n_packages": 200}), "world.n_packages", "the objects cannot be placed"),
     (_set(["world"], {"n_robots": 5000}), "world.n_robots", "cannot be placed without overlap"),
     (_set(["world"], {"arena_widht": 90.0}), "world.arena_widht", "unknown field"),
@@ -130,7 +134,8 @@ BAD = [
     (_set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
      "tree.children[1].fitness.collision_weight", "applies to F_ex only"),
     (_set(["format"], "swarmevo.experiment/9"), "format", "must be 'swarmevo.experiment/1'"),
-    (_deeper, "tree", "this swarmevo trains only the paper's trees so far"),
+    (_set(["tree", "children", 0, "network", "inputs"], ["ir0", "ir1"]), "tree.children[0].network",
+     "cannot train that yet; it needs exploration's SPEC §3 inputs"),
 ]
 
 
@@ -186,6 +191,37 @@ def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_docum
         doc = _bad(change)
         if not validator.is_valid(doc):  # what the schema can say, it says; parse.py says the rest
             continue
-        assert field.endswith(("otherwise", "lam", "name", "tree", "world.n_packages", "world.n_robots",
+        assert field.endswith(("otherwise", "lam", "name", "tree", "training", "network", "world.n_packages", "world.n_robots",
                                "outputs")), field
     assert json.loads(schema_text())["properties"]["format"] == {"const": "swarmevo.experiment/1"}
+
+
+def test_the_depth_2_example_evolves_an_arbitrator_over_an_arbitrator_that_plays_back(tmp_path):
+    from worker.controllers import artefact as art
+    from worker.controllers.swarm import controller_from_artefact
+    from worker.episode import run_episode
+    from worker.sim.world import World
+
+    source = load_source(ROOT / "experiments" / "examples" / "depth-2.yaml")
+    spec = DocumentSpec.make(source, "smoke", 5, TINY)
+    plans = {p.stage: p for p in spec.stages()}
+    assert list(plans) == ["exploration", "decomposition", "transportation", "handling", "allocation"]
+    assert plans["handling"].needs == ("decomposition", "transportation", "exploration")
+    # the paper's leaves are the paper's stages, so they evolve the bits (and take the cache keys) of composite-F2's
+    assert all(plans[s].node is None for s in ("exploration", "decomposition", "transportation"))
+    paper = {p.stage: p for p in ExperimentSpec.make("composite", "F2", "smoke", 5, TINY).stages()}
+    assert all(plans[s] == paper[s] for s in ("exploration", "decomposition", "transportation"))
+    outcomes = run_experiment(spec, LocalEvaluator())
+    top = outcomes["allocation"].champion
+    assert top.kind == "composite" and [c.task for c in top.children] == ["exploration", "allocation"]
+    handling = top.children[1]
+    assert [c.task for c in handling.children] == ["decomposition", "transportation"]
+    assert np.array_equal(handling.genome, outcomes["handling"].champion.genome)
+    assert np.array_equal(handling.children[1].genome, outcomes["transportation"].champion.genome)
+    # the artefact round-trips and drives a swarm on its own, as `simulate` and replays run it
+    path = tmp_path / "depth-2.json"
+    art.save(top, path)
+    world = World(spec.world)
+    episode = run_episode(world, controller_from_artefact(art.load(path), world.config.n_robots), 123, 80)
+    assert episode.steps_exploration + episode.steps_decomposition + episode.steps_transportation == 30 * 80
+    assert outcomes["allocation"].heldout["seeds"] and np.isfinite(outcomes["handling"].heldout["fitness"])

@@ -43,7 +43,9 @@ LEAF, ARBITRATOR, RULE = 0, 1, 2
 # Gripper of a leaf's robots: off, on, or on while the network's third output is positive (SingleB).
 GRIP_OFF, GRIP_ON, GRIP_OUTPUT = 0, 1, 2
 # Rules (SPEC §4): child 0 where the rule holds, else child 1; the allocation rule picks among three.
-RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, RULE_ALLOCATION = 0, 1, 2
+RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, RULE_ALLOCATION, RULE_OBJECT_IN_VIEW = 0, 1, 2, 3
+"""RULE_OBJECT_IN_VIEW: a package in view, or a resource held or in view (an inner arbitrator over the
+decomposition and transportation leaves is trained where either holds)."""
 
 # Columns of the node table.
 (T_KIND, T_INPUTS, T_HIDDEN, T_OUTPUTS, T_WEIGHTS, T_STATE, T_COLS, T_PARENT, T_INDEX, T_LABEL, T_GRIP,
@@ -283,6 +285,9 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
                     pick[r] = 0 if obs[r, ob.N_PACKAGES] > 0 else 1
                 elif rule == RULE_RESOURCE_AT_HAND:
                     pick[r] = 0 if (obs[r, ob.HOLDING] > 0 or obs[r, ob.N_RESOURCES] > 0) else 1
+                elif rule == RULE_OBJECT_IN_VIEW:
+                    pick[r] = 0 if (obs[r, ob.N_PACKAGES] > 0 or obs[r, ob.HOLDING] > 0
+                                    or obs[r, ob.N_RESOURCES] > 0) else 1
                 else:  # the allocation rule from the counts: transportation, decomposition, exploration
                     if obs[r, ob.N_RESOURCES] > 0:
                         pick[r] = 2

@@ -20,7 +20,7 @@ from services.run.presets import ALLOCATION_PREFIX, PRESETS, resolve
 from worker.controllers.tasks import TASKS
 from worker.errors import ConfigError, shown
 from worker.names import Experiment, PresetName, Stage
-from worker.protocols import NEEDS
+from worker.protocols import NEEDS, TrainedNode
 from worker.sim.config import WorldConfig
 
 BUDGET_KEYS = ("mu", "lam", "generations", "episodes", "heldout")
@@ -44,7 +44,7 @@ class DocumentSpec:
 
     def __post_init__(self) -> None:
         resolve(self.preset, dict(self.overrides))  # names a bad override
-        runnable(self.document.tree)
+        trainable(self.document.tree)
         self.stages()  # validates each node's resolved budget
 
     @staticmethod
@@ -73,9 +73,13 @@ class DocumentSpec:
     def stages(self) -> list[StagePlan]:
         """The nodes in the order they are evolved (children first), each as a stage plan."""
         tree = self.document.tree
-        return [self._plan(node, tree) for node in tree.walk()]
+        paper = is_paper_tree(tree)
+        # A paper leaf is trained by its name's protocol in any tree: the same bits as data would give, and
+        # the same stage (and stage-cache key) as in the paper's own tree.
+        return [self._plan(node, tree, None if paper or is_paper_leaf(node) else trained_node(node))
+                for node in tree.walk()]
 
-    def _plan(self, node: Node, tree: Node) -> StagePlan:
+    def _plan(self, node: Node, tree: Node, trained: TrainedNode | None) -> StagePlan:
         p, over = PRESETS[self.preset], dict(self.overrides)
         role = "single" if node is tree and node.kind == LEAF else node.kind
         base, steps = {"single": (p.single, p.steps_full), LEAF: (p.composite, p.steps_subtask),
@@ -98,9 +102,8 @@ class DocumentSpec:
             weight = weight if weight is not None else p.collision_weight
         strategy = over.get("strategy", e.strategy or p.strategy)
         common = over.get("common_layouts", p.common_layouts if e.common_layouts is None else e.common_layouts)
-        needs = (tuple(c.name for c in node.children) if node.kind == ARBITRATOR
-                 else ((node.training.otherwise,) if node.training.otherwise else ()))
-        return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy)
+        needs = tuple(c.name for c in node.children) + ((node.training.otherwise,) if node.training.otherwise else ())
+        return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained)
 
     def _path(self, node: Node) -> str:
         def find(n: Node, where: str):
@@ -126,10 +129,19 @@ def document_sha256(source: dict) -> str:
     return hashlib.sha256(json.dumps(source, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-def runnable(tree: Node) -> None:
-    """Refuse, naming the node, a tree today's worker cannot train (worker/protocols.py): the paper's
-    composite (an arbitrator over exploration, decomposition, transportation with SPEC §4's training) and
-    its single networks, each with its SPEC §3 network."""
+def is_paper_tree(tree: Node) -> bool:
+    """The paper's composite or one of its single networks, exactly: their stages run by their names'
+    protocols (worker/protocols.py), as the built-in arms do."""
+    try:
+        paper_tree(tree)
+    except ConfigError:
+        return False
+    return True
+
+
+def paper_tree(tree: Node) -> None:
+    """Refuse, naming the node, what is not the paper's composite (an arbitrator over exploration,
+    decomposition, transportation with SPEC §4's training) or one of its single networks."""
     if tree.kind == LEAF:
         if tree.name not in PAPER_SINGLES:
             _unsupported("tree.name", f"a single network is {' or '.join(PAPER_SINGLES)}, got {tree.name!r}")
@@ -155,6 +167,54 @@ def runnable(tree: Node) -> None:
                          + (f", otherwise {otherwise!r}" if otherwise else ""))
 
 
+def is_paper_leaf(node: Node) -> bool:
+    """One of the paper's leaves exactly: its name, SPEC §3 network, gripper and SPEC §4 training."""
+    if node.kind != LEAF or node.name not in PAPER_LEAVES:
+        return False
+    task, (grip, drives, otherwise) = TASKS[node.name], PAPER_LEAVES[node.name]
+    return ((node.network.inputs, node.network.hidden, node.network.outputs) == (task.inputs, task.hidden, task.outputs)
+            and node.grip == {"never": "off", "always": "on"}[grip]
+            and (node.training.drives, node.training.otherwise) == (drives, otherwise))
+
+
+def trainable(tree: Node) -> None:
+    """Refuse, naming the node, a tree today's worker cannot train: any tree of arbitrators (any names,
+    depths, hidden sizes and training rules) over the paper's leaves, each leaf with its SPEC §3 inputs,
+    outputs and gripper (its hidden size is free); a single network is the paper's SingleA or SingleB."""
+    if tree.kind == LEAF or is_paper_tree(tree):
+        paper_tree(tree)
+        return
+    paths = {}
+
+    def walk(n: Node, where: str) -> None:
+        paths[n.name] = where
+        for i, c in enumerate(n.children):
+            walk(c, f"{where}.children[{i}]")
+
+    walk(tree, "tree")
+    for node in tree.walk():
+        if node.kind != LEAF:
+            continue
+        where = paths[node.name]
+        if node.name not in PAPER_LEAVES:
+            _unsupported(f"{where}.name", f"a leaf to be one of {list(PAPER_LEAVES)} (its SPEC §3 network, "
+                         f"gripper and subtask label), got {node.name!r}")
+        task = TASKS[node.name]
+        if (node.network.inputs, node.network.outputs) != (task.inputs, task.outputs):
+            _unsupported(f"{where}.network", f"{node.name}'s SPEC §3 inputs {list(task.inputs)} and "
+                         f"{task.outputs} outputs (its hidden size is free)")
+        grip = PAPER_LEAVES[node.name][0]
+        if node.grip != {"never": "off", "always": "on"}[grip]:
+            _unsupported(f"{where}.gripper", f"{node.name}'s gripper is {grip!r}")
+
+
+def trained_node(node: Node) -> TrainedNode:
+    if node.kind == LEAF:
+        return TrainedNode(LEAF, node.name, node.network.hidden, (), node.training.drives, node.training.otherwise)
+    return TrainedNode(ARBITRATOR, str(Stage.ALLOCATION), node.network.hidden, tuple(c.name for c in node.children),
+                       node.training.drives, node.training.otherwise)
+
+
 def _paper_network(node: Node, where: str) -> None:
     task = TASKS[node.name]
     want = (task.inputs if node.kind == LEAF else node.network.inputs, task.hidden, task.outputs)
@@ -165,7 +225,7 @@ def _paper_network(node: Node, where: str) -> None:
 
 
 def _unsupported(where: str, what: str) -> None:
-    raise ConfigError(where, f"this swarmevo trains only the paper's trees so far; it needs {what}")
+    raise ConfigError(where, f"this swarmevo cannot train that yet; it needs {what}")
 
 
 def paper_document(experiment: str, fitness: str, preset: str = PresetName.SMALL, seed: int = 1000) -> dict:

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from worker.protocols import DRIVES as _DRIVES
+
 FORMAT = "swarmevo.experiment/1"
 LEAF, ARBITRATOR = "leaf", "arbitrator"
-DRIVES = ("always", "package_in_view", "resource_at_hand")
-"""When a leaf's candidate drives a robot while the leaf is trained (SPEC §4): on every robot, where a
-package is in camera range, or where the robot holds or sees a free resource. Elsewhere ``otherwise``
-(a frozen champion) drives."""
+DRIVES = _DRIVES
+"""When a node's candidate drives a robot while it is trained (SPEC §4): on every robot, where a package is
+in camera range, where the robot holds or sees a free resource, or where either holds. Elsewhere
+``otherwise`` (another node's frozen champion) drives."""
 GRIPS = ("off", "on", "output")
 """A leaf's gripper: always off, always on, or on while the network's third output is positive (SingleB)."""
 
@@ -48,7 +50,7 @@ class Evolution:
 class Training:
     drives: str = "always"
     otherwise: str | None = None
-    """The leaf whose frozen champion drives where the candidate does not."""
+    """The node whose frozen champion drives where the candidate does not."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,6 @@ class Node:
     fitness: Fitness
     evolution: Evolution = field(default_factory=Evolution)
     training: Training = field(default_factory=Training)
-    """Leaves only."""
     grip: str = "off"
     """Leaves only."""
     children: tuple["Node", ...] = ()

@@ -168,15 +168,15 @@ def _node(data, where: str, depth: int) -> Node:
         network = _leaf_network(data.get("network"), f"{where}.network", GRIPPER[gripper])
         training = _training(data.get("training") or {}, f"{where}.training")
         return Node(name, kind, network, fitness, evolution, training, GRIPPER[gripper])
-    for key in ("training", "gripper"):
-        if key in data:
-            raise ConfigError(f"{where}.{key}", "belongs to a leaf: an arbitrator only picks among its children")
+    if "gripper" in data:
+        raise ConfigError(f"{where}.gripper", "belongs to a leaf: an arbitrator only picks among its children")
     children = data.get("children")
     if not isinstance(children, list) or len(children) < 2:
         raise ConfigError(f"{where}.children", f"an arbitrator needs a list of at least 2 children, got {shown(children)}")
     nodes = tuple(_node(c, f"{where}.children[{i}]", depth + 1) for i, c in enumerate(children))
     network = _arbitrator_network(data.get("network") or {}, f"{where}.network", len(nodes))
-    return Node(name, kind, network, fitness, evolution, children=nodes)
+    training = _training(data.get("training") or {}, f"{where}.training")
+    return Node(name, kind, network, fitness, evolution, training, children=nodes)
 
 
 def _leaf_network(data, where: str, grip: str) -> Network:
@@ -277,22 +277,38 @@ def _check_names(data, where: str, seen: dict[str, str]) -> None:
 
 
 def _check_training(tree: Node) -> None:
-    """Each ``otherwise`` names another leaf, and no chain of them comes back to where it started."""
+    """The root drives always; each ``otherwise`` names another node; and no node needs, through its
+    children and its ``otherwise``, a champion that needs it."""
     paths = _paths(tree, "tree")
-    leaves = {n.name: n for n in tree.walk() if n.kind == LEAF}
-    for leaf in leaves.values():
-        other = leaf.training.otherwise
-        where = f"{paths[leaf.name]}.training.otherwise"
-        if other is None:
-            continue
-        if other not in leaves:
-            raise ConfigError(where, f"{shown(other)} is not a leaf of this tree; its leaves: {sorted(leaves)}")
-        chain, at = [leaf.name], other
-        while at is not None:
-            if at in chain:
-                raise ConfigError(where, "a cycle: " + " → ".join([*chain, at]) + "; some leaf must drive always")
-            chain.append(at)
-            at = leaves[at].training.otherwise
+    nodes = {n.name: n for n in tree.walk()}
+    if tree.training.otherwise is not None:
+        raise ConfigError("tree.training", "the root drives always: there is nothing above it to drive otherwise")
+    for node in nodes.values():
+        other = node.training.otherwise
+        if other is not None and (other not in nodes or other == node.name):
+            raise ConfigError(f"{paths[node.name]}.training.otherwise",
+                              f"{shown(other)} is not another node of this tree; its nodes: {sorted(nodes)}")
+
+    def needs(n: Node) -> list[str]:
+        return [c.name for c in n.children] + ([n.training.otherwise] if n.training.otherwise else [])
+
+    state: dict[str, int] = {}  # 1: being visited, 2: done
+
+    def visit(name: str, chain: list[str]) -> None:
+        if state.get(name) == 2:
+            return
+        if state.get(name) == 1:
+            start = chain.index(name)
+            first = chain[start]
+            raise ConfigError(f"{paths[first]}.training.otherwise", "a cycle: " + " → ".join([*chain[start:], name])
+                              + "; every node's champions must be evolved before it")
+        state[name] = 1
+        for dep in needs(nodes[name]):
+            visit(dep, [*chain, name])
+        state[name] = 2
+
+    for name in nodes:
+        visit(name, [])
 
 
 def _paths(node: Node, where: str) -> dict[str, str]:

@@ -76,9 +76,7 @@ def experiment_schema() -> dict:
                                        "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
                                        "outputs": {"enum": [2, 3]}}},
             "gripper": {"enum": list(GRIPPER)},
-            "training": {"type": "object", "additionalProperties": False,
-                         "properties": {"drives": {"enum": list(DRIVES)},
-                                        "otherwise": {"type": "string", "pattern": f"^{NAME.pattern}$"}}},
+            "training": {"$ref": "#/$defs/training"},
         },
     }
     arbitrator = {
@@ -91,8 +89,14 @@ def experiment_schema() -> dict:
                                        "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
                                        "outputs": {"type": "integer", "minimum": 2}}},
             "children": {"type": "array", "minItems": 2, "items": {"$ref": "#/$defs/node"}},
+            "training": {"$ref": "#/$defs/training"},
         },
     }
+    training = {"type": "object", "additionalProperties": False,
+                "description": "when the candidate drives while it is trained; elsewhere the champion of "
+                               "``otherwise`` drives",
+                "properties": {"drives": {"enum": list(DRIVES)},
+                               "otherwise": {"type": "string", "pattern": f"^{NAME.pattern}$"}}}
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema", "$id": ID,
         "title": "swarmevo experiment document", "type": "object", "required": ["format", "tree"],
@@ -108,7 +112,7 @@ def experiment_schema() -> dict:
             "tree": {"$ref": "#/$defs/node"},
         },
         "$defs": {"node": {"oneOf": [{"$ref": "#/$defs/leaf"}, {"$ref": "#/$defs/arbitrator"}]},
-                  "leaf": leaf, "arbitrator": arbitrator, "fitness": _fitness(), "evolution": _evolution(),
+                  "leaf": leaf, "arbitrator": arbitrator, "training": training, "fitness": _fitness(), "evolution": _evolution(),
                   "world": _world()},
     }
 
