@@ -195,3 +195,42 @@ def test_arm_trials_parse_names_that_hold_an_equals_sign():
     for bad in ("composite-F1", "composite-F1=0", "=3", "composite-F1=x"):
         with pytest.raises(ConfigError, match="--arm-trials"):
             parse_arm_trials([bad])
+
+
+def _doc(name):
+    from pathlib import Path
+
+    from services.run.documents.parse import load_source
+
+    root = Path(__file__).resolve().parents[2] / "experiments"
+    return load_source(root / name)
+
+
+def test_documents_are_compared_like_the_papers_arms_sharing_their_stages_through_the_cache(tmp_path):
+    documents = {"composite-F2": _doc("paper/composite-F2.yaml"), "depth-2": _doc("examples/depth-2.yaml")}
+    summary = _run(tmp_path, arms=None, documents=documents, document_files=["A.yaml", "B.yaml"],
+                   overrides={**TINY, "allocation_lam": 2})
+    assert summary["arms"] == ["composite-F2", "depth-2"] and summary["documents"] == ["A.yaml", "B.yaml"]
+    assert summary["arm_kinds"]["depth-2"] == {"experiment": "composite", "fitness": "F2"}
+    trial = summary["table"]["depth-2"]["trials"][0]
+    # the depth-2 tree's leaves are the paper's: taken from composite-F2's run of the same seed
+    assert trial["cached_stages"] == {s: "composite-F2-trial0" for s in ("exploration", "decomposition",
+                                                                          "transportation")}
+    assert rule_row("composite-F2") in summary["table"] and rule_row("depth-2") not in summary["table"]
+    readme = (tmp_path / "README.md").read_text()
+    assert "Regenerate: `swarmevo experiment compare A.yaml B.yaml --preset smoke --trials 1 " in readme
+    with pytest.raises(ConfigError, match="different worlds"):
+        _run(tmp_path / "worlds", arms=None, documents={"a": _doc("paper/composite-F2.yaml"),
+                                                        "b": _doc("examples/swarm-60.yaml")})
+    assert not (tmp_path / "worlds").exists()
+
+
+def test_a_folder_of_short_form_runs_resumes_as_the_shipped_documents(tmp_path):
+    url = f"sqlite:///{tmp_path / 'comparison.db'}"
+    repo = sqlite_repository(url)
+    old = submit(repo, ExperimentSpec.make("composite", "F2", "smoke", 1000, TINY), "composite-F2-trial0")
+    repo.engine.dispose()
+    logged = []
+    summary = _run(tmp_path, log=logged.append)
+    assert not any("queued" in m for m in logged)  # the run there is the document's run: resumed, not queued
+    assert summary["table"]["composite-F2"]["trials"][0]["run_id"] == old.id

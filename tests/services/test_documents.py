@@ -225,3 +225,13 @@ def test_the_depth_2_example_evolves_an_arbitrator_over_an_arbitrator_that_plays
     episode = run_episode(world, controller_from_artefact(art.load(path), world.config.n_robots), 123, 80)
     assert episode.steps_exploration + episode.steps_decomposition + episode.steps_transportation == 30 * 80
     assert outcomes["allocation"].heldout["seeds"] and np.isfinite(outcomes["handling"].heldout["fitness"])
+
+
+def test_experiment_compare_refuses_documents_it_cannot_compare_in_one_line(tmp_path):
+    worlds = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"),
+                      str(ROOT / "experiments" / "examples" / "swarm-60.yaml"), "--preset", "smoke",
+                      "--out", str(tmp_path / "out"))
+    assert worlds.returncode == 2 and "different worlds" in worlds.stderr and not (tmp_path / "out").exists()
+    twice = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"), str(PAPER / "composite-F2.yaml"),
+                     "--preset", "smoke", "--out", str(tmp_path / "out"))
+    assert twice.returncode == 2 and "two documents are named 'composite-F2'" in twice.stderr

@@ -23,8 +23,13 @@ class Arm:
     def base(self) -> str:
         return f"{self.experiment}-{self.fitness}"
 
+    named: str = ""
+    """An experiment document's name, for an arm that is a document (``experiment compare``)."""
+
     @property
     def name(self) -> str:
+        if self.named:
+            return self.named
         return f"{self.base}+{self.variant}" if self.variant else self.base
 
 

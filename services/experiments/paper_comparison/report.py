@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
 from worker.render import snapshot_sheet  # noqa: E402
+from worker.sim.config import WorldConfig, replace_config  # noqa: E402
 from worker.sim.trajectory import Trajectory  # noqa: E402
 from worker.sim.world import World  # noqa: E402
 from worker.controllers.swarm import controller_from_artefact  # noqa: E402
@@ -31,13 +32,30 @@ def _series(histories, arm, stage):
     return np.mean([[m["best"] if m["best"] is not None else np.nan for m in r[:n]] for r in runs], axis=0)
 
 
+def _experiment(summary, arm: str) -> str:
+    """An arm's experiment: recorded for every arm run (a document's name says nothing), else read from a
+    paper arm's name."""
+    kinds = summary.get("arm_kinds") or {}
+    if arm in kinds:
+        return kinds[arm]["experiment"]
+    return Experiment.COMPOSITE if arm.startswith(Experiment.COMPOSITE) else arm.rsplit("-", 1)[0]
+
+
+def _composite(summary, arm: str) -> bool:
+    return _experiment(summary, arm) == Experiment.COMPOSITE
+
+
+def _single(summary, arm: str) -> bool:
+    return _experiment(summary, arm) in (Experiment.SINGLE_A, Experiment.SINGLE_B)
+
+
 def render_report(summary, histories, best_composite, out: Path, log=print) -> None:
     table = summary["table"]
     arms = [a for a in table if a != "scripted reference"]
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for arm in arms:
-        top = Stage.ALLOCATION if arm.startswith(Experiment.COMPOSITE) else arm.rsplit("-", 1)[0]
+        top = Stage.ALLOCATION if _composite(summary, arm) else _experiment(summary, arm)
         s = _series(histories, arm, top)
         if s is not None:
             ax.plot(np.arange(len(s)), s, label=arm)
@@ -49,7 +67,7 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
     fig.savefig(out / "fitness.png", dpi=100)
     plt.close(fig)
 
-    composite_arms = [a for a in arms if a.startswith(Experiment.COMPOSITE)]
+    composite_arms = [a for a in arms if _composite(summary, a)]
     if composite_arms:
         fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
         for ax, stage in zip(axes, SUBTASKS):
@@ -72,8 +90,8 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
                                       (axes[1], "unpacked", 1, "packages unpacked")):
         means = [table[a][key][0] for a in names]
         sds = [table[a][key][1] for a in names]
-        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if a.startswith(Experiment.COMPOSITE) else
-                                                          "#888" if a.startswith("single") else "#1b7a33" for a in names])
+        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if _composite(summary, a) else
+                                                          "#888" if _single(summary, a) else "#1b7a33" for a in names])
 
         for i, a in enumerate(names):
             exp, _, fit = a.rpartition("-")
@@ -91,7 +109,8 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
     snapshot = None
     if best_composite is not None:
         _, artefact, arm, trial = best_composite
-        world = World()
+        world = World(replace_config(WorldConfig(), **{k: tuple(v) if isinstance(v, list) else v
+                                                       for k, v in (summary.get("world") or {}).items()}))
         traj = Trajectory(world.config, 50)
         run_episode(world, controller_from_artefact(artefact, world.config.n_robots), summary["report_layouts"][0],
                     summary["report_steps"], traj)
@@ -223,8 +242,8 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         name = f"{arm} (baseline)" if v.get("baseline") else arm
         rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
-    composite = [a for a in t if a.startswith(Experiment.COMPOSITE) and "+" not in a]
-    single = [a for a in t if a.startswith("single") and "+" not in a]
+    composite = [a for a in t if _composite(summary, a) and "+" not in a]
+    single = [a for a in t if _single(summary, a) and "+" not in a]
     facts = []
     if composite and single:
         best_single_c = max(t[a]["collected"][0] for a in single)
@@ -244,6 +263,10 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                   + "".join(f" --{k.replace('_', '-')} {summary[k]}" for k in ("first_seed", "layout_seed")
                             if summary.get(k) is not None)
                   + _regenerate_flags(summary))
+    documents = summary.get("documents")
+    command = (f"swarmevo experiment compare {' '.join(documents)}" if documents
+               else "swarmevo experiment paper-comparison")
+    fitness_flag = "" if documents else f" --fitness {summary.get('fitness', 'both')}"
     settings = (f"Preset `{summary['preset']}` with overrides: "
                 + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
     per_arm = (summary.get("arm_settings") or {}).get("arms") or {}
@@ -264,7 +287,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
                  "allocates them.\n" if any(a.startswith("rule allocation") for a in t) else "")
     text = f"""# The paper's comparison at preset `{summary['preset']}`
 
-Regenerate: `swarmevo experiment paper-comparison --preset {summary["preset"]} --trials {summary["trials"]} --fitness {summary.get("fitness", "both")}{arms_flags}{flags} --out DIR`
+Regenerate: `{command} --preset {summary["preset"]} --trials {summary["trials"]}{fitness_flag}{arms_flags}{flags} --out DIR`
 (then copy DIR's README and PNGs here).
 
 {settings}
@@ -360,7 +383,7 @@ def _allocation_section(summary) -> str:
     table = summary["table"]
     rows = []
     for arm, v in table.items():
-        if not arm.startswith(Experiment.COMPOSITE) or "trials" not in v:
+        if not _composite(summary, arm) or "trials" not in v:
             continue
         for t, trial in enumerate(v["trials"]):
             if "shares_by_window" not in trial:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -18,23 +19,26 @@ import numpy as np
 from services.run.checkpoint import artefact_from
 from services.run.coordinator import Coordinator
 from services.run.evaluators import evaluator_for
-from services.run.experiment import ExperimentSpec
+from services.run.coordinator import spec_of
+from services.run.documents.compile import DocumentSpec, paper_document
+from services.run.documents.parse import load_source
 from services.run.submit import submit
 from storage.engine import current_revision, ensure_schema, head_revision, make_engine, upgrade
 from storage.records import CANCELLED, SUCCEEDED
 from storage.repository import SqlRepository
-from services.experiments.paper_comparison.arms import arms_for
+from services.experiments.paper_comparison.arms import Arm, arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
 from services.experiments.paper_comparison.cost import paper_cost, step_seconds
 from services.experiments.paper_comparison.settings_files import load_arm_settings, load_variants
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
-from worker.errors import ConfigError
+from worker.errors import ConfigError, SwarmEvoError
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
 from worker.protocols import STAGES, RuleAllocation
 from worker.seeding import generator
+from worker.sim.config import WorldConfig
 from worker.sim.world import World
-from worker.names import Experiment, FinalFitness, Stage
+from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20
@@ -42,6 +46,7 @@ REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
 """The layouts of the v1 and v2 reports (and of the probes that tuned v2's composite setting)."""
 FIRST_TRIAL_SEED = 1000
+PAPER_DOCUMENTS = Path(__file__).resolve().parents[3] / "experiments" / PresetName.PAPER  # experiments/paper/ (the paper's arms; the same word as its preset)
 
 
 def report_seeds(n: int = REPORT_LAYOUTS, layout_seed: int = REPORT_SEED) -> list[int]:
@@ -51,14 +56,43 @@ def report_seeds(n: int = REPORT_LAYOUTS, layout_seed: int = REPORT_SEED) -> lis
     return [int(s) for s in rng.integers(0, 2**31, n)]
 
 
-def _queue(repo, specs: dict[tuple[str, int], ExperimentSpec], log) -> dict[tuple[str, int], str]:
+def same_run(run, spec) -> bool:
+    """Whether a stored run is this spec's: the same seed, world and stage plans (a built-in arm's run and
+    its document's are the same run)."""
+    try:
+        theirs = spec_of(run)
+    except SwarmEvoError:
+        return False
+    return (theirs.seed, theirs.world, theirs.stages()) == (spec.seed, spec.world, spec.stages())
+
+
+def _described(spec: dict) -> dict:
+    """A run's spec for a message: its document by name and hash, not in full."""
+    if isinstance(spec.get("document"), dict):
+        return {**{k: v for k, v in spec.items() if k != "document"}, "document": spec["document"].get("name")}
+    return spec
+
+
+def paper_source(arm) -> dict:
+    """A paper arm's shipped document (experiments/paper/<arm>.yaml), or the same built here when this
+    swarmevo runs without its checkout."""
+    path = PAPER_DOCUMENTS / f"{arm.base}.yaml"
+    return load_source(path) if path.is_file() else paper_document(arm.experiment, arm.fitness)
+
+
+def document_arm(name: str, source: dict) -> Arm:
+    spec = DocumentSpec.make(source)
+    return Arm(spec.experiment, spec.fitness, named=name)
+
+
+def _queue(repo, specs: dict[tuple[str, int], DocumentSpec], log) -> dict[tuple[str, int], str]:
     """Run ids by (arm, trial), submitting those not in the file yet; a run there with another spec is an error."""
     existing = {r.name: r for r in repo.list_runs(limit=10_000)[0]}
     names = {key: f"{key[0]}-trial{key[1]}" for key in specs}
     for key, name in names.items():  # all checked before anything is submitted
-        if name in existing and existing[name].spec != specs[key].as_dict():
-            raise ConfigError("out", f"{name} in this folder was run as {existing[name].spec}, not as "
-                              f"{specs[key].as_dict()}; give another --out for other settings")
+        if name in existing and not same_run(existing[name], specs[key]):
+            raise ConfigError("out", f"{name} in this folder was run as {_described(existing[name].spec)}, not "
+                              f"as {_described(specs[key].as_dict())}; give another --out for other settings")
     for key, name in names.items():
         if name not in existing:
             existing[name] = submit(repo, specs[key], name)
@@ -72,16 +106,25 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                    step_us: float | None = None, baseline: Path | None = None, first_seed: int = FIRST_TRIAL_SEED,
                    layout_seed: int = REPORT_SEED, settings: Path | None = None,
                    arm_trials: dict[str, int] | None = None, stage_cache: bool = True,
-                   variants: Path | None = None) -> dict:
+                   variants: Path | None = None, documents: dict[str, dict] | None = None,
+                   document_files: list[str] | None = None) -> dict:
     """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses;
     ``settings``: a folder of each arm's frozen setting (settings_files.py), on top of ``overrides``;
     ``arm_trials``: arms that run another number of trials than ``trials``; ``stage_cache``: take a stage
     another run in the folder has evolved with the same key from it (services/run/stage_cache.py);
-    ``variants``: a folder of an ablation's variants of the arms (settings_files.py), run beside them."""
+    ``variants``: a folder of an ablation's variants of the arms (settings_files.py), run beside them;
+    ``documents``: experiment documents by name, compared instead of the paper's arms (each arm of the paper
+    is its shipped document, experiments/paper/)."""
     overrides = dict(overrides or {})
-    chosen = arms_for(fitness, arms)
+    if documents:
+        sources = dict(documents)
+        chosen = [document_arm(name, source) for name, source in sources.items()]
+    else:
+        chosen = arms_for(fitness, arms)
+        sources = {a.name: paper_source(a) for a in chosen}
     ablation = load_variants(variants, preset, fitness) if variants is not None else {}
     chosen += list(ablation)
+    sources.update({a.name: sources.get(a.base) or paper_source(a) for a in ablation})
     arm_trials = dict(arm_trials or {})
     unknown = sorted(set(arm_trials) - {a.name for a in chosen})
     if unknown:
@@ -95,10 +138,14 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     base = load_baseline(baseline, seeds, report_steps) if baseline is not None else None
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
     # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
-    specs = {(arm.name, t): ExperimentSpec.make(arm.experiment, arm.fitness, preset, first_seed + t,
-                                                setting_of[arm.name])
+    specs = {(arm.name, t): DocumentSpec.make(sources[arm.name], preset, first_seed + t, setting_of[arm.name])
              for t in range(max(count.values())) for arm in chosen if t < count[arm.name]}
     trials = max(count.values())
+    worlds = {spec.world for spec in specs.values()}
+    if len(worlds) > 1:
+        raise ConfigError("documents", "the arms are set in different worlds, so their report layouts would "
+                          "not be the same; compare documents of one world")
+    world = worlds.pop()
     out.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{out.resolve() / 'comparison.db'}"
     engine = make_engine(url, busy_timeout_ms=3000)  # below half the coordinator's 10 s lease, as the service's
@@ -122,7 +169,8 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, seeds,
                         report_steps, overrides, arms_subset=arms is not None, step_us=step_us,
                         baseline=(baseline, base) if base is not None else None,
-                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed},
+                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed}, world=world,
+                        documents=list(document_files or sorted(documents)) if documents else None,
                         arm_settings={"folder": str(settings) if settings is not None else None,
                                       "arms": {a: {"setting": frozen[a].setting if a in frozen else "",
                                                    "overrides": setting_of[a], "trials": count[a]}
@@ -131,9 +179,11 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
                                       "variants": str(variants) if variants is not None else None})
 
 
-def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False) -> list[dict]:
-    """Episode metrics of a champion on ``seeds``; a composite under the rule allocation if asked."""
-    world = World()
+def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False,
+                        config: WorldConfig | None = None) -> list[dict]:
+    """Episode metrics of a champion on ``seeds`` in the world ``config`` (default: the paper's); a composite
+    under the rule allocation if asked."""
+    world = World(config or WorldConfig())
     n = world.config.n_robots
     ctl = RuleAllocation(artefact, n) if rule_allocation else controller_from_artefact(artefact, n)
     return [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
@@ -156,11 +206,12 @@ class _SubtaskWindows:
         return wheels, gripper, subtask
 
 
-def allocation_over_time(artefact, seeds, steps, window: int = 1000) -> tuple[list[dict], list[list[float]]]:
+def allocation_over_time(artefact, seeds, steps, window: int = 1000,
+                         config: WorldConfig | None = None) -> tuple[list[dict], list[list[float]]]:
     """Episode metrics of a composite champion on ``seeds``, and its robot-steps' shares of exploration,
     decomposition and transportation in each ``window`` of steps, over all the episodes (the same
     episodes as ``evaluate_on_layouts``, a step at a time to see the subtasks)."""
-    world = World()
+    world = World(config or WorldConfig())
     counts = np.zeros((-(-steps // window), len(SUBTASKS)))
     ctl = _SubtaskWindows(controller_from_artefact(artefact, world.config.n_robots), counts, window)
     episodes = [run_episode(world, ctl, s, steps).as_dict() for s in seeds]
@@ -247,6 +298,10 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
     return shipped
 
 
+def has_paper_leaves(artefact) -> bool:
+    return [c.task for c in artefact.children] == list(SUBTASKS)
+
+
 def rule_row(arm: str) -> str:
     """The reference row of a composite arm: its evolved leaves under the hand-written allocation."""
     return f"rule allocation over {arm}'s leaves"
@@ -273,7 +328,8 @@ def _run_seconds(repo, run_ids) -> float:
 
 def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, seeds, steps, overrides=None,
                  arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None,
-                 seeds_of_trials: dict | None = None, arm_settings: dict | None = None) -> dict:
+                 seeds_of_trials: dict | None = None, arm_settings: dict | None = None,
+                 world: WorldConfig | None = None, documents: list[str] | None = None) -> dict:
     """The report over the ``finished`` (arm, trial) runs on the layout ``seeds``; the other runs were
     cancelled by their user. ``baseline``: (folder, its summary), whose rows stand in for the arms not run
     here; ``arm_settings``: each arm's setting, overrides and trials (run_comparison)."""
@@ -295,9 +351,9 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             champ = repo.champion_of(rid, top)
             artefact = artefact_from(repo.artefact(champ.artefact_sha256))
             if arm.experiment == Experiment.COMPOSITE:
-                episodes, windows = allocation_over_time(artefact, seeds, steps)
+                episodes, windows = allocation_over_time(artefact, seeds, steps, config=world)
             else:
-                episodes, windows = evaluate_on_layouts(artefact, seeds, steps), None
+                episodes, windows = evaluate_on_layouts(artefact, seeds, steps, config=world), None
             collected, unpacked = collected_and_unpacked(episodes)
             sources = repo.stage_sources(rid)
             cached = {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources}
@@ -306,8 +362,10 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                                           "unpacked": [e["packages_unpacked"] for e in episodes]}})
             if arm.experiment == Experiment.COMPOSITE:
                 per_trial[-1].update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
-                c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True))
-                per_trial[-1].update(rule_collected=c, rule_unpacked=u)
+                if has_paper_leaves(artefact):  # the rule allocation picks among the paper's three leaves
+                    c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True,
+                                                                      config=world))
+                    per_trial[-1].update(rule_collected=c, rule_unpacked=u)
                 if not arm.variant and (best_composite is None or collected > best_composite[0]):
                     best_composite = (collected, artefact, arm.name, t)
             histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
@@ -317,7 +375,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
         table[arm.name] = {"trials": per_trial,
                            "collected": _mean_sd([x["collected"] for x in per_trial]),
                            "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
-        if arm.experiment == Experiment.COMPOSITE:
+        if arm.experiment == Experiment.COMPOSITE and all("rule_collected" in x for x in per_trial):
             table[rule_row(arm.name)] = {"trials": per_trial,
                                          "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
                                          "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
@@ -328,8 +386,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
         pulled = baseline_arms(base, tuple(fitness), arms)
         for arm in pulled:
             table[arm.name] = {**base["table"][arm.name], "baseline": str(folder)}
-    world = World()
-    scripted = [run_scripted(world, s, steps).as_dict() for s in seeds]
+    scripted = [run_scripted(World(world or WorldConfig()), s, steps).as_dict() for s in seeds]
     table["scripted reference"] = {
         "collected": _mean_sd([e["resources_collected"] for e in scripted]),
         "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
@@ -356,7 +413,9 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
                "trial_tests": trial_significance(table, [*arms, *pulled]),
                "significance": significance(table, [*arms, *pulled]),
-               "arm_settings": arm_settings,
+               "arm_settings": arm_settings, "documents": documents,
+               "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness} for a in arms},
+               "world": {k: v for k, v in asdict(world).items() if getattr(WorldConfig(), k) != v} if world else {},
                "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
