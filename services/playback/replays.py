@@ -54,7 +54,7 @@ def _episode(document: str, seed: int, steps: int | None, every: int, explorer_d
     champion of its run (``explorer_document``)."""
     art = artefacts.loads(document)
     steps = steps or int(art.provenance.get("steps") or default_steps(art.task))
-    world = World()
+    world = World(artefacts.evolved_world(art))  # where the champion was evolved
     n = world.config.n_robots
     if art.task in (Stage.DECOMPOSITION, Stage.TRANSPORTATION):
         if explorer_document is None:

@@ -37,12 +37,13 @@ def simulate(request: EpisodeRequest, config: WorldConfig | None = None) -> tupl
     """Run one episode. Raises ArtefactError for a bad controller file, ValueError for bad numbers."""
     if request.seed < 0:
         raise ValueError(f"--seed must be a non-negative integer, got {request.seed}")
-    world = World(config)
-    if request.controller is None:
+    art = artefacts.load(request.controller) if request.controller is not None else None
+    # a champion plays back in the world it was evolved in, unless the caller names another
+    world = World(config if config is not None or art is None else artefacts.evolved_world(art))
+    if art is None:
         task = None
         controller = ScriptedController(world, request.seed)
     else:
-        art = artefacts.load(request.controller)
         task = art.task
         try:
             controller = controller_from_artefact(art, world.config.n_robots)

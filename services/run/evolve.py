@@ -19,13 +19,18 @@ from services.run.experiment import ExperimentSpec
 from services.run.pipeline import GenerationRecord, StageOutcome, run_experiment
 from services.run.plots import fitness_plots
 from worker.controllers.artefact import save as save_artefact
+from worker.sim.config import WorldConfig
 
 
-def measure_step_seconds(steps: int = 300) -> float:
-    """Seconds per world step on this machine (a short run of the benchmark world)."""
+def measure_step_seconds(steps: int = 300, world: WorldConfig | None = None) -> float:
+    """Seconds per world step on this machine: a short run of the benchmark world with ``world``'s robots
+    (in an arena scaled to their number when ``world``'s arena is not the paper's)."""
     from worker.bench import bench_sim
 
-    return bench_sim(repetitions=1, steps=steps)["us_per_step_median"] * 1e-6
+    world = world or WorldConfig()
+    paper = WorldConfig()
+    arena = "same" if (world.arena_width, world.arena_height) == (paper.arena_width, paper.arena_height) else "scaled"
+    return bench_sim(repetitions=1, steps=steps, robots=world.n_robots, arena=arena)["us_per_step_median"] * 1e-6
 
 
 class Progress:
@@ -74,7 +79,7 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
     source = getattr(spec, "source", None)
     if source is not None:  # a document's run keeps the document it ran, verbatim
         (out / "experiment.json").write_text(json.dumps(source, indent=2, ensure_ascii=False) + "\n")
-    step_seconds = measure_step_seconds()
+    step_seconds = measure_step_seconds(world=spec.world)
     steps = spec.world_steps()
     what = f"{spec.document.name} ({spec.experiment} {spec.fitness})" if source is not None else f"{spec.experiment} {spec.fitness}"
     stream.write(f"{what} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "

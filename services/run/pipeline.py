@@ -23,7 +23,7 @@ from services.run.checkpoint import Checkpoint, NullCheckpoint
 from services.run.evaluators import Evaluator
 from services.run.experiment import INIT, MUTATE, ExperimentSpec, StagePlan, es_generator, heldout_seeds, training_seeds
 from services.run.stage_cache import stage_key
-from worker.controllers.artefact import Artefact
+from worker.controllers.artefact import Artefact, world_fields
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import TASKS, allocation_inputs
 from worker.evaluate import CandidateResult, EvalSpec
@@ -219,7 +219,7 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
     provenance = {"run_id": run_id, "stage": plan.stage, "generation": state.generation, "seed": spec.seed,
                   "experiment": spec.as_dict(), "fitness": float(results[best].fitness),
                   "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,
-                  "software": software()}
+                  "world": world_fields(evaluation.world), "software": software()}
     if plan.node is not None:
         champion = node_candidate(plan.node, candidates[best], float(sigmas[best]), frozen, provenance)
     else:

@@ -235,3 +235,26 @@ def test_experiment_compare_refuses_documents_it_cannot_compare_in_one_line(tmp_
     twice = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"), str(PAPER / "composite-F2.yaml"),
                      "--preset", "smoke", "--out", str(tmp_path / "out"))
     assert twice.returncode == 2 and "two documents are named 'composite-F2'" in twice.stderr
+
+
+def test_a_champion_carries_its_world_and_plays_back_in_it(tmp_path):
+    from services.playback.replays import replay
+    from services.playback.simulation import EpisodeRequest, simulate
+    from worker.controllers import artefact as art
+
+    source = load_source(ROOT / "experiments" / "examples" / "swarm-60.yaml")
+    spec = DocumentSpec.make(source, "smoke", 3, {**TINY, "generations": 1})
+    single = DocumentSpec.make({**paper_document("single-a", "F2", preset="smoke"), "world": source["world"]},
+                               "smoke", 3, {**TINY, "generations": 1})
+    champion = run_experiment(single, LocalEvaluator())["single-a"].champion
+    assert champion.provenance["world"]["n_robots"] == 60 and champion.provenance["world"] == spec.document.world
+    path = tmp_path / "single-a-60.json"
+    art.save(champion, path)
+    result, _ = simulate(EpisodeRequest(seed=9, steps=50, controller=path))
+    assert result.steps_exploration + result.steps_decomposition + result.steps_transportation == 0  # a single net
+    assert art.evolved_world(art.load(path)).n_robots == 60
+    steps, metrics, frames = replay(path.read_text(), 9, 50, 25)
+    assert len(frames["frames"][0]["robots"]) == 60  # the replay rebuilt the 60-robot world
+    paper = run_experiment(ExperimentSpec.make("single-a", "F2", "smoke", 3, {**TINY, "generations": 1}),
+                           LocalEvaluator())["single-a"].champion
+    assert paper.provenance["world"] == {} and art.evolved_world(paper).n_robots == 30

@@ -224,3 +224,36 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     if not isinstance(provenance, dict):
         raise err("provenance", "must be a JSON object")
     return Artefact(kind, task, tuple(inputs), hidden, outputs, values, float(sigma), children, provenance)
+
+
+def world_fields(config) -> dict:
+    """The fields of a WorldConfig that differ from the defaults, as JSON (tuples as lists): what a champion's
+    provenance records of the world it was evolved in ({} for the paper's)."""
+    from dataclasses import fields as dc_fields
+
+    from worker.sim.config import WorldConfig
+
+    default = WorldConfig()
+    out = {}
+    for f in dc_fields(WorldConfig):
+        value = getattr(config, f.name)
+        if value != getattr(default, f.name):
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def evolved_world(artefact: Artefact):
+    """The world an artefact was evolved in (its provenance's ``world``), for playing it back where it
+    learned; the paper's world for an artefact that does not say."""
+    from worker.errors import ConfigError
+    from worker.sim.config import WorldConfig, replace_config
+
+    values = artefact.provenance.get("world") or {}
+    if not isinstance(values, dict):
+        raise ArtefactError("provenance.world", "must be a JSON object of WorldConfig fields")
+    try:
+        return replace_config(WorldConfig(), **{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    except ConfigError as exc:
+        raise ArtefactError(f"provenance.world.{exc.field}", exc.message) from None
+    except TypeError as exc:
+        raise ArtefactError("provenance.world", str(exc)) from None
