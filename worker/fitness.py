@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from functools import partial
 from typing import Callable
 
@@ -58,10 +59,50 @@ FITNESS: dict[str, Callable[[EpisodeResult], float]] = {
 }
 
 
+SUM_PREFIX = "sum:"
+ACCOUNTING = tuple(f.name for f in fields(EpisodeResult) if f.name != "steps")
+"""What the world counts in an episode (worker/sim/metrics.py), the terms of a weighted-sum fitness."""
+
+
+def weighted_sum(weights: dict[str, float]) -> str:
+    """The canonical name of Σ weight·term, e.g. ``sum:coverage=0.1,sum_d_ir=1.0`` (terms in name order)."""
+    if not weights:
+        raise ValueError("a weighted sum needs at least one term")
+    for term, w in weights.items():
+        if term not in ACCOUNTING:
+            raise ValueError(f"unknown term {term!r}; known: {', '.join(ACCOUNTING)}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w):
+            raise ValueError(f"the weight of {term} must be a finite number, got {w!r}")
+    return SUM_PREFIX + ",".join(f"{t}={float(weights[t])!r}" for t in sorted(weights))
+
+
+def _sum_of(name: str) -> Callable[[EpisodeResult], float]:
+    terms = []
+    for part in name[len(SUM_PREFIX):].split(","):
+        term, _, weight = part.partition("=")
+        try:
+            terms.append((term, float(weight)))
+        except ValueError:
+            raise ValueError(f"{name!r} is not a weighted sum (term=weight,...)") from None
+    weighted_sum(dict(terms))  # validates
+
+    def score(r: EpisodeResult) -> float:
+        total = 0.0
+        for term, weight in terms:  # in name order: the same sum, bit for bit, wherever it runs
+            total += weight * getattr(r, term)
+        return total
+
+    return score
+
+
 def fitness_function(name: str, collision_weight: float | None = None,
                      n_robots: int = PAPER_ROBOTS) -> Callable[[EpisodeResult], float]:
-    """The named fitness; ``collision_weight`` is the w of F_ex (the others have no C term), None for the
-    default 1/N of a swarm of ``n_robots``."""
+    """The named fitness (or a weighted sum of accounting terms, ``weighted_sum``); ``collision_weight`` is
+    the w of F_ex (the others have no C term), None for the default 1/N of a swarm of ``n_robots``."""
+    if name.startswith(SUM_PREFIX):
+        if collision_weight is not None:
+            raise ValueError("collision_weight applies to F_ex only; a weighted sum weighs collisions itself")
+        return _sum_of(name)
     if name not in FITNESS:
         raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {name!r}")
     if collision_weight is None:

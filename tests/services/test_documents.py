@@ -134,6 +134,10 @@ BAD = [
     (_set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
      "tree.children[1].fitness.collision_weight", "applies to F_ex only"),
     (_set(["format"], "swarmevo.experiment/9"), "format", "must be 'swarmevo.experiment/1'"),
+    (_set(["tree", "fitness"], {"sum": {"sum_d_ir": 1.0, "happiness": 2.0}}), "tree.fitness.sum.happiness",
+     "unknown field; known: resources_collected"),
+    (_set(["tree", "fitness"], {"sum": {}}), "tree.fitness.sum", "needs at least one term"),
+    (_set(["tree", "fitness"], {"sum": {"sum_d_ir": "a lot"}}), "tree.fitness.sum.sum_d_ir", "must be a finite number"),
     (_set(["tree", "children", 0, "network", "inputs"], ["ir0", "ir1"]), "tree.children[0].network",
      "cannot train that yet; it needs exploration's SPEC §3 inputs"),
 ]
@@ -258,3 +262,18 @@ def test_a_champion_carries_its_world_and_plays_back_in_it(tmp_path):
     paper = run_experiment(ExperimentSpec.make("single-a", "F2", "smoke", 3, {**TINY, "generations": 1}),
                            LocalEvaluator())["single-a"].champion
     assert paper.provenance["world"] == {} and art.evolved_world(paper).n_robots == 30
+
+
+def test_a_weighted_sum_of_accounting_terms_is_a_fitness_and_f2_is_one():
+    from worker.fitness import fitness_function
+    from worker.sim.metrics import EpisodeResult
+
+    doc = _composite()
+    doc["tree"]["fitness"] = {"sum": {"sum_d_ir": 1.0, "coverage": 0.1, "sum_d_rp": 0.1}}  # F2, written out
+    spec = DocumentSpec.make(doc, "smoke", 2, TINY)
+    plan = spec.stages()[-1]
+    assert plan.fitness == "sum:coverage=0.1,sum_d_ir=1.0,sum_d_rp=0.1" and plan.node is None  # still the paper's tree
+    r = EpisodeResult(6000, 3, 1, 41.5, 12, 17.25, 4.5, 0, 0, 1, 2, 3)
+    assert fitness_function(plan.fitness)(r) == 0.1 * 41.5 + 1.0 * 17.25 + 0.1 * 4.5
+    outcome = run_experiment(spec, LocalEvaluator())["allocation"]
+    assert np.isfinite(outcome.heldout["fitness"])

@@ -16,7 +16,7 @@ from services.run.documents.model import (ARBITRATOR, DRIVES, FORMAT, GRIPS, LEA
                                           Network, Node, Training)
 from services.run.presets import OVERRIDES, PRESETS
 from worker.errors import ConfigError, PlacementError, clipped, shown
-from worker.fitness import FITNESS
+from worker.fitness import ACCOUNTING, FITNESS, weighted_sum
 from worker.sim.config import WorldConfig
 from worker.sim.layout import sample_layout
 from worker.names import PresetName
@@ -220,11 +220,22 @@ def _arbitrator_network(data, where: str, children: int) -> Network:
 def _fitness(data, where: str) -> Fitness:
     if isinstance(data, str):
         data = {"term": data}
+    if isinstance(data, dict) and "sum" in data:
+        _object(data, where, ("sum",))
+        weights = data["sum"]
+        _object(weights, f"{where}.sum", ACCOUNTING)
+        if not weights:
+            raise ConfigError(f"{where}.sum", f"needs at least one term; known: {', '.join(ACCOUNTING)}")
+        for term, w in weights.items():
+            if not _is_number(w):
+                raise ConfigError(f"{where}.sum.{term}", f"must be a finite number, got {shown(w)}")
+        return Fitness(weighted_sum({t: float(w) for t, w in weights.items()}))
     _object(data, where, ("term", "collision_weight"), required=("term",))
     term = data["term"]
     if term not in FITNESS:
         raise ConfigError(where if set(data) == {"term"} else f"{where}.term",
-                          f"unknown term {shown(term)}; known: {', '.join(FITNESS)}")
+                          f"unknown term {shown(term)}; known: {', '.join(FITNESS)} (or a weighted sum, "
+                          f"{{sum: {{term: weight, …}}}})")
     w = data.get("collision_weight")
     if w is not None:
         if term != "F_ex":

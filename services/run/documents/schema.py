@@ -17,7 +17,7 @@ from services.run.documents.model import ARBITRATOR, DRIVES, FORMAT, LEAF
 from services.run.documents.parse import (COUNTS, EVOLUTION_BOUNDS, GRIPPER, MAX_DEPTH, MAX_HIDDEN, NAME,
                                           WORLD_FIELDS)
 from services.run.presets import OVERRIDES, PRESETS
-from worker.fitness import FITNESS
+from worker.fitness import ACCOUNTING, FITNESS
 from worker.sim.config import WorldConfig
 from worker.sim.observation import OBSERVATION_NAMES
 
@@ -52,7 +52,11 @@ def _evolution() -> dict:
 def _fitness() -> dict:
     terms = {"enum": list(FITNESS)}
     lo, hi = OVERRIDES["collision_weight"]
-    return {"oneOf": [terms, {"type": "object", "required": ["term"], "additionalProperties": False,
+    weighted = {"type": "object", "required": ["sum"], "additionalProperties": False,
+                "properties": {"sum": {"type": "object", "minProperties": 1, "additionalProperties": False,
+                                       "description": "Σ weight·term over what the world counts",
+                                       "properties": {t: {"type": "number"} for t in ACCOUNTING}}}}
+    return {"oneOf": [terms, weighted, {"type": "object", "required": ["term"], "additionalProperties": False,
                               "properties": {"term": terms,
                                              "collision_weight": {"type": "number", "minimum": lo, "maximum": hi,
                                                                   "description": "w of F_ex only"}},
