@@ -104,6 +104,8 @@ class TrainedNode:
     drives: str = "always"
     otherwise: str | None = None
     """The stage whose frozen champion drives where ``drives`` does not hold."""
+    inputs: tuple[str, ...] = ()
+    """A leaf's observations by name; () for its task's SPEC §3 inputs."""
 
     def __post_init__(self) -> None:
         if self.kind not in (LEAF, ARBITRATOR):
@@ -124,14 +126,14 @@ class TrainedNode:
         if self.kind == ARBITRATOR:
             return ElmanShape(len(allocation_inputs(len(self.children))), self.hidden, len(self.children))
         spec = TASKS[self.task]
-        return ElmanShape(len(spec.inputs), self.hidden, spec.outputs)
+        return ElmanShape(len(self.inputs or spec.inputs), self.hidden, spec.outputs)
 
 
 def node_candidate(node: TrainedNode, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
                    provenance: dict | None = None) -> Artefact:
     if node.kind == ARBITRATOR:
         return composite_artefact(genome, sigma, [frozen[c] for c in node.children], provenance, hidden=node.hidden)
-    return elman_artefact(node.task, genome, sigma, provenance, hidden=node.hidden)
+    return elman_artefact(node.task, genome, sigma, provenance, hidden=node.hidden, inputs=node.inputs or None)
 
 
 def node_protocol(node: TrainedNode, candidate: Artefact, frozen: dict[str, Artefact], n: int) -> SwarmController:

@@ -138,8 +138,11 @@ BAD = [
      "unknown field; known: resources_collected"),
     (_set(["tree", "fitness"], {"sum": {}}), "tree.fitness.sum", "needs at least one term"),
     (_set(["tree", "fitness"], {"sum": {"sum_d_ir": "a lot"}}), "tree.fitness.sum.sum_d_ir", "must be a finite number"),
-    (_set(["tree", "children", 0, "network", "inputs"], ["ir0", "ir1"]), "tree.children[0].network",
-     "cannot train that yet; it needs exploration's SPEC §3 inputs"),
+    (_set(["tree", "children", 0, "gripper"], "output"), "tree.children[0].network.outputs",
+     "whose gripper is 'output' has 3 outputs"),
+    (_set(["tree", "children", 0, "name"], "scout"), "tree.children[0].task", "is missing: a leaf not named"),
+    (_set(["tree", "children", 0, "task"], "flying"), "tree.children[0].task", "must be one of"),
+    (_set(["tree", "task"], "exploration"), "tree.task", "belongs to a leaf"),
 ]
 
 
@@ -195,7 +198,8 @@ def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_docum
         doc = _bad(change)
         if not validator.is_valid(doc):  # what the schema can say, it says; parse.py says the rest
             continue
-        assert field.endswith(("otherwise", "lam", "name", "tree", "training", "network", "world.n_packages", "world.n_robots",
+        assert field.endswith(("otherwise", "lam", "name", "tree", "training", "network", "task", "world.n_packages",
+                               "world.n_robots",
                                "outputs")), field
     assert json.loads(schema_text())["properties"]["format"] == {"const": "swarmevo.experiment/1"}
 
@@ -277,3 +281,31 @@ def test_a_weighted_sum_of_accounting_terms_is_a_fitness_and_f2_is_one():
     assert fitness_function(plan.fitness)(r) == 0.1 * 41.5 + 1.0 * 17.25 + 0.1 * 4.5
     outcome = run_experiment(spec, LocalEvaluator())["allocation"]
     assert np.isfinite(outcome.heldout["fitness"])
+
+
+def test_a_leaf_of_its_own_reads_the_inputs_it_names(tmp_path):
+    from worker.controllers import artefact as art
+    from worker.controllers.swarm import controller_from_artefact
+    from worker.episode import run_episode
+    from worker.sim.world import World
+
+    doc = _composite()
+    scout = {"name": "scout", "kind": "leaf", "task": "exploration", "fitness": "F_ex", "gripper": "never",
+             "network": {"inputs": [f"ir{k}" for k in range(8)], "hidden": 4}}
+    doc["tree"]["children"][0] = scout
+    for leaf in doc["tree"]["children"][1:]:
+        leaf["training"]["otherwise"] = "scout"
+    spec = DocumentSpec.make(doc, "smoke", 8, TINY)
+    plans = {p.stage: p for p in spec.stages()}
+    assert plans["scout"].node.inputs == tuple(scout["network"]["inputs"]) and plans["scout"].key >= 64
+    assert plans["decomposition"].node.otherwise == "scout"  # trained beside the scout, not the paper's explorer
+    outcomes = run_experiment(spec, LocalEvaluator())
+    leaf = outcomes["scout"].champion
+    assert leaf.task == "exploration" and leaf.inputs == tuple(scout["network"]["inputs"]) and leaf.hidden == 4
+    path = tmp_path / "scouting.json"
+    art.save(outcomes["allocation"].champion, path)
+    loaded = art.load(path)
+    assert loaded.children[0].inputs == leaf.inputs
+    world = World()
+    episode = run_episode(world, controller_from_artefact(loaded, 30), 5, 60)
+    assert episode.steps == 60

@@ -18,6 +18,7 @@ import numpy as np
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.errors import ArtefactError, SensorVersionError
+from worker.sim.observation import OBSERVATION_NAMES
 from worker.names import Experiment, Stage
 
 FORMAT = "swarmevo.controller/1"
@@ -74,10 +75,11 @@ class Artefact:
 
 
 def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict | None = None,
-                   hidden: int | None = None) -> Artefact:
+                   hidden: int | None = None, inputs: tuple[str, ...] | None = None) -> Artefact:
     spec = TASKS[task]
     return from_dict({
-        "format": FORMAT, "sensors": SENSORS, "kind": "elman", "task": task, "inputs": list(spec.inputs),
+        "format": FORMAT, "sensors": SENSORS, "kind": "elman", "task": task,
+        "inputs": list(inputs if inputs is not None else spec.inputs),
         "hidden": hidden if hidden is not None else spec.hidden, "outputs": spec.outputs,
         "genome": [float(g) for g in genome], "sigma": float(sigma), "provenance": provenance or {},
     })
@@ -191,11 +193,21 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
         spec = TASKS[task]
         if outputs != spec.outputs:
             raise err("outputs", f"a {task} network has {spec.outputs} outputs, not {outputs}")
-        expected_inputs = spec.inputs
+        expected_inputs = None  # a network reads any observations by name (SPEC §3's are its task's default)
 
     inputs = doc.get("inputs")
-    if not isinstance(inputs, list) or tuple(inputs) != tuple(expected_inputs):
-        raise err("inputs", f"must be {list(expected_inputs)} for task {task!r}, got {inputs!r}")
+    if expected_inputs is not None:
+        if not isinstance(inputs, list) or tuple(inputs) != tuple(expected_inputs):
+            raise err("inputs", f"must be {list(expected_inputs)} for task {task!r}, got {inputs!r}")
+    else:
+        if not isinstance(inputs, list) or not inputs:
+            raise err("inputs", f"must be a non-empty list of observation names, got {inputs!r}")
+        for i, name in enumerate(inputs):
+            if name not in OBSERVATION_NAMES:
+                raise err("inputs", f"input {i} is {name!r}, not one of the observation's names "
+                          f"{list(OBSERVATION_NAMES)}")
+            if inputs.index(name) != i:
+                raise err("inputs", f"{name!r} is read twice")
 
     genome = doc.get("genome")
     shape = ElmanShape(len(inputs), hidden, outputs)

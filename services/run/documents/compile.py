@@ -156,8 +156,8 @@ def paper_tree(tree: Node) -> None:
     _paper_network(tree, "tree")
     for i, leaf in enumerate(tree.children):
         where = f"tree.children[{i}]"
-        if leaf.kind != LEAF:
-            _unsupported(where, f"{leaf.name} as a leaf")
+        if leaf.kind != LEAF or leaf.task != leaf.name:
+            _unsupported(where, f"{leaf.name} as a leaf of task {leaf.name}")
         _paper_network(leaf, where)
         grip, drives, otherwise = PAPER_LEAVES[leaf.name]
         if leaf.grip != {"never": "off", "always": "on"}[grip]:
@@ -172,15 +172,17 @@ def is_paper_leaf(node: Node) -> bool:
     if node.kind != LEAF or node.name not in PAPER_LEAVES:
         return False
     task, (grip, drives, otherwise) = TASKS[node.name], PAPER_LEAVES[node.name]
-    return ((node.network.inputs, node.network.hidden, node.network.outputs) == (task.inputs, task.hidden, task.outputs)
+    return (node.task == node.name
+            and (node.network.inputs, node.network.hidden, node.network.outputs) == (task.inputs, task.hidden, task.outputs)
             and node.grip == {"never": "off", "always": "on"}[grip]
             and (node.training.drives, node.training.otherwise) == (drives, otherwise))
 
 
 def trainable(tree: Node) -> None:
     """Refuse, naming the node, a tree today's worker cannot train: any tree of arbitrators (any names,
-    depths, hidden sizes and training rules) over the paper's leaves, each leaf with its SPEC §3 inputs,
-    outputs and gripper (its hidden size is free); a single network is the paper's SingleA or SingleB."""
+    depths, hidden sizes and training rules) over leaves that each do one of the paper's subtasks (its task:
+    the task's outputs and gripper; the leaf's own name, inputs by name and hidden size); a single network
+    is the paper's SingleA or SingleB."""
     if tree.kind == LEAF or is_paper_tree(tree):
         paper_tree(tree)
         return
@@ -196,21 +198,18 @@ def trainable(tree: Node) -> None:
         if node.kind != LEAF:
             continue
         where = paths[node.name]
-        if node.name not in PAPER_LEAVES:
-            _unsupported(f"{where}.name", f"a leaf to be one of {list(PAPER_LEAVES)} (its SPEC §3 network, "
-                         f"gripper and subtask label), got {node.name!r}")
-        task = TASKS[node.name]
-        if (node.network.inputs, node.network.outputs) != (task.inputs, task.outputs):
-            _unsupported(f"{where}.network", f"{node.name}'s SPEC §3 inputs {list(task.inputs)} and "
-                         f"{task.outputs} outputs (its hidden size is free)")
-        grip = PAPER_LEAVES[node.name][0]
+        task = TASKS[node.task]
+        if node.network.outputs != task.outputs:
+            _unsupported(f"{where}.network.outputs", f"a {node.task} leaf's {task.outputs} outputs")
+        grip = PAPER_LEAVES[node.task][0]
         if node.grip != {"never": "off", "always": "on"}[grip]:
-            _unsupported(f"{where}.gripper", f"{node.name}'s gripper is {grip!r}")
+            _unsupported(f"{where}.gripper", f"a {node.task} leaf's gripper, {grip!r}")
 
 
 def trained_node(node: Node) -> TrainedNode:
     if node.kind == LEAF:
-        return TrainedNode(LEAF, node.name, node.network.hidden, (), node.training.drives, node.training.otherwise)
+        return TrainedNode(LEAF, node.task, node.network.hidden, (), node.training.drives, node.training.otherwise,
+                           node.network.inputs)
     return TrainedNode(ARBITRATOR, str(Stage.ALLOCATION), node.network.hidden, tuple(c.name for c in node.children),
                        node.training.drives, node.training.otherwise)
 

@@ -63,6 +63,9 @@ class Node:
     training: Training = field(default_factory=Training)
     grip: str = "off"
     """Leaves only."""
+    task: str = ""
+    """Leaves only: what the leaf does (exploration, decomposition, transportation): its gripper, its outputs
+    and the subtask its robots are counted in."""
     children: tuple["Node", ...] = ()
     """Arbitrators only: the nodes it picks among, in the order of its outputs."""
 

@@ -19,7 +19,8 @@ from worker.errors import ConfigError, PlacementError, clipped, shown
 from worker.fitness import ACCOUNTING, FITNESS, weighted_sum
 from worker.sim.config import WorldConfig
 from worker.sim.layout import sample_layout
-from worker.names import PresetName
+from worker.names import Experiment, PresetName
+from worker.controllers.tasks import PRIMITIVES
 from worker.sim.observation import OBSERVATION_NAMES
 
 MAX_BYTES = 256 * 1024
@@ -31,7 +32,9 @@ COUNTS = ("n_resources", "n_packages", "n_robots")
 MAX_HIDDEN = 256
 WORLD_FIELDS = {f.name: f for f in fields(WorldConfig)}
 TOP = ("format", "name", "description", "seed", "preset", "world", "tree")
-NODE = ("name", "kind", "network", "fitness", "evolution", "training", "gripper", "children")
+NODE = ("name", "kind", "task", "network", "fitness", "evolution", "training", "gripper", "children")
+LEAF_TASKS = tuple(PRIMITIVES)
+SINGLE_TASKS = (Experiment.SINGLE_A, Experiment.SINGLE_B)
 GRIPPER = dict(zip(("never", "always", "output"), GRIPS))
 
 
@@ -159,17 +162,23 @@ def _node(data, where: str, depth: int) -> Node:
     fitness = _fitness(data["fitness"], f"{where}.fitness")
     evolution = _evolution(data.get("evolution") or {}, f"{where}.evolution")
     if kind == LEAF:
-        for key in ("children",):
-            if key in data:
-                raise ConfigError(f"{where}.{key}", "a leaf has no children; make it an arbitrator")
+        if "children" in data:
+            raise ConfigError(f"{where}.children", "a leaf has no children; make it an arbitrator")
+        tasks = SINGLE_TASKS if depth == 0 else LEAF_TASKS  # a tree of one leaf is a single network
+        task = data.get("task", name if name in tasks else None)
+        if task not in tasks:
+            raise ConfigError(f"{where}.task", f"must be one of {tasks} (what the leaf does: its gripper, "
+                              f"outputs and subtask), got {shown(task)}" if "task" in data else
+                              f"is missing: a leaf not named after its task says which of {tasks} it is")
         gripper = data.get("gripper", "never")
         if gripper not in GRIPPER:
             raise ConfigError(f"{where}.gripper", f"must be one of {tuple(GRIPPER)}, got {shown(gripper)}")
         network = _leaf_network(data.get("network"), f"{where}.network", GRIPPER[gripper])
         training = _training(data.get("training") or {}, f"{where}.training")
-        return Node(name, kind, network, fitness, evolution, training, GRIPPER[gripper])
-    if "gripper" in data:
-        raise ConfigError(f"{where}.gripper", "belongs to a leaf: an arbitrator only picks among its children")
+        return Node(name, kind, network, fitness, evolution, training, GRIPPER[gripper], task=str(task))
+    for key in ("gripper", "task"):
+        if key in data:
+            raise ConfigError(f"{where}.{key}", "belongs to a leaf: an arbitrator only picks among its children")
     children = data.get("children")
     if not isinstance(children, list) or len(children) < 2:
         raise ConfigError(f"{where}.children", f"an arbitrator needs a list of at least 2 children, got {shown(children)}")

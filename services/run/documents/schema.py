@@ -14,8 +14,8 @@ from dataclasses import fields
 
 from services.es.strategy import STRATEGY_NAMES
 from services.run.documents.model import ARBITRATOR, DRIVES, FORMAT, LEAF
-from services.run.documents.parse import (COUNTS, EVOLUTION_BOUNDS, GRIPPER, MAX_DEPTH, MAX_HIDDEN, NAME,
-                                          WORLD_FIELDS)
+from services.run.documents.parse import (COUNTS, EVOLUTION_BOUNDS, GRIPPER, LEAF_TASKS, MAX_DEPTH, MAX_HIDDEN,
+                                          NAME, SINGLE_TASKS, WORLD_FIELDS)
 from services.run.presets import OVERRIDES, PRESETS
 from worker.fitness import ACCOUNTING, FITNESS
 from worker.sim.config import WorldConfig
@@ -74,6 +74,8 @@ def experiment_schema() -> dict:
         "type": "object", "required": ["name", "kind", "fitness", "network"], "additionalProperties": False,
         "properties": {
             **node_common, "kind": {"const": LEAF},
+            "task": {"enum": [*LEAF_TASKS, *SINGLE_TASKS], "description": "what the leaf does (its outputs, "
+                     "gripper and subtask; single-a or single-b for a tree of one leaf); default: its name"},
             "network": {"type": "object", "required": ["inputs", "hidden"], "additionalProperties": False,
                         "properties": {"inputs": {"type": "array", "minItems": 1, "uniqueItems": True,
                                                   "items": {"enum": list(OBSERVATION_NAMES)}},

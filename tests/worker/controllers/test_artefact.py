@@ -37,7 +37,10 @@ def _composite():
     ({"genome": [0.1] * 231}, "genome"),
     ({"genome": [0.1] * 231 + [1.5]}, "genome"),
     ({"genome": [0.1] * 231 + ["x"]}, "genome"),
-    ({"inputs": ["ir0"]}, "inputs"),
+    ({"inputs": ["ir0", "warp"]}, "inputs"),
+    ({"inputs": ["ir0", "ir0"]}, "inputs"),
+    ({"inputs": []}, "inputs"),
+    ({"inputs": ["ir0"]}, "genome"),  # any observations by name; the genome must fit them
     ({"outputs": 3}, "outputs"),
     ({"hidden": 0}, "hidden"),
     ({"sigma": -1.0}, "sigma"),
