@@ -309,3 +309,17 @@ def test_a_leaf_of_its_own_reads_the_inputs_it_names(tmp_path):
     world = World()
     episode = run_episode(world, controller_from_artefact(loaded, 30), 5, 60)
     assert episode.steps == 60
+
+
+@pytest.mark.slow
+def test_a_paper_document_evolves_a_small_stage_bit_for_bit():
+    from services.run.pipeline import run_stage
+
+    overrides = {"generations": 1, "heldout": 1}
+    doc = DocumentSpec.make(load_source(PAPER / "composite-F2.yaml"), "small", 3000, overrides)
+    arm = ExperimentSpec.make("composite", "F2", "small", 3000, overrides)
+    mine = run_stage(doc, doc.stages()[0], {}, LocalEvaluator())
+    theirs = run_stage(arm, arm.stages()[0], {}, LocalEvaluator())
+    assert mine.stage == theirs.stage == "exploration"
+    assert np.array_equal(mine.champion.genome, theirs.champion.genome) and mine.heldout == theirs.heldout
+    assert [r.best for r in mine.history] == [r.best for r in theirs.history]
