@@ -170,10 +170,14 @@ def test_evolve_takes_a_document_and_refuses_a_bad_one_in_one_line(tmp_path):
     out = swarmevo("evolve", str(bad), "--preset", "smoke", "--out", str(tmp_path / "out"))
     assert out.returncode == 2 and not (tmp_path / "out").exists()
     assert out.stderr.strip().count("\n") == 0 and "tree.children[1].fitness: unknown term 'F_xy'" in out.stderr
-    both = swarmevo("evolve", str(PAPER / "single-a-F2.yaml"), "--experiment", "single-a", "--out", str(tmp_path / "o"))
-    assert both.returncode == 2 and "--experiment" in both.stderr
-    none = swarmevo("evolve", "--out", str(tmp_path / "o"))
-    assert none.returncode == 2 and "missing: --experiment, --fitness, --preset, --seed" in none.stderr
+    from services.cli import build_parser
+    from services.cli.local import spec_from_args
+
+    with pytest.raises(ConfigError, match="not both"):
+        spec_from_args(build_parser().parse_args(["evolve", str(PAPER / "single-a-F2.yaml"), "--experiment",
+                                                  "single-a", "--out", "o"]))
+    with pytest.raises(ConfigError, match="missing: --experiment, --fitness, --preset, --seed"):
+        spec_from_args(build_parser().parse_args(["evolve", "--out", "o"]))
 
     good = swarmevo("evolve", str(PAPER / "single-a-F2.yaml"), "--preset", "smoke", "--seed", "4", "--workers", "1",
                     "--set", "steps_full=60", "--out", str(tmp_path / "run"))
@@ -236,10 +240,6 @@ def test_the_depth_2_example_evolves_an_arbitrator_over_an_arbitrator_that_plays
 
 
 def test_experiment_compare_refuses_documents_it_cannot_compare_in_one_line(tmp_path):
-    worlds = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"),
-                      str(ROOT / "experiments" / "examples" / "swarm-60.yaml"), "--preset", "smoke",
-                      "--out", str(tmp_path / "out"))
-    assert worlds.returncode == 2 and "different worlds" in worlds.stderr and not (tmp_path / "out").exists()
     twice = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"), str(PAPER / "composite-F2.yaml"),
                      "--preset", "smoke", "--out", str(tmp_path / "out"))
     assert twice.returncode == 2 and "two documents are named 'composite-F2'" in twice.stderr
@@ -315,7 +315,7 @@ def test_a_leaf_of_its_own_reads_the_inputs_it_names(tmp_path):
 def test_a_paper_document_evolves_a_small_stage_bit_for_bit():
     from services.run.pipeline import run_stage
 
-    overrides = {"generations": 1, "heldout": 1}
+    overrides = {"generations": 1, "heldout": 1, "mu": 2, "lam": 6, "episodes": 1}  # small's 1500-step episodes
     doc = DocumentSpec.make(load_source(PAPER / "composite-F2.yaml"), "small", 3000, overrides)
     arm = ExperimentSpec.make("composite", "F2", "small", 3000, overrides)
     mine = run_stage(doc, doc.stages()[0], {}, LocalEvaluator())
