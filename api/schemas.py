@@ -104,6 +104,7 @@ class RunPublic(BaseModel):
     """The experiment document the run was submitted as, verbatim (None for a built-in arm); given by
     ``GET /runs/{id}`` only."""
     document_sha256: str | None = None
+    """SHA-256 of the document's canonical JSON (sorted keys, no spaces), as its champions record it."""
     cached_stages: dict[str, str] | None = None
     """Stage → the run it was copied from by the stage cache, for the stages this run did not evolve itself;
     given by ``GET /runs/{id}`` only ({} when none)."""

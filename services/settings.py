@@ -59,8 +59,8 @@ class Settings(BaseSettings):
     playback_time_limit_seconds: float = Field(default=120.0, gt=0, le=3600)
     """How long one replay or video may take before it is stopped."""
     max_run_world_steps: int = Field(default=20_000_000_000, ge=1)
-    """Most world steps one submitted run may take (training and held-out); the paper preset's largest
-    trial, a single network, is 6.0·10⁹."""
+    """Most world steps one submitted run may take (training and held-out), counted in steps of the paper's
+    30 robots (a step of N robots counts N/30); the paper preset's largest trial, a single network, is 6.0·10⁹."""
 
     @property
     def coordinator_busy_timeout_seconds(self) -> float:

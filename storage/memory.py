@@ -11,7 +11,7 @@ from typing import Callable
 
 from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
                              GenerationRow, LeaseLost, NotFound, RunRecord)
-from storage.repository import utcnow
+from storage.repository import MIXED, utcnow
 
 
 class MemoryRepository:
@@ -149,7 +149,12 @@ class MemoryRepository:
     def mark_stage(self, run_id, owner, stage, cache_key):
         with self._lock:
             self._owned(run_id, owner)
-            self._stage_keys.setdefault((run_id, stage), cache_key)
+            known = self._stage_keys.get((run_id, stage))
+            begun = any(g.stage == stage for g in self._generations.get(run_id, []))
+            if known is None and not begun:
+                self._stage_keys[(run_id, stage)] = cache_key
+            elif known != cache_key:
+                self._stage_keys[(run_id, stage)] = MIXED
 
     def cached_stage(self, cache_key, exclude_run):
         with self._lock:

@@ -23,6 +23,11 @@ from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, Candi
                              GenerationRow, LeaseLost, NotFound, RunRecord)
 
 
+MIXED = ""
+"""The cache key of a stage begun under one key and resumed under another: it matches no key, so the stage
+is never handed out."""
+
+
 def utcnow() -> datetime:
     return datetime.now(timezone.utc).replace(tzinfo=None)
 
@@ -73,7 +78,8 @@ class Repository(Protocol):
     def get_champion(self, champion_id: int) -> ChampionRecord: ...
     def artefact(self, sha256: str) -> str: ...
     def mark_stage(self, run_id: str, owner: str, stage: str, cache_key: str) -> None:
-        """The cache key of a stage this run evolves, written as it starts (under the lease)."""
+        """The cache key of a stage this run evolves, written as it starts (under the lease); a stage begun
+        under another key, or before keys were kept, gets ``MIXED`` and is never handed out."""
         ...
     def cached_stage(self, cache_key: str, exclude_run: str) -> str | None:
         """The id of another run whose stage of this key is finished (the first finished; one evolved there
@@ -315,8 +321,9 @@ class SqlRepository:
             row = s.get(m.Stage, (run_id, stage))
             if row is None:
                 s.add(m.Stage(run_id=run_id, name=stage, status=RUNNING, generations_done=0, cache_key=cache_key))
-            elif row.cache_key is None:
-                row.cache_key = cache_key
+            elif row.cache_key != cache_key:
+                # begun under another key (other code), or before keys were kept: never handed out
+                row.cache_key = MIXED if row.cache_key is not None or row.generations_done else cache_key
 
     def cached_stage(self, cache_key, exclude_run):
         q = (select(m.Stage.run_id).join(m.Champion, (m.Champion.run_id == m.Stage.run_id)

@@ -9,6 +9,7 @@ from datetime import datetime, timedelta
 from pathlib import Path
 
 from storage.engine import ensure_schema, make_engine
+from storage.records import LeaseLost
 from storage.repository import SqlRepository, utcnow
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +33,22 @@ class Clock:
 
     def advance(self, seconds: float) -> None:
         self.now += timedelta(seconds=seconds)
+
+
+class CrashAfter:
+    """The repository of a coordinator that dies after ``n`` committed generations of its own."""
+
+    def __init__(self, repo, n: int) -> None:
+        self._repo, self._left = repo, n
+
+    def __getattr__(self, name):
+        return getattr(self._repo, name)
+
+    def commit_generation(self, *args, **kwargs):
+        if self._left == 0:
+            raise LeaseLost("the coordinator died here")
+        self._left -= 1
+        return self._repo.commit_generation(*args, **kwargs)
 
 
 def swarmevo(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:

@@ -22,8 +22,12 @@ def test_golden_hashes_hold_with_the_wide_paths_switched_off(tmp_path):
                             "print(numba.config.CPU_NAME, [f for f in m.__cpu_dispatch__ if m.__cpu_features__[f]])"],
                            env=env, capture_output=True, text=True, check=True)
     assert probe.stdout.split()[0] == "generic" and probe.stdout.strip().endswith("[]"), probe.stdout
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                           "tests/worker/test_golden.py::test_golden_episodes_are_bit_identical",
-                           "tests/services/test_evolution_golden.py"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
-    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
+    # the episodes and the evolutions side by side, on both cores, each compiling into a cache of its own
+    runs = [subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", target], cwd=ROOT,
+                             env=dict(env, NUMBA_CACHE_DIR=str(tmp_path / f"numba-{k}")), stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+            for k, target in enumerate(("tests/worker/test_golden.py::test_golden_episodes_are_bit_identical",
+                                        "tests/services/test_evolution_golden.py"))]
+    for run in runs:
+        out, err = run.communicate(timeout=1200)
+        assert run.returncode == 0, out[-4000:] + err[-2000:]

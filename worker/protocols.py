@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.controllers.artefact import Artefact, composite_artefact, elman_artefact
-
 from worker.controllers.elman import ElmanShape
 from worker.controllers.program import (RULE, RULE_ALLOCATION, RULE_OBJECT_IN_VIEW, RULE_PACKAGE_IN_VIEW,
                                         RULE_RESOURCE_AT_HAND, Node)
@@ -30,7 +29,8 @@ RULES = {"package_in_view": RULE_PACKAGE_IN_VIEW, "resource_at_hand": RULE_RESOU
 """When a candidate drives while it is trained, besides always: a package in view; a resource held or in
 view; either."""
 DRIVES = ("always", *RULES)
-LEAF, ARBITRATOR = "leaf", "arbitrator"
+LEAF_NODE, ARBITRATOR_NODE = "leaf", "arbitrator"
+"""A TrainedNode's kinds (named apart from the program's LEAF and ARBITRATOR, its node codes)."""
 
 STAGES = tuple(Stage)
 NEEDS = {
@@ -108,11 +108,11 @@ class TrainedNode:
     """A leaf's observations by name; () for its task's SPEC §3 inputs."""
 
     def __post_init__(self) -> None:
-        if self.kind not in (LEAF, ARBITRATOR):
-            raise ValueError(f"kind must be {LEAF!r} or {ARBITRATOR!r}, got {self.kind!r}")
-        if self.kind == LEAF and (self.task not in PRIMITIVES or self.children):
+        if self.kind not in (LEAF_NODE, ARBITRATOR_NODE):
+            raise ValueError(f"kind must be {LEAF_NODE!r} or {ARBITRATOR_NODE!r}, got {self.kind!r}")
+        if self.kind == LEAF_NODE and (self.task not in PRIMITIVES or self.children):
             raise ValueError(f"a leaf is one of {PRIMITIVES} without children, got {self.task!r}")
-        if self.kind == ARBITRATOR and len(self.children) < 2:
+        if self.kind == ARBITRATOR_NODE and len(self.children) < 2:
             raise ValueError("an arbitrator picks among at least two children")
         if self.drives not in DRIVES or (self.drives == "always") != (self.otherwise is None):
             raise ValueError(f"drives must be one of {DRIVES}, with otherwise set exactly when it is not always")
@@ -123,7 +123,7 @@ class TrainedNode:
 
     @property
     def shape(self) -> ElmanShape:
-        if self.kind == ARBITRATOR:
+        if self.kind == ARBITRATOR_NODE:
             return ElmanShape(len(allocation_inputs(len(self.children))), self.hidden, len(self.children))
         spec = TASKS[self.task]
         return ElmanShape(len(self.inputs or spec.inputs), self.hidden, spec.outputs)
@@ -131,7 +131,7 @@ class TrainedNode:
 
 def node_candidate(node: TrainedNode, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
                    provenance: dict | None = None) -> Artefact:
-    if node.kind == ARBITRATOR:
+    if node.kind == ARBITRATOR_NODE:
         return composite_artefact(genome, sigma, [frozen[c] for c in node.children], provenance, hidden=node.hidden)
     return elman_artefact(node.task, genome, sigma, provenance, hidden=node.hidden, inputs=node.inputs or None)
 

@@ -23,6 +23,7 @@ from services.run.submit import submit
 from storage.records import FINAL, STATUSES, NotFound
 from worker.errors import ConfigError, shown
 from worker.names import Experiment, PresetName
+from worker.sim.config import WorldConfig
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 STREAM_THREADS = 4
@@ -68,11 +69,12 @@ def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPubl
                          else []), *field_path(exc.field)]
         raise HTTPException(422,
                             [{"loc": loc, "msg": exc.message, "type": "value_error"}]) from None
-    steps = spec.world_steps()
+    # a step of a larger swarm costs more: count it in steps of the paper's 30 robots
+    steps = spec.world_steps() * max(1.0, spec.world.n_robots / WorldConfig().n_robots)
     if steps > settings.max_run_world_steps:
         raise HTTPException(422, [{"loc": ["body", "overrides"], "type": "value_error",
-                                   "msg": f"this run takes {steps:.3g} world steps, more than this server's "
-                                          f"SWARMEVO_MAX_RUN_WORLD_STEPS ({settings.max_run_world_steps:.3g})"}])
+                                   "msg": f"this run takes {steps:.3g} world steps (of 30 robots), more than this "
+                                          f"server's SWARMEVO_MAX_RUN_WORLD_STEPS ({settings.max_run_world_steps:.3g})"}])
     return run_public(submit(repo, spec, body.name))
 
 

@@ -115,6 +115,10 @@ class ExperimentSpec:
         return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,
                 "overrides": dict(self.overrides)}
 
+    def provenance(self) -> dict:
+        """What a champion records of its run."""
+        return self.as_dict()
+
 
 def _seed_of(seed: int, *key: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=key).generate_state(1, dtype=np.uint32)[0])

@@ -217,7 +217,7 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
     heldout = {"seeds": [int(s) for s in seeds], "fitness": float(results[best].fitness),
                "episode_fitness": list(results[best].episode_fitness), **results[best].mean_metrics()}
     provenance = {"run_id": run_id, "stage": plan.stage, "generation": state.generation, "seed": spec.seed,
-                  "experiment": spec.as_dict(), "fitness": float(results[best].fitness),
+                  "experiment": spec.provenance(), "fitness": float(results[best].fitness),
                   "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,
                   "world": world_fields(evaluation.world), "software": software()}
     if plan.node is not None:

@@ -66,9 +66,13 @@ class RepositoryCheckpoint:
         if not self.stage_cache:
             return None
         source = self.repo.cached_stage(key, self.run_id)
-        if source is None or not self.repo.adopt_stage(self.run_id, self.owner, stage, key, source,
-                                                        self.plans[stage].world_steps()):
+        if source is None:
             return None
+        with self._lock:  # the run's progress counters: a sibling stage's commit must not overwrite them
+            adopted = self.repo.adopt_stage(self.run_id, self.owner, stage, key, source,
+                                            self.plans[stage].world_steps())
+        if not adopted:  # begun here already, or adopted by a retried call that did commit
+            return self.completed(stage)
         log.info("run %s: %s taken from the stage cache (evolved by run %s)", self.run_id, stage, source)
         outcome = self.completed(stage)
         self._keep_copy(stage, outcome.champion.to_json())

@@ -229,14 +229,14 @@ def _paper_document(**changes):
 def test_a_run_is_submitted_as_a_document_stored_verbatim_and_evolved(tmp_path):
     url = f"sqlite:///{tmp_path / 'docs.db'}"
     repo = sqlite_repository(url)
-    document = _paper_document(name="my single-a")
+    document = _paper_document(name="my-single-a")
     with TestClient(create_app(Settings(database_url=url), repo), base_url=LOOPBACK) as c:
         wrapped = c.post(f"{V1}/runs", json={"document": document, "overrides": {"steps_full": 40}})
         assert wrapped.status_code == 201, wrapped.text
         bare = c.post(f"{V1}/runs", json=document)  # the document itself as the body
         assert bare.status_code == 201 and bare.json()["seed"] == 11 and bare.json()["preset"] == "smoke"
         run = wrapped.json()
-        assert (run["experiment"], run["fitness"], run["name"]) == ("single-a", "F2", "my single-a-smoke-seed11")
+        assert (run["experiment"], run["fitness"], run["name"]) == ("single-a", "F2", "my-single-a-smoke-seed11")
         coordinator = Coordinator(repo, LocalEvaluator(), lease_seconds=10, max_runs=1, poll_seconds=0.05)
         repo.request_cancel(bare.json()["id"])  # only the first is run here
         coordinator.serve(exit_when_idle=True)

@@ -182,13 +182,14 @@ def test_strings_from_the_api_are_shown_literally_and_run_no_script(tmp_path):
         expect(page.locator("#run-title")).to_contain_text(XSS)
         from services.run.documents.compile import paper_document
 
-        document = {**paper_document("single-b", "F1", preset="smoke"), "name": XSS, "description": XSS}
+        document = {**paper_document("single-b", "F1", preset="smoke"), "description": XSS}
         d = httpx.post(f"{base}/api/v1/runs", json=document)
         assert d.status_code == 201, d.text
         page.goto(f"{base}/#/runs/{d.json()['id']}")
-        expect(page.locator("#run-document summary")).to_contain_text(XSS)  # the document, shown as text
+        expect(page.locator("#run-document summary")).to_contain_text("single-b-F1")
         page.locator("#run-document summary").click()
         expect(page.locator("#run-document pre")).to_contain_text('"kind": "leaf"')
+        expect(page.locator("#run-document pre")).to_contain_text(XSS.split('"')[0])  # shown as text
         page.goto(f"{base}/#/champions")
         expect(page.locator("#champions-table tbody").get_by_text(XSS).first).to_be_visible(timeout=10_000)
         expect(page.locator("#champions-table .reference")).to_contain_text(XSS)

@@ -211,7 +211,7 @@ def test_documents_are_compared_like_the_papers_arms_sharing_their_stages_throug
     summary = _run(tmp_path, arms=None, documents=documents, document_files=["A.yaml", "B.yaml"],
                    overrides={**TINY, "allocation_lam": 2})
     assert summary["arms"] == ["composite-F2", "depth-2"] and summary["documents"] == ["A.yaml", "B.yaml"]
-    assert summary["arm_kinds"]["depth-2"] == {"experiment": "composite", "fitness": "F2"}
+    assert summary["arm_kinds"]["depth-2"] == {"experiment": "composite", "fitness": "F2", "top": "allocation"}
     trial = summary["table"]["depth-2"]["trials"][0]
     # the depth-2 tree's leaves are the paper's: taken from composite-F2's run of the same seed
     assert trial["cached_stages"] == {s: "composite-F2-trial0" for s in ("exploration", "decomposition",
@@ -234,3 +234,15 @@ def test_a_folder_of_short_form_runs_resumes_as_the_shipped_documents(tmp_path):
     summary = _run(tmp_path, log=logged.append)
     assert not any("queued" in m for m in logged)  # the run there is the document's run: resumed, not queued
     assert summary["table"]["composite-F2"]["trials"][0]["run_id"] == old.id
+
+
+def test_a_document_whose_root_has_its_own_name_is_compared_by_that_champion(tmp_path):
+    doc = _doc("examples/depth-2.yaml")
+    doc["tree"]["name"] = "boss"
+    summary = _run(tmp_path, arms=None, documents={"boss-tree": doc}, overrides={**TINY, "allocation_lam": 2})
+    assert summary["arm_kinds"]["boss-tree"]["top"] == "boss"
+    trial = summary["table"]["boss-tree"]["trials"][0]
+    assert json.loads((tmp_path / "champions" / "boss-tree" / "trial-0.json").read_text())["task"] == "allocation"
+    assert 0 <= trial["collected"] and "subtask_shares" in trial
+    with pytest.raises(ConfigError, match="cannot name an arm"):
+        _run(tmp_path / "bad", arms=None, documents={"index": doc})

@@ -50,8 +50,9 @@ def test_a_paper_document_evolves_the_bits_of_its_built_in_arm(experiment, fitne
         assert mine[stage].heldout == outcome.heldout
         assert [r.best for r in mine[stage].history] == [r.best for r in outcome.history]
     top = "allocation" if experiment == "composite" else experiment
-    assert mine[top].champion.provenance["experiment"]["document"] == source
-    assert len(mine[top].champion.provenance["experiment"]["document_sha256"]) == 64
+    recorded = mine[top].champion.provenance["experiment"]
+    assert recorded["document_name"] == source["name"] and "document" not in recorded  # by name and hash
+    assert recorded["document_sha256"] == DocumentSpec.make(source, "smoke", 7, TINY).sha256
 
 
 def test_the_60_robot_example_evolves_in_its_own_world():
@@ -118,7 +119,7 @@ BAD = [
     (_set(["tree", "training"], {"drives": "package_in_view", "otherwise": "exploration"}), "tree.training",
      "the root drives always"),
     (_set(["world"], {"n_packages": 200}), "world.n_packages", "the objects cannot be placed"),
-    (_set(["world"], {"n_robots": 5000}), "world.n_robots", "cannot be placed without overlap"),
+    (_set(["world"], {"n_robots": 900}), "world.n_robots", "cannot be placed without overlap"),
     (_set(["world"], {"arena_widht": 90.0}), "world.arena_widht", "unknown field"),
     (_set(["world"], {"decomp_center": [50.0]}), "world.decomp_center", "must be a list of 2 numbers"),
     (_set(["tree", "network"], {"hidden": 10, "outputs": 2}), "tree.network.outputs",
@@ -131,6 +132,13 @@ BAD = [
      "must be an integer in 1..1000"),
     (_set(["tree", "children", 0, "evolution"], {"mu": 9, "lam": 4}), "tree.children[0].evolution.lam",
      "must be at least mu (9)"),
+    (_set(["preset"], []), "preset", "must be one of"),
+    (_set(["tree", "children", 1, "fitness"], {"term": []}), "tree.children[1].fitness.term", "unknown term"),
+    (_set(["tree", "children", 1, "gripper"], []), "tree.children[1].gripper", "must be one of"),
+    (_set(["world"], {"arena_width": 10**400}), "world.arena_width", "must be a number"),
+    (_set(["world"], {"n_packages": 10**20}), "world.n_packages", "must be an integer in 0..500"),
+    (_set(["world"], []), "world", "must be a mapping, got list"),
+    (_set(["name"], "../escape"), "name", "must be 1 to 64 letters"),
     (_set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
      "tree.children[1].fitness.collision_weight", "applies to F_ex only"),
     (_set(["format"], "swarmevo.experiment/9"), "format", "must be 'swarmevo.experiment/1'"),
@@ -162,6 +170,17 @@ def test_text_that_is_not_a_document_is_refused_in_one_line():
         source_of("#" * (300 * 1024))
     with pytest.raises(ConfigError, match="must be a mapping, got list"):
         from_dict(yaml.safe_load("[1, 2]"))
+    with pytest.raises(ConfigError, match="nested too deeply"):
+        source_of("a: " + "[" * 5000 + "]" * 5000)
+    doc = _composite()
+    deep = doc["tree"]
+    for level in range(8):  # nine levels of arbitrators: one more than a tree may have
+        deep["children"][1] = {"name": f"a{level}", "kind": "arbitrator", "fitness": "F2",
+                               "children": [copy.deepcopy(doc["tree"]["children"][0]) | {"name": f"e{level}", "task": "exploration"},
+                                            deep["children"][1]]}
+        deep = deep["children"][1]
+    with pytest.raises(ConfigError, match="deeper than a tree may be"):
+        from_dict(doc)
 
 
 def test_evolve_takes_a_document_and_refuses_a_bad_one_in_one_line(tmp_path):
@@ -203,6 +222,7 @@ def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_docum
         if not validator.is_valid(doc):  # what the schema can say, it says; parse.py says the rest
             continue
         assert field.endswith(("otherwise", "lam", "name", "tree", "training", "network", "task", "world.n_packages",
+                               "world.arena_width",
                                "world.n_robots",
                                "outputs")), field
     assert json.loads(schema_text())["properties"]["format"] == {"const": "swarmevo.experiment/1"}

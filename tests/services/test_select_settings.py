@@ -69,3 +69,18 @@ def test_the_ablation_takes_the_frozen_setting_apart_one_change_at_a_time():
     assert la["allocation_generations=17"] == {"allocation_generations": 17} and len(la) == 4
     # a budget key without its arbitrator's counterpart changed both, and does alone
     assert ablation_variants({"lam": 40}, "small") == {"lam=40": {"lam": 40}}
+
+
+def test_a_setting_with_a_cancelled_trial_is_not_done(tmp_path):
+    tuning = tmp_path / "tuning"
+    for arm, settings in (("composite-F2", ("P", "A", "LA")), ("single-a-F2", ("P", "G40", "E1")),
+                          ("single-b-F2", ("P", "G40", "E1"))):
+        for s in settings:
+            _folder(tuning, arm, s, [(9.0, 0.0), (9.0, 0.0)])
+    path = tuning / "single-b-F2-E1" / "summary.json"
+    summary = json.loads(path.read_text())
+    summary.update(trials=2, left_out=["single-b-F2-trial1"])
+    summary["table"]["single-b-F2"]["trials"] = summary["table"]["single-b-F2"]["trials"][:1]
+    path.write_text(json.dumps(summary))
+    with pytest.raises(ConfigError, match=r"unfinished: \['single-b-F2-E1'\]"):
+        choose(tuning)

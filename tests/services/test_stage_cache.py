@@ -18,9 +18,9 @@ from services.run.stage_cache import stage_key
 from services.run.submit import submit
 from storage.engine import alembic_config, current_revision, make_engine, upgrade
 from storage.memory import MemoryRepository
-from storage.records import SUCCEEDED, LeaseLost
+from storage.records import SUCCEEDED
 from storage.repository import SqlRepository, utcnow
-from tests.helpers import sqlite_repository
+from tests.helpers import CrashAfter, sqlite_repository
 from worker.controllers.artefact import elman_artefact
 from worker.sim.config import WorldConfig
 
@@ -94,22 +94,6 @@ def test_with_the_cache_off_every_stage_is_evolved():
     _same_outcome(repo, f2.id, run_experiment(_spec("F2"), LocalEvaluator()))
 
 
-class _CrashAfter:
-    """The repository of a coordinator that dies after ``n`` committed generations of its own."""
-
-    def __init__(self, repo, n: int) -> None:
-        self._repo, self._left = repo, n
-
-    def __getattr__(self, name):
-        return getattr(self._repo, name)
-
-    def commit_generation(self, *args, **kwargs):
-        if self._left == 0:
-            raise LeaseLost("the coordinator died here")
-        self._left -= 1
-        return self._repo.commit_generation(*args, **kwargs)
-
-
 def test_a_run_that_took_cached_leaves_and_died_resumes_to_the_uninterrupted_result(tmp_path):
     url = f"sqlite:///{tmp_path / 'cache.db'}"
     repo = sqlite_repository(url)
@@ -117,7 +101,7 @@ def test_a_run_that_took_cached_leaves_and_died_resumes_to_the_uninterrupted_res
     _serve(repo)
     f2 = submit(repo, _spec("F2"), "composite-F2")
     claimed = repo.claim_run("first", 30)
-    Coordinator(_CrashAfter(repo, 1), LocalEvaluator(), owner="first").execute(claimed)
+    Coordinator(CrashAfter(repo, 1), LocalEvaluator(), owner="first").execute(claimed)
     assert repo.stage_sources(f2.id) == {stage: f1.id for stage in LEAVES}
     assert [g.stage for g in repo.generations(f2.id)].count("allocation") == 1  # died in its own stage
 

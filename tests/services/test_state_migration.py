@@ -13,29 +13,13 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
 from services.run.submit import submit
-from tests.helpers import sqlite_repository
+from tests.helpers import CrashAfter, sqlite_repository
 from storage.engine import alembic_config, current_revision, make_engine, upgrade
-from storage.records import SUCCEEDED, LeaseLost
+from storage.records import SUCCEEDED
 from storage.repository import SqlRepository, utcnow
 
 SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 13, {"generations": 4, "lam": 5, "steps_full": 80,
                                                              "heldout": 1})
-
-
-class _CrashAfter:
-    """The repository of a coordinator that dies after ``n`` committed generations."""
-
-    def __init__(self, repo: SqlRepository, n: int) -> None:
-        self._repo, self._left = repo, n
-
-    def __getattr__(self, name):
-        return getattr(self._repo, name)
-
-    def commit_generation(self, *args, **kwargs):
-        if self._left == 0:
-            raise LeaseLost("the coordinator died here")
-        self._left -= 1
-        return self._repo.commit_generation(*args, **kwargs)
 
 
 def _generation_columns(engine) -> set[str]:
@@ -47,7 +31,7 @@ def test_an_old_database_upgrades_and_its_half_done_run_resumes_to_the_uninterru
     repo = sqlite_repository(url)
     run = submit(repo, SPEC)
     claimed = repo.claim_run("first", 30)
-    Coordinator(_CrashAfter(repo, 2), LocalEvaluator(), owner="first").execute(claimed)
+    Coordinator(CrashAfter(repo, 2), LocalEvaluator(), owner="first").execute(claimed)
     assert repo.get_run(run.id).generations_done == 2
     repo.engine.dispose()
 

@@ -199,7 +199,7 @@ def test_a_finished_stage_is_found_by_its_key_and_copied_into_another_run_once(r
     assert repo.stage_sources(third.id) == {}
 
 
-def test_the_cache_hands_out_an_evolved_stage_before_a_copy_of_it(repo):
+def test_the_cache_hands_out_an_evolved_stage_before_a_copy_of_it(repo, clock):
     key = "q" * 64
     first = repo.create_run("a", SPEC, 8, 1000)
     repo.claim_run("c", 30)
@@ -207,8 +207,25 @@ def test_the_cache_hands_out_an_evolved_stage_before_a_copy_of_it(repo):
     repo.finish_run(first.id, "c", SUCCEEDED)
     copy_run = repo.create_run("b", SPEC, 8, 1000)
     repo.claim_run("c", 30)
+    clock.advance(-3600)  # the copy's champion is the older: only "evolved first" puts the original ahead
     assert repo.adopt_stage(copy_run.id, "c", "exploration", key, first.id, 0)
     repo.finish_run(copy_run.id, "c", SUCCEEDED)
     third = repo.create_run("c", SPEC, 8, 1000)
     assert repo.cached_stage(key, exclude_run=third.id) == first.id
     assert repo.cached_stage(key, exclude_run=first.id) == copy_run.id  # a copy serves when it is all there is
+
+
+def test_a_stage_begun_under_one_key_and_resumed_under_another_is_never_handed_out(repo):
+    run = repo.create_run("a", SPEC, 8, 1000)
+    repo.claim_run("c", 30)
+    repo.mark_stage(run.id, "c", "exploration", "1" * 64)
+    repo.commit_generation(run.id, "c", "exploration", 0, STATE, {}, {})
+    repo.mark_stage(run.id, "c", "exploration", "2" * 64)  # resumed by other code
+    repo.commit_generation(run.id, "c", "exploration", 1, STATE, {}, {}, champion=NewChampion(
+        "exploration", "composite", "F_ex", "F2", 1.0, {}, "e" * 64, "{}"))
+    assert repo.cached_stage("1" * 64, exclude_run="x") is None and repo.cached_stage("2" * 64, exclude_run="x") is None
+    repo.mark_stage(run.id, "c", "decomposition", "3" * 64)
+    repo.mark_stage(run.id, "c", "decomposition", "3" * 64)  # the same key again changes nothing
+    repo.commit_generation(run.id, "c", "decomposition", 0, STATE, {}, {}, champion=NewChampion(
+        "decomposition", "composite", "F_de", "F2", 1.0, {}, "d" * 64, "{}"))
+    assert repo.cached_stage("3" * 64, exclude_run="x") == run.id

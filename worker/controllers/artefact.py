@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,8 @@ import numpy as np
 
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
-from worker.errors import ArtefactError, SensorVersionError
+from worker.errors import ArtefactError, ConfigError, SensorVersionError
+from worker.sim.config import WorldConfig, replace_config
 from worker.sim.observation import OBSERVATION_NAMES
 from worker.names import Experiment, Stage
 
@@ -241,13 +242,9 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
 def world_fields(config) -> dict:
     """The fields of a WorldConfig that differ from the defaults, as JSON (tuples as lists): what a champion's
     provenance records of the world it was evolved in ({} for the paper's)."""
-    from dataclasses import fields as dc_fields
-
-    from worker.sim.config import WorldConfig
-
     default = WorldConfig()
     out = {}
-    for f in dc_fields(WorldConfig):
+    for f in fields(WorldConfig):
         value = getattr(config, f.name)
         if value != getattr(default, f.name):
             out[f.name] = list(value) if isinstance(value, tuple) else value
@@ -257,9 +254,6 @@ def world_fields(config) -> dict:
 def evolved_world(artefact: Artefact):
     """The world an artefact was evolved in (its provenance's ``world``), for playing it back where it
     learned; the paper's world for an artefact that does not say."""
-    from worker.errors import ConfigError
-    from worker.sim.config import WorldConfig, replace_config
-
     values = artefact.provenance.get("world") or {}
     if not isinstance(values, dict):
         raise ArtefactError("provenance.world", "must be a JSON object of WorldConfig fields")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from worker.errors import ConfigError
-from worker.names import Experiment, FinalFitness
+from worker.names import Experiment, FinalFitness, Stage
 
 ARMS = ((Experiment.COMPOSITE, FinalFitness.F1), (Experiment.COMPOSITE, FinalFitness.F2), (Experiment.SINGLE_A, FinalFitness.F1), (Experiment.SINGLE_A, FinalFitness.F2),
         (Experiment.SINGLE_B, FinalFitness.F1), (Experiment.SINGLE_B, FinalFitness.F2))
@@ -25,6 +25,15 @@ class Arm:
 
     named: str = ""
     """An experiment document's name, for an arm that is a document (``experiment compare``)."""
+    root: str = ""
+    """The stage of the arm's top champion when it is not the paper's (a document's root node)."""
+
+    @property
+    def top(self) -> str:
+        """The stage whose champion is the arm's controller: its root."""
+        if self.root:
+            return self.root
+        return Stage.ALLOCATION if self.experiment == Experiment.COMPOSITE else self.experiment
 
     @property
     def name(self) -> str:

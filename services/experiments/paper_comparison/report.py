@@ -55,7 +55,8 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for arm in arms:
-        top = Stage.ALLOCATION if _composite(summary, arm) else _experiment(summary, arm)
+        kinds = (summary.get("arm_kinds") or {}).get(arm) or {}
+        top = kinds.get("top") or (Stage.ALLOCATION if _composite(summary, arm) else _experiment(summary, arm))
         s = _series(histories, arm, top)
         if s is not None:
             ax.plot(np.arange(len(s)), s, label=arm)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import asdict
 from pathlib import Path
 
@@ -46,6 +47,7 @@ REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
 """The layouts of the v1 and v2 reports (and of the probes that tuned v2's composite setting)."""
 FIRST_TRIAL_SEED = 1000
+ARM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,63}")
 PAPER_DOCUMENTS = Path(__file__).resolve().parents[3] / "experiments" / PresetName.PAPER  # experiments/paper/ (the paper's arms; the same word as its preset)
 
 
@@ -81,8 +83,11 @@ def paper_source(arm) -> dict:
 
 
 def document_arm(name: str, source: dict) -> Arm:
+    if not ARM_NAME.fullmatch(name) or name == "index":
+        raise ConfigError("documents", f"{name!r} cannot name an arm: it names its files in the folder "
+                          "(letters, digits, '.', '_', '+', '=', '-'; not 'index')")
     spec = DocumentSpec.make(source)
-    return Arm(spec.experiment, spec.fitness, named=name)
+    return Arm(spec.experiment, spec.fitness, named=name, root=spec.document.tree.name)
 
 
 def _queue(repo, specs: dict[tuple[str, int], DocumentSpec], log) -> dict[tuple[str, int], str]:
@@ -264,7 +269,7 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
     the arm ran under (``arm_overrides``) in the index."""
     shipped = {}
     for arm in arms:
-        top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
+        top = arm.top
         best = None
         per_trial = {}
         for t in (t for t in range(trials) if (arm.name, t) in finished):
@@ -344,7 +349,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
     left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
     for arm in arms:
-        top = Stage.ALLOCATION if arm.experiment == Experiment.COMPOSITE else arm.experiment
+        top = arm.top
         per_trial = []
         for t in (t for t in range(trials) if (arm.name, t) in finished):
             rid = runs[(arm.name, t)]
@@ -414,7 +419,7 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
                "trial_tests": trial_significance(table, [*arms, *pulled]),
                "significance": significance(table, [*arms, *pulled]),
                "arm_settings": arm_settings, "documents": documents,
-               "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness} for a in arms},
+               "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in arms},
                "world": {k: v for k, v in asdict(world).items() if getattr(WorldConfig(), k) != v} if world else {},
                "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -50,7 +50,8 @@ class Tried:
         return sum(self.unpacked) / len(self.unpacked)
 
     def rank(self) -> tuple:
-        """Larger is better: collected, then unpacked (each to two decimals), then cheaper, then P."""
+        """Larger is better: collected, then unpacked (each rounded to two decimals: equal there is a tie),
+        then cheaper, then P."""
         return (round(self.mean_collected, 2), round(self.mean_unpacked, 2), -self.world_steps,
                 self.setting == PRESET_SETTING)
 
@@ -73,7 +74,9 @@ def tried(tuning: Path, arm: str, setting: str) -> Tried | None:
     if not path.is_file():
         return None
     summary = json.loads(path.read_text())
-    trials = summary["table"][arm]["trials"]
+    trials = summary["table"].get(arm, {}).get("trials", [])
+    if summary.get("left_out") or len(trials) != summary.get("trials", len(trials)):
+        return None  # a setting is done when every one of its tuning trials is
     a = _arm(arm)
     spec = ExperimentSpec.make(a.experiment, a.fitness, summary["preset"], 0, summary.get("overrides") or {})
     return Tried(setting, dict(summary.get("overrides") or {}), tuple(t["collected"] for t in trials),

@@ -14,7 +14,7 @@ import json
 from dataclasses import dataclass, replace
 
 from services.run.documents.model import ARBITRATOR, FORMAT, LEAF, Document, Node
-from services.run.documents.parse import from_dict, world_config
+from services.run.documents.parse import MAX_BYTES, from_dict, world_config
 from services.run.experiment import StagePlan
 from services.run.presets import ALLOCATION_PREFIX, PRESETS, resolve
 from worker.controllers.tasks import TASKS
@@ -50,6 +50,8 @@ class DocumentSpec:
     @staticmethod
     def make(source: dict, preset: str | None = None, seed: int | None = None,
              overrides: dict | None = None) -> "DocumentSpec":
+        if isinstance(source, dict) and len(json.dumps(source, default=str)) > MAX_BYTES:
+            raise ConfigError("document", f"is larger than an experiment document may be ({MAX_BYTES} bytes)")
         doc = from_dict(source)
         return DocumentSpec(doc, source, preset or doc.preset, doc.seed if seed is None else seed,
                             tuple(sorted((overrides or {}).items())))
@@ -74,9 +76,15 @@ class DocumentSpec:
         """The nodes in the order they are evolved (children first), each as a stage plan."""
         tree = self.document.tree
         paper = is_paper_tree(tree)
-        # A paper leaf is trained by its name's protocol in any tree: the same bits as data would give, and
-        # the same stage (and stage-cache key) as in the paper's own tree.
-        return [self._plan(node, tree, None if paper or is_paper_leaf(node) else trained_node(node))
+        nodes = {n.name: n for n in tree.walk()}
+
+        def as_paper(node: Node) -> bool:
+            """A paper leaf beside a paper partner is trained by its name's protocol in any tree: the same
+            bits as data would give, and the same stage (and stage-cache key) as in the paper's own tree."""
+            other = node.training.otherwise
+            return is_paper_leaf(node) and (other is None or as_paper(nodes[other]))
+
+        return [self._plan(node, tree, None if paper or as_paper(node) else trained_node(node))
                 for node in tree.walk()]
 
     def _plan(self, node: Node, tree: Node, trained: TrainedNode | None) -> StagePlan:
@@ -121,8 +129,15 @@ class DocumentSpec:
         return sum(plan.world_steps() for plan in self.stages())
 
     def as_dict(self) -> dict:
+        """The run's spec as stored, with the document verbatim."""
+        return {**self.provenance(), "document": self.source}
+
+    def provenance(self) -> dict:
+        """What a champion records of its run: the document by name and SHA-256, not in full (a composite
+        holds its children's provenance too)."""
         return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,
-                "overrides": dict(self.overrides), "document": self.source, "document_sha256": self.sha256}
+                "overrides": dict(self.overrides), "document_name": self.document.name,
+                "document_sha256": self.sha256}
 
 
 def document_sha256(source: dict) -> str:

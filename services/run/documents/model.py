@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from worker.protocols import ARBITRATOR_NODE, LEAF_NODE
 from worker.protocols import DRIVES as _DRIVES
 
 FORMAT = "swarmevo.experiment/1"
-LEAF, ARBITRATOR = "leaf", "arbitrator"
+LEAF, ARBITRATOR = LEAF_NODE, ARBITRATOR_NODE
 DRIVES = _DRIVES
 """When a node's candidate drives a robot while it is trained (SPEC §4): on every robot, where a package is
 in camera range, where the robot holds or sees a free resource, or where either holds. Elsewhere
@@ -20,8 +21,10 @@ GRIPS = ("off", "on", "output")
 @dataclass(frozen=True)
 class Network:
     inputs: tuple[str, ...]
+    """Observations by name (worker/sim/observation.py); an arbitrator's are the counts and its own outputs."""
     hidden: int
     outputs: int
+    """Two wheels, and the gripper for a leaf whose gripper is its output."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,7 @@ class Evolution:
 @dataclass(frozen=True)
 class Training:
     drives: str = "always"
+    """One of DRIVES."""
     otherwise: str | None = None
     """The node whose frozen champion drives where the candidate does not."""
 

@@ -30,6 +30,11 @@ NAME = re.compile(r"[a-z][a-z0-9_-]{0,31}")
 COUNTS = ("n_resources", "n_packages", "n_robots")
 """What an arbitrator reads (SPEC §3), besides its own previous outputs."""
 MAX_HIDDEN = 256
+DOCUMENT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,63}")
+WORLD_INT_MAX = {"n_robots": 1000, "n_resources": 2000, "n_packages": 500, "resources_per_package": 50,
+                 "placement_attempts": 100_000, "coverage_samples": 10_000, "solver_iterations": 100}
+"""Bounds on a document's counts, so that reading one (it places its objects once) stays quick; 300 robots is
+the largest swarm measured (README, Speed)."""
 WORLD_FIELDS = {f.name: f for f in fields(WorldConfig)}
 TOP = ("format", "name", "description", "seed", "preset", "world", "tree")
 NODE = ("name", "kind", "task", "network", "fitness", "evolution", "training", "gripper", "children")
@@ -75,6 +80,8 @@ def source_of(raw: bytes | str, source: str = "document"):
         data = yaml.load(text, Loader=_NoAliases)  # noqa: S506 - a SafeLoader without aliases
     except UnicodeDecodeError:
         raise ConfigError("document", f"{source} is not UTF-8") from None
+    except RecursionError:
+        raise ConfigError("document", f"{source} is nested too deeply to be an experiment document") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -88,8 +95,9 @@ def from_dict(data) -> Document:
     if data["format"] != FORMAT:
         raise ConfigError("format", f"must be {FORMAT!r}, got {shown(data['format'])}")
     name = data.get("name", "experiment")
-    if not isinstance(name, str) or not 0 < len(name) <= 200:
-        raise ConfigError("name", f"must be a text of 1 to 200 characters, got {shown(name)}")
+    if not isinstance(name, str) or not DOCUMENT_NAME.fullmatch(name):
+        raise ConfigError("name", "must be 1 to 64 letters, digits, '.', '_', '+', '=' or '-', starting with a "
+                          f"letter or digit (it names the runs and, in a comparison, files), got {shown(name)}")
     description = data.get("description", "")
     if not isinstance(description, str) or len(description) > 10_000:
         raise ConfigError("description", "must be a text of at most 10000 characters")
@@ -97,9 +105,9 @@ def from_dict(data) -> Document:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {shown(seed)}")
     preset = data.get("preset", PresetName.SMALL)
-    if preset not in PRESETS:
+    if not isinstance(preset, str) or preset not in PRESETS:
         raise ConfigError("preset", f"must be one of {tuple(PRESETS)}, got {shown(preset)}")
-    world = world_of(data.get("world") or {})
+    world = world_of(_given(data, "world"))
     tree = _node(data["tree"], "tree", 0)
     nodes = list(tree.walk())
     if len(nodes) > MAX_NODES:
@@ -124,8 +132,9 @@ def world_of(data) -> dict:
                 raise ConfigError(where, f"must be a list of {len(default)} numbers, got {shown(value)}")
             values[key] = [float(v) for v in value]
         elif isinstance(default, bool) or isinstance(default, int):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(where, f"must be an integer, got {shown(value)}")
+            hi = WORLD_INT_MAX.get(key, 1_000_000)
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= hi:
+                raise ConfigError(where, f"must be an integer in 0..{hi}, got {shown(value)}")
             values[key] = value
         else:
             if not _is_number(value):
@@ -149,7 +158,7 @@ def world_config(values: dict) -> WorldConfig:
 # --- the tree ----------------------------------------------------------------------------------------
 
 def _node(data, where: str, depth: int) -> Node:
-    if depth > MAX_DEPTH:
+    if depth >= MAX_DEPTH:
         raise ConfigError(where, f"is deeper than a tree may be ({MAX_DEPTH} levels)")
     _object(data, where, NODE, required=("name", "kind", "fitness"))
     name = data["name"]
@@ -160,21 +169,21 @@ def _node(data, where: str, depth: int) -> Node:
     if kind not in (LEAF, ARBITRATOR):
         raise ConfigError(f"{where}.kind", f"must be {LEAF!r} or {ARBITRATOR!r}, got {shown(kind)}")
     fitness = _fitness(data["fitness"], f"{where}.fitness")
-    evolution = _evolution(data.get("evolution") or {}, f"{where}.evolution")
+    evolution = _evolution(_given(data, "evolution"), f"{where}.evolution")
     if kind == LEAF:
         if "children" in data:
             raise ConfigError(f"{where}.children", "a leaf has no children; make it an arbitrator")
         tasks = SINGLE_TASKS if depth == 0 else LEAF_TASKS  # a tree of one leaf is a single network
         task = data.get("task", name if name in tasks else None)
-        if task not in tasks:
+        if not isinstance(task, str) or task not in tasks:
             raise ConfigError(f"{where}.task", f"must be one of {tasks} (what the leaf does: its gripper, "
                               f"outputs and subtask), got {shown(task)}" if "task" in data else
                               f"is missing: a leaf not named after its task says which of {tasks} it is")
         gripper = data.get("gripper", "never")
-        if gripper not in GRIPPER:
+        if not isinstance(gripper, str) or gripper not in GRIPPER:
             raise ConfigError(f"{where}.gripper", f"must be one of {tuple(GRIPPER)}, got {shown(gripper)}")
         network = _leaf_network(data.get("network"), f"{where}.network", GRIPPER[gripper])
-        training = _training(data.get("training") or {}, f"{where}.training")
+        training = _training(_given(data, "training"), f"{where}.training")
         return Node(name, kind, network, fitness, evolution, training, GRIPPER[gripper], task=str(task))
     for key in ("gripper", "task"):
         if key in data:
@@ -183,8 +192,8 @@ def _node(data, where: str, depth: int) -> Node:
     if not isinstance(children, list) or len(children) < 2:
         raise ConfigError(f"{where}.children", f"an arbitrator needs a list of at least 2 children, got {shown(children)}")
     nodes = tuple(_node(c, f"{where}.children[{i}]", depth + 1) for i, c in enumerate(children))
-    network = _arbitrator_network(data.get("network") or {}, f"{where}.network", len(nodes))
-    training = _training(data.get("training") or {}, f"{where}.training")
+    network = _arbitrator_network(_given(data, "network"), f"{where}.network", len(nodes))
+    training = _training(_given(data, "training"), f"{where}.training")
     return Node(name, kind, network, fitness, evolution, training, children=nodes)
 
 
@@ -227,7 +236,8 @@ def _arbitrator_network(data, where: str, children: int) -> Network:
 
 
 def _fitness(data, where: str) -> Fitness:
-    if isinstance(data, str):
+    short = isinstance(data, str)  # `fitness: F2`, the short form of {term: F2}
+    if short:
         data = {"term": data}
     if isinstance(data, dict) and "sum" in data:
         _object(data, where, ("sum",))
@@ -241,8 +251,8 @@ def _fitness(data, where: str) -> Fitness:
         return Fitness(weighted_sum({t: float(w) for t, w in weights.items()}))
     _object(data, where, ("term", "collision_weight"), required=("term",))
     term = data["term"]
-    if term not in FITNESS:
-        raise ConfigError(where if set(data) == {"term"} else f"{where}.term",
+    if not isinstance(term, str) or term not in FITNESS:
+        raise ConfigError(where if short else f"{where}.term",
                           f"unknown term {shown(term)}; known: {', '.join(FITNESS)} (or a weighted sum, "
                           f"{{sum: {{term: weight, …}}}})")
     w = data.get("collision_weight")
@@ -352,6 +362,12 @@ def _object(data, where: str, known: tuple[str, ...], required: tuple[str, ...] 
             raise ConfigError(f"{where}.{key}" if where != "document" else key, "is missing")
 
 
+def _given(data: dict, key: str):
+    """An optional mapping: {} when left out or left empty (``world:`` in YAML); anything else is checked."""
+    value = data.get(key)
+    return {} if value is None else value
+
+
 def _int(value, where: str, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise ConfigError(where, f"must be an integer in {lo}..{hi}, got {shown(value)}")
@@ -359,4 +375,7 @@ def _int(value, where: str, lo: int, hi: int) -> int:
 
 
 def _is_number(value) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    try:
+        return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    except OverflowError:  # an integer of more digits than a float holds
+        return False

@@ -14,8 +14,8 @@ from dataclasses import fields
 
 from services.es.strategy import STRATEGY_NAMES
 from services.run.documents.model import ARBITRATOR, DRIVES, FORMAT, LEAF
-from services.run.documents.parse import (COUNTS, EVOLUTION_BOUNDS, GRIPPER, LEAF_TASKS, MAX_DEPTH, MAX_HIDDEN,
-                                          NAME, SINGLE_TASKS, WORLD_FIELDS)
+from services.run.documents.parse import (COUNTS, DOCUMENT_NAME, EVOLUTION_BOUNDS, GRIPPER, LEAF_TASKS, MAX_DEPTH, MAX_HIDDEN,
+                                          NAME, SINGLE_TASKS, WORLD_FIELDS, WORLD_INT_MAX)
 from services.run.presets import OVERRIDES, PRESETS
 from worker.fitness import ACCOUNTING, FITNESS
 from worker.sim.config import WorldConfig
@@ -33,7 +33,8 @@ def _world() -> dict:
             props[f.name] = {"type": "array", "items": {"type": "number"}, "minItems": len(value),
                              "maxItems": len(value), "default": list(value)}
         elif isinstance(value, int) and not isinstance(value, bool):
-            props[f.name] = {"type": "integer", "default": value}
+            props[f.name] = {"type": "integer", "minimum": 0, "maximum": WORLD_INT_MAX.get(f.name, 1_000_000),
+                             "default": value}
         else:
             props[f.name] = {"type": "number", "default": value}
     assert set(props) == set(WORLD_FIELDS)
@@ -110,7 +111,7 @@ def experiment_schema() -> dict:
         "description": f"An experiment as one document; trees nest at most {MAX_DEPTH} levels deep.",
         "properties": {
             "format": {"const": FORMAT},
-            "name": {"type": "string", "minLength": 1, "maxLength": 200},
+            "name": {"type": "string", "pattern": f"^{DOCUMENT_NAME.pattern}$"},
             "description": {"type": "string", "maxLength": 10_000},
             "seed": {"type": "integer", "minimum": 0, "maximum": 2**63 - 1},
             "preset": {"enum": list(PRESETS)},
