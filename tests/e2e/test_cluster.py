@@ -86,7 +86,7 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         run = httpx.post(f"{base}/runs", json=body, headers=auth).json()
 
         # Tasks ran on both nodes …
-        wait_until(lambda: "127.0.0.2,127.0.0.3" in procs.log("coordinator"), 360, 0.5, "a batch on both nodes")  # slow under load
+        wait_until(lambda: "127.0.0.2,127.0.0.3" in procs.log("coordinator"), 360, 0.5, "a batch on both nodes")
         # A node and a driver with another token try to join while the run goes on; they must be refused,
         # and the run must end as an uninterrupted one would (checked below).
         wrong = environment(**{**ray_env, "RAY_AUTH_TOKEN": secrets.token_hex(32)})
