@@ -28,6 +28,12 @@ def test_golden_hashes_hold_with_the_wide_paths_switched_off(tmp_path):
                              stderr=subprocess.PIPE, text=True)
             for k, target in enumerate(("tests/worker/test_golden.py::test_golden_episodes_are_bit_identical",
                                         "tests/services/test_evolution_golden.py"))]
-    for run in runs:
-        out, err = run.communicate(timeout=1200)
-        assert run.returncode == 0, out[-4000:] + err[-2000:]
+    try:
+        for run in runs:
+            out, err = run.communicate(timeout=1200)
+            assert run.returncode == 0, out[-4000:] + err[-2000:]
+    finally:  # a failed or stuck side must not leave the other running
+        for run in runs:
+            if run.poll() is None:
+                run.kill()
+                run.wait()

@@ -35,7 +35,10 @@ def code_digest() -> str:
     (the portable math promises the same bits on x86-64, not across architectures)."""
     h = hashlib.sha256(platform.machine().encode())
     for folder in CODE:
-        for path in sorted((ROOT / folder).rglob("*.py")):
+        paths = sorted((ROOT / folder).rglob("*.py"))
+        if not paths:  # a key without the code would hand out stages other code evolved
+            raise RuntimeError(f"the stage cache cannot find the code of {ROOT / folder}")
+        for path in paths:
             h.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 

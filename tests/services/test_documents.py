@@ -343,3 +343,19 @@ def test_a_paper_document_evolves_a_small_stage_bit_for_bit():
     assert mine.stage == theirs.stage == "exploration"
     assert np.array_equal(mine.champion.genome, theirs.champion.genome) and mine.heldout == theirs.heldout
     assert [r.best for r in mine.history] == [r.best for r in theirs.history]
+
+
+def test_values_no_document_can_carry_are_one_line():
+    with pytest.raises(ConfigError, match="holds a value that cannot be read"):
+        source_of("format: swarmevo.experiment/1\nseed: " + "9" * 5000 + "\n")
+    doc = _composite()
+    doc["world"] = {"arena_height": 1e9}
+    with pytest.raises(ConfigError, match="world.arena_height: must be a number of at most 1000"):
+        DocumentSpec.make(doc)
+    doc["world"] = {"bollard_spacing": 0.004, "bollard_radius": 0.001, "resource_radius": 0.001,
+                    "robot_radius": 0.001, "package_side": 0.01}
+    with pytest.raises(ConfigError, match="world.bollard_spacing"):
+        DocumentSpec.make(doc)
+    dated = yaml.safe_load("2024-01-01: x")
+    with pytest.raises(ConfigError):
+        DocumentSpec.make({**_composite(), "description": "", **{"name": "ok"}} | {"world": dated})

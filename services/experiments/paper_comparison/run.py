@@ -83,9 +83,9 @@ def paper_source(arm) -> dict:
 
 
 def document_arm(name: str, source: dict) -> Arm:
-    if not ARM_NAME.fullmatch(name) or name == "index":
+    if not ARM_NAME.fullmatch(name) or name.lower() == "index" or name.lower().endswith(".json"):
         raise ConfigError("documents", f"{name!r} cannot name an arm: it names its files in the folder "
-                          "(letters, digits, '.', '_', '+', '=', '-'; not 'index')")
+                          "(letters, digits, '.', '_', '+', '=', '-'; not 'index', not ending in '.json')")
     spec = DocumentSpec.make(source)
     return Arm(spec.experiment, spec.fitness, named=name, root=spec.document.tree.name)
 

@@ -50,9 +50,13 @@ class DocumentSpec:
     @staticmethod
     def make(source: dict, preset: str | None = None, seed: int | None = None,
              overrides: dict | None = None) -> "DocumentSpec":
-        if isinstance(source, dict) and len(json.dumps(source, default=str)) > MAX_BYTES:
-            raise ConfigError("document", f"is larger than an experiment document may be ({MAX_BYTES} bytes)")
         doc = from_dict(source)
+        try:
+            size = len(json.dumps(source))
+        except (TypeError, ValueError) as exc:  # a YAML date as a key, an integer too long to print
+            raise ConfigError("document", f"holds a value JSON cannot carry: {str(exc)[:200]}") from None
+        if size > MAX_BYTES:
+            raise ConfigError("document", f"is larger than an experiment document may be ({MAX_BYTES} bytes)")
         return DocumentSpec(doc, source, preset or doc.preset, doc.seed if seed is None else seed,
                             tuple(sorted((overrides or {}).items())))
 

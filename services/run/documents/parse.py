@@ -33,7 +33,9 @@ MAX_HIDDEN = 256
 DOCUMENT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,63}")
 WORLD_INT_MAX = {"n_robots": 1000, "n_resources": 2000, "n_packages": 500, "resources_per_package": 50,
                  "placement_attempts": 100_000, "coverage_samples": 10_000, "solver_iterations": 100}
-"""Bounds on a document's counts, so that reading one (it places its objects once) stays quick; 300 robots is
+WORLD_FLOAT_MAX = {"arena_width": 1000.0, "arena_height": 1000.0, "wall_thickness": 100.0}
+MAX_BOLLARDS = 10_000
+"""Bounds on a document's counts and sizes, so that reading one (it places its objects once) stays quick; 300 robots is
 the largest swarm measured (README, Speed)."""
 WORLD_FIELDS = {f.name: f for f in fields(WorldConfig)}
 TOP = ("format", "name", "description", "seed", "preset", "world", "tree")
@@ -82,6 +84,8 @@ def source_of(raw: bytes | str, source: str = "document"):
         raise ConfigError("document", f"{source} is not UTF-8") from None
     except RecursionError:
         raise ConfigError("document", f"{source} is nested too deeply to be an experiment document") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise ConfigError("document", f"{source} holds a value that cannot be read: {str(exc)[:200]}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -137,10 +141,14 @@ def world_of(data) -> dict:
                 raise ConfigError(where, f"must be an integer in 0..{hi}, got {shown(value)}")
             values[key] = value
         else:
-            if not _is_number(value):
-                raise ConfigError(where, f"must be a number, got {shown(value)}")
+            hi = WORLD_FLOAT_MAX.get(key, 1e6)
+            if not _is_number(value) or abs(value) > hi:
+                raise ConfigError(where, f"must be a number of at most {hi:g} in size, got {shown(value)}")
             values[key] = float(value)
     config = world_config(values)
+    if len(config.bollard_ys) > MAX_BOLLARDS:
+        raise ConfigError("world.bollard_spacing", f"makes {len(config.bollard_ys)} bollards along the nest, more "
+                          f"than a world may have ({MAX_BOLLARDS})")
     try:
         sample_layout(config, np.random.default_rng(0))
     except PlacementError as exc:
