@@ -86,7 +86,7 @@ def test_a_committed_database_is_made_lean_in_place_and_keeps_what_a_report_read
     champions = {s: repo.champion_of(run.id, s).artefact_sha256 for s in ("exploration", "allocation")}
     last = {g.stage: g.state for g in repo.generations(run.id)}
     repo.engine.dispose()
-    size = (folder / "comparison.db").stat().st_size
+    size = sum(p.stat().st_size for p in folder.glob("comparison.db*"))  # the WAL may hold most of it
     snapshot(folder, lean=True, in_place=True)
     assert not (folder / "comparison.db-wal").exists() and not (folder / SNAPSHOT).exists()
     assert (folder / "comparison.db").stat().st_size < size
