@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 from services.run.documents.model import ARBITRATOR, FORMAT, LEAF, Document, Node
 from services.run.documents.parse import MAX_BYTES, from_dict, world_config
+from services.run.documents.parse import node_paths
 from services.run.experiment import StagePlan
 from services.run.presets import ALLOCATION_PREFIX, PRESETS, resolve
 from worker.controllers.tasks import TASKS
@@ -118,16 +119,7 @@ class DocumentSpec:
         return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained)
 
     def _path(self, node: Node) -> str:
-        def find(n: Node, where: str):
-            if n is node:
-                return where
-            for i, c in enumerate(n.children):
-                found = find(c, f"{where}.children[{i}]")
-                if found:
-                    return found
-            return None
-
-        return find(self.document.tree, "tree") or "tree"
+        return node_paths(self.document.tree, "tree")[node.name]  # names are unique within a tree
 
     def world_steps(self) -> int:
         return sum(plan.world_steps() for plan in self.stages())
@@ -205,14 +197,7 @@ def trainable(tree: Node) -> None:
     if tree.kind == LEAF or is_paper_tree(tree):
         paper_tree(tree)
         return
-    paths = {}
-
-    def walk(n: Node, where: str) -> None:
-        paths[n.name] = where
-        for i, c in enumerate(n.children):
-            walk(c, f"{where}.children[{i}]")
-
-    walk(tree, "tree")
+    paths = node_paths(tree, "tree")
     for node in tree.walk():
         if node.kind != LEAF:
             continue

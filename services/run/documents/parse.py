@@ -317,7 +317,7 @@ def _check_names(data, where: str, seen: dict[str, str]) -> None:
 def _check_training(tree: Node) -> None:
     """The root drives always; each ``otherwise`` names another node; and no node needs, through its
     children and its ``otherwise``, a champion that needs it."""
-    paths = _paths(tree, "tree")
+    paths = node_paths(tree, "tree")
     nodes = {n.name: n for n in tree.walk()}
     if tree.training.otherwise is not None:
         raise ConfigError("tree.training", "the root drives always: there is nothing above it to drive otherwise")
@@ -349,10 +349,11 @@ def _check_training(tree: Node) -> None:
         visit(name, [])
 
 
-def _paths(node: Node, where: str) -> dict[str, str]:
+def node_paths(node: Node, where: str) -> dict[str, str]:
+    """Each node's path in the document (tree.children[1]...), by its name."""
     out = {node.name: where}
     for i, child in enumerate(node.children):
-        out.update(_paths(child, f"{where}.children[{i}]"))
+        out.update(node_paths(child, f"{where}.children[{i}]"))
     return out
 
 
