@@ -5,13 +5,16 @@ never sees SQLAlchemy; pyproject.toml's import-linter contract says so)."""
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 
 from alembic.util import CommandError
 from sqlalchemy.exc import SQLAlchemyError
 
+from storage.copy import CopyReport, copy_all, require_head
 from storage.engine import (BUSY_TIMEOUT_MS, check_database, current_revision, ensure_schema, head_revision, in_memory,
-                            make_engine, shown_url, upgrade)
+                            is_postgres, make_engine, shown_url, upgrade)
 from storage.records import StorageError
+from storage.repository import utcnow
 from storage.repository import SqlRepository
 
 
@@ -62,3 +65,44 @@ def backend(repo) -> str:
     """What a repository keeps its data in, for /health: sqlite, postgresql or memory."""
     engine = getattr(repo, "engine", None)
     return engine.dialect.name if engine is not None else "memory"
+
+
+def database_url(where: str) -> str:
+    """A URL as given, or a plain file path as the SQLite database in it (``db copy runs.db postgresql://…``)."""
+    return where if "://" in where else f"sqlite:///{where}"
+
+
+def copy_database(source_url: str, destination_url: str, log=None) -> CopyReport:
+    """Every row of the database at ``source_url`` into the empty one at ``destination_url`` (created at this
+    swarmevo's schema if need be), checked by count and content hash before it is committed
+    (storage/copy.py). The source is only read."""
+    if _same_database(source_url, destination_url):
+        raise StorageError(f"the source and the destination are the same database ({shown_url(source_url)})")
+    for url in (source_url, destination_url):
+        if in_memory(url):
+            raise StorageError(f"{url} is an in-memory database: give a file or a PostgreSQL URL")
+    path = source_url.split("///", 1)[1] if "///" in source_url else ""
+    if not is_postgres(source_url) and not Path(path.split("?")[0]).is_file():
+        raise StorageError(f"the source database {path} does not exist")
+    check_database(source_url)
+    check_database(destination_url)
+    with _as_storage_error(f"cannot open the source {shown_url(source_url)}"):
+        source = make_engine(source_url)
+        require_head(source, source_url, "source")  # before a destination is made for nothing
+    try:
+        with _as_storage_error(f"cannot open the destination {shown_url(destination_url)}"):
+            destination = make_engine(destination_url)
+            ensure_schema(destination, destination_url)
+        try:
+            return copy_all(source, source_url, destination, destination_url, utcnow(), log)
+        finally:
+            destination.dispose()
+    finally:
+        source.dispose()
+
+
+def _same_database(a: str, b: str) -> bool:
+    if is_postgres(a) or is_postgres(b):
+        return a == b
+    paths = [Path((u.split("///", 1)[1] if "///" in u else "").split("?")[0]) for u in (a, b)]
+    return all(p.exists() for p in paths) and paths[0].resolve() == paths[1].resolve() or paths[0] == paths[1]

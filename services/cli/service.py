@@ -17,6 +17,15 @@ def register(sub) -> None:
     u = db.add_parser("upgrade", help="migrate the database schema to this version of swarmevo")
     u.add_argument("--database-url")
     u.set_defaults(func=_cmd_db_upgrade)
+    c = db.add_parser("copy", help="copy a whole database (runs, generations with their ES state, candidates, "
+                      "champions, artefacts, analyses) into an empty one: SQLite to PostgreSQL and back",
+                      description="Copies every row, then checks each table's row count and content hash in the "
+                      "destination before committing. Refuses a destination that is not empty and a source that "
+                      "a coordinator is writing (a run RUNNING under a live lease). The source is only read.")
+    c.add_argument("source", metavar="SRC", help="database URL, or the path of a SQLite file")
+    c.add_argument("destination", metavar="DST", help="database URL (e.g. postgresql://user@host/db), or the "
+                   "path of a SQLite file to create")
+    c.set_defaults(func=_cmd_db_copy)
 
     p = sub.add_parser("coordinator", help="claim and run queued evolution runs from the database")
     p.add_argument("--database-url")
@@ -40,6 +49,16 @@ def _cmd_db_upgrade(args: argparse.Namespace) -> int:
     print(f"{shown_url(settings.database_url)} is at schema revision {revision}")
     return 0
 
+
+def _cmd_db_copy(args: argparse.Namespace) -> int:
+    from storage.door import copy_database, database_url
+
+    report = copy_database(database_url(args.source), database_url(args.destination))
+    print(f"copied {report.rows} rows of {len(report.tables)} tables from {report.source} to {report.destination} "
+          f"(schema {report.revision}); every table's row count and SHA-256 match:")
+    for t in report.tables:
+        print(f"  {t.table:<16} {t.rows:>9}  {t.sha256}")
+    return 0
 
 
 def add_champions_import(actions) -> None:
