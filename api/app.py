@@ -14,6 +14,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from api.guards import RequestGuards
+from api.read_cache import ReadCache
 from api.routes import analyses, champions, ops, playbacks, runs
 from api.schemas import GUARDED
 from services.playback.jobs import Playback
@@ -60,10 +61,14 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         repo = open_repository(settings, BUSY_TIMEOUT_MS)
     app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",
                   docs_url=f"{PREFIX}/docs", redoc_url=None, responses=GUARDED,
+                  # FastAPI's OpenTelemetry hooks asked the environment for providers on every request (a
+                  # tenth of /names' time); the service reports through /metrics instead
+                  telemetry={"tracing": False, "metrics": False, "logs": False, "operation_spans": False},
                   description="Distributed evolution of swarm controllers: task partitioning with evolved "
                               "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
     app.state.settings = settings
     app.state.repo = repo
+    app.state.read_cache = ReadCache(repo)  # the read routes' answers while the database is unchanged
     app.state.playback = Playback(settings.max_playbacks, settings.playback_time_limit_seconds)
     app.state.service_problem = lambda: None  # what keeps the service from going on; serve sets it
     app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)

@@ -1,25 +1,36 @@
-"""The HTTP connections the server keeps: each request's head must arrive within a deadline, and at most
-``max_connections`` are open at once (uvicorn has neither: a client that trickles its headers a byte at a
-time, or hundreds of them, would be kept for good). The body's deadline and size are counted by
-``api.guards`` as the body is read.
+"""The HTTP connections the server keeps: each request's head must arrive within a deadline and in at most
+``MAX_HEAD_BYTES``, and at most ``max_connections`` are open at once (uvicorn has none of these: a client that
+trickles its headers a byte at a time, or hundreds of them, would be kept for good, and llhttp takes headers
+of any size). The body's deadline and size are counted by ``api.guards`` as the body is read.
+
+The protocol is uvicorn's httptools one (llhttp, in C): h11, in Python, cost more than the routes
+themselves, and capped a bare route at about 1,250 answers a second here against 1,900 (issue 31).
 """
 
 from __future__ import annotations
 
-import h11
-from uvicorn.protocols.http.h11_impl import H11Protocol
+import json
+
+import httptools
+from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from services.settings import Settings
 
+MAX_HEAD_BYTES = 64 * 1024
+"""A request line and headers larger than this are answered 431 (h11's own bound was 16 KiB)."""
+
+_HEAD_TOO_LARGE = (b"HTTP/1.1 431 Request Header Fields Too Large\r\ncontent-type: application/json\r\n"
+                   b"connection: close\r\ncontent-length: 57\r\n\r\n"
+                   b'{"detail": "the request head is larger than 65536 bytes"}')
 _TOO_MANY = (b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\nretry-after: 5\r\n"
              b"connection: close\r\ncontent-length: 52\r\n\r\n"
              b'{"detail": "too many connections open; retry later"}')
 
 
-def bounded_protocol(settings: Settings) -> type[H11Protocol]:
-    """uvicorn's h11 protocol with the deadlines and bounds of ``settings``."""
+def bounded_protocol(settings: Settings) -> type[HttpToolsProtocol]:
+    """uvicorn's httptools protocol with the deadlines and bounds of ``settings``."""
 
-    class BoundedH11Protocol(H11Protocol):
+    class BoundedProtocol(HttpToolsProtocol):
         head_timeout = settings.header_timeout_seconds
         max_connections = settings.max_connections
 
@@ -37,6 +48,7 @@ def bounded_protocol(settings: Settings) -> type[H11Protocol]:
 
         def _await_head(self) -> None:
             self._cancel_head_timer()
+            self._head_bytes = 0
             self._head_timer = self.loop.call_later(self.head_timeout, self._head_too_slow)
 
         def _cancel_head_timer(self) -> None:
@@ -48,24 +60,46 @@ def bounded_protocol(settings: Settings) -> type[H11Protocol]:
             self._head_timer = None
             if self._waiting_for_head() and not self.transport.is_closing():  # the head never completed
                 self.logger.info("dropped a connection whose request head took over %.0f s", self.head_timeout)
-                try:
-                    self.conn.send(h11.ConnectionClosed())
-                except h11.LocalProtocolError:
-                    pass
                 self.transport.close()
 
         def data_received(self, data: bytes) -> None:
-            super().data_received(data)
-            if self._head_timer is not None and not self._waiting_for_head():
-                self._cancel_head_timer()  # a new request's head is complete
+            # uvicorn's own data_received, but a malformed request is told what llhttp found wrong with it
+            # ("Transfer-Encoding can't be present with Content-Length", …) instead of a bare 400
+            self._unset_keepalive_if_required()
+            try:
+                self.parser.feed_data(data)
+            except httptools.HttpParserError as exc:
+                self.send_400_response(f"invalid HTTP request: {exc}")
+                return
+            except httptools.HttpParserUpgrade:
+                if self._should_upgrade():
+                    self.handle_websocket_upgrade()
+                else:
+                    self._unsupported_upgrade_warning()
+            if self._head_timer is not None and not self.transport.is_closing():  # still no complete head
+                self._head_bytes += len(data)
+                if self._head_bytes > MAX_HEAD_BYTES:
+                    self._cancel_head_timer()
+                    self.transport.write(_HEAD_TOO_LARGE)
+                    self.transport.close()
+
+        def send_400_response(self, msg: str) -> None:
+            body = json.dumps({"detail": msg}).encode()
+            self.transport.write(b"HTTP/1.1 400 Bad Request\r\ncontent-type: application/json\r\n"
+                                 b"connection: close\r\ncontent-length: %d\r\n\r\n%s" % (len(body), body))
+            self.transport.close()
+
+        def on_headers_complete(self) -> None:
+            self._cancel_head_timer()  # the head is in: the body's bounds are api.guards'
+            super().on_headers_complete()
 
         def on_response_complete(self) -> None:
             super().on_response_complete()
-            if not self.transport.is_closing():
+            if not self.transport.is_closing() and self._waiting_for_head():
                 self._await_head()  # the next request on this connection has the same deadline
 
         def connection_lost(self, exc) -> None:
             self._cancel_head_timer()
             super().connection_lost(exc)
 
-    return BoundedH11Protocol
+    return BoundedProtocol

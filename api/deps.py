@@ -8,25 +8,33 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from api.read_cache import ReadCache
 from services.settings import Settings
 from storage.repository import Repository
 
 _bearer = HTTPBearer(auto_error=False)
 
 
-def get_settings(request: Request) -> Settings:
+# The getters are coroutines: FastAPI runs a plain function dependency in a worker thread, a hop that cost
+# more than what these do.
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_repo(request: Request) -> Repository:
+async def get_repo(request: Request) -> Repository:
     return request.app.state.repo
+
+
+async def get_read_cache(request: Request) -> ReadCache:
+    return request.app.state.read_cache
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 RepoDep = Annotated[Repository, Depends(get_repo)]
+CacheDep = Annotated[ReadCache, Depends(get_read_cache)]
 
 
-def require_token(settings: SettingsDep,
+async def require_token(settings: SettingsDep,
                   credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
     """Mutating routes need ``Authorization: Bearer <token>`` when a token is configured."""
     if settings.api_token is None:
@@ -41,7 +49,7 @@ def require_token(settings: SettingsDep,
 Authorized = Depends(require_token)
 
 
-def require_json(request: Request) -> None:
+async def require_json(request: Request) -> None:
     """A mutating route takes ``Content-Type: application/json`` only: an HTML form on another site can post
     only form encodings, so it cannot submit or cancel runs (cross-site request forgery)."""
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()

@@ -218,7 +218,7 @@ class Names(BaseModel):
 
 class Health(BaseModel):
     status: Literal["ok"]
-    database: Literal["sqlite", "memory"]
+    database: Literal["sqlite", "postgresql", "memory"]
     """The kind of database; never its path."""
     schema_revision: str
 

@@ -38,7 +38,10 @@ DEMO_OVERRIDES = {"generations": 25, "lam": 8, "steps_subtask": 600, "steps_full
 def bind(host: str, port: int) -> socket.socket:
     """The listening socket, made before anything is queued or claimed: a port in use must fail first."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    # proto named: asyncio sets TCP_NODELAY only on sockets whose proto is IPPROTO_TCP, and the connections
+    # accepted here inherit it. With proto 0, Nagle's algorithm held every answer's body behind its head
+    # until the client's delayed ACK, some 40 ms: 300 answers a second from an idle server (issue 31).
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((host, port))
@@ -81,7 +84,7 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
                                              (None if loop.is_alive() or coordinator.stop.is_set()
                                               else "the coordinator has stopped (the server's log says why)"))
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False,
-                            http=bounded_protocol(settings))  # its own head deadline and connection bound
+                            http=bounded_protocol(settings), loop="uvloop")  # its own head deadline and connection bound
     server = uvicorn.Server(config)
     log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)
     try:

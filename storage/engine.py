@@ -13,6 +13,7 @@ SQLite's dialect leaves out (its writers are serialised whole).
 from __future__ import annotations
 
 import os
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -30,6 +31,9 @@ from storage.records import SchemaOutOfDate, StorageError, StorageUnavailable
 
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 BUSY_TIMEOUT_MS = 30_000
+CONNECT_TIMEOUT_S = 10
+PROBE_TIMEOUT_S = 5
+"""How long a change token's query on PostgreSQL may take before the server counts as unavailable."""
 NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "ncpfs", "afs", "glusterfs", "ceph",
                        "fuse.sshfs", "fuse.glusterfs", "fuse.cephfs", "9p", "lustre", "gpfs", "beegfs")
 """Filesystems on which SQLite's WAL cannot work: it needs shared memory between the processes of one host,
@@ -145,7 +149,7 @@ def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
         # settings keep that below half a lease
         return create_engine(driver_url(url), pool_pre_ping=True, pool_size=8, max_overflow=24,
                              pool_timeout=busy_timeout_ms / 1000,
-                             connect_args={"connect_timeout": 10, "options": f"-c lock_timeout={int(busy_timeout_ms)}"})
+                             connect_args={"connect_timeout": CONNECT_TIMEOUT_S, "options": f"-c lock_timeout={int(busy_timeout_ms)}"})
     if not url.startswith("sqlite"):
         raise ValueError(f"only SQLite and PostgreSQL (postgresql+psycopg://) database URLs are supported, "
                          f"got {shown_url(url)!r}")
@@ -250,3 +254,91 @@ def ensure_schema(engine: Engine, url: str, create_if_empty: bool = True) -> Non
     raise SchemaOutOfDate(
         f"the database at {shown_url(url)} has schema revision {current or 'none'}, this swarmevo needs {head}; "
         f"run: swarmevo db upgrade --database-url URL")
+
+
+class ChangeProbe:
+    """A token that differs whenever any connection, of this process or another, has committed to the
+    database since it was last read. Read it *before* a read, and an answer kept under it is never older than
+    the database was at that moment (api/read_cache.py).
+
+    * SQLite: ``PRAGMA data_version`` on a connection of its own (which never writes): it moves with the same
+      header that makes a commit visible to readers.
+    * PostgreSQL: the current snapshot (``xmin:xmax:in-progress``). A transaction that commits between two
+      reads was in progress or not yet begun at the first, and completed at the second, so the snapshot
+      differs; and it changes when the commit becomes *visible*. (The WAL position, which moves when the
+      commit record is written, moves before that: a read between the two would have been kept as new.)
+      Writers of other databases of the server only cost a needless refresh.
+
+    On SQLite the read takes microseconds and never waits: its connection has no busy timeout, and a
+    database that is busy right then gives no token (the caller reads the database instead), so an event loop
+    may read it (``nonblocking``). On PostgreSQL it is a round trip to the server, for a worker thread."""
+
+    def __init__(self, engine: Engine) -> None:
+        self._engine = engine
+        self._lock = threading.Lock()
+        self._conn = None
+        self._async = None
+        """(event loop, psycopg.AsyncConnection) on PostgreSQL, once asked."""
+        self.nonblocking = engine.dialect.name == "sqlite"
+
+    def token(self) -> str | None:
+        with self._lock:
+            try:
+                if self._conn is None:
+                    self._conn = self._engine.raw_connection()  # held for good: one pool connection less
+                    if self.nonblocking:
+                        self._conn.driver_connection.execute("PRAGMA busy_timeout=0")
+                    else:
+                        self._conn.driver_connection.autocommit = True  # no transaction left open on it
+                if self.nonblocking:
+                    return str(self._conn.driver_connection.execute("PRAGMA data_version").fetchone()[0])
+                return str(self._conn.driver_connection.execute(
+                    "SELECT pg_current_snapshot()::text").fetchone()[0])
+            except Exception as exc:  # busy right now, or gone: no token, and the next call reconnects
+                self._discard()
+                if self.nonblocking and ("locked" in str(exc) or "busy" in str(exc)):
+                    return None
+                raise StorageUnavailable(f"the database is unavailable ({_first_line(exc)}); retry later") from exc
+
+    async def token_async(self) -> str | None:
+        """``token`` for an event loop: SQLite's at once, PostgreSQL's over an asynchronous connection of
+        its own (a worker thread's hop cost more than the round trip), so a slow server holds up no other
+        request. One connection per event loop; psycopg queues the coroutines that share it."""
+        if self.nonblocking:
+            return self.token()
+        import asyncio
+
+        import psycopg
+
+        loop = asyncio.get_running_loop()
+        try:
+            if self._async is None or self._async[0] is not loop or self._async[1].closed:
+                _, kwargs = self._engine.dialect.create_connect_args(self._engine.url)
+                kwargs.pop("context", None)
+                conn = await asyncio.wait_for(psycopg.AsyncConnection.connect(autocommit=True, **kwargs),
+                                              CONNECT_TIMEOUT_S)
+                self._async = (loop, conn)
+            cursor = await asyncio.wait_for(self._async[1].execute("SELECT pg_current_snapshot()::text"),
+                                            PROBE_TIMEOUT_S)
+            return str((await cursor.fetchone())[0])
+        except Exception as exc:  # gone, or no answer in time: the next call reconnects
+            if self._async is not None and self._async[0] is loop:
+                try:
+                    await self._async[1].close()
+                except Exception:
+                    pass
+                self._async = None
+            raise StorageUnavailable(f"the database is unavailable ({_first_line(exc)}); retry later") from exc
+
+    def _discard(self) -> None:
+        if self._conn is not None:
+            try:
+                self._conn.invalidate()
+            except Exception:
+                pass
+            self._conn = None
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(getattr(exc, "orig", None) or exc)
+    return text.splitlines()[0] if text else type(exc).__name__

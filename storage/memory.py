@@ -29,6 +29,12 @@ class MemoryRepository(MemoryAnalyses):
         self._cached_from: dict[tuple[str, str], str] = {}
         self._init_analyses()
 
+    def change_token(self):
+        return None  # a test double: nothing of it is kept for later
+
+    async def change_token_async(self):
+        return None
+
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = self._now()
         run = RunRecord(id=str(uuid.uuid4()), name=name, spec=copy.deepcopy(spec), status=QUEUED, created_at=now,

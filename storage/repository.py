@@ -18,7 +18,7 @@ from sqlalchemy.engine import Engine
 
 from storage import models as m
 from storage.analyses import AnalysisStore, SqlAnalyses
-from storage.engine import read_session, write_session
+from storage.engine import ChangeProbe, read_session, write_session
 from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
                              GenerationRow, LeaseLost, NotFound, RunRecord)
 
@@ -96,6 +96,13 @@ class Repository(AnalysisStore, Protocol):
     def stage_sources(self, run_id: str) -> dict[str, str]:
         """Stage → the run it was copied from, for the stages of ``run_id`` that came from the cache."""
         ...
+    def change_token(self) -> str | None:
+        """A token that differs once anything has been committed since it was read (engine.ChangeProbe);
+        None where there is none right now, and nothing may be kept for later."""
+        ...
+    async def change_token_async(self) -> str | None:
+        """change_token, for an event loop: it never holds the loop up."""
+        ...
     def import_champion(self, run_id: str, name: str, spec: dict, champion: NewChampion) -> tuple[ChampionRecord, bool]:
         """A champion made elsewhere, as the one champion of a finished run ``run_id`` whose ``spec`` says
         where it comes from (``spec["reference"]``). Idempotent: a run that exists is left as it is, and its
@@ -154,6 +161,13 @@ class SqlRepository(SqlAnalyses):
         self.engine = engine
         self._now = clock
         """Naive UTC now; the tests give a clock they advance, so that leases expire without sleeping."""
+        self._probe = ChangeProbe(engine)
+
+    def change_token(self):
+        return self._probe.token()
+
+    async def change_token_async(self):
+        return await self._probe.token_async()
 
     # --- runs ---------------------------------------------------------------------------------------
     def create_run(self, name, spec, generations_total, world_steps_total):
@@ -260,11 +274,16 @@ class SqlRepository(SqlAnalyses):
     def record_results(self, run_id, owner, stage, generation, results):
         with write_session(self.engine) as s:
             self._owned(s, run_id, owner)
+            have = set(s.scalars(select(m.Candidate.index).where(
+                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)))
             for r in results:
-                c = s.get(m.Candidate, (run_id, stage, generation, r.index))
-                if c is None:
+                if r.index not in have:
                     raise NotFound(f"candidate {r.index} of {stage} generation {generation} was never written")
-                c.fitness, c.episodes, c.attempts, c.error = r.fitness, r.episodes, r.attempts, r.error
+            if results:  # one UPDATE by primary key, executed for many rows (a get per row was 400 queries)
+                s.execute(update(m.Candidate), [
+                    {"run_id": run_id, "stage": stage, "generation": generation, "index": r.index,
+                     "fitness": r.fitness, "episodes": r.episodes, "attempts": r.attempts, "error": r.error}
+                    for r in results])
 
     def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
         now = self._now()

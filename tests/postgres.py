@@ -53,7 +53,7 @@ def _serve(root: Path, bin_dir: Path):
     role = user or pwd.getpwuid(os.geteuid()).pw_name
     subprocess.run(_as_user([str(bin_dir / "initdb"), "-D", str(data), "-U", role, "--auth=trust", "-E", "UTF8",
                              "--no-sync"], user), check=True, capture_output=True)
-    options = f"-c listen_addresses='' -k {sock} -c fsync=off -c max_connections=300 -c shared_buffers=32MB"
+    options = f"-c listen_addresses='' -k {sock} -c fsync=off -c autovacuum=off -c max_connections=300 -c shared_buffers=32MB"
     started = subprocess.run(_as_user([str(bin_dir / "pg_ctl"), "-D", str(data), "-l", str(sock / "server.log"),
                                        "-o", options, "-w", "-t", "60", "start"], user), capture_output=True, text=True)
     made = [0]

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Header, Path as PathParam, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 
-from api.deps import Authorized, JsonBody, RepoDep
+from api.deps import Authorized, CacheDep, JsonBody, RepoDep
 from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.playback_answers import BUSY, PENDING, answer
 from api.views import champion_public
@@ -24,15 +24,19 @@ Task = Literal[Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION, Sta
 
 
 @router.get("", response_model=ChampionsPublic)
-def list_champions(repo: RepoDep,
+async def list_champions(repo: RepoDep, cache: CacheDep,
                    experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
                    fitness: Annotated[Literal[FinalFitness.F1, FinalFitness.F2] | None, Query()] = None,
                    task: Annotated[Task | None, Query()] = None,
                    limit: Annotated[int, Query(ge=1, le=500)] = 50,
-                   offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> ChampionsPublic:
+                   offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> Response:
     """Ordered by held-out fitness, best first."""
-    rows, count = repo.champions(experiment=experiment, final_fitness=fitness, stage=task, limit=limit, offset=offset)
-    return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
+    def read() -> ChampionsPublic:
+        rows, count = repo.champions(experiment=experiment, final_fitness=fitness, stage=task, limit=limit,
+                                     offset=offset)
+        return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
+
+    return await cache.answer(f"champions?{experiment}&{fitness}&{task}&{limit}&{offset}", read)
 
 
 @router.get("/controller.py", response_class=Response,
@@ -44,8 +48,8 @@ def portable_controller() -> Response:
 
 
 @router.get("/{champion_id}", response_model=ChampionPublic, responses=NOT_FOUND)
-def get_champion(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep) -> ChampionPublic:
-    return champion_public(repo.get_champion(champion_id))
+async def get_champion(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep, cache: CacheDep) -> Response:
+    return await cache.answer(f"champion/{champion_id}", lambda: champion_public(repo.get_champion(champion_id)))
 
 
 @router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}},

@@ -6,10 +6,10 @@ import logging
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
-from api.deps import RETRY_AFTER_S, RepoDep, service_problem
+from api.deps import RETRY_AFTER_S, CacheDep, RepoDep, service_problem
 from api.schemas import UNAVAILABLE, Health, Names, PresetCost
 from services.es.strategy import STRATEGY_NAMES
-from storage.records import STATUSES, RunStatus
+from storage.records import STATUSES, RunStatus, StorageError
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 
 router = APIRouter(tags=["operations"])
@@ -17,7 +17,7 @@ log = logging.getLogger("swarmevo.api")
 
 
 @router.get("/health", response_model=Health, responses=UNAVAILABLE)
-def health(repo: RepoDep, request: Request) -> Health:
+async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
     """Whether the database answers and the coordinator can write, and the schema revision: 503 naming the
     cause when not (a busy or full database, a stopped coordinator). No path or URL: the reply is public."""
     from storage.door import backend, schema_revision
@@ -27,17 +27,20 @@ def health(repo: RepoDep, request: Request) -> Health:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"degraded: {problem}",
                             headers={"Retry-After": str(RETRY_AFTER_S)})
 
-    try:
+    def read() -> Health:
         revision = schema_revision(repo) if getattr(repo, "engine", None) is not None else "memory"
-    except Exception:  # the database is unreachable: say so instead of a 500, and log where and why
+        return Health(status="ok", database=backend(repo), schema_revision=revision or "none")
+
+    try:  # the change token is a query too: a database that answers it is up (api/read_cache.py)
+        return await cache.answer("health", read)
+    except StorageError:  # the database is unreachable: say so instead of a 500, and log where and why
         log.exception("health check: the database does not answer")
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
                             "database unavailable (the server's log says why)") from None
-    return Health(status="ok", database=backend(repo), schema_revision=revision or "none")
 
 
 @router.get("/names", response_model=Names)
-def names() -> Names:
+async def names() -> Names:
     """Every name a request may use, from the enums the service itself uses (the dashboard's choices)."""
     return Names(experiments=list(EXPERIMENTS), fitness=list(FINAL_FITNESS), presets=list(PRESET_NAMES),
                  tasks=list(STAGES), statuses=list(STATUSES), strategies=list(STRATEGY_NAMES))

@@ -6,11 +6,11 @@ import asyncio
 import json
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Header, HTTPException, Query, Request, status
+from fastapi import APIRouter, Header, HTTPException, Query, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from api.deps import Authorized, JsonBody, RepoDep, Serving, SettingsDep
+from api.deps import Authorized, CacheDep, JsonBody, RepoDep, Serving, SettingsDep
 from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationsPublic, RunCreate,
                          RunPublic, RunsPublic)
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
@@ -60,16 +60,19 @@ def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPubl
 
 
 @router.get("", response_model=RunsPublic)
-def list_runs(repo: RepoDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
+async def list_runs(repo: RepoDep, cache: CacheDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
               experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
-              limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> RunsPublic:
-    runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
-    return RunsPublic(data=[run_public(r) for r in runs], count=count)
+              limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> Response:
+    def read() -> RunsPublic:
+        runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
+        return RunsPublic(data=[run_public(r) for r in runs], count=count)
+
+    return await cache.answer(f"runs?{status_}&{experiment}&{limit}&{offset}", read)
 
 
 @router.get("/{run_id}", response_model=RunPublic, responses=NOT_FOUND)
-def get_run(run_id: str, repo: RepoDep) -> RunPublic:
-    return run_public(repo.get_run(run_id), repo.stage_sources(run_id))
+async def get_run(run_id: str, repo: RepoDep, cache: CacheDep) -> Response:
+    return await cache.answer(f"run/{run_id}", lambda: run_public(repo.get_run(run_id), repo.stage_sources(run_id)))
 
 
 @router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized, JsonBody],

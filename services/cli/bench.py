@@ -43,6 +43,28 @@ def register(sub) -> None:
     b.add_argument("--repetitions", type=positive, default=5)
     b.add_argument("--steps", type=positive, default=2000)
     b.set_defaults(func=_cmd_bench_env)
+    b = bench.add_parser("storage", help="ms per write of a generation (μ 60 × 883 genes, λ 400) and per read "
+                         "query, on each database side by side")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--database-url", action="append", default=[], metavar="URL",
+                   help="an empty database to write into, given once per database (a URL, or a SQLite file's "
+                        "path); default: a temporary SQLite file")
+    b.add_argument("--generations", type=positive, default=10)
+    b.add_argument("--lam", type=positive, default=400, help="candidates per generation (default 400)")
+    b.set_defaults(func=_cmd_bench_storage)
+    b = bench.add_parser("api", help="requests a second and p50/p99 latency of a real api server under "
+                         "concurrent clients, on each database side by side")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--database-url", action="append", default=[], metavar="URL",
+                   help="the database the server reads, given once per database; an empty one is filled with "
+                        "the committed small-preset comparison; default: a temporary SQLite file")
+    b.add_argument("--connections", type=positive, default=16)
+    b.add_argument("--seconds", type=float, default=5.0, help="per route and round (default 5)")
+    b.add_argument("--rounds", type=positive, default=3)
+    b.add_argument("--route", action="append", default=[], metavar="PATH",
+                   help="a GET path to drive, given once per path (default: /api/v1/health, /names, /runs, "
+                        "/champions)")
+    b.set_defaults(func=_cmd_bench_api)
 
 
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
@@ -123,4 +145,49 @@ def _cmd_bench_env(args: argparse.Namespace) -> int:
     else:
         print(f"World.step {report['us_world_step_median']:8.1f} µs, env step {report['us_env_step_median']:8.1f} µs "
               f"(median of {args.repetitions}): ratio {report['ratio']:.2f}")
+    return 0
+
+
+def _cmd_bench_storage(args: argparse.Namespace) -> int:
+    from services.benchmarks.databases import databases, is_empty
+    from services.benchmarks.storage_cost import bench_storage
+    from worker.errors import ConfigError
+
+    with databases(args.database_url) as urls:
+        for label, url in urls:
+            if args.database_url and not is_empty(url):
+                raise ConfigError("database-url", f"the {label} database is not empty: bench storage writes a "
+                                  "run into it; give an empty one")
+        report = bench_storage(urls, generations=args.generations, lam=args.lam)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"a generation of μ {report['mu']} × {report['genes']} genes (state {report['state_bytes']} bytes), "
+          f"λ {report['lam']}; medians of {report['generations']} generations and {report['reads']} reads, ms")
+    names = list(report["databases"][0]["ms"])
+    print(f"{'':<20}" + "".join(f"{d['backend']:>16}" for d in report["databases"]))
+    for name in names:
+        print(f"{name:<20}" + "".join(f"{d['ms'][name]:>10.2f} ×{d['ratio'][name]:<4.2f}"
+                                     for d in report["databases"]))
+    return 0
+
+
+def _cmd_bench_api(args: argparse.Namespace) -> int:
+    from services.benchmarks.api_load import ROUTES, bench_api
+    from services.benchmarks.databases import databases
+
+    if args.seconds <= 0:
+        raise ValueError(f"--seconds must be above 0, got {args.seconds}")
+    with databases(args.database_url) as urls:
+        report = bench_api(urls, tuple(args.route) or ROUTES, args.connections, args.seconds, args.rounds)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{report['connections']} keep-alive connections, {report['seconds']:g} s a route a round, median of "
+          f"{report['rounds']} rounds, {report['cpus']} CPUs shared by server and clients")
+    for d in report["databases"]:
+        print(d["backend"])
+        for r in d["routes"]:
+            print(f"  {r['route']:<22} {r['per_second']:>8.0f}/s  p50 {r['p50_ms']:>6.2f} ms  p99 {r['p99_ms']:>7.2f} ms"
+                  f"  errors {r['errors']}  ×{r['ratio']:.2f}")
     return 0

@@ -1,7 +1,7 @@
 """The request path counts what it reads, over raw sockets against a real ``swarmevo api``: a request with
 both Content-Length and Transfer-Encoding gets 400; a chunked body is cut with 413 at the limit while the
 server's memory stays flat; with a token, nothing is read before the 401; slow heads and slow bodies are
-dropped within their deadlines; connections beyond the bound get 503."""
+dropped within their deadlines; a head beyond 64 KiB gets 431; connections beyond the bound get 503."""
 
 from __future__ import annotations
 
@@ -102,7 +102,7 @@ def test_content_length_with_transfer_encoding_gets_400(servers):
     with _connect(port) as s:
         s.sendall(_head("/runs", "Content-Length: 10", "Transfer-Encoding: chunked") + b"a\r\n0123456789\r\n0\r\n\r\n")
         reply = _reply(s)
-    assert _status(reply) == 400 and b"Content-Length and Transfer-Encoding" in reply
+    assert _status(reply) == 400 and b"Transfer-Encoding can't be present with Content-Length" in reply, reply
 
 
 @pytest.mark.slow
@@ -154,7 +154,7 @@ def test_slow_heads_are_dropped_within_the_deadline(servers):
         while time.monotonic() - t0 < 8:
             for c in clients:
                 try:
-                    c.send(head[:1] if time.monotonic() - t0 < 0.1 else b"a")  # a byte a client a round
+                    c.send(head if time.monotonic() - t0 < 0.1 else b"a")  # then a byte of X-Slow a round
                 except OSError:
                     pass
             if all(_closed(c) for c in clients):
@@ -180,6 +180,22 @@ def test_a_slow_body_gets_408(servers):
 
 
 @pytest.mark.slow
+def test_a_head_beyond_64_kib_gets_431_and_the_server_stays_responsive(servers):
+    port, _ = servers["open"]
+    s = _connect(port)
+    try:  # 100 headers of 1 KiB, the head never ended: the server answers and closes before it is all sent
+        s.sendall(b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+                  b"".join(f"X-Filler-{i}: {'a' * 1024}\r\n".encode() for i in range(100)))
+    except (BrokenPipeError, ConnectionResetError):
+        pass
+    reply = _reply(s, timeout=5)
+    s.close()
+    assert _status(reply) == 431 and b"larger than 65536 bytes" in reply, reply[:200]
+    with _connect(port) as small:  # a large but bounded head is answered
+        small.sendall(b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Fine: " + b"b" * 8000 + b"\r\n\r\n")
+        assert _status(_reply(small)) == 200
+
+
 def test_connections_beyond_the_bound_get_503(servers):
     port, _ = servers["open"]
     idle = [_connect(port) for _ in range(40)]

@@ -2,6 +2,7 @@
 
 import sqlite3
 import pytest
+from sqlalchemy import make_url
 
 from storage.engine import ensure_schema, make_engine, upgrade
 from storage.memory import MemoryRepository
@@ -307,3 +308,45 @@ def test_concurrent_submissions_and_claims_never_lose_or_share_a_run(repo):
         claims = list(pool.map(claimer, ["c1", "c2", "c3", "c4"]))
     taken = [rid for got in claims for rid in got]
     assert sorted(taken) == sorted(made)  # each once
+
+
+def test_the_change_token_moves_with_every_commit_of_any_connection(repo):
+    """The read cache's premise (api/read_cache.py): the token stays while nothing is committed, and moves
+    when this repository or another connection commits, whether it is read in a thread or on a loop."""
+    import asyncio
+
+    if isinstance(repo, MemoryRepository):
+        assert repo.change_token() is None and asyncio.run(repo.change_token_async()) is None
+        return
+    first = repo.change_token()
+    assert first is not None and repo.change_token() == first  # nothing committed
+    assert repo.get_run(repo.create_run("a", SPEC, 8, 1000).id).name == "a"
+    second = repo.change_token()
+    assert second != first
+    assert asyncio.run(repo.change_token_async()) == second  # the loop's own connection reads the same
+    other = SqlRepository(make_engine(repo.engine.url.render_as_string(hide_password=False)))
+    try:
+        other.list_runs()  # another connection's read moves nothing
+        assert repo.change_token() == second
+        other.create_run("b", SPEC, 8, 1000)  # its commit does
+        third = repo.change_token()
+        assert third != second and asyncio.run(repo.change_token_async()) == third
+    finally:
+        other.engine.dispose()
+
+
+@pytest.mark.postgres
+def test_the_change_token_needs_no_privilege_on_postgresql(postgres):
+    url = postgres()
+    engine = make_engine(url)
+    ensure_schema(engine, url)
+    with engine.begin() as conn:
+        conn.exec_driver_sql("CREATE ROLE plain LOGIN")
+        conn.exec_driver_sql("GRANT SELECT ON ALL TABLES IN SCHEMA public TO plain")
+    engine.dispose()
+    plain = SqlRepository(make_engine(make_url(url).set(username="plain").render_as_string(hide_password=False)))
+    try:
+        token = plain.change_token()
+        assert token and plain.change_token() == token and plain.list_runs() == ([], 0)
+    finally:
+        plain.engine.dispose()
