@@ -31,12 +31,10 @@ async def list_champions(repo: RepoDep, cache: CacheDep,
                    limit: Annotated[int, Query(ge=1, le=500)] = 50,
                    offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> Response:
     """Ordered by held-out fitness, best first."""
-    def read() -> ChampionsPublic:
-        rows, count = repo.champions(experiment=experiment, final_fitness=fitness, stage=task, limit=limit,
-                                     offset=offset)
-        return ChampionsPublic(data=[champion_public(c) for c in rows], count=count)
-
-    return await cache.answer(f"champions?{experiment}&{fitness}&{task}&{limit}&{offset}", read)
+    return await cache.answer(f"champions?{experiment}&{fitness}&{task}&{limit}&{offset}",
+                              lambda: repo.champions(experiment=experiment, final_fitness=fitness, stage=task,
+                                                     limit=limit, offset=offset),
+                              lambda page: ChampionsPublic(data=[champion_public(c) for c in page[0]], count=page[1]))
 
 
 @router.get("/controller.py", response_class=Response,
@@ -49,7 +47,7 @@ def portable_controller() -> Response:
 
 @router.get("/{champion_id}", response_model=ChampionPublic, responses=NOT_FOUND)
 async def get_champion(champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep, cache: CacheDep) -> Response:
-    return await cache.answer(f"champion/{champion_id}", lambda: champion_public(repo.get_champion(champion_id)))
+    return await cache.answer(f"champion/{champion_id}", lambda: repo.get_champion(champion_id), champion_public)
 
 
 @router.get("/{champion_id}/artefact", responses={200: {"content": {"application/json": {}}},

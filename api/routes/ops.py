@@ -27,12 +27,12 @@ async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"degraded: {problem}",
                             headers={"Retry-After": str(RETRY_AFTER_S)})
 
-    def read() -> Health:
-        revision = schema_revision(repo) if getattr(repo, "engine", None) is not None else "memory"
-        return Health(status="ok", database=backend(repo), schema_revision=revision or "none")
+    def read() -> str:
+        return (schema_revision(repo) if getattr(repo, "engine", None) is not None else "memory") or "none"
 
     try:  # the change token is a query too: a database that answers it is up (api/read_cache.py)
-        return await cache.answer("health", read)
+        return await cache.answer("health", read, lambda revision: Health(status="ok", database=backend(repo),
+                                                                          schema_revision=revision))
     except StorageError:  # the database is unreachable: say so instead of a 500, and log where and why
         log.exception("health check: the database does not answer")
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,

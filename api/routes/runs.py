@@ -63,16 +63,15 @@ def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPubl
 async def list_runs(repo: RepoDep, cache: CacheDep, status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
               experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
               limit: Annotated[int, Query(ge=1, le=500)] = 50, offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> Response:
-    def read() -> RunsPublic:
-        runs, count = repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset)
-        return RunsPublic(data=[run_public(r) for r in runs], count=count)
-
-    return await cache.answer(f"runs?{status_}&{experiment}&{limit}&{offset}", read)
+    return await cache.answer(f"runs?{status_}&{experiment}&{limit}&{offset}",
+                              lambda: repo.list_runs(status=status_, experiment=experiment, limit=limit, offset=offset),
+                              lambda page: RunsPublic(data=[run_public(r) for r in page[0]], count=page[1]))
 
 
 @router.get("/{run_id}", response_model=RunPublic, responses=NOT_FOUND)
 async def get_run(run_id: str, repo: RepoDep, cache: CacheDep) -> Response:
-    return await cache.answer(f"run/{run_id}", lambda: run_public(repo.get_run(run_id), repo.stage_sources(run_id)))
+    return await cache.answer(f"run/{run_id}", lambda: (repo.get_run(run_id), repo.stage_sources(run_id)),
+                              lambda read: run_public(*read))
 
 
 @router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[Authorized, JsonBody],

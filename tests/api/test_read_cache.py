@@ -1,6 +1,8 @@
 """The read routes' cache (api/read_cache.py) on SQLite and PostgreSQL: an unchanged database is answered
 from the cache, and anything committed by another process's connection is in the very next answer."""
 
+import time
+
 import pytest
 from fastapi.testclient import TestClient
 
@@ -32,6 +34,11 @@ def test_answers_are_kept_until_anything_is_committed_and_never_after(backend, t
             assert client.get(f"/api/v1/runs/{run.id}").json()["status"] == "QUEUED"
             other.claim_run("elsewhere", 30)
             assert client.get(f"/api/v1/runs/{run.id}").json()["status"] == "RUNNING"
+            ages = []
+            for _ in range(2):  # kept records, but the answer is of its own time
+                time.sleep(0.05)
+                ages.append(client.get(f"/api/v1/runs/{run.id}").json()["heartbeat_age_seconds"])
+            assert ages[1] >= ages[0] + 0.04, ages
             assert client.get("/api/v1/runs", params={"status": "QUEUED"}).json()["count"] == 0
 
             # a miss of another key, and a 404, are not kept in place of the answer
