@@ -6,6 +6,11 @@
 # driver without the cluster's token.
 # Ray's ports stay on the compose network (nothing is published but the api); the SQLite file and the
 # artefacts live on one named volume shared by the coordinator and the api.
+# On PostgreSQL (README: PostgreSQL), with a second api replica and a second coordinator that takes over a
+# run whose coordinator died:
+#   export POSTGRES_PASSWORD=$(python3 -c "import secrets; print(secrets.token_urlsafe(24))")
+#   export SWARMEVO_DATABASE_URL=postgresql://swarmevo:$POSTGRES_PASSWORD@postgres:5432/swarmevo
+#   docker compose --profile postgres up
 # tests/e2e/test_cluster.py starts these same commands as plain processes on loopback.
 
 x-swarmevo: &swarmevo
@@ -13,7 +18,7 @@ x-swarmevo: &swarmevo
   image: swarmevo:latest
   environment: &env
     RAY_USAGE_STATS_ENABLED: "0"
-    SWARMEVO_DATABASE_URL: sqlite:////data/swarmevo.db
+    SWARMEVO_DATABASE_URL: ${SWARMEVO_DATABASE_URL:-sqlite:////data/swarmevo.db}
     SWARMEVO_ARTEFACT_DIR: /data/artefacts
 
 x-ray-token: &ray_token "${RAY_AUTH_TOKEN:?set RAY_AUTH_TOKEN, the Ray cluster's shared token: export RAY_AUTH_TOKEN=$(python3 -c 'import secrets; print(secrets.token_hex(32))')}"
@@ -48,11 +53,12 @@ services:
       timeout: 10s
       retries: 12
 
-  coordinator:
+  coordinator: &coordinator
     <<: *swarmevo
+    restart: on-failure  # on PostgreSQL it may start before the server answers
     # A Ray driver needs a Ray node on its own machine: the coordinator joins as one with no CPUs, so that
     # no evaluation runs beside it, and then attaches to it.
-    command: sh -c "ray start --address=ray-head:6379 --num-cpus=0 --disable-usage-stats && exec swarmevo coordinator --database-url sqlite:////data/swarmevo.db"
+    command: sh -c "ray start --address=ray-head:6379 --num-cpus=0 --disable-usage-stats && exec swarmevo coordinator --database-url ${SWARMEVO_DATABASE_URL:-sqlite:////data/swarmevo.db}"
     shm_size: 1gb
     environment:
       <<: *env
@@ -72,9 +78,10 @@ services:
       timeout: 5s
       retries: 3
 
-  api:
+  api: &api
     <<: *swarmevo
-    command: swarmevo api --host 0.0.0.0 --port 8000 --database-url sqlite:////data/swarmevo.db
+    restart: on-failure
+    command: swarmevo api --host 0.0.0.0 --port 8000 --database-url ${SWARMEVO_DATABASE_URL:-sqlite:////data/swarmevo.db}
     environment:
       <<: *env
       SWARMEVO_API_TOKEN: "${SWARMEVO_API_TOKEN:?set SWARMEVO_API_TOKEN, the api refuses to listen beyond loopback without one}"
@@ -88,5 +95,36 @@ services:
       timeout: 5s
       retries: 6
 
+  # --- the profile `postgres`: the database server, a second api replica and a second coordinator -------------
+  postgres:
+    profiles: [postgres]
+    build:
+      context: .
+      dockerfile: Dockerfile.postgres
+    image: swarmevo-postgres:latest
+    environment:
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:-}  # its entrypoint refuses to make a cluster without one
+    volumes:
+      - swarmevo-postgres:/var/lib/postgresql/data
+
+  api-2:
+    <<: *api
+    profiles: [postgres]
+    ports:
+      - "127.0.0.1:8001:8000"
+    depends_on:
+      postgres:
+        condition: service_healthy
+
+  coordinator-2:
+    <<: *coordinator
+    profiles: [postgres]
+    depends_on:
+      ray-head:
+        condition: service_healthy
+      postgres:
+        condition: service_healthy
+
 volumes:
   swarmevo-data:
+  swarmevo-postgres:

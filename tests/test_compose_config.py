@@ -14,9 +14,10 @@ pytestmark = pytest.mark.skipif(COMPOSE is None and not os.environ.get("CI"),
                                 reason="docker-compose is installed by `make test` (Debian's package)")
 
 
-def _config(**env: str) -> subprocess.CompletedProcess:
-    clean = {k: v for k, v in os.environ.items() if k not in ("RAY_AUTH_TOKEN", "SWARMEVO_API_TOKEN")}
-    return subprocess.run([COMPOSE or "docker-compose", "-f", str(ROOT / "docker-compose.yml"), "config"],
+def _config(*flags: str, **env: str) -> subprocess.CompletedProcess:
+    clean = {k: v for k, v in os.environ.items()
+             if k not in ("RAY_AUTH_TOKEN", "SWARMEVO_API_TOKEN", "SWARMEVO_DATABASE_URL", "POSTGRES_PASSWORD")}
+    return subprocess.run([COMPOSE or "docker-compose", "-f", str(ROOT / "docker-compose.yml"), *flags, "config"],
                           capture_output=True, text=True, env={**clean, **env}, timeout=60)
 
 
@@ -40,3 +41,24 @@ def test_the_compose_file_is_refused_without_a_token_and_says_how_to_make_it(mis
     out = _config(**env)
     assert out.returncode != 0
     assert f"set {missing}" in out.stderr and hint in out.stderr, out.stderr
+
+
+def test_the_postgres_profile_puts_both_replicas_and_both_coordinators_on_the_server():
+    import yaml
+
+    url = "postgresql://swarmevo:pw@postgres:5432/swarmevo"
+    out = _config("--profile", "postgres", RAY_AUTH_TOKEN="a" * 64, SWARMEVO_API_TOKEN="t0ken",
+                  POSTGRES_PASSWORD="pw", SWARMEVO_DATABASE_URL=url)
+    assert out.returncode == 0, out.stderr
+    services = yaml.safe_load(out.stdout)["services"]
+    assert services["postgres"]["environment"]["POSTGRES_PASSWORD"] == "pw"
+    assert services["postgres"]["build"]["dockerfile"] == "Dockerfile.postgres"
+    for name in ("api", "api-2", "coordinator", "coordinator-2"):
+        assert f"--database-url {url}" in services[name]["command"], name
+        assert services[name]["environment"]["SWARMEVO_DATABASE_URL"] == url
+    assert services["api-2"]["ports"] == ["127.0.0.1:8001:8000/tcp"]  # loopback only, as the first one's
+    assert "postgres" in services["api-2"]["depends_on"] and "postgres" in services["coordinator-2"]["depends_on"]
+    assert services["coordinator-2"]["environment"]["RAY_AUTH_TOKEN"] == "a" * 64
+
+    default = yaml.safe_load(_config(RAY_AUTH_TOKEN="a" * 64, SWARMEVO_API_TOKEN="t0ken").stdout)["services"]
+    assert "sqlite:////data/swarmevo.db" in default["api"]["command"]  # without the URL: SQLite, as before

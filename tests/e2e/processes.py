@@ -93,3 +93,17 @@ def api_healthy(base: str) -> bool:
         return httpx.get(f"{base}/health", timeout=2).status_code == 200
     except httpx.HTTPError:
         return False
+
+
+def compose_command(service: str, **replace: str) -> str:
+    """The command docker-compose.yml gives ``service``, its ``${VAR:-default}`` interpolated as compose does
+    (from this environment, where the tests set none of them: the defaults), then ``replace``'s substitutions."""
+    import re
+
+    import yaml
+
+    command = yaml.safe_load((ROOT / "docker-compose.yml").read_text())["services"][service]["command"]
+    command = re.sub(r"\$\{(\w+):-([^}]*)\}", lambda m: os.environ.get(m[1]) or m[2], command)
+    for old, new in replace.items():
+        command = command.replace(old, new)
+    return command

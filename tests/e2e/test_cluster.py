@@ -19,12 +19,11 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import numpy as np
 import pytest
-import yaml
 
 from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
-from tests.e2e.processes import BIN, ROOT, Processes, api_healthy, environment, free_port, wait_until
+from tests.e2e.processes import BIN, Processes, api_healthy, compose_command, environment, free_port, wait_until
 from worker.controllers import artefact as art
 
 OVERRIDES = {"generations": 4, "lam": 6, "steps_subtask": 300, "steps_full": 400}
@@ -32,11 +31,7 @@ TOKEN = "cluster-test-token"
 
 
 def _compose_command(service: str, **replace: str) -> list[str]:
-    compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
-    command = compose["services"][service]["command"]
-    for old, new in replace.items():
-        command = command.replace(old, new)
-    argv = shlex.split(command)
+    argv = shlex.split(compose_command(service, **replace))
     return argv if argv[0] == "sh" else [str(BIN / argv[0]), *argv[1:]]  # sh finds both on PATH
 
 

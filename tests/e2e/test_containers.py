@@ -1,4 +1,6 @@
 """The compose services as containers of the image the Dockerfile builds, on a Docker daemon of the test's own.
+The profile ``postgres`` as containers too: Dockerfile.postgres's server, two api replicas and two
+coordinators on it, the first coordinator killed mid-run.
 
 Host networking on loopback addresses (no bridge): the Ray head on 127.0.0.2, a second Ray node on
 127.0.0.3, the coordinator (a zero-CPU Ray node and the driver) and the api on 127.0.0.4, each started with
@@ -16,10 +18,9 @@ import shlex
 
 import httpx
 import pytest
-import yaml
 
 from tests.e2e import docker_host
-from tests.e2e.processes import ROOT, api_healthy, free_port, wait_until
+from tests.e2e.processes import ROOT, api_healthy, compose_command, free_port, wait_until
 from worker.controllers import artefact as art
 
 WHY = docker_host.available()
@@ -41,10 +42,7 @@ def image():
 
 
 def _command(service: str, **replace: str) -> list[str]:
-    command = yaml.safe_load((ROOT / "docker-compose.yml").read_text())["services"][service]["command"]
-    for old, new in replace.items():
-        command = command.replace(old, new)
-    return shlex.split(command)
+    return shlex.split(compose_command(service, **replace))
 
 
 def _run(name: str, argv: list[str], env: dict, data: str | None = None) -> None:
@@ -121,4 +119,62 @@ def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image,
         assert (data / "swarmevo.db").is_file() and (data / "swarmevo.db").stat().st_uid == 1000
     finally:
         for name in names:
+            docker_host.docker("rm", "-f", name, check=False, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def postgres_image(image):
+    docker_host.docker("build", "--network", "host", "-f", str(ROOT / "Dockerfile.postgres"), "-t",
+                       "swarmevo-postgres:latest", str(ROOT), timeout=1800)
+    return "swarmevo-postgres:latest"
+
+
+def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator(image, postgres_image, tmp_path):
+    """The coordinators here evaluate in process (``--workers 1``) rather than on a Ray cluster: the cluster is
+    the test above's; this one is about the database. The api replicas run the compose file's command."""
+    tag = secrets.token_hex(3)
+    names = {s: f"swarmevo-{s}-{tag}" for s in ("postgres", "api", "api-2", "coordinator", "coordinator-2")}
+    password, pg_port = secrets.token_urlsafe(12), free_port("127.0.0.5")
+    url = f"postgresql://swarmevo:{password}@127.0.0.5:{pg_port}/swarmevo"
+    api_ports = {"api": free_port("127.0.0.4"), "api-2": free_port("127.0.0.6")}
+    hosts = {"api": "127.0.0.4", "api-2": "127.0.0.6"}
+    try:
+        docker_host.docker("run", "-d", "--name", names["postgres"], "--network", "host", "-e",
+                           f"POSTGRES_PASSWORD={password}", "-e", "POSTGRES_LISTEN=127.0.0.5", "-e",
+                           f"POSTGRES_PORT={pg_port}", postgres_image, timeout=120)
+        wait_until(lambda: "ready to accept connections" in _logs(names["postgres"]), 120, 0.5, "PostgreSQL")
+        bases = []
+        for svc in ("api", "api-2"):
+            _run(names[svc], _command("api", **{"0.0.0.0": hosts[svc], "8000": str(api_ports[svc]),
+                                              "sqlite:////data/swarmevo.db": url}), {"SWARMEVO_DATABASE_URL": url})
+            bases.append(f"http://{hosts[svc]}:{api_ports[svc]}/api/v1")
+        for base in bases:
+            wait_until(lambda: api_healthy(base), 120, 0.5, "an api replica container")
+        assert httpx.get(f"{bases[1]}/health").json()["database"] == "postgresql"
+
+        body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 29,
+                "overrides": {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400}}
+        run = httpx.post(f"{bases[0]}/runs", json=body).json()  # no token: loopback only
+        assert httpx.get(f"{bases[1]}/runs/{run['id']}").json()["status"] == "QUEUED"
+        coordinator = ["swarmevo", "coordinator", "--database-url", url, "--workers", "1", "--lease-seconds", "3"]
+        env = {"RAY_USAGE_STATS_ENABLED": "0", "SWARMEVO_ARTEFACT_DIR": "/tmp/artefacts"}
+        _run(names["coordinator"], coordinator, env)
+        state = lambda: httpx.get(f"{bases[1]}/runs/{run['id']}", timeout=5).json()  # noqa: E731
+        wait_until(lambda: state()["generation"] >= 2, 600, 0.3, "the first coordinator's generations")
+        _run(names["coordinator-2"], coordinator, env)
+        wait_until(lambda: "coordinator " in _logs(names["coordinator-2"]), 120, 0.3, "the second coordinator")
+        docker_host.docker("kill", names["coordinator"], timeout=60)  # SIGKILL, mid-run
+        assert state()["status"] == "RUNNING" and state()["generation"] < state()["generations_total"]
+
+        final = wait_until(lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(
+            state()), 900, 1.0, "the run, taken over")
+        assert final["status"] == "SUCCEEDED", _logs(names["coordinator-2"])[-3000:]
+        assert f"run {run['id']} succeeded" in _logs(names["coordinator-2"])
+        first = httpx.get(f"{bases[0]}/champions", params={"task": "allocation"}).json()["data"]
+        assert first == httpx.get(f"{bases[1]}/champions", params={"task": "allocation"}).json()["data"]
+        assert first and first[0]["run_id"] == run["id"]
+        user = docker_host.docker("exec", names["postgres"], "id", "-un", timeout=60).stdout.strip()
+        assert user == "postgres"
+    finally:
+        for name in names.values():
             docker_host.docker("rm", "-f", name, check=False, timeout=120)
