@@ -1,9 +1,15 @@
 """Two api replicas and two coordinators on one PostgreSQL database, as the compose profile ``postgres`` runs
 them (here as plain processes on loopback): a run submitted through one replica is at once in the other's
-answers, the coordinator that holds it is killed mid-run, the other takes it over when the lease runs out, and
-the run ends exactly as an uninterrupted one; both replicas then give the same answers."""
+answers; the coordinator that holds it is frozen (SIGSTOP) past its lease, the other takes it over, and the
+frozen one, thawed, finds its lease lost and writes nothing; the run ends exactly as an uninterrupted one,
+both replicas give the same answers, and 200 submissions at once through both replicas are all stored.
+(A coordinator killed mid-run on PostgreSQL: tests/e2e/test_crash_resume.py and test_containers.py.)"""
 
 from __future__ import annotations
+
+import os
+import signal
+from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import numpy as np
@@ -21,7 +27,7 @@ OVERRIDES = {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400
 SPEC = ExperimentSpec.make("composite", "F2", "smoke", 23, OVERRIDES)
 
 
-def test_a_second_coordinator_takes_over_a_killed_ones_run_and_both_replicas_agree(tmp_path, postgres):
+def test_a_second_coordinator_takes_over_from_a_frozen_one_and_both_replicas_agree(tmp_path, postgres):
     url = postgres()
     procs = Processes(tmp_path)
     try:
@@ -48,15 +54,19 @@ def test_a_second_coordinator_takes_over_a_killed_ones_run_and_both_replicas_agr
         wait_until(lambda: state()["generation"] >= 2, 300, 0.2, "the first coordinator's generations")
         procs.start("coordinator-2", coordinator)  # waits: the run is under the first one's lease
         wait_until(lambda: "coordinator " in procs.log("coordinator-2"), 60, 0.2, "the second coordinator")
-        procs.kill("coordinator-1")
-        killed_at = state()["generation"]
-        assert killed_at < state()["generations_total"]  # mid-run
+        frozen = procs.procs["coordinator-1"]
+        os.killpg(frozen.pid, signal.SIGSTOP)  # frozen mid-run, well past its 3 s lease
+        frozen_at = state()["generation"]
+        assert frozen_at < state()["generations_total"]
+        wait_until(lambda: state()["generation"] >= frozen_at + 2, 300, 0.3, "the second coordinator's generations")
+        os.killpg(frozen.pid, signal.SIGCONT)  # thawed while the second one holds the run
+        wait_until(lambda: "lease lost" in procs.log("coordinator-1"), 120, 0.3, "the thawed one to give up")
 
         final = wait_until(lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(
             state()), 600, 0.5, "the run, taken over")
         assert final["status"] == "SUCCEEDED", procs.log("coordinator-2")[-3000:]
         assert f"run {run['id']} succeeded" in procs.log("coordinator-2")  # the second one finished it
-        assert run["id"] not in procs.log("coordinator-1")
+        assert f"run {run['id']} succeeded" not in procs.log("coordinator-1")
 
         # exactly the uninterrupted result: the same champions, every generation once
         repo = open_repository(url, check=False)
@@ -70,6 +80,19 @@ def test_a_second_coordinator_takes_over_a_killed_ones_run_and_both_replicas_agr
                 assert np.array_equal(stored.genome, outcome.champion.genome), stage
         finally:
             repo.engine.dispose()
+
+        # 200 submissions at once, through both replicas (the coordinators stopped first: none of them runs)
+        procs.kill("coordinator-1")
+        procs.kill("coordinator-2")
+        with ThreadPoolExecutor(20) as pool:
+            answers = list(pool.map(lambda i: httpx.post(f"{bases[i % 2]}/runs", json={**body, "seed": 1000 + i},
+                                                         timeout=60), range(200)))
+        assert [a.status_code for a in answers] == [201] * 200
+        made = {a.json()["id"] for a in answers}
+        assert len(made) == 200
+        for base in bases:
+            listed = httpx.get(f"{base}/runs", params={"status": "QUEUED", "limit": 500}).json()
+            assert listed["count"] == 200 and {r["id"] for r in listed["data"]} == made
 
         def timeless(answer):  # a heartbeat's age is the time of the request
             if isinstance(answer, dict):
