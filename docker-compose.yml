@@ -58,7 +58,7 @@ services:
     restart: on-failure  # on PostgreSQL it may start before the server answers
     # A Ray driver needs a Ray node on its own machine: the coordinator joins as one with no CPUs, so that
     # no evaluation runs beside it, and then attaches to it.
-    command: sh -c "ray start --address=ray-head:6379 --num-cpus=0 --disable-usage-stats && exec swarmevo coordinator --database-url ${SWARMEVO_DATABASE_URL:-sqlite:////data/swarmevo.db}"
+    command: sh -c "ray start --address=ray-head:6379 --num-cpus=0 --disable-usage-stats && exec swarmevo coordinator"
     shm_size: 1gb
     environment:
       <<: *env
@@ -81,7 +81,9 @@ services:
   api: &api
     <<: *swarmevo
     restart: on-failure
-    command: swarmevo api --host 0.0.0.0 --port 8000 --database-url ${SWARMEVO_DATABASE_URL:-sqlite:////data/swarmevo.db}
+    # the database comes from SWARMEVO_DATABASE_URL in the environment, never the command line: a password
+    # in argv is anyone's to read (ps, docker inspect)
+    command: swarmevo api --host 0.0.0.0 --port 8000
     environment:
       <<: *env
       SWARMEVO_API_TOKEN: "${SWARMEVO_API_TOKEN:?set SWARMEVO_API_TOKEN, the api refuses to listen beyond loopback without one}"

@@ -23,15 +23,17 @@ from pydantic import BaseModel
 
 T = TypeVar("T")
 
-MAX_ENTRIES = 512
-"""The reads kept at most (a page of runs or champions each); the least recently asked goes first."""
+MAX_RECORDS = 20_000
+"""The records kept at most, counting a page as its rows (a run's is about a kilobyte): any client may page
+through every limit and offset; the least recently asked read goes first."""
 
 
 class ReadCache:
-    def __init__(self, repo, max_entries: int = MAX_ENTRIES) -> None:
+    def __init__(self, repo, max_records: int = MAX_RECORDS) -> None:
         self._repo = repo
-        self._max_entries = max_entries
-        self._entries: OrderedDict[str, tuple[str, object]] = OrderedDict()
+        self._max_records = max_records
+        self._entries: OrderedDict[str, tuple[str, object, int]] = OrderedDict()
+        self._records = 0
         self._lock = threading.Lock()
         self.hits = self.misses = 0
 
@@ -55,8 +57,16 @@ class ReadCache:
             if token is not None:
                 with self._lock:
                     self.misses += 1
-                    self._entries[key] = (token, records)
-                    self._entries.move_to_end(key)
-                    while len(self._entries) > self._max_entries:
-                        self._entries.popitem(last=False)
+                    self._keep(key, token, records)
         return Response(render(records).model_dump_json().encode(), media_type="application/json")
+
+    def _keep(self, key: str, token: str, records) -> None:
+        weight = len(records[0]) + 1 if isinstance(records, tuple) and isinstance(records[0], list) else 1
+        old = self._entries.pop(key, None)
+        if old is not None:
+            self._records -= old[2]
+        self._entries[key] = (token, records, weight)
+        self._records += weight
+        while self._records > self._max_records:
+            _, (_, _, dropped) = self._entries.popitem(last=False)
+            self._records -= dropped

@@ -11,6 +11,7 @@ if [ ! -s "$PGDATA/PG_VERSION" ]; then
         exit 2
     fi
     pwfile=$(mktemp)
+    trap 'rm -f "$pwfile"' EXIT  # gone even when initdb fails
     printf '%s' "$POSTGRES_PASSWORD" > "$pwfile"
     "$BIN/initdb" -D "$PGDATA" -U swarmevo --pwfile="$pwfile" --auth=scram-sha-256 -E UTF8 --locale=C.UTF-8 >/dev/null
     rm -f "$pwfile"

@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from datetime import datetime
 
-from sqlalchemy import Engine, String, func, select, text
+from sqlalchemy import JSON, Engine, String, func, null, select, text
 from sqlalchemy.exc import SQLAlchemyError
 
 from storage import models as m
@@ -72,17 +72,39 @@ def canonical_row(row) -> bytes:
     return json.dumps([canonical_value(v) for v in row], separators=(",", ":")).encode()
 
 
+def _json_columns(table) -> list:
+    return [c for c in table.columns if isinstance(c.type, JSON)]
+
+
 def _ordered(table, dialect: str):
     """Rows in primary-key order, strings by their bytes on both backends (PostgreSQL's default collation
-    would sort 'a-b' and 'ab' by the locale's rules, and the hashes would differ for nothing)."""
+    would sort 'a-b' and 'ab' by the locale's rules, and the hashes would differ for nothing). After the
+    columns, for each JSON column whether it is SQL NULL: the driver reads SQL NULL and JSON ``null`` both
+    as None, and the copy must keep which one it was."""
     keys = [c.collate("C") if dialect == "postgresql" and isinstance(c.type, String) else c
             for c in table.primary_key.columns]
-    return select(table).order_by(*keys)
+    nulls = [c.is_(None).label(f"{NULL_FLAG}{c.name}") for c in _json_columns(table)]
+    return select(table, *nulls).order_by(*keys)
+
+
+NULL_FLAG = "_sql_null_"
+
+
+def _insert(dst, table, batch: list[dict]) -> None:
+    """``batch`` into ``table``, each JSON column that was SQL NULL in the source written as SQL NULL (a
+    plain None would become JSON ``null``): one statement per pattern of such columns."""
+    groups: dict[tuple, list[dict]] = {}
+    for row in batch:
+        nulls = tuple(k[len(NULL_FLAG):] for k, v in row.items() if k.startswith(NULL_FLAG) and v)
+        groups.setdefault(nulls, []).append({k: v for k, v in row.items()
+                                             if not k.startswith(NULL_FLAG) and k not in nulls})
+    for nulls, rows in groups.items():
+        dst.execute(table.insert().values({name: null() for name in nulls}) if nulls else table.insert(), rows)
 
 
 def _hash(conn, table) -> TableCopy:
     digest, rows = hashlib.sha256(), 0
-    for row in conn.execute(_ordered(table, conn.dialect.name)):
+    for row in conn.execution_options(yield_per=BATCH).execute(_ordered(table, conn.dialect.name)):
         digest.update(canonical_row(row))
         digest.update(b"\n")
         rows += 1
@@ -147,10 +169,10 @@ def copy_all(source: Engine, source_url: str, destination: Engine, destination_u
                     batch.append(row._asdict())
                     rows += 1
                     if len(batch) == BATCH:
-                        dst.execute(table.insert(), batch)
+                        _insert(dst, table, batch)
                         batch = []
                 if batch:
-                    dst.execute(table.insert(), batch)
+                    _insert(dst, table, batch)
                 copied.append(TableCopy(table.name, rows, digest.hexdigest()))
                 if log is not None:
                     log(f"{table.name}: {rows} rows")

@@ -269,71 +269,99 @@ class ChangeProbe:
       commit record is written, moves before that: a read between the two would have been kept as new.)
       Writers of other databases of the server only cost a needless refresh.
 
-    On SQLite the read takes microseconds and never waits: its connection has no busy timeout, and a
-    database that is busy right then gives no token (the caller reads the database instead), so an event loop
-    may read it (``nonblocking``). On PostgreSQL it is a round trip to the server, for a worker thread."""
+    Each token starts with the number of the probe's connection: SQLite's counter is the connection's own
+    (a new one starts again at 2), so a token read after a reconnect can never equal one read before it.
+
+    On SQLite the read takes microseconds and never waits, so an event loop may read it (``nonblocking``):
+    the probe's connection is SQLite's own, outside the engine's pool (which a busy api can run out of), it
+    has no busy timeout, and a database that is busy right then gives no token (the caller reads the
+    database instead). On PostgreSQL it is a round trip to the server, over an asynchronous connection of its
+    own (``token_async``) or a pool connection held for good (``token``, for a worker thread)."""
 
     def __init__(self, engine: Engine) -> None:
         self._engine = engine
         self._lock = threading.Lock()
         self._conn = None
+        self._epoch = self._async_epoch = 0
+        """How many connections this probe has opened for ``token`` and for ``token_async``: the token's
+        first part (a thread's and a loop's tokens are never compared)."""
         self._async = None
-        """(event loop, psycopg.AsyncConnection) on PostgreSQL, once asked."""
+        """(event loop, asyncio.Lock, psycopg.AsyncConnection or None) on PostgreSQL, once asked."""
         self.nonblocking = engine.dialect.name == "sqlite"
 
     def token(self) -> str | None:
         with self._lock:
             try:
                 if self._conn is None:
-                    self._conn = self._engine.raw_connection()  # held for good: one pool connection less
-                    if self.nonblocking:
-                        self._conn.driver_connection.execute("PRAGMA busy_timeout=0")
-                    else:
-                        self._conn.driver_connection.autocommit = True  # no transaction left open on it
+                    self._conn = self._connect()
+                    self._epoch += 1
                 if self.nonblocking:
-                    return str(self._conn.driver_connection.execute("PRAGMA data_version").fetchone()[0])
-                return str(self._conn.driver_connection.execute(
-                    "SELECT pg_current_snapshot()::text").fetchone()[0])
+                    value = self._conn.execute("PRAGMA data_version").fetchone()[0]
+                else:
+                    value = self._conn.driver_connection.execute("SELECT pg_current_snapshot()::text").fetchone()[0]
+                return f"t{self._epoch}:{value}"
             except Exception as exc:  # busy right now, or gone: no token, and the next call reconnects
                 self._discard()
                 if self.nonblocking and ("locked" in str(exc) or "busy" in str(exc)):
                     return None
                 raise StorageUnavailable(f"the database is unavailable ({_first_line(exc)}); retry later") from exc
 
+    def _connect(self):
+        if self.nonblocking:
+            import sqlite3
+
+            # SQLite's own connection to the file (never a raw descriptor: storage/engine.py check_database)
+            return sqlite3.connect(self._engine.url.database, timeout=0, isolation_level=None,
+                                   check_same_thread=False)
+        conn = self._engine.raw_connection()  # held for good: one pool connection less
+        conn.driver_connection.autocommit = True  # no transaction left open on it
+        return conn
+
     async def token_async(self) -> str | None:
         """``token`` for an event loop: SQLite's at once, PostgreSQL's over an asynchronous connection of
         its own (a worker thread's hop cost more than the round trip), so a slow server holds up no other
-        request. One connection per event loop; psycopg queues the coroutines that share it."""
+        request. One connection per event loop, opened by one coroutine while the others wait for it;
+        psycopg queues the coroutines that share it."""
         if self.nonblocking:
             return self.token()
         import asyncio
 
-        import psycopg
-
         loop = asyncio.get_running_loop()
+        if self._async is None or self._async[0] is not loop:
+            if self._async is not None and self._async[2] is not None:
+                self._async[2].pgconn.finish()  # another loop's (a test client's): closed without it
+            self._async = (loop, asyncio.Lock(), None)
+        _, lock, conn = self._async
         try:
-            if self._async is None or self._async[0] is not loop or self._async[1].closed:
-                _, kwargs = self._engine.dialect.create_connect_args(self._engine.url)
-                kwargs.pop("context", None)
-                conn = await asyncio.wait_for(psycopg.AsyncConnection.connect(autocommit=True, **kwargs),
-                                              CONNECT_TIMEOUT_S)
-                self._async = (loop, conn)
-            cursor = await asyncio.wait_for(self._async[1].execute("SELECT pg_current_snapshot()::text"),
-                                            PROBE_TIMEOUT_S)
-            return str((await cursor.fetchone())[0])
+            async with lock:
+                conn = self._async[2]
+                if conn is None or conn.closed:
+                    conn = await asyncio.wait_for(self._open_async(), CONNECT_TIMEOUT_S)
+                    self._async_epoch += 1
+                    self._async = (loop, lock, conn)
+                epoch = self._async_epoch
+            cursor = await asyncio.wait_for(conn.execute("SELECT pg_current_snapshot()::text"), PROBE_TIMEOUT_S)
+            return f"a{epoch}:{(await cursor.fetchone())[0]}"
         except Exception as exc:  # gone, or no answer in time: the next call reconnects
-            if self._async is not None and self._async[0] is loop:
+            if conn is not None and self._async is not None and self._async[2] is conn:
+                self._async = (loop, lock, None)
                 try:
-                    await self._async[1].close()
+                    await conn.close()
                 except Exception:
                     pass
-                self._async = None
             raise StorageUnavailable(f"the database is unavailable ({_first_line(exc)}); retry later") from exc
+
+    async def _open_async(self):
+        import psycopg
+
+        _, kwargs = self._engine.dialect.create_connect_args(self._engine.url)
+        kwargs.pop("context", None)
+        return await psycopg.AsyncConnection.connect(autocommit=True, **kwargs)
 
     def _discard(self) -> None:
         if self._conn is not None:
             try:
-                self._conn.invalidate()
+                self._conn.close() if self.nonblocking else self._conn.invalidate()
             except Exception:
                 pass
             self._conn = None

@@ -54,11 +54,12 @@ def test_the_postgres_profile_puts_both_replicas_and_both_coordinators_on_the_se
     assert services["postgres"]["environment"]["POSTGRES_PASSWORD"] == "pw"
     assert services["postgres"]["build"]["dockerfile"] == "Dockerfile.postgres"
     for name in ("api", "api-2", "coordinator", "coordinator-2"):
-        assert f"--database-url {url}" in services[name]["command"], name
         assert services[name]["environment"]["SWARMEVO_DATABASE_URL"] == url
+        assert "pw" not in services[name]["command"] and "--database-url" not in services[name]["command"], name
     assert services["api-2"]["ports"] == ["127.0.0.1:8001:8000/tcp"]  # loopback only, as the first one's
     assert "postgres" in services["api-2"]["depends_on"] and "postgres" in services["coordinator-2"]["depends_on"]
     assert services["coordinator-2"]["environment"]["RAY_AUTH_TOKEN"] == "a" * 64
 
     default = yaml.safe_load(_config(RAY_AUTH_TOKEN="a" * 64, SWARMEVO_API_TOKEN="t0ken").stdout)["services"]
-    assert "sqlite:////data/swarmevo.db" in default["api"]["command"]  # without the URL: SQLite, as before
+    for name in ("api", "coordinator"):  # without the URL: SQLite on the volume, as before
+        assert default[name]["environment"]["SWARMEVO_DATABASE_URL"] == "sqlite:////data/swarmevo.db"

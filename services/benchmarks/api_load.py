@@ -22,6 +22,7 @@ from pathlib import Path
 
 from services.benchmarks.databases import is_empty, seed_with_comparison
 from services.benchmarks.http_load import drive
+from storage.door import shown_url
 
 ROUTES = ("/api/v1/health", "/api/v1/names", "/api/v1/runs", "/api/v1/champions")
 
@@ -50,13 +51,14 @@ class _Server:
         self.port = _free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self._log = log.open("w")
-        self.proc = subprocess.Popen([*_swarmevo(), "api", "--database-url", url, "--port", str(self.port)],
+        env = dict(os.environ, SWARMEVO_DATABASE_URL=url)  # not in argv, where a password is anyone's to read
+        self.proc = subprocess.Popen([*_swarmevo(), "api", "--port", str(self.port)], env=env,
                                      stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
         deadline = time.monotonic() + 90
         while not _healthy(self.base):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 self.stop()
-                raise RuntimeError(f"the api on {url} did not start: {log.read_text()[-1500:]}")
+                raise RuntimeError(f"the api on {shown_url(url)} did not start: {log.read_text()[-1500:]}")
             time.sleep(0.25)
 
     def stop(self) -> None:

@@ -67,13 +67,14 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         procs.start("ray-worker", [*worker, "--node-ip-address=127.0.0.3", "--num-cpus=1"], env=environment(**ray_env))
         wait_until(lambda: _ray_nodes(head, ray_env) >= 2, 90, 1.0, "the second Ray node")
 
-        procs.start("api", _compose_command("api", **{"/data/": data, "0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
-                    env=environment(SWARMEVO_API_TOKEN=TOKEN))
+        db = {"SWARMEVO_DATABASE_URL": f"sqlite:///{data}swarmevo.db"}  # as the compose file passes it
+        procs.start("api", _compose_command("api", **{"0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
+                    env=environment(SWARMEVO_API_TOKEN=TOKEN, **db))
         base = f"http://127.0.0.1:{api_port}/api/v1"
         wait_until(lambda: api_healthy(base), 60, 0.5, "the api")
         procs.start("coordinator", _compose_command("coordinator", **{
-            "/data/": data, "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
-            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **ray_env))
+            "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
+            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **ray_env, **db))
 
         auth = {"Authorization": f"Bearer {TOKEN}"}
         body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 13, "overrides": OVERRIDES}

@@ -145,8 +145,8 @@ def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator
         wait_until(lambda: "ready to accept connections" in _logs(names["postgres"]), 120, 0.5, "PostgreSQL")
         bases = []
         for svc in ("api", "api-2"):
-            _run(names[svc], _command("api", **{"0.0.0.0": hosts[svc], "8000": str(api_ports[svc]),
-                                              "sqlite:////data/swarmevo.db": url}), {"SWARMEVO_DATABASE_URL": url})
+            _run(names[svc], _command("api", **{"0.0.0.0": hosts[svc], "8000": str(api_ports[svc])}),
+                 {"SWARMEVO_DATABASE_URL": url})
             bases.append(f"http://{hosts[svc]}:{api_ports[svc]}/api/v1")
         for base in bases:
             wait_until(lambda: api_healthy(base), 120, 0.5, "an api replica container")
@@ -156,8 +156,8 @@ def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator
                 "overrides": {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400}}
         run = httpx.post(f"{bases[0]}/runs", json=body).json()  # no token: loopback only
         assert httpx.get(f"{bases[1]}/runs/{run['id']}").json()["status"] == "QUEUED"
-        coordinator = ["swarmevo", "coordinator", "--database-url", url, "--workers", "1", "--lease-seconds", "3"]
-        env = {"RAY_USAGE_STATS_ENABLED": "0", "SWARMEVO_ARTEFACT_DIR": "/tmp/artefacts"}
+        coordinator = ["swarmevo", "coordinator", "--workers", "1", "--lease-seconds", "3"]
+        env = {"RAY_USAGE_STATS_ENABLED": "0", "SWARMEVO_ARTEFACT_DIR": "/tmp/artefacts", "SWARMEVO_DATABASE_URL": url}
         _run(names["coordinator"], coordinator, env)
         state = lambda: httpx.get(f"{bases[1]}/runs/{run['id']}", timeout=5).json()  # noqa: E731
         wait_until(lambda: state()["generation"] >= 2, 600, 0.3, "the first coordinator's generations")

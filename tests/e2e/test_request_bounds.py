@@ -191,6 +191,17 @@ def test_a_head_beyond_64_kib_gets_431_and_the_server_stays_responsive(servers):
     reply = _reply(s, timeout=5)
     s.close()
     assert _status(reply) == 431 and b"larger than 65536 bytes" in reply, reply[:200]
+    for head in (  # whole in one read, and one header that never ends (which the parser keeps to itself)
+            b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"c" * 70_000 + b"\r\n\r\n",
+            b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Endless: " + b"d" * 400_000):
+        s = _connect(port)
+        try:
+            s.sendall(head)
+        except (BrokenPipeError, ConnectionResetError):
+            pass
+        reply = _reply(s, timeout=5)
+        s.close()
+        assert _status(reply) == 431, reply[:200]
     with _connect(port) as small:  # a large but bounded head is answered
         small.sendall(b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Fine: " + b"b" * 8000 + b"\r\n\r\n")
         assert _status(_reply(small)) == 200

@@ -138,3 +138,31 @@ def test_db_copy_refuses_what_it_cannot_copy_faithfully(tmp_path):
     junk.write_bytes(b"not a database at all" * 100)
     bad = swarmevo("db", "copy", str(junk), str(tmp_path / "y.db"))
     assert bad.returncode == 2 and "is not a SQLite database" in bad.stderr
+
+
+def test_a_copy_that_reads_back_otherwise_is_rolled_back_whole(tmp_path):
+    source = _committed_copy(tmp_path)
+    dst = tmp_path / "tampered.db"
+    assert swarmevo("db", "upgrade", "--database-url", f"sqlite:///{dst}").returncode == 0
+    with sqlite3.connect(dst) as db:  # the destination changes what it is given: the check must see it
+        db.execute("CREATE TRIGGER tamper AFTER INSERT ON runs BEGIN "
+                   "UPDATE runs SET name = name || '!' WHERE id = NEW.id; END")
+    refused = swarmevo("db", "copy", source.removeprefix("sqlite:///"), str(dst))
+    assert refused.returncode == 2 and "the copy of runs differs from its source" in refused.stderr
+    assert "nothing was committed" in refused.stderr
+    assert all(t.rows == 0 for t in _hashes(f"sqlite:///{dst}"))
+
+
+def test_sql_null_and_json_null_stay_what_they_were(tmp_path):
+    source = _committed_copy(tmp_path)
+    path = source.removeprefix("sqlite:///")
+    with sqlite3.connect(path) as db:
+        run = db.execute("SELECT id FROM runs LIMIT 1").fetchone()[0]
+        for index, episodes in ((0, None), (1, "null"), (2, '[{"fitness": 1.5}]')):
+            db.execute("INSERT INTO candidates VALUES (?, 'single-a', 99, ?, x'00', 0.1, NULL, ?, 0, NULL)",
+                       (run, index, episodes))
+    assert swarmevo("db", "copy", path, str(tmp_path / "b.db")).returncode == 0
+    query = 'SELECT "index", episodes IS NULL, episodes FROM candidates ORDER BY "index"'
+    with sqlite3.connect(path) as a, sqlite3.connect(tmp_path / "b.db") as b:
+        assert a.execute(query).fetchall() == b.execute(query).fetchall()
+        assert [row[1] for row in b.execute(query)] == [1, 0, 0]

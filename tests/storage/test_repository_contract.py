@@ -318,21 +318,34 @@ def test_the_change_token_moves_with_every_commit_of_any_connection(repo):
     if isinstance(repo, MemoryRepository):
         assert repo.change_token() is None and asyncio.run(repo.change_token_async()) is None
         return
+    async def on_a_loop(between=None):  # the loop's own token, before and after ``between``
+        before = await repo.change_token_async()
+        if between is not None:
+            between()
+        return before, await repo.change_token_async()
+
     first = repo.change_token()
     assert first is not None and repo.change_token() == first  # nothing committed
     assert repo.get_run(repo.create_run("a", SPEC, 8, 1000).id).name == "a"
     second = repo.change_token()
     assert second != first
-    assert asyncio.run(repo.change_token_async()) == second  # the loop's own connection reads the same
     other = SqlRepository(make_engine(repo.engine.url.render_as_string(hide_password=False)))
     try:
         other.list_runs()  # another connection's read moves nothing
         assert repo.change_token() == second
+        before, after = asyncio.run(on_a_loop(other.list_runs))
+        assert before == after
         other.create_run("b", SPEC, 8, 1000)  # its commit does
         third = repo.change_token()
-        assert third != second and asyncio.run(repo.change_token_async()) == third
+        assert third != second
+        before, after = asyncio.run(on_a_loop(lambda: other.create_run("c", SPEC, 8, 1000)))
+        assert before != after
     finally:
         other.engine.dispose()
+
+    # a new connection of the probe starts SQLite's counter again: its tokens are never an old one's
+    repo._probe._discard()
+    assert repo.change_token() not in (first, second, third)
 
 
 @pytest.mark.postgres
