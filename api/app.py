@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from fastapi import FastAPI, Request, status
+from fastapi import Depends, FastAPI, Request, status
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -13,6 +13,7 @@ from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from api.deps import known_query_only
 from api.guards import RequestGuards
 from api.read_cache import ReadCache
 from api.routes import analyses, champions, ops, playbacks, runs
@@ -74,7 +75,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)
     app.add_middleware(RequestGuards, settings=settings)
     for router in (runs.router, analyses.router, champions.router, playbacks.router, ops.router):
-        app.include_router(router, prefix=PREFIX)
+        app.include_router(router, prefix=PREFIX, dependencies=[Depends(known_query_only)])
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request: Request, exc: StarletteHTTPException):

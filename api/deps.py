@@ -77,3 +77,28 @@ def require_service(request: Request) -> None:
 
 
 Serving = Depends(require_service)
+
+
+def _query_names(dependant) -> set[str]:
+    names = {p.alias for p in dependant.query_params}
+    for sub in dependant.dependencies:
+        names |= _query_names(sub)
+    return names
+
+
+async def known_query_only(request: Request) -> None:
+    """Every route refuses a query parameter it does not take: a misspelt filter (``?experimant=``) would
+    otherwise be ignored, and the answer taken for a filtered one."""
+    route = request.scope.get("route")
+    dependant = getattr(route, "dependant", None)
+    if dependant is None or not request.query_params:
+        return
+    takes = _query_names(dependant)
+    unknown = sorted(set(request.query_params) - takes)
+    if unknown:
+        from fastapi.exceptions import RequestValidationError
+
+        shown = ", ".join(sorted(takes)) or "none"
+        raise RequestValidationError([{"loc": ["query", name], "type": "extra_forbidden",
+                                       "msg": f"unknown query parameter; this route takes: {shown}"}
+                                      for name in unknown])

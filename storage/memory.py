@@ -229,9 +229,10 @@ class MemoryRepository(MemoryAnalyses):
             champion.final_fitness, champion.heldout_fitness, copy.deepcopy(champion.heldout),
             champion.artefact_sha256, now))
 
-    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
+    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0, run_id=None):
         with self._lock:
-            rows = [c for c in self._champions if (not experiment or c.experiment == experiment)
+            rows = [c for c in self._champions if (not run_id or c.run_id == run_id)
+                    and (not experiment or c.experiment == experiment)
                     and (not final_fitness or c.final_fitness == final_fitness) and (not stage or c.stage == stage)]
             rows.sort(key=lambda c: (-c.heldout_fitness, c.id))
             return [self._referenced(c) for c in rows[offset:offset + limit]], len(rows)

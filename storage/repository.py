@@ -74,7 +74,7 @@ class Repository(AnalysisStore, Protocol):
     def generation_metrics(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationMetrics]: ...
     def champion_of(self, run_id: str, stage: str) -> ChampionRecord | None: ...
     def champions(self, experiment: str | None = None, final_fitness: str | None = None, stage: str | None = None,
-                  limit: int = 50, offset: int = 0) -> tuple[list[ChampionRecord], int]: ...
+                  limit: int = 50, offset: int = 0, run_id: str | None = None) -> tuple[list[ChampionRecord], int]: ...
     def get_champion(self, champion_id: int) -> ChampionRecord: ...
     def artefact(self, sha256: str) -> str: ...
     def mark_stage(self, run_id: str, owner: str, stage: str, cache_key: str) -> None:
@@ -401,8 +401,10 @@ class SqlRepository(SqlAnalyses):
                                                                       m.Champion.stage == stage)).first()
             return _champion(*row) if row else None
 
-    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0):
+    def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0, run_id=None):
         q = select(m.Champion)
+        if run_id:
+            q = q.where(m.Champion.run_id == run_id)
         if experiment:
             q = q.where(m.Champion.experiment == experiment)
         if final_fitness:

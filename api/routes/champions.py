@@ -28,12 +28,13 @@ async def list_champions(repo: RepoDep, cache: CacheDep,
                    experiment: Annotated[Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()] = None,
                    fitness: Annotated[Literal[FinalFitness.F1, FinalFitness.F2] | None, Query()] = None,
                    task: Annotated[Task | None, Query()] = None,
+                   run_id: Annotated[str | None, Query(max_length=36, description="only this run's champions")] = None,
                    limit: Annotated[int, Query(ge=1, le=500)] = 50,
                    offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0) -> Response:
     """Ordered by held-out fitness, best first."""
-    return await cache.answer(f"champions?{experiment}&{fitness}&{task}&{limit}&{offset}",
+    return await cache.answer(f"champions?{experiment}&{fitness}&{task}&{run_id}&{limit}&{offset}",
                               lambda: repo.champions(experiment=experiment, final_fitness=fitness, stage=task,
-                                                     limit=limit, offset=offset),
+                                                     limit=limit, offset=offset, run_id=run_id),
                               lambda page: ChampionsPublic(data=[champion_public(c) for c in page[0]], count=page[1]))
 
 

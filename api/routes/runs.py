@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import asyncio
+import csv
+import io
 import json
 from typing import Annotated, Literal
 
@@ -11,8 +13,8 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from api.deps import Authorized, CacheDep, JsonBody, RepoDep, Serving, SettingsDep
-from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationsPublic, RunCreate,
-                         RunPublic, RunsPublic)
+from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationPublic, GenerationsPublic,
+                         RunCreate, RunPublic, RunsPublic)
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
 from api.views import generation_public, run_public
 from services.run.documents.compile import DocumentSpec
@@ -86,6 +88,24 @@ def generations(run_id: str, repo: RepoDep, after: Annotated[int, Query(ge=-1, l
     repo.get_run(run_id)
     rows = repo.generation_metrics(run_id, after=after, limit=limit)
     return GenerationsPublic(data=[generation_public(g) for g in rows], count=len(rows))
+
+
+@router.get("/{run_id}/generations.csv", response_class=Response, responses={
+    200: {"content": {"text/csv": {}}, "description": "every committed generation, one row each"}, **NOT_FOUND})
+def generations_csv(run_id: str, repo: RepoDep) -> Response:
+    """Every committed generation of the run as CSV, in commit order (the columns of /generations), for
+    pandas, R or a spreadsheet."""
+    repo.get_run(run_id)
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=list(GenerationPublic.model_fields), lineterminator="\n")
+    writer.writeheader()
+    after = -1
+    while rows := repo.generation_metrics(run_id, after=after, limit=5000):
+        for g in rows:
+            writer.writerow(generation_public(g).model_dump(mode="json"))
+        after = rows[-1].seq
+    return Response(out.getvalue(), media_type="text/csv; charset=utf-8",
+                    headers={"Content-Disposition": f'attachment; filename="run-{run_id}-generations.csv"'})
 
 
 @router.get("/{run_id}/events", response_class=StreamingResponse,

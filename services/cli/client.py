@@ -42,6 +42,7 @@ def register(sub) -> None:
     p.add_argument("--experiment", choices=EXPERIMENTS)
     p.add_argument("--fitness", choices=FINAL_FITNESS)
     p.add_argument("--task", choices=STAGES)
+    p.add_argument("--run", metavar="RUN_ID", help="only the champions of this run")
     p.set_defaults(func=_cmd_champions)
     service.add_champions_import(p.add_subparsers(dest="action", metavar="{import}"))
     p = client_parser("download", "save a champion's controller artefact")
@@ -108,7 +109,8 @@ def _cmd_runs(args) -> int:
 
 
 def _cmd_champions(args) -> int:
-    page = _client(args).champions(experiment=args.experiment, fitness=args.fitness, task=args.task)
+    page = _client(args).champions(experiment=args.experiment, fitness=args.fitness, task=args.task,
+                                   run_id=args.run)
     lines = [f"{c['id']:>5}  {c['experiment']:<9} {c['fitness']} {c['task']:<14} held-out {c['heldout_fitness']:10.3f}  "
              f"collected {c['heldout'].get('resources_collected', 0):.2f}  run {c['run_id']}" for c in page["data"]]
     _show(args, page, "\n".join(lines) or "no champions")

@@ -1,3 +1,5 @@
+import csv
+import io
 import json
 
 import pytest
@@ -48,6 +50,15 @@ def test_finished_run_reports_progress_and_generations(client, finished):
     later = client.get(f"{V1}/runs/{run_id}/generations", params={"after": 5}).json()
     assert [g["seq"] for g in later["data"]] == [6, 7]
 
+    table = client.get(f"{V1}/runs/{run_id}/generations.csv")  # the same rows, for pandas
+    assert table.status_code == 200 and table.headers["content-type"].startswith("text/csv")
+    assert f'filename="run-{run_id}-generations.csv"' in table.headers["content-disposition"]
+    rows = list(csv.DictReader(io.StringIO(table.text)))
+    assert [int(r["seq"]) for r in rows] == list(range(8))
+    assert [float(r["best"]) for r in rows] == [g["best"] for g in gens["data"]]
+    assert rows[0].keys() == gens["data"][0].keys()
+    assert client.get(f"{V1}/runs/nope/generations.csv").status_code == 404
+
 
 def test_sse_stream_resumes_from_last_event_id(client, finished):
     _, _, run_id = finished
@@ -65,6 +76,9 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     assert rows["count"] >= 4
     fitness = [c["heldout_fitness"] for c in rows["data"]]
     assert fitness == sorted(fitness, reverse=True)
+    mine = client.get(f"{V1}/champions", params={"run_id": run_id}).json()
+    assert mine["count"] >= 4 and {c["run_id"] for c in mine["data"]} == {run_id}
+    assert client.get(f"{V1}/champions", params={"run_id": "no-such-run"}).json() == {"data": [], "count": 0}
     top = client.get(f"{V1}/champions", params={"task": "allocation"}).json()["data"][0]
     r = client.get(top["artefact_url"])
     assert r.status_code == 200 and r.headers["etag"]
@@ -142,6 +156,10 @@ def test_bad_ids_and_params_are_4xx(client):
     assert client.get(f"{V1}/champions/0").status_code == 422
     assert client.get(f"{V1}/runs", params={"limit": 0}).status_code == 422
     assert client.get(f"{V1}/runs", params={"status": "DANCING"}).status_code == 422
+    misspelt = client.get(f"{V1}/champions", params={"experimant": "composite"})  # not ignored: refused
+    assert misspelt.status_code == 422 and misspelt.json()["detail"][0]["loc"] == ["query", "experimant"]
+    assert "this route takes: experiment, fitness, limit, offset, run_id, task" in misspelt.text
+    assert client.get(f"{V1}/names", params={"x": 1}).status_code == 422
     assert client.post(f"{V1}/runs", content=b"{not json", headers={"content-type": "application/json"}).status_code == 422
 
 

@@ -52,6 +52,10 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         wait_until(lambda: "SUCCEEDED" in cli("status", doc_run, "--server", server).stdout, 180, 0.5, "the document")
         champs = json.loads(cli("champions", "--server", server, "--task", "single-b", "--json").stdout)
         assert champs["count"] == 1
+        of_run = json.loads(cli("champions", "--server", server, "--run", run_id, "--json").stdout)
+        assert [c["run_id"] for c in of_run["data"]] == [run_id]
+        of_document = json.loads(cli("champions", "--server", server, "--run", doc_run, "--json").stdout)
+        assert of_document["count"] >= 1 and {c["run_id"] for c in of_document["data"]} == {doc_run}
         target = tmp_path / "champion.json"
         got = cli("download", str(champs["data"][0]["id"]), "--server", server, "--out", str(target))
         assert got.returncode == 0, got.stderr
