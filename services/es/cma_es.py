@@ -64,7 +64,7 @@ class CMAES:
         import cma
 
         x0 = rng.uniform(params.lower, params.upper, params.n)
-        sigma0 = SIGMA0_OF_RANGE * (params.upper - params.lower)
+        sigma0 = SIGMA0_OF_RANGE * (params.upper - params.lower) if params.sigma0 is None else params.sigma0
         normals = _Normals()
         inner = cma.CMAEvolutionStrategy(x0, sigma0, {
             "popsize": params.lam, "bounds": [params.lower, params.upper], "CMA_diagonal": True,

@@ -19,11 +19,24 @@ from services.es.state import (ESParams, ESState, Offspring, comma_selection, fr
                                ranked_fitness)
 
 
+MU_LAMBDA_SIGMA0 = 0.05
+"""σ0 of SPEC §6, where none is asked for."""
+
+
+def initial_sigma(params: ESParams) -> float:
+    sigma0 = MU_LAMBDA_SIGMA0 if params.sigma0 is None else params.sigma0
+    if not params.sigma_min <= sigma0 <= params.sigma_max:
+        raise ValueError(f"the (μ,λ)-ES keeps σ within {params.sigma_min:g}..{params.sigma_max:g}, "
+                         f"so sigma0 must be in it, got {sigma0!r}")
+    return sigma0
+
+
 def init(params: ESParams, rng: np.random.Generator) -> ESState:
     """Initial parents: genes uniform in [lower, upper], σ = σ0."""
+    sigma0 = initial_sigma(params)
     parents = rng.uniform(params.lower, params.upper, size=(params.mu, params.n))
-    return ESState(0, frozen_array(parents), frozen_array(np.full(params.mu, params.sigma0)), frozen_array(parents[0]),
-                   params.sigma0, -math.inf, -1)
+    return ESState(0, frozen_array(parents), frozen_array(np.full(params.mu, sigma0)), frozen_array(parents[0]),
+                   sigma0, -math.inf, -1)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,7 +20,8 @@ class ESParams:
     """Offspring per generation (λ ≥ μ: comma selection)."""
     n: int
     """Genome length."""
-    sigma0: float = 0.05
+    sigma0: float | None = None
+    """The initial step size; None: the strategy's own (MU_LAMBDA_SIGMA0, or CMA-ES's share of the range)."""
     sigma_min: float = 1e-4
     sigma_max: float = 0.2
     lower: float = -1.0
@@ -33,8 +34,10 @@ class ESParams:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if self.lam < self.mu:
             raise ValueError(f"lam ({self.lam}) must be at least mu ({self.mu}) for comma selection")
-        if not 0 < self.sigma_min <= self.sigma0 <= self.sigma_max:
-            raise ValueError("need 0 < sigma_min <= sigma0 <= sigma_max")
+        if not 0 < self.sigma_min <= self.sigma_max:
+            raise ValueError("need 0 < sigma_min <= sigma_max")
+        if self.sigma0 is not None and not 0 < self.sigma0 <= self.upper - self.lower:
+            raise ValueError(f"sigma0 must be in (0, {self.upper - self.lower:g}], got {self.sigma0!r}")
 
     @property
     def tau(self) -> float:

@@ -39,6 +39,8 @@ class StagePlan:
     node: TrainedNode | None = None
     """A document's tree node beyond the paper's (its network, children and training as data); None for the
     paper's stages, whose names give their protocol (worker/protocols.py)."""
+    sigma0: float | None = None
+    """The initial step size asked for (the ``sigma0`` override); None: the strategy's own."""
 
     @property
     def key(self) -> int:
@@ -94,13 +96,14 @@ class ExperimentSpec:
         p = self.resolved()
         if self.experiment == Experiment.COMPOSITE:
             plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
-                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy)
+                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy,
+                               sigma0=p.sigma0)
                      for s in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)]
             plans.append(StagePlan(Stage.ALLOCATION, self.fitness, p.allocation, p.steps_full, NEEDS[Stage.ALLOCATION],
-                                   p.common_layouts, strategy=p.strategy))
+                                   p.common_layouts, strategy=p.strategy, sigma0=p.sigma0))
             return plans
         return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts,
-                          strategy=p.strategy)]
+                          strategy=p.strategy, sigma0=p.sigma0)]
 
     @property
     def world(self) -> WorldConfig:

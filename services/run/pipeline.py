@@ -159,7 +159,7 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
         return cached
     checkpoint.begin(plan.stage, key)
     b = plan.budget
-    params = es.ESParams(b.mu, b.lam, genome_length(plan))
+    params = es.ESParams(b.mu, b.lam, genome_length(plan), sigma0=plan.sigma0)
     strategy = es.strategy(plan.strategy)
     evaluation = eval_spec(plan, frozen, world)
     resumed = checkpoint.resume(plan.stage, params)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import asdict, fields
 
 from services.es.cma_es import SIGMA0_OF_RANGE
+from services.es.mu_lambda import MU_LAMBDA_SIGMA0
 from services.es.state import ESParams
 from services.run.experiment import ExperimentSpec
 from services.run.presets import PRESETS
@@ -27,7 +28,8 @@ def describe(name: str) -> dict:
         "common_layouts": preset.common_layouts,
         "collision_weight": preset.collision_weight,
         "strategy": preset.strategy,
-        "sigma0": {"mu-lambda": defaults["sigma0"], "cma": SIGMA0_OF_RANGE * (defaults["upper"] - defaults["lower"])},
+        "sigma0": ({"mu-lambda": preset.sigma0, "cma": preset.sigma0} if preset.sigma0 is not None else
+                   {"mu-lambda": MU_LAMBDA_SIGMA0, "cma": SIGMA0_OF_RANGE * (defaults["upper"] - defaults["lower"])}),
         "sigma_bounds": [defaults["sigma_min"], defaults["sigma_max"]],
         "world_steps": {e: ExperimentSpec.make(e, FINAL_FITNESS[0], name, 0).world_steps() for e in EXPERIMENTS},
     }

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from services.es.state import ESParams
 from services.es.strategy import DEFAULT_STRATEGY, STRATEGY_NAMES
 from worker.errors import ConfigError, clipped, shown
 from worker.names import PresetName
@@ -41,6 +42,8 @@ class Preset:
     """w in F_ex = ΣP_s/M − w·C; None: 1/N, collisions per robot (SPEC v2); 1 is SPEC v1's swarm total."""
     strategy: str = DEFAULT_STRATEGY
     """The evolution strategy of every stage (services/es): the paper's (μ,λ)-ES, or CMA-ES."""
+    sigma0: float | None = None
+    """The initial step size of every stage; None: the strategy's own (0.05, or CMA-ES's 0.3)."""
 
 
 PRESETS: dict[str, Preset] = {
@@ -68,6 +71,7 @@ OVERRIDES = {
     "common_layouts": None,
     "collision_weight": (0.0, 100.0),
     "strategy": STRATEGY_NAMES,
+    "sigma0": (0.0001, 2.0),
     # the arbitrator's stage alone (the composite arms' allocation); these win over mu, lam, … for it
     "allocation_mu": (1, 1000),
     "allocation_lam": (1, 1000),
@@ -75,8 +79,11 @@ OVERRIDES = {
     "allocation_episodes": (1, 20),
 }
 ALLOCATION_PREFIX = "allocation_"
+MU_LAMBDA_SIGMA_RANGE = (ESParams.sigma_min, ESParams.sigma_max)
 OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
                  "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES",
+                 "sigma0": "the initial step size σ₀ (default 0.05 for the (μ,λ)-ES, which keeps σ in "
+                           "0.0001..0.2; 0.3 for CMA-ES)",
                  **{f"{ALLOCATION_PREFIX}{k}": f"{k} of the arbitrator's stage alone"
                     for k in ("mu", "lam", "generations", "episodes")}}
 
@@ -120,8 +127,13 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items()
             if k not in budget_fields and not k.startswith(ALLOCATION_PREFIX)}
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
-    return replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **allocation),
-                   single=replace(p.single, **budget), **rest)
+    out = replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **allocation),
+                  single=replace(p.single, **budget), **rest)
+    if out.sigma0 is not None and out.strategy == DEFAULT_STRATEGY and not MU_LAMBDA_SIGMA_RANGE[0] <= out.sigma0 \
+            <= MU_LAMBDA_SIGMA_RANGE[1]:
+        raise ConfigError("overrides.sigma0", f"the (μ,λ)-ES keeps σ within {MU_LAMBDA_SIGMA_RANGE[0]:g}.."
+                          f"{MU_LAMBDA_SIGMA_RANGE[1]:g}, so σ₀ must be in it, got {shown(out.sigma0)}")
+    return out
 
 
 def parse_overrides(items: list[str]) -> dict:

@@ -67,3 +67,34 @@ def test_presets_show_prints_every_number_and_the_api_returns_the_same(capsys):
                     base_url="http://127.0.0.1") as client:
         served = {t["preset"]: t for t in client.get("/api/v1/presets").json()}
     assert served[PresetName.SMALL] == json.loads(json.dumps(small))
+
+
+def test_sigma0_is_an_override_that_reaches_every_stage_and_both_strategies():
+    import numpy as np
+
+    from services import es
+    from services.run.evaluators import LocalEvaluator
+    from services.run.pipeline import run_experiment
+    from services.run.preset_table import describe
+
+    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 3, {"sigma0": 0.01})
+    assert {p.sigma0 for p in spec.stages()} == {0.01}
+    assert {p.sigma0 for p in ExperimentSpec.make(Experiment.SINGLE_A, FinalFitness.F2, PresetName.SMOKE, 3).stages()} \
+        == {None}
+    rng = np.random.default_rng(0)
+    assert set(es.strategy("mu-lambda").init(es.ESParams(2, 4, 5, sigma0=0.01), rng).sigmas) == {0.01}
+    assert set(es.strategy("mu-lambda").init(es.ESParams(2, 4, 5), rng).sigmas) == {0.05}  # SPEC §6's
+    assert es.strategy("cma").init(es.ESParams(2, 4, 5, sigma0=0.7), rng).best_sigma == 0.7
+    with pytest.raises(ConfigError, match=r"overrides.sigma0: the \(μ,λ\)-ES keeps σ within 0.0001..0.2"):
+        resolve(PresetName.SMALL, {"sigma0": 0.5})
+    assert resolve(PresetName.SMALL, {"sigma0": 0.5, "strategy": "cma"}).sigma0 == 0.5
+    with pytest.raises(ConfigError, match="overrides.sigma0: must be a number"):
+        resolve(PresetName.SMALL, {"sigma0": 0})
+
+    # through a run: the offspring of the first generation mutate from σ₀ = 0.01, not 0.05
+    small = {"generations": 1, "lam": 4, "steps_full": 50, "heldout": 1}
+    sigma = {s0: run_experiment(ExperimentSpec.make(Experiment.SINGLE_A, FinalFitness.F2, PresetName.SMOKE, 3,
+                                                    {**small, **({"sigma0": s0} if s0 else {})}),
+                                LocalEvaluator())[Stage.SINGLE_A].history[0].sigma_mean for s0 in (None, 0.01)}
+    assert sigma[0.01] < 0.02 < 0.03 < sigma[None]
+    assert describe(PresetName.SMALL)["sigma0"] == {"mu-lambda": 0.05, "cma": 0.3}
