@@ -103,13 +103,20 @@ def _episode(args: argparse.Namespace, record_every: int):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from worker.fitness import FITNESS
+
     result, _ = _episode(args, 0)
-    metrics = result.as_dict()
+    # the episode's own numbers first, then what each of the paper's fitness functions makes of them (F_ex at
+    # its default weight, 1/N collisions per robot of the paper's 30)
+    metrics = {"seed": args.seed, "controller": "scripted" if args.scripted else str(args.controller),
+               **result.as_dict()}
+    fitness = {name: fn(result) for name, fn in FITNESS.items()}
     if args.json:
-        print(json.dumps(metrics))
+        print(json.dumps({**metrics, "fitness": fitness}))
     else:
-        width = max(map(len, metrics))
-        for key, value in metrics.items():
+        rows = {**metrics, **{f"fitness {name}": value for name, value in fitness.items()}}
+        width = max(map(len, rows))
+        for key, value in rows.items():
             print(f"{key:<{width}}  {value:.4f}" if isinstance(value, float) else f"{key:<{width}}  {value}")
     return 0
 

@@ -26,6 +26,12 @@ def test_simulate_scripted_prints_the_metrics_as_json():
     assert metrics["resources_collected"] > 0
     assert set(metrics) >= {"packages_unpacked", "coverage", "collisions", "sum_d_ir", "sum_d_rp",
                             "r_decomposition", "r_transportation", "steps_exploration"}
+    assert metrics["seed"] == 4 and metrics["controller"] == "scripted"
+    f = metrics["fitness"]  # each of the paper's fitness functions of this episode (worker/fitness.py)
+    assert set(f) == {"F_ex", "F_de", "F_tr", "F1", "F2"}
+    assert f["F1"] == metrics["sum_d_ir"]
+    assert f["F2"] == metrics["sum_d_ir"] + 0.1 * metrics["coverage"] + 0.1 * metrics["sum_d_rp"]
+    assert f["F_ex"] == metrics["coverage"] - (1 / 30) * metrics["collisions"]  # w = 1/N of the paper's 30
 
 
 def test_simulate_runs_an_artefact(tmp_path):
