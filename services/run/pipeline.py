@@ -214,8 +214,12 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
     fitness = _fitness(results)
     fitness = np.where(np.isfinite(fitness), fitness, -np.inf)
     best = int(np.argmax(fitness))
-    heldout = {"seeds": [int(s) for s in seeds], "fitness": float(results[best].fitness),
-               "episode_fitness": list(results[best].episode_fitness), **results[best].mean_metrics()}
+    chosen = results[best]
+    heldout = {"seeds": [int(s) for s in seeds], "fitness": float(chosen.fitness),
+               "episode_fitness": list(chosen.episode_fitness), **chosen.mean_metrics(),
+               # every held-out episode's own metrics, for analysis beyond the means (issue 33)
+               "episodes": [{"seed": int(s), **e.as_dict(), "fitness": float(f)}
+                            for s, e, f in zip(seeds, chosen.episodes, chosen.episode_fitness)]}
     provenance = {"run_id": run_id, "stage": plan.stage, "generation": state.generation, "seed": spec.seed,
                   "experiment": spec.provenance(), "fitness": float(results[best].fitness),
                   "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,

@@ -80,6 +80,10 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     assert mine["count"] >= 4 and {c["run_id"] for c in mine["data"]} == {run_id}
     assert client.get(f"{V1}/champions", params={"run_id": "no-such-run"}).json() == {"data": [], "count": 0}
     top = client.get(f"{V1}/champions", params={"task": "allocation"}).json()["data"][0]
+    episodes = top["heldout"]["episodes"]  # every held-out episode's metrics, beside their means
+    assert [e["seed"] for e in episodes] == top["heldout"]["seeds"]
+    assert sum(e["resources_collected"] for e in episodes) / len(episodes) == pytest.approx(
+        top["heldout"]["resources_collected"])
     r = client.get(top["artefact_url"])
     assert r.status_code == 200 and r.headers["etag"]
     doc = art.loads(r.text)

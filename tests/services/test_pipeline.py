@@ -47,6 +47,11 @@ def test_champion_artefact_reproduces_its_heldout_metrics():
                for s in heldout["seeds"]]
     assert np.mean([r.resources_collected for r in results]) == heldout["resources_collected"]
     assert np.mean([r.sum_d_ir for r in results]) == heldout["sum_d_ir"]
+    # and every episode on its own, as the artefact (and the api's champion) carries it
+    assert [{k: v for k, v in e.items() if k not in ("seed", "fitness")} for e in heldout["episodes"]] == \
+        [r.as_dict() for r in results]
+    assert [e["seed"] for e in heldout["episodes"]] == heldout["seeds"]
+    assert [e["fitness"] for e in heldout["episodes"]] == heldout["episode_fitness"]
 
 
 def test_same_seed_same_run():
