@@ -13,6 +13,9 @@ class Base(DeclarativeBase):
 
 
 WIDE = BigInteger().with_variant(Integer, "sqlite")
+NAME_WIDE = String(400).with_variant(String(8), "sqlite")
+"""A fitness name: varchar(400) on PostgreSQL (revision 0006); on SQLite the VARCHAR(8) that revision 0001
+declared, which SQLite does not enforce."""
 """A 64-bit integer: PostgreSQL's bigint (revision 0005); on SQLite the INTEGER that revision 0001 made,
 64 bits whatever its declared type."""
 
@@ -98,8 +101,9 @@ class Champion(Base):
     run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
     stage: Mapped[str] = mapped_column(String(32))
     experiment: Mapped[str] = mapped_column(String(32), index=True)
-    fitness_function: Mapped[str] = mapped_column(String(8))
-    final_fitness: Mapped[str] = mapped_column(String(8))
+    fitness_function: Mapped[str] = mapped_column(NAME_WIDE)
+    """F1, F2, F_ex … or a document's weighted sum (``sum:coverage=0.1,…``)."""
+    final_fitness: Mapped[str] = mapped_column(NAME_WIDE)
     heldout_fitness: Mapped[float] = mapped_column(Float)
     heldout: Mapped[dict] = mapped_column(JSON)
     artefact_sha256: Mapped[str] = mapped_column(ForeignKey("artefacts.sha256"))

@@ -98,6 +98,10 @@ def test_champions_are_committed_with_their_generation_and_queried(repo):
     rows, count = repo.champions(experiment="composite")
     assert count == 2 and [c.stage for c in rows] == ["allocation", "exploration"]  # by held-out fitness
     assert repo.champions(stage="exploration")[0][0].heldout_fitness == 5.0
+    weighted = "sum:coverage=0.1,sum_d_ir=1.0,sum_d_rp=0.1"  # a document's fitness: longer than F2 (0006)
+    repo.commit_generation(run.id, "c", "transportation", 0, STATE, {}, {}, champion=NewChampion(
+        "transportation", "composite", weighted, weighted, 1.0, {"seeds": [1]}, "t" * 64, '{"doc": 2}'))
+    assert repo.champion_of(run.id, "transportation").fitness_function == weighted
     top = repo.champion_of(run.id, "allocation")
     assert repo.get_champion(top.id) == top and repo.artefact(top.artefact_sha256) == '{"doc": 1}'
     with pytest.raises(NotFound):
