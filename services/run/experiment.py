@@ -11,6 +11,7 @@ import numpy as np
 from services.es.strategy import DEFAULT_STRATEGY
 from services.run.presets import Budget, Preset, resolve
 from worker.errors import ConfigError, shown
+from worker.fitness import weighted_sum
 from worker.protocols import NEEDS, STAGES, TrainedNode
 from worker.sim.config import WorldConfig
 from worker.names import Experiment, FinalFitness, Stage
@@ -78,6 +79,9 @@ class ExperimentSpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
             raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {shown(self.seed)}")
         p = self.resolved()  # validates preset and overrides
+        if p.f2_bootstrap is not None and self.fitness != FinalFitness.F2:
+            raise ConfigError("overrides.f2_bootstrap", f"only F2 has bootstrapping terms; this run's fitness is "
+                              f"{self.fitness}")
         budgets = ({"subtask": p.composite, Stage.ALLOCATION: p.allocation} if self.experiment == Experiment.COMPOSITE
                    else {"single-network": p.single})
         for label, b in budgets.items():
@@ -92,17 +96,25 @@ class ExperimentSpec:
     def resolved(self) -> Preset:
         return resolve(self.preset, dict(self.overrides))
 
+    def final_fitness_function(self, p: Preset) -> str:
+        """The top stage's fitness: the arm's F1 or F2, or F2 with the bootstrapping weight asked for, as the
+        weighted sum it then is (worker/fitness.py: Σ in term order, so not F2's bits even at 0.1)."""
+        if p.f2_bootstrap is None:
+            return self.fitness
+        return weighted_sum({"sum_d_ir": 1.0, "coverage": p.f2_bootstrap, "sum_d_rp": p.f2_bootstrap})
+
     def stages(self) -> list[StagePlan]:
         p = self.resolved()
+        top = self.final_fitness_function(p)
         if self.experiment == Experiment.COMPOSITE:
             plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
                                p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy,
                                sigma0=p.sigma0)
                      for s in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)]
-            plans.append(StagePlan(Stage.ALLOCATION, self.fitness, p.allocation, p.steps_full, NEEDS[Stage.ALLOCATION],
+            plans.append(StagePlan(Stage.ALLOCATION, top, p.allocation, p.steps_full, NEEDS[Stage.ALLOCATION],
                                    p.common_layouts, strategy=p.strategy, sigma0=p.sigma0))
             return plans
-        return [StagePlan(self.experiment, self.fitness, p.single, p.steps_full, (), p.common_layouts,
+        return [StagePlan(self.experiment, top, p.single, p.steps_full, (), p.common_layouts,
                           strategy=p.strategy, sigma0=p.sigma0)]
 
     @property

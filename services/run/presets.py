@@ -44,6 +44,8 @@ class Preset:
     """The evolution strategy of every stage (services/es): the paper's (μ,λ)-ES, or CMA-ES."""
     sigma0: float | None = None
     """The initial step size of every stage; None: the strategy's own (0.05, or CMA-ES's 0.3)."""
+    f2_bootstrap: float | None = None
+    """The weight of F2's two bootstrapping terms (Eq. 5: 0.1·ΣP_s/M + 0.1·ΣD_rp); None: the paper's 0.1."""
 
 
 PRESETS: dict[str, Preset] = {
@@ -72,6 +74,7 @@ OVERRIDES = {
     "collision_weight": (0.0, 100.0),
     "strategy": STRATEGY_NAMES,
     "sigma0": (0.0001, 2.0),
+    "f2_bootstrap": (0.0, 10.0),
     # the arbitrator's stage alone (the composite arms' allocation); these win over mu, lam, … for it
     "allocation_mu": (1, 1000),
     "allocation_lam": (1, 1000),
@@ -82,6 +85,8 @@ ALLOCATION_PREFIX = "allocation_"
 MU_LAMBDA_SIGMA_RANGE = (ESParams.sigma_min, ESParams.sigma_max)
 OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
                  "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES",
+                 "f2_bootstrap": "the weight of F2's bootstrapping terms ΣP_s/M and ΣD_rp (paper: 0.1); "
+                                 "F2 arms only",
                  "sigma0": "the initial step size σ₀ (default 0.05 for the (μ,λ)-ES, which keeps σ in "
                            "0.0001..0.2; 0.3 for CMA-ES)",
                  **{f"{ALLOCATION_PREFIX}{k}": f"{k} of the arbitrator's stage alone"

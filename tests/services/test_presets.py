@@ -98,3 +98,32 @@ def test_sigma0_is_an_override_that_reaches_every_stage_and_both_strategies():
                                 LocalEvaluator())[Stage.SINGLE_A].history[0].sigma_mean for s0 in (None, 0.01)}
     assert sigma[0.01] < 0.02 < 0.03 < sigma[None]
     assert describe(PresetName.SMALL)["sigma0"] == {"mu-lambda": 0.05, "cma": 0.3}
+
+
+def test_the_f2_bootstrap_weight_is_an_override_of_f2_arms_only():
+    from services.run.documents.compile import DocumentSpec, paper_document
+    from services.run.evaluators import LocalEvaluator
+    from services.run.pipeline import run_experiment
+
+    spec = ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 3, {"f2_bootstrap": 0.3})
+    plans = {p.stage: p.fitness for p in spec.stages()}
+    assert plans[Stage.ALLOCATION] == "sum:coverage=0.3,sum_d_ir=1.0,sum_d_rp=0.3"  # the subtasks keep theirs
+    assert plans[Stage.EXPLORATION] == "F_ex"
+    assert ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 3).stages()[0].fitness == "F2"
+    doc = DocumentSpec.make(paper_document(Experiment.COMPOSITE, FinalFitness.F2), PresetName.SMOKE, 3,
+                            {"sigma0": 0.02})
+    assert {p.sigma0 for p in doc.stages()} == {0.02}  # a document's run takes σ₀ too
+    with pytest.raises(ConfigError, match="overrides.f2_bootstrap: only F2 has bootstrapping terms"):
+        ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F1, PresetName.SMOKE, 3, {"f2_bootstrap": 0.3})
+    with pytest.raises(ConfigError, match="overrides.f2_bootstrap: a document names each node's fitness"):
+        DocumentSpec.make(paper_document(Experiment.SINGLE_B, FinalFitness.F2), PresetName.SMOKE, 3,
+                          {"f2_bootstrap": 0.3})
+    with pytest.raises(ConfigError, match="overrides.f2_bootstrap: must be a number in 0.0..10.0"):
+        resolve(PresetName.SMALL, {"f2_bootstrap": -1})
+
+    # weight 0: the single network trains, and its champion is chosen, on ΣD_ir alone
+    tiny = {"generations": 1, "lam": 4, "steps_full": 50, "heldout": 2, "f2_bootstrap": 0.0}
+    out = run_experiment(ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 3, tiny),
+                         LocalEvaluator())[Stage.SINGLE_B]
+    assert out.champion.provenance["fitness_function"] == "sum:coverage=0.0,sum_d_ir=1.0,sum_d_rp=0.0"
+    assert out.heldout["episode_fitness"] == [e["sum_d_ir"] for e in out.heldout["episodes"]]

@@ -45,6 +45,9 @@ class DocumentSpec:
 
     def __post_init__(self) -> None:
         resolve(self.preset, dict(self.overrides))  # names a bad override
+        if "f2_bootstrap" in dict(self.overrides):
+            raise ConfigError("overrides.f2_bootstrap", "a document names each node's fitness itself: write F2 "
+                              "with other weights as a sum (sum_d_ir, coverage, sum_d_rp)")
         trainable(self.document.tree)
         self.stages()  # validates each node's resolved budget
 
@@ -116,7 +119,9 @@ class DocumentSpec:
         strategy = over.get("strategy", e.strategy or p.strategy)
         common = over.get("common_layouts", p.common_layouts if e.common_layouts is None else e.common_layouts)
         needs = tuple(c.name for c in node.children) + ((node.training.otherwise,) if node.training.otherwise else ())
-        return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained)
+        sigma0 = float(over["sigma0"]) if "sigma0" in over else None
+        return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained,
+                         sigma0=sigma0)
 
     def _path(self, node: Node) -> str:
         return node_paths(self.document.tree, "tree")[node.name]  # names are unique within a tree
