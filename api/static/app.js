@@ -64,7 +64,8 @@ function showRuns() {
     const body = { experiment: f.get("experiment"), fitness: f.get("fitness"), preset: f.get("preset"), seed: Number(f.get("seed")) };
     if (f.get("name")) body.name = f.get("name");
     const overrides = {};
-    for (const key of ["generations", "mu", "lam", "episodes", "heldout", "steps_subtask", "steps_full", "collision_weight"]) {
+    for (const key of ["generations", "mu", "lam", "episodes", "heldout", "steps_subtask", "steps_full", "collision_weight",
+                       "sigma0", "f2_bootstrap"]) {
       if (f.get(key)) overrides[key] = Number(f.get(key));
     }
     if (f.get("strategy")) overrides.strategy = f.get("strategy");
