@@ -13,11 +13,11 @@ class Base(DeclarativeBase):
 
 
 WIDE = BigInteger().with_variant(Integer, "sqlite")
+"""A 64-bit integer: PostgreSQL's bigint (revision 0005); on SQLite the INTEGER that revision 0001 made,
+64 bits whatever its declared type."""
 NAME_WIDE = String(400).with_variant(String(8), "sqlite")
 """A fitness name: varchar(400) on PostgreSQL (revision 0006); on SQLite the VARCHAR(8) that revision 0001
 declared, which SQLite does not enforce."""
-"""A 64-bit integer: PostgreSQL's bigint (revision 0005); on SQLite the INTEGER that revision 0001 made,
-64 bits whatever its declared type."""
 
 
 class Run(Base):

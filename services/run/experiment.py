@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es.strategy import DEFAULT_STRATEGY
-from services.run.presets import Budget, Preset, resolve
+from services.run.presets import Budget, Preset, check_sigma0, resolve
 from worker.errors import ConfigError, shown
 from worker.fitness import weighted_sum
 from worker.protocols import NEEDS, STAGES, TrainedNode
@@ -79,6 +79,7 @@ class ExperimentSpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
             raise ConfigError("seed", f"must be a non-negative integer below 2**63, got {shown(self.seed)}")
         p = self.resolved()  # validates preset and overrides
+        check_sigma0(p.sigma0, p.strategy)
         if p.f2_bootstrap is not None and self.fitness != FinalFitness.F2:
             raise ConfigError("overrides.f2_bootstrap", f"only F2 has bootstrapping terms; this run's fitness is "
                               f"{self.fitness}")
@@ -102,6 +103,12 @@ class ExperimentSpec:
         if p.f2_bootstrap is None:
             return self.fitness
         return weighted_sum({"sum_d_ir": 1.0, "coverage": p.f2_bootstrap, "sum_d_rp": p.f2_bootstrap})
+
+    @property
+    def top_fitness(self) -> str:
+        """What the run's top stage is scored on, and so what its champions are labelled with (F2, or the sum
+        that F2 with another bootstrapping weight is: never ranked beside the paper's F2)."""
+        return self.final_fitness_function(self.resolved())
 
     def stages(self) -> list[StagePlan]:
         p = self.resolved()

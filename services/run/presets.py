@@ -134,11 +134,15 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
     out = replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **allocation),
                   single=replace(p.single, **budget), **rest)
-    if out.sigma0 is not None and out.strategy == DEFAULT_STRATEGY and not MU_LAMBDA_SIGMA_RANGE[0] <= out.sigma0 \
-            <= MU_LAMBDA_SIGMA_RANGE[1]:
-        raise ConfigError("overrides.sigma0", f"the (μ,λ)-ES keeps σ within {MU_LAMBDA_SIGMA_RANGE[0]:g}.."
-                          f"{MU_LAMBDA_SIGMA_RANGE[1]:g}, so σ₀ must be in it, got {shown(out.sigma0)}")
     return out
+
+
+def check_sigma0(sigma0: float | None, strategy: str, field: str = "overrides.sigma0") -> None:
+    """σ₀ for a stage evolved by ``strategy``: the (μ,λ)-ES keeps σ within its bounds, so σ₀ must start there."""
+    if sigma0 is not None and strategy == DEFAULT_STRATEGY and not \
+            MU_LAMBDA_SIGMA_RANGE[0] <= sigma0 <= MU_LAMBDA_SIGMA_RANGE[1]:
+        raise ConfigError(field, f"the (μ,λ)-ES keeps σ within {MU_LAMBDA_SIGMA_RANGE[0]:g}.."
+                          f"{MU_LAMBDA_SIGMA_RANGE[1]:g}, so σ₀ must be in it, got {shown(sigma0)}")
 
 
 def parse_overrides(items: list[str]) -> dict:

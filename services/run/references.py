@@ -24,6 +24,7 @@ from storage.records import ChampionRecord
 from storage.repository import NewChampion
 from worker.controllers import artefact as artefacts
 from worker.errors import ArtefactError, ConfigError
+from worker.fitness import SUM_PREFIX, fitness_function
 from worker.names import FINAL_FITNESS, PRESET_NAMES, Experiment, PresetName, Stage
 
 STAGE_FITNESS = tuple(STAGE_FITNESS_OF.values())
@@ -91,8 +92,15 @@ def _check_provenance(path: Path, prov: dict) -> None:
             resolve(preset or PresetName.SMALL, overrides)
         except ConfigError as exc:
             bad(f"experiment.{exc.field}", exc.message)
-    if prov.get("fitness_function") is not None and prov["fitness_function"] not in (*FINAL_FITNESS, *STAGE_FITNESS):
-        bad("fitness_function", f"must be one of {[*FINAL_FITNESS, *STAGE_FITNESS]}")
+    named = prov.get("fitness_function")
+    if named is not None and named not in (*FINAL_FITNESS, *STAGE_FITNESS):
+        try:  # a weighted sum (a document's node, or F2 with another bootstrapping weight) is a fitness too
+            if not isinstance(named, str) or not named.startswith(SUM_PREFIX):
+                raise ValueError
+            fitness_function(named)
+        except (ValueError, TypeError):
+            bad("fitness_function", f"must be one of {[*FINAL_FITNESS, *STAGE_FITNESS]} or a weighted sum "
+                                    f"({SUM_PREFIX}term=weight,…)")
     heldout = prov.get("heldout", {})
     if heldout is not None:
         if not isinstance(heldout, dict):
@@ -122,7 +130,9 @@ def _import(repo, path: Path, artefact) -> Imported:
     spec = {"experiment": kind, "fitness": fitness, "preset": experiment.get("preset") or "unknown",
             "seed": experiment.get("seed", 0), "overrides": overrides, "reference": reference}
     name = f"reference {kind}-{fitness}" + (f" ({reference['preset']} preset)" if reference["preset"] else "")
-    champion = NewChampion(artefact.task, kind, prov.get("fitness_function") or fitness, fitness,
+    scored = prov.get("fitness_function") or fitness
+    label = scored if scored.startswith(SUM_PREFIX) else fitness  # a sum is never ranked as the paper's F2
+    champion = NewChampion(artefact.task, kind, scored, label,
                            float(heldout.get("fitness", prov.get("fitness", 0.0)) or 0.0), heldout, sha, doc)
     record, created = repo.import_champion(str(uuid.uuid5(_NAMESPACE, sha)), name, spec, champion)
     return Imported(path, record, created)

@@ -109,7 +109,7 @@ class RepositoryCheckpoint:
         champion = None
         if outcome is not None:
             doc = outcome.champion.to_json()
-            champion = NewChampion(stage, self.spec.experiment, plan.fitness, self.spec.fitness,
+            champion = NewChampion(stage, self.spec.experiment, plan.fitness, self.spec.top_fitness,
                                    float(outcome.heldout["fitness"]), outcome.heldout, artefact_sha256(doc), doc)
         metrics = {k: (_clean(v) if isinstance(v, float) else v) for k, v in record.as_dict().items()}
         with self._lock:

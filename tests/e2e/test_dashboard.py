@@ -112,12 +112,12 @@ def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
         page.fill("#submit-form input[name=generations]", "3")
         page.fill("#submit-form input[name=lam]", "3")
         page.select_option("#submit-form select[name=strategy]", "cma")
-        page.fill("#submit-form input[name=sigma0]", "0.3")
+        page.fill("#submit-form input[name=sigma0]", "0.25")  # not CMA-ES's own 0.3
         page.fill("#submit-form input[name=f2_bootstrap]", "0.2")
         page.click("#submit-run")
         page.wait_for_url("**/#/runs/*")
         expect(page.locator("#run-title")).to_contain_text(
-            "(smoke: f2_bootstrap 0.2, generations 3, lam 3, sigma0 0.3, strategy cma")
+            "(smoke: f2_bootstrap 0.2, generations 3, lam 3, sigma0 0.25, strategy cma")
         expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
         expect(page.locator("#charts figure .u-legend")).to_have_count(1, timeout=30_000)  # uPlot drew it
 

@@ -86,7 +86,7 @@ def test_sigma0_is_an_override_that_reaches_every_stage_and_both_strategies():
     assert set(es.strategy("mu-lambda").init(es.ESParams(2, 4, 5), rng).sigmas) == {0.05}  # SPEC §6's
     assert es.strategy("cma").init(es.ESParams(2, 4, 5, sigma0=0.7), rng).best_sigma == 0.7
     with pytest.raises(ConfigError, match=r"overrides.sigma0: the \(μ,λ\)-ES keeps σ within 0.0001..0.2"):
-        resolve(PresetName.SMALL, {"sigma0": 0.5})
+        ExperimentSpec.make(Experiment.SINGLE_A, FinalFitness.F2, PresetName.SMALL, 3, {"sigma0": 0.5})
     assert resolve(PresetName.SMALL, {"sigma0": 0.5, "strategy": "cma"}).sigma0 == 0.5
     with pytest.raises(ConfigError, match="overrides.sigma0: must be a number"):
         resolve(PresetName.SMALL, {"sigma0": 0})
@@ -100,7 +100,7 @@ def test_sigma0_is_an_override_that_reaches_every_stage_and_both_strategies():
     assert describe(PresetName.SMALL)["sigma0"] == {"mu-lambda": 0.05, "cma": 0.3}
 
 
-def test_the_f2_bootstrap_weight_is_an_override_of_f2_arms_only():
+def test_the_f2_bootstrap_weight_is_an_override_of_f2_arms_only(tmp_path):
     from services.run.documents.compile import DocumentSpec, paper_document
     from services.run.evaluators import LocalEvaluator
     from services.run.pipeline import run_experiment
@@ -113,6 +113,11 @@ def test_the_f2_bootstrap_weight_is_an_override_of_f2_arms_only():
     doc = DocumentSpec.make(paper_document(Experiment.COMPOSITE, FinalFitness.F2), PresetName.SMOKE, 3,
                             {"sigma0": 0.02})
     assert {p.sigma0 for p in doc.stages()} == {0.02}  # a document's run takes σ₀ too
+    cma = paper_document(Experiment.SINGLE_B, FinalFitness.F2)
+    cma["tree"]["evolution"] = {"strategy": "cma"}  # a node of its own strategy: checked against its bounds
+    assert DocumentSpec.make(cma, PresetName.SMOKE, 3, {"sigma0": 0.5}).stages()[0].sigma0 == 0.5
+    with pytest.raises(ConfigError, match="overrides.sigma0"):
+        DocumentSpec.make(paper_document(Experiment.SINGLE_B, FinalFitness.F2), PresetName.SMOKE, 3, {"sigma0": 0.5})
     with pytest.raises(ConfigError, match="overrides.f2_bootstrap: only F2 has bootstrapping terms"):
         ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F1, PresetName.SMOKE, 3, {"f2_bootstrap": 0.3})
     with pytest.raises(ConfigError, match="overrides.f2_bootstrap: a document names each node's fitness"):
@@ -127,3 +132,24 @@ def test_the_f2_bootstrap_weight_is_an_override_of_f2_arms_only():
                          LocalEvaluator())[Stage.SINGLE_B]
     assert out.champion.provenance["fitness_function"] == "sum:coverage=0.0,sum_d_ir=1.0,sum_d_rp=0.0"
     assert out.heldout["episode_fitness"] == [e["sum_d_ir"] for e in out.heldout["episodes"]]
+
+    # stored, its champion is labelled with the sum it was chosen on, never ranked as the paper's F2; and it
+    # imports as a reference with that label
+    from services.run.coordinator import Coordinator
+    from services.run.references import import_champions
+    from services.run.submit import submit
+    from tests.helpers import sqlite_repository
+    from worker.controllers import artefact as art
+
+    repo = sqlite_repository(f"sqlite:///{tmp_path / 'f2b.db'}")
+    run = submit(repo, ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 3, tiny))
+    coordinator = Coordinator(repo, LocalEvaluator(), poll_seconds=0.1)
+    coordinator.serve(exit_when_idle=True)
+    coordinator.join()
+    stored = repo.champion_of(run.id, Stage.SINGLE_B)
+    assert stored.final_fitness == stored.fitness_function == "sum:coverage=0.0,sum_d_ir=1.0,sum_d_rp=0.0"
+    assert repo.champions(final_fitness=FinalFitness.F2)[1] == 0
+    art.save(art.loads(repo.artefact(stored.artefact_sha256)), tmp_path / "f2b.json")
+    other = sqlite_repository(f"sqlite:///{tmp_path / 'other.db'}")
+    (done,) = import_champions(other, [tmp_path / "f2b.json"])
+    assert done.champion.final_fitness == "sum:coverage=0.0,sum_d_ir=1.0,sum_d_rp=0.0"

@@ -17,7 +17,7 @@ from services.run.documents.model import ARBITRATOR, FORMAT, LEAF, Document, Nod
 from services.run.documents.parse import MAX_BYTES, from_dict, world_config
 from services.run.documents.parse import node_paths
 from services.run.experiment import StagePlan
-from services.run.presets import ALLOCATION_PREFIX, PRESETS, resolve
+from services.run.presets import ALLOCATION_PREFIX, PRESETS, check_sigma0, resolve
 from worker.controllers.tasks import TASKS
 from worker.errors import ConfigError, shown
 from worker.names import Experiment, PresetName, Stage
@@ -73,6 +73,10 @@ class DocumentSpec:
         return self.document.tree.fitness.term
 
     @property
+    def top_fitness(self) -> str:
+        return self.fitness
+
+    @property
     def world(self) -> WorldConfig:
         return world_config(self.document.world)
 
@@ -120,6 +124,7 @@ class DocumentSpec:
         common = over.get("common_layouts", p.common_layouts if e.common_layouts is None else e.common_layouts)
         needs = tuple(c.name for c in node.children) + ((node.training.otherwise,) if node.training.otherwise else ())
         sigma0 = float(over["sigma0"]) if "sigma0" in over else None
+        check_sigma0(sigma0, strategy)  # this node's own strategy
         return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained,
                          sigma0=sigma0)
 
