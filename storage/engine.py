@@ -32,6 +32,11 @@ from storage.records import SchemaOutOfDate, StorageError, StorageUnavailable
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 BUSY_TIMEOUT_MS = 30_000
 CONNECT_TIMEOUT_S = 10
+IDLE_IN_TRANSACTION_MS = 10_000
+"""PostgreSQL ends a session that holds a transaction open this long without a statement, and so frees its row
+locks: a coordinator frozen (SIGSTOP, a paused VM) inside a transaction would otherwise keep its run locked,
+and ``FOR UPDATE SKIP LOCKED`` would skip it for good, past its lease. Every transaction here sends its
+statements back to back; below a lease (30 s by default), so the takeover waits for no more than the lease."""
 PROBE_TIMEOUT_S = 5
 """How long a change token's query on PostgreSQL may take before the server counts as unavailable."""
 NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "ncpfs", "afs", "glusterfs", "ceph",
@@ -149,7 +154,9 @@ def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
         # settings keep that below half a lease
         return create_engine(driver_url(url), pool_pre_ping=True, pool_size=8, max_overflow=24,
                              pool_timeout=busy_timeout_ms / 1000,
-                             connect_args={"connect_timeout": CONNECT_TIMEOUT_S, "options": f"-c lock_timeout={int(busy_timeout_ms)}"})
+                             connect_args={"connect_timeout": CONNECT_TIMEOUT_S,
+                                           "options": f"-c lock_timeout={int(busy_timeout_ms)} "
+                                                      f"-c idle_in_transaction_session_timeout={IDLE_IN_TRANSACTION_MS}"})
     if not url.startswith("sqlite"):
         raise ValueError(f"only SQLite and PostgreSQL (postgresql+psycopg://) database URLs are supported, "
                          f"got {shown_url(url)!r}")
