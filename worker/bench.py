@@ -2,7 +2,7 @@
 
 The paper world (30 robots, or ``robots``) driven by random Elman networks of SingleB size (20-20-3).
 Each repetition runs a full episode twice over identical states (the episode is deterministic): once
-as an evaluation runs it (``World.run``: the controller and the world in one compiled loop, which Python
+as an evaluation runs it (``episode_loop.run_program``: the controller and the world in one compiled loop, which Python
 enters only for body events and coverage samples), timing nothing but the whole episode; once a
 step at a time, each step part by part, with a timer around each (the controller, the compiled
 sensors-and-accounting pass, the drive pass, the body reads, writes and contacts, and pymunk's own
@@ -21,6 +21,7 @@ from contextlib import contextmanager
 import numpy as np
 import pymunk
 
+from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.heap import settle
@@ -73,8 +74,8 @@ def _instrumented(world: World, controller: SingleController, timers: _Timers):
 
 class _Stream:
     """A world's episodes as a stream of slices, so that two runs can take turns: a slice continues the
-    episode where the last one stopped (``World.run`` continues it bit for bit), and the next episode, with
-    the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
+    episode where the last one stopped (``episode_loop.run_program`` continues it bit for bit), and the
+    next episode, with the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
     steps are taken part by part, each part's time added to them."""
 
     def __init__(self, world: World, controller: SingleController, steps: int, seed: int,
@@ -95,7 +96,7 @@ class _Stream:
             k = min(n, self.left)
             if self.timers is None:
                 t0 = time.perf_counter()
-                self.world.run(self.controller.program, k)
+                run_program(self.world, self.controller.program, k)
                 spent += time.perf_counter() - t0
             else:
                 with _instrumented(self.world, self.controller, self.timers):
@@ -211,7 +212,7 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
     a smaller one as many as take about as long (largest / size, rounded), all cut into the same number
     of slices that take about the same time (a tenth of a second for 30 and 300 robots), and the sizes
     take turns slice by slice (the order reversed every other slice): the sizes of a round so meet the
-    same host, to within a slice. Each round is run twice, as an evaluation runs it (``World.run``) and
+    same host, to within a slice. Each round is run twice, as an evaluation runs it (``episode_loop.run_program``) and
     part by part (bare ``Space.step`` and the other parts). The growth is the median over the rounds of
     each round's ratio to the first size, for the whole step, for bare ``Space.step`` (Chipmunk's own
     growth, the floor for the whole step's) and for each part."""

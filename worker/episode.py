@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.episode_loop import run_program
 from worker.controllers.swarm import ProgramController, SwarmController
 from worker.seeding import POLICY_STREAM, generator
 from worker.sim.metrics import EpisodeResult
@@ -22,7 +23,7 @@ def run_episode(world: World, controller: SwarmController, seed: int, steps: int
         # No controller has chosen a subtask before the first step; show everyone exploring.
         trajectory.record(world, np.zeros(world.config.n_robots, dtype=np.int64))
     if trajectory is None and isinstance(controller, ProgramController):
-        world.run(controller.program, steps)  # the same steps, in one compiled loop
+        run_program(world, controller.program, steps)  # the same steps, in one compiled loop
         return world.result()
     for _ in range(steps):
         wheels, gripper, subtask = controller.act(obs)

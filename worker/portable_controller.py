@@ -35,7 +35,7 @@ MOTOR_SCALE = 5.0  # left = 5·y0, right = 5·y1
 
 
 def tanh(x: np.ndarray) -> np.ndarray:
-    """swarmevo's tanh (worker/controllers/fastmath.py), element-wise: exp(−2|x|) = (exp(−|x|/32))^64, the inner
+    """swarmevo's tanh (worker/fastmath.py), element-wise: exp(−2|x|) = (exp(−|x|/32))^64, the inner
     exp a degree-13 Taylor polynomial; the same IEEE operations in the same order, so the same bits."""
     a = np.abs(x)
     a = np.where(a < 19.5, a, 19.5)  # beyond 19.5, (1 − e)/(1 + e) rounds to exactly 1

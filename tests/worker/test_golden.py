@@ -10,6 +10,7 @@ import json
 import pytest
 
 from tests.worker.golden.record import CASES, PATH, SEEDS, run_case
+from worker.episode_loop import run_program
 from worker.controllers.swarm import ProgramController
 from worker.episode import run_episode
 from worker.sim.config import WorldConfig
@@ -38,7 +39,7 @@ COMPILED = sorted(name for name in CASES if name != "scripted")
 
 @pytest.mark.parametrize("name", COMPILED)
 def test_the_compiled_loop_gives_the_golden_metrics(name):
-    """``run_episode`` of a compiled controller runs the whole episode in ``World.run``'s compiled loop,
+    """``run_episode`` of a compiled controller runs the whole episode in ``episode_loop.run_program``'s compiled loop,
     which the hashing wrapper above cannot look into: its metrics must be the golden ones all the same."""
     steps, make = CASES[name]
     world = World()
@@ -58,4 +59,4 @@ def test_the_compiled_loop_refuses_a_controller_for_another_swarm():
     steps, make = CASES["single-b"]
     controller = make(World(), 0)  # for 30 robots
     with pytest.raises(ValueError, match="drives 30 robots, the world has 12"):
-        World(WorldConfig(n_robots=12)).run(controller.program, 10)
+        run_program(World(WorldConfig(n_robots=12)), controller.program, 10)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from worker.jit import kernel
 
-from worker.controllers.fastmath import tanh
+from worker.fastmath import tanh
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from numba import types
 from numba.experimental import structref
 
 from worker.controllers.elman import ElmanShape, split_genome
-from worker.controllers.fastmath import tanh
+from worker.fastmath import tanh
 from worker.jit import kernel
 from worker.sim import observation as ob
 from worker.sim.borrowed import borrowed

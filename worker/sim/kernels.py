@@ -3,9 +3,9 @@ own step, the contacts and the body reads; then events, coverage and sensors.
 
 A whole step is one call (``step``) with one struct of arrays (``world_arrays``): handing arrays to a
 compiled function costs about 0.1 µs each, and a call from Python a few more. Under a compiled
-controller, many steps are one call (``run_steps``), the controller's included. A grip changes shapes and
-bodies through Chipmunk's own setters, in the step (``apply_grip``); Python only creates or removes pymunk
-bodies, when something was collected or unpacked. The parts are kernels of their own as well, which
+controller, many steps are one call (``worker.episode_loop``), the controller's included. A grip changes
+shapes and bodies through Chipmunk's own setters, in the step (``apply_grip``); Python only creates or
+removes pymunk bodies, when something was collected or unpacked. The parts are kernels of their own as well, which
 ``bench sim`` times one by one around pymunk's own ``Space.step``; both ways compute the same bits.
 """
 
@@ -16,7 +16,6 @@ import math
 import numba
 import numpy as np
 
-from worker.controllers.program import run_arrays
 from worker.jit import kernel
 from worker.sim import grid
 from worker.sim import observation as ob
@@ -49,19 +48,6 @@ NOISY_LOW = np.array([-1.0 if c in _BEARINGS else 0.0 for c in NOISY_COLUMNS])
 # What ``step``/``advance`` return: nothing for Python to do, or collected resources and unpacked packages
 # whose bodies Python must remove or make.
 QUIET, BODIES = 0, 1
-
-
-@kernel
-def run_steps(st, program, samples, row, steps, dt):
-    """Up to ``steps`` whole steps under a compiled controller (``Program.arrays``), coverage rows from
-    ``row`` on. Returns (steps done, QUIET) after all of them, or stops after the first step whose bodies
-    Python must remove or make: (steps done including it, BODIES)."""
-    for i in range(steps):
-        run_arrays(program, st.obs)
-        what = step(st, program.wheels, program.gripper, program.subtask, samples, row + i, dt)
-        if what != QUIET:
-            return i + 1, what
-    return steps, QUIET
 
 
 @kernel

@@ -15,7 +15,7 @@ import numpy as np
 from numba import types
 from numba.experimental import structref
 
-from worker.controllers.fastmath import tanh
+from worker.fastmath import tanh
 from worker.jit import kernel
 
 from worker.sim import grid

@@ -187,20 +187,18 @@ class World:
             self._apply_events()
         return self.obs
 
-    def run(self, program, steps: int) -> np.ndarray:
-        """``steps`` steps under a compiled controller (a ``controllers.program.Program``), which runs in the
-        same compiled loop as the world; Python comes in only for a body event or the next coverage
-        samples. The same bits as ``step`` with the program's actions, one step at a time."""
-        if program.n != self.config.n_robots:  # compiled code checks no bounds: refuse before it runs
-            raise ValueError(f"the controller drives {program.n} robots, the world has {self.config.n_robots}")
-        arrays = program.arrays
+    def run_loop(self, loop, arrays, steps: int) -> np.ndarray:
+        """``steps`` steps under a compiled loop of many steps, ``loop(st, arrays, samples, row, steps, dt)
+        -> (steps done, QUIET | BODIES)``, as ``worker.episode_loop.run_steps`` (a controller's program and
+        the step): the world knows no controller. The loop stops after a step whose bodies Python must make
+        or remove, and at the end of the coverage samples' row; the caller checks ``arrays`` fit."""
         dt = self.config.dt
         st = self._arrays
         left = steps
         while left > 0:
             row = self._next_row()
             chunk = min(left, self._steps_in_row())
-            done, what = kernels.run_steps(st, arrays, self._samples, row, chunk, dt)
+            done, what = loop(st, arrays, self._samples, row, chunk, dt)
             self.step_count += done
             left -= done
             if what == kernels.BODIES:

@@ -4,7 +4,7 @@ from hypothesis import given, settings, strategies as st
 from numba import njit
 
 from worker.controllers.elman import ElmanShape, SwarmElman, split_genome
-from worker.controllers.fastmath import tanh
+from worker.fastmath import tanh
 
 
 @njit

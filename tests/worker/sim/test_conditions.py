@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.errors import ConfigError
@@ -34,7 +35,7 @@ def _roll(config, seed=5, steps=300, compiled=False):
     frames = [obs.copy()]
     if compiled:
         for n in (1, 120, steps - 121):  # slices across the failure step of the tests below
-            obs = w.run(ctl.program, n)
+            obs = run_program(w, ctl.program, n)
         frames.append(np.concatenate([obs.ravel(), w.robot_pos.ravel(), w.res_pos.ravel()]))
         return frames, w.result(), w
     for _ in range(steps):

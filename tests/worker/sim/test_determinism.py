@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
 from worker.seeding import generator
@@ -69,8 +70,8 @@ def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
 
 
 def test_a_compiled_run_in_slices_is_the_run_in_one_go():
-    """``World.run`` continues an episode where the last call stopped (``bench scaling`` takes turns between
-    swarm sizes this way): slices of uneven length give the bits of one call, and of a step at a time."""
+    """``episode_loop.run_program`` continues an episode where the last call stopped (``bench scaling``
+    takes turns between swarm sizes this way): slices of uneven length give the bits of one call, and of a step at a time."""
     genome = generator(11).uniform(-1, 1, 883)
     ends = []
     for slices in ((400,), (1, 99, 150, 150), None):
@@ -83,7 +84,7 @@ def test_a_compiled_run_in_slices_is_the_run_in_one_go():
                 obs = w.step(*ctl.act(obs))
         else:
             for n in slices:
-                obs = w.run(ctl.program, n)
+                obs = run_program(w, ctl.program, n)
         ends.append((np.concatenate([obs.ravel(), w.robot_pos.ravel(), w.res_pos.ravel()]).tobytes(), w.result()))
     assert ends[0] == ends[1] == ends[2]
     assert ends[0][1].steps == 400
