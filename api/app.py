@@ -21,8 +21,8 @@ from api.schemas import GUARDED
 from services.playback.jobs import Playback
 from services.settings import Settings
 from storage.records import NotFound, StorageError, StorageUnavailable
-from worker.errors import SwarmEvoError, clipped
 from storage.repository import Repository
+from worker.errors import SwarmEvoError, clipped
 
 STATIC = Path(__file__).resolve().parent / "static"
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"

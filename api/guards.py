@@ -102,7 +102,7 @@ class RequestGuards:
                 deadline = loop.time() + self.body_timeout
             try:
                 message = await asyncio.wait_for(receive(), max(0.0, deadline - loop.time()))
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 raise HTTPException(408, f"the body did not arrive within {self.body_timeout:.0f} s "
                                          "(SWARMEVO_BODY_TIMEOUT_SECONDS)", headers=_CLOSE) from None
             if message["type"] != "http.request" or not message.get("more_body", False):

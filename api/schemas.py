@@ -9,11 +9,11 @@ from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from services.analysis.grid import MAX_FAILURE_STEP, MAX_FAILURES, MAX_NOISE, MAX_OBJECTS, MAX_ROBOTS, MAX_VALUES
 from services.analysis.spec import DEFAULT_LAYOUTS, DEFAULT_STEPS, MAX_CHAMPIONS, MAX_LAYOUTS, MAX_STEPS
-from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
-from worker.names import Experiment, FinalFitness, PresetName
 
 # Limits on what one replay may ask the api to compute (a run's are services.run.presets.OVERRIDES).
-from services.playback.jobs import MAX_REPLAY_FRAMES, MAX_REPLAY_STEPS, frames_error  # one bound for api and CLI
+from services.playback.jobs import MAX_REPLAY_STEPS, frames_error  # one bound for api and CLI
+from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
+from worker.names import Experiment, FinalFitness, PresetName
 
 
 class _OverridesBase(BaseModel):

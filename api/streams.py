@@ -6,7 +6,6 @@ from __future__ import annotations
 from functools import partial
 
 import anyio
-
 from fastapi import HTTPException, status
 from fastapi.responses import StreamingResponse
 

@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import math
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from api.schemas import AnalysisPublic, ChampionPublic, GenerationPublic, RunPublic
 from services.analysis.summary import varied
-from storage.records import AnalysisRecord, ChampionRecord, GenerationMetrics, RunRecord
+from storage.records import AnalysisRecord, ChampionRecord, GenerationMetrics, RunRecord, RunStatus
 from storage.repository import utcnow
-from storage.records import RunStatus
 
 
 def _utc(t: datetime | None) -> datetime | None:
     """Stored times are naive UTC; the api says so (RFC 3339 with an offset)."""
-    return t.replace(tzinfo=timezone.utc) if t is not None else None
+    return t.replace(tzinfo=UTC) if t is not None else None
 
 
 def _finite(x):

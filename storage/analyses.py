@@ -17,8 +17,7 @@ from sqlalchemy import func, or_, select, update
 
 from storage import models as m
 from storage.engine import read_session, write_session
-from storage.records import (CANCELLED, FAILED, FINAL, QUEUED, RUNNING, AnalysisCell, AnalysisRecord, LeaseLost,
-                             NotFound)
+from storage.records import CANCELLED, FAILED, FINAL, QUEUED, RUNNING, AnalysisCell, AnalysisRecord, LeaseLost, NotFound
 
 
 class AnalysisStore(Protocol):

@@ -11,11 +11,20 @@ from alembic.util import CommandError
 from sqlalchemy.exc import SQLAlchemyError
 
 from storage.copy import CopyReport, copy_all, require_head
-from storage.engine import (BUSY_TIMEOUT_MS, check_database, current_revision, ensure_schema, head_revision, in_memory,
-                            is_postgres, make_engine, shown_url, upgrade)
+from storage.engine import (
+    BUSY_TIMEOUT_MS,
+    check_database,
+    current_revision,
+    ensure_schema,
+    head_revision,
+    in_memory,
+    is_postgres,
+    make_engine,
+    shown_url,
+    upgrade,
+)
 from storage.records import StorageError
-from storage.repository import utcnow
-from storage.repository import SqlRepository
+from storage.repository import SqlRepository, utcnow
 
 
 @contextmanager

@@ -5,13 +5,25 @@ from __future__ import annotations
 import copy
 import threading
 import uuid
+from collections.abc import Callable
 from dataclasses import replace
 from datetime import datetime, timedelta
-from typing import Callable
 
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
-                             GenerationRow, LeaseLost, NotFound, RunRecord)
 from storage.memory_analyses import MemoryAnalyses
+from storage.records import (
+    CANCELLED,
+    FINAL,
+    QUEUED,
+    RUNNING,
+    SUCCEEDED,
+    CandidateRow,
+    ChampionRecord,
+    GenerationMetrics,
+    GenerationRow,
+    LeaseLost,
+    NotFound,
+    RunRecord,
+)
 from storage.repository import MIXED, utcnow
 
 

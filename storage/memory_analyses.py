@@ -7,8 +7,7 @@ import uuid
 from dataclasses import replace
 from datetime import timedelta
 
-from storage.records import (CANCELLED, FAILED, FINAL, QUEUED, RUNNING, AnalysisCell, AnalysisRecord, LeaseLost,
-                             NotFound)
+from storage.records import CANCELLED, FAILED, FINAL, QUEUED, RUNNING, AnalysisCell, AnalysisRecord, LeaseLost, NotFound
 
 
 class MemoryAnalyses:

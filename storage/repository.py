@@ -9,9 +9,10 @@ its run can never overwrite the work of the one that took it over.
 from __future__ import annotations
 
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, fields
-from datetime import datetime, timedelta, timezone
-from typing import Callable, Protocol
+from datetime import UTC, datetime, timedelta
+from typing import Protocol
 
 from sqlalchemy import func, or_, select, update
 from sqlalchemy.engine import Engine
@@ -19,9 +20,20 @@ from sqlalchemy.engine import Engine
 from storage import models as m
 from storage.analyses import AnalysisStore, SqlAnalyses
 from storage.engine import ChangeProbe, read_session, write_session
-from storage.records import (CANCELLED, FINAL, QUEUED, RUNNING, SUCCEEDED, CandidateRow, ChampionRecord, GenerationMetrics,
-                             GenerationRow, LeaseLost, NotFound, RunRecord)
-
+from storage.records import (
+    CANCELLED,
+    FINAL,
+    QUEUED,
+    RUNNING,
+    SUCCEEDED,
+    CandidateRow,
+    ChampionRecord,
+    GenerationMetrics,
+    GenerationRow,
+    LeaseLost,
+    NotFound,
+    RunRecord,
+)
 
 MIXED = ""
 """The cache key of a stage begun under one key and resumed under another: it matches no key, so the stage
@@ -29,7 +41,7 @@ is never handed out."""
 
 
 def utcnow() -> datetime:
-    return datetime.now(timezone.utc).replace(tzinfo=None)
+    return datetime.now(UTC).replace(tzinfo=None)
 
 
 @dataclass(frozen=True)

@@ -21,15 +21,15 @@ from contextlib import contextmanager
 import numpy as np
 import pymunk
 
-from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
+from worker.episode_loop import run_program
 from worker.heap import settle
+from worker.names import Experiment
 from worker.seeding import generator
 from worker.sim import kernels
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
-from worker.names import Experiment
 
 PARTS = ("controller", "sensors_and_accounting", "drive_and_gripper", "body_io", "physics")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.episode_loop import run_program
 from worker.controllers.swarm import ProgramController, SwarmController
+from worker.episode_loop import run_program
 from worker.seeding import POLICY_STREAM, generator
 from worker.sim.metrics import EpisodeResult
 from worker.sim.scripted import ScriptedPolicy

@@ -12,7 +12,6 @@ Errors carry the offending field so that CLIs and HTTP routes can report it with
 
 from __future__ import annotations
 
-
 ECHO_LIMIT = 200
 """Characters of a client's input an error message may repeat back."""
 

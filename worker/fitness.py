@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import fields
 from functools import partial
-from typing import Callable
 
-from worker.sim.metrics import EpisodeResult
 from worker.names import FinalFitness
+from worker.sim.metrics import EpisodeResult
 
 V1_COLLISION_WEIGHT = 1.0
 """SPEC v1's reading of Eq. 1: C is the swarm's total."""

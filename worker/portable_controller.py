@@ -51,7 +51,7 @@ def tanh(x: np.ndarray) -> np.ndarray:
 
 
 class _Network:
-    def __init__(self, doc: dict, n: int, children: list["_Network"], grip: str, label: int) -> None:
+    def __init__(self, doc: dict, n: int, children: list[_Network], grip: str, label: int) -> None:
         i, h, o = len(doc["inputs"]), int(doc["hidden"]), int(doc["outputs"])
         g = np.asarray(doc["genome"], dtype=np.float64)
         if g.shape != (h * i + h * h + h + o * h + o,):

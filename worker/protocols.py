@@ -17,10 +17,22 @@ import numpy as np
 
 from worker.controllers.artefact import Artefact, composite_artefact, elman_artefact
 from worker.controllers.elman import ElmanShape
-from worker.controllers.program import (RULE, RULE_ALLOCATION, RULE_OBJECT_IN_VIEW, RULE_PACKAGE_IN_VIEW,
-                                        RULE_RESOURCE_AT_HAND, Node)
-from worker.controllers.swarm import (ProgramController, SingleController, SwarmController, TreeController,
-                                      network_node, tree_node)
+from worker.controllers.program import (
+    RULE,
+    RULE_ALLOCATION,
+    RULE_OBJECT_IN_VIEW,
+    RULE_PACKAGE_IN_VIEW,
+    RULE_RESOURCE_AT_HAND,
+    Node,
+)
+from worker.controllers.swarm import (
+    ProgramController,
+    SingleController,
+    SwarmController,
+    TreeController,
+    network_node,
+    tree_node,
+)
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.names import Experiment, Stage
 

@@ -13,12 +13,21 @@ from fastapi.responses import Response, StreamingResponse
 
 from api.deps import Authorized, JsonBody, RepoDep, Serving, SettingsDep
 from api.routes.runs import field_path
-from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, AnalysesPublic,
-                         AnalysisCreate, AnalysisPublic)
+from api.schemas import (
+    BAD_BODY,
+    NOT_FOUND,
+    NOT_JSON,
+    STREAMS_FULL,
+    UNAUTHORIZED,
+    UNAVAILABLE,
+    AnalysesPublic,
+    AnalysisCreate,
+    AnalysisPublic,
+)
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
 from api.views import analysis_public
-from services.analysis.summary import DIMENSIONS, varied
 from services.analysis.submit import spec_of_champions, submit_analysis
+from services.analysis.summary import DIMENSIONS, varied
 from storage.records import FINAL, STATUSES
 from worker.errors import ConfigError, shown
 

@@ -5,12 +5,23 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Header, Path as PathParam, Query, Request, Response, status
+from fastapi import APIRouter, Header, Query, Request, Response, status
+from fastapi import Path as PathParam
 from fastapi.concurrency import run_in_threadpool
 
 from api.deps import Authorized, CacheDep, JsonBody, RepoDep
-from api.schemas import BAD_BODY, CONFLICT, NOT_FOUND, NOT_JSON, UNAUTHORIZED, ChampionPublic, ChampionsPublic, ReplayCreate, ReplayPublic
 from api.playback_answers import BUSY, PENDING, answer
+from api.schemas import (
+    BAD_BODY,
+    CONFLICT,
+    NOT_FOUND,
+    NOT_JSON,
+    UNAUTHORIZED,
+    ChampionPublic,
+    ChampionsPublic,
+    ReplayCreate,
+    ReplayPublic,
+)
 from api.views import champion_public
 from services.playback.jobs import PlaybackKey
 from services.playback.replays import replay, replay_video

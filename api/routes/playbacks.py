@@ -3,7 +3,8 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Path as PathParam, Request, Response, status
+from fastapi import APIRouter, HTTPException, Request, Response, status
+from fastapi import Path as PathParam
 
 from api.playback_answers import PENDING, finished_response, pending_response
 from api.schemas import NOT_FOUND

@@ -13,8 +13,19 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from api.deps import Authorized, CacheDep, JsonBody, RepoDep, Serving, SettingsDep
-from api.schemas import (BAD_BODY, NOT_FOUND, NOT_JSON, STREAMS_FULL, UNAUTHORIZED, UNAVAILABLE, GenerationPublic, GenerationsPublic,
-                         RunCreate, RunPublic, RunsPublic)
+from api.schemas import (
+    BAD_BODY,
+    NOT_FOUND,
+    NOT_JSON,
+    STREAMS_FULL,
+    UNAUTHORIZED,
+    UNAVAILABLE,
+    GenerationPublic,
+    GenerationsPublic,
+    RunCreate,
+    RunPublic,
+    RunsPublic,
+)
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
 from api.views import generation_public, run_public
 from services.run.documents.compile import DocumentSpec

@@ -11,7 +11,8 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from services.analysis.summary import DIMENSIONS, MEASURES, dimension_value as _value, varied
+from services.analysis.summary import DIMENSIONS, MEASURES, varied
+from services.analysis.summary import dimension_value as _value
 
 TITLES = {"resources_collected": "resources collected", "packages_unpacked": "packages unpacked"}
 

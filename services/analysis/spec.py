@@ -100,7 +100,7 @@ class AnalysisSpec:
                 raise ConfigError(name, f"must be an integer in {lo}..{hi}, got {value!r}")
         for c in self.champions:
             try:
-                c.artefact, c.base
+                _ = c.artefact, c.base  # each property reads and checks its file
             except artefacts.ArtefactError as exc:
                 raise ConfigError("champions", f"{c.label}: {exc}") from None
         if self.grid.failure_step >= self.steps and any(self.grid.failures):

@@ -8,8 +8,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from worker.names import PresetName
 from storage.door import copy_database, database_url, open_repository, shown_url, upgrade_database
+from worker.names import PresetName
 
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "docs" / "results" / PresetName.SMALL / "runs-f2" / "comparison.db"

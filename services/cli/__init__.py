@@ -10,7 +10,6 @@ import argparse
 import sys
 
 import services.loopback  # noqa: F401  (before anything imports ray)
-
 from services.cli import analysis, bench, client, experiments, local, presets, service
 from services.cli.arguments import positive
 from storage.records import StorageError

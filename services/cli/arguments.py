@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 from services.run.presets import parse_overrides  # noqa: F401  (the commands' --set)
-from worker.errors import SwarmEvoError
 
 MAX_EPISODE_STEPS = 1_000_000  # the presets' bound on an episode (services/run/presets.py)
 

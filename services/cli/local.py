@@ -8,8 +8,7 @@ import os
 import shutil
 from pathlib import Path
 
-from services.cli.arguments import (add_controller_choice, non_negative, parse_overrides, positive,
-                                    writable_file)
+from services.cli.arguments import add_controller_choice, non_negative, parse_overrides, positive, writable_file
 from services.run.presets import OVERRIDES
 from worker.errors import ConfigError, SwarmEvoError
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES
@@ -123,10 +122,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from services.playback.jobs import MAX_REPLAY_STEPS, frames_error
     from services.playback.video import save_mp4
     from worker.render import save
-
-    from services.playback.jobs import MAX_REPLAY_STEPS, frames_error
 
     suffix = args.out.suffix.lower()
     if suffix not in (".png", ".gif", ".mp4"):

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
 from services.cli.arguments import positive
 from storage.door import shown_url
 

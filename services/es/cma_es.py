@@ -20,8 +20,7 @@ import numpy as np
 
 from services.es import document
 from services.es.normals import standard_normal
-from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
-                               ranked_fitness)
+from services.es.state import ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen, ranked_fitness
 
 SIGMA0_OF_RANGE = 0.15
 """Initial step size as a share of the gene range (0.3 for weights in [−1, 1])."""

@@ -13,11 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.es import document
-from worker import portable_math
 from services.es.normals import standard_normal
-from services.es.state import (ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen,
-                               ranked_fitness)
-
+from services.es.state import ESParams, ESState, Offspring, comma_selection, frozen_array, owned_frozen, ranked_fitness
+from worker import portable_math
 
 MU_LAMBDA_SIGMA0 = 0.05
 """σ0 of SPEC §6, where none is asked for."""

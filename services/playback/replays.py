@@ -9,12 +9,12 @@ from services.playback.jobs import PlaybackTimeout
 from services.playback.simulation import default_steps
 from worker.controllers import artefact as artefacts
 from worker.controllers.swarm import controller_from_artefact
-from worker.errors import ReplayError
 from worker.episode import run_episode
+from worker.errors import ReplayError
+from worker.names import Stage
 from worker.protocols import RuleProtocol
 from worker.sim.trajectory import Trajectory
 from worker.sim.world import World
-from worker.names import Stage
 
 _lock = threading.Lock()  # one replay at a time per process: each is a full simulation on one core
 

@@ -9,11 +9,11 @@ from worker.controllers import artefact as artefacts
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import ScriptedController, run_episode
 from worker.errors import ArtefactError
+from worker.names import Stage
 from worker.sim.config import WorldConfig
 from worker.sim.metrics import EpisodeResult
 from worker.sim.trajectory import Trajectory
 from worker.sim.world import World
-from worker.names import Stage
 
 SUBCONTROLLER_STEPS = 3000
 FULL_TASK_STEPS = 6000  # M for allocation and the single controllers (SPEC §1)

@@ -25,9 +25,9 @@ def save_mp4(traj: Trajectory, out: Path, fps: int = FPS, deadline: float = floa
     (time.monotonic) it stops with PlaybackTimeout."""
     import time
 
-    from services.playback.jobs import PlaybackTimeout
-
     import imageio.v2 as imageio
+
+    from services.playback.jobs import PlaybackTimeout
 
     if not traj.frames:
         raise ValueError("the trajectory has no frames to draw")

@@ -22,8 +22,8 @@ from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec, training_seeds
 from services.run.pipeline import eval_spec, genome_length
 from worker.controllers.artefact import elman_artefact
-from worker.sim.config import WorldConfig
 from worker.names import Experiment, FinalFitness, PresetName, Stage
+from worker.sim.config import WorldConfig
 
 
 def _small_generation(lam: int | None = None, stage: str = Stage.EXPLORATION, steps: int | None = None):

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
-
 from services import es
 from services.es.document import StateDocumentError
 from worker.controllers import artefact as artefacts

@@ -14,7 +14,7 @@ import os
 import socket
 import threading
 import uuid
-from typing import Callable
+from collections.abc import Callable
 
 from services.analysis.runner import run_analysis
 from services.run.checkpoint import Cancelled
@@ -109,8 +109,8 @@ class Coordinator:
         return False
 
     def _pending(self) -> bool:
-        return any(self._patiently(lambda: self.repo.list_runs(status=s, limit=1)[1], "claim")
-                   or self._patiently(lambda: self.repo.list_analyses(status=s, limit=1)[1], "claim")
+        return any(self._patiently(lambda s=s: self.repo.list_runs(status=s, limit=1)[1], "claim")
+                   or self._patiently(lambda s=s: self.repo.list_analyses(status=s, limit=1)[1], "claim")
                    for s in (QUEUED, RUNNING))
 
     def join(self, timeout: float | None = None) -> None:

@@ -12,9 +12,9 @@ from services.es.strategy import DEFAULT_STRATEGY
 from services.run.presets import Budget, Preset, check_sigma0, resolve
 from worker.errors import ConfigError, shown
 from worker.fitness import weighted_sum
+from worker.names import Experiment, FinalFitness, Stage
 from worker.protocols import NEEDS, STAGES, TrainedNode
 from worker.sim.config import WorldConfig
-from worker.names import Experiment, FinalFitness, Stage
 
 EXPERIMENTS = tuple(Experiment)
 FINAL_FITNESS = tuple(FinalFitness)
@@ -91,7 +91,7 @@ class ExperimentSpec:
                                   f"stages of preset {self.preset!r}; set both")
 
     @staticmethod
-    def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> "ExperimentSpec":
+    def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> ExperimentSpec:
         return ExperimentSpec(experiment, fitness, preset, seed, tuple(sorted((overrides or {}).items())))
 
     def resolved(self) -> Preset:

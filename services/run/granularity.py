@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from worker.names import Stage
 
 TASK_OVERHEAD_SECONDS = 0.005

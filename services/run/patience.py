@@ -14,7 +14,8 @@ import errno
 import logging
 import threading
 import time
-from typing import Callable, TypeVar
+from collections.abc import Callable
+from typing import TypeVar
 
 from storage.records import StorageUnavailable
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 import platform
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numba
 import numpy as np
@@ -26,11 +26,11 @@ from services.run.stage_cache import stage_key
 from worker.controllers.artefact import Artefact, world_fields
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import TASKS, allocation_inputs
+from worker.errors import ConfigError
 from worker.evaluate import CandidateResult, EvalSpec
+from worker.names import Stage
 from worker.protocols import candidate_artefact, node_candidate
 from worker.sim.config import WorldConfig
-from worker.errors import ConfigError
-from worker.names import Stage
 
 SOFTWARE_VERSION = "0.1.0"
 
@@ -73,7 +73,7 @@ def software() -> dict:
             "pymunk": pymunk.version, "numba": numba.__version__}
 
 
-def genome_length(stage: "str | StagePlan") -> int:
+def genome_length(stage: str | StagePlan) -> int:
     """Genes of a stage's candidate: a document's node by its own network, a paper stage by SPEC §3."""
     if isinstance(stage, StagePlan):
         if stage.node is not None:
@@ -137,7 +137,7 @@ class _DrawsAhead:
             self._next = (g + 1, self._pool.submit(self._draw, g + 1))
         return d
 
-    def __enter__(self) -> "_DrawsAhead":
+    def __enter__(self) -> _DrawsAhead:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -9,8 +9,14 @@ import threading
 from pathlib import Path
 
 from services import es
-from services.run.checkpoint import (Cancelled, artefact_from, episodes_to_json, result_from_row, state_from_row,
-                                 state_to_row)
+from services.run.checkpoint import (
+    Cancelled,
+    artefact_from,
+    episodes_to_json,
+    result_from_row,
+    state_from_row,
+    state_to_row,
+)
 from services.run.experiment import ExperimentSpec
 from services.run.patience import ServiceHealth, patiently
 from services.run.pipeline import GenerationRecord, StageOutcome

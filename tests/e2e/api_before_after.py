@@ -20,8 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from tests.postgres import postgres_server
 from services.benchmarks.databases import seed_with_comparison
+from tests.postgres import postgres_server
+
 old, rounds, seconds = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 ROOT = Path(__file__).resolve().parents[2]
 PY = sys.executable

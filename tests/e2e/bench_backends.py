@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 
 from tests.postgres import postgres_server
+
 with postgres_server() as db, tempfile.TemporaryDirectory() as tmp:
     for argv in (["storage", "--database-url", f"{tmp}/s.db", "--database-url", db()],
                  ["api", "--database-url", f"{tmp}/a.db", "--database-url", db()]):

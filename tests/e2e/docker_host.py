@@ -49,7 +49,7 @@ class Daemon:
     def __init__(self) -> None:
         self.proc: subprocess.Popen | None = None
 
-    def start(self, timeout: float = 60) -> "Daemon":
+    def start(self, timeout: float = 60) -> Daemon:
         STATE.mkdir(parents=True, exist_ok=True)
         if self.running():
             return self

@@ -21,14 +21,13 @@ import statistics
 import tempfile
 import threading
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import httpx
 import numpy as np
 
 from services import es
-
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 from worker.names import Experiment, FinalFitness, PresetName, Stage
 
@@ -48,7 +47,7 @@ def synthetic_run(path: Path, generations: int = GENERATIONS) -> str:
     ensure_schema(engine, url)
     run = submit(SqlRepository(engine), ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 1), "paper-sized")
     engine.dispose()
-    now = datetime.now(timezone.utc).replace(tzinfo=None).isoformat(sep=" ")
+    now = datetime.now(UTC).replace(tzinfo=None).isoformat(sep=" ")
     rng = np.random.default_rng(0)  # the values do not matter, only the size of the stored state
     state = es.ESState(0, es.frozen_array(rng.uniform(-1, 1, (PARENTS, GENES))), es.frozen_array(np.full(PARENTS, 0.05)),
                        es.frozen_array(rng.uniform(-1, 1, GENES)), 0.05, 1.0, 0)

@@ -91,7 +91,7 @@ def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image,
         _run(api_name, _command("api", **{"0.0.0.0": "127.0.0.4", "8000": str(api_port)}),
              {**db, "SWARMEVO_API_TOKEN": api_token}, str(data))
         base = f"http://127.0.0.4:{api_port}/api/v1"
-        wait_until(lambda: api_healthy(base), 120, 0.5, "the api container")
+        wait_until(lambda base=base: api_healthy(base), 120, 0.5, "the api container")
         _run(coordinator_name, _command("coordinator", **{
             "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
             {**ray_env, **db, "RAY_ADDRESS": head, "SWARMEVO_RAY_NODE_IP": "127.0.0.4"}, str(data))
@@ -149,7 +149,7 @@ def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator
                  {"SWARMEVO_DATABASE_URL": url})
             bases.append(f"http://{hosts[svc]}:{api_ports[svc]}/api/v1")
         for base in bases:
-            wait_until(lambda: api_healthy(base), 120, 0.5, "an api replica container")
+            wait_until(lambda base=base: api_healthy(base), 120, 0.5, "an api replica container")
         assert httpx.get(f"{bases[1]}/health").json()["database"] == "postgresql"
 
         body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 29,

@@ -17,8 +17,8 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
 from services.run.submit import submit
-from tests.helpers import sqlite_repository
 from storage.records import SUCCEEDED
+from tests.helpers import sqlite_repository
 
 ROOT = Path(__file__).resolve().parents[2]
 def _spec(strategy: str) -> ExperimentSpec:
@@ -46,7 +46,7 @@ def test_sigkilled_coordinator_resumes_to_the_uninterrupted_result(tmp_path, str
     kills = 0
     progress_at_kill = []
     with (tmp_path / "coordinator.log").open("w") as log:
-        for attempt in range(12):
+        for _attempt in range(12):
             proc = _coordinator(url, log)
             if kills < 4:
                 # Wait until this coordinator has committed new work, then kill it at an arbitrary moment

@@ -60,7 +60,7 @@ def test_every_acknowledged_run_survives_other_processes_and_the_stop(tmp_path, 
             base = f"http://127.0.0.1:{port}/api/v1"
             procs.start(f"serve{round_}", [str(BIN / "swarmevo"), "serve", "--database-url", url, "--port",
                                            str(port), "--workers", "1"])
-            wait_until(lambda: api_healthy(base), 90, 0.25, "the service")
+            wait_until(lambda base=base: api_healthy(base), 90, 0.25, "the service")
             # the api's and the coordinator's engines are open now; others come and go
             _other_processes_open_the_file(path, url)
             for k in range(4):
@@ -72,7 +72,7 @@ def test_every_acknowledged_run_survives_other_processes_and_the_stop(tmp_path, 
             assert r.status_code in (200, 202, 409), r.text
             _other_processes_open_the_file(path, url)
             # the coordinator commits its claims and results in between
-            wait_until(lambda: all(httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"]
+            wait_until(lambda base=base: all(httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"]
                                    in ("SUCCEEDED", "CANCELLED", "FAILED") for i in acknowledged), 180, 0.5,
                        "the runs to end")
             seen = {i: httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"] for i in acknowledged}

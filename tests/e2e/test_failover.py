@@ -37,7 +37,7 @@ def test_a_second_coordinator_takes_over_from_a_frozen_one_and_both_replicas_agr
             procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)])
             bases.append(f"http://127.0.0.1:{port}/api/v1")
         for base in bases:
-            wait_until(lambda: api_healthy(base), 90, 0.25, "an api replica")
+            wait_until(lambda base=base: api_healthy(base), 90, 0.25, "an api replica")
         assert httpx.get(f"{bases[1]}/health").json()["database"] == "postgresql"
 
         one, two = bases

@@ -30,7 +30,7 @@ def servers(tmp_path_factory):
             procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)], env=env)
             bases[name] = f"http://127.0.0.1:{port}/api/v1"
         for base in bases.values():
-            wait_until(lambda: api_healthy(base), 60, 0.25, "the api")
+            wait_until(lambda base=base: api_healthy(base), 60, 0.25, "the api")
         yield bases
     finally:
         procs.stop()

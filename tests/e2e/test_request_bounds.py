@@ -33,7 +33,7 @@ def servers(tmp_path_factory):
                                env=environment(**LIMITS, **extra))
             out[name] = (port, proc.pid)
         for port, _ in out.values():
-            wait_until(lambda: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 60, 0.25, "the api")
+            wait_until(lambda port=port: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 60, 0.25, "the api")
         yield out
     finally:
         procs.stop()
@@ -59,7 +59,7 @@ def _reply(s: socket.socket, timeout: float = 10) -> bytes:
             if not chunk:
                 break
             data += chunk
-    except (socket.timeout, ConnectionResetError):
+    except (TimeoutError, ConnectionResetError):
         pass
     return data
 
@@ -90,7 +90,7 @@ def _closed(s: socket.socket) -> bool:
     s.settimeout(0.05)
     try:
         return s.recv(1) == b""
-    except socket.timeout:
+    except TimeoutError:
         return False
     except OSError:
         return True
@@ -219,7 +219,7 @@ def test_connections_beyond_the_bound_get_503(servers):
     finally:
         for c in idle:
             c.close()
-    wait_until(lambda: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 10, 0.2, "the api again")
+    wait_until(lambda port=port: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 10, 0.2, "the api again")
 
 
 @pytest.mark.slow

@@ -64,7 +64,7 @@ def test_a_bad_grid_is_refused_naming_its_field(grid, field, message):
 
 def test_a_condition_no_world_can_hold_is_refused_before_anything_runs():
     with pytest.raises(ConfigError, match="condition robots=10 failures=20.*20 robots cannot fail in a swarm of 10"):
-        _spec(failures=(0, 20)).cells
+        _ = _spec(failures=(0, 20)).cells
     with pytest.raises(ConfigError, match="label"):
         AnalysisSpec((Champion("a b", _champions("composite-F2")[0].document),), Grid())
     with pytest.raises(ConfigError, match="champions"):
@@ -156,7 +156,7 @@ def test_conditions_whose_keys_collide_or_whose_failures_never_happen_are_refuse
         AnalysisSpec(_champions("composite-F2"), Grid(failures=(0, 3), failure_step=100), 2, steps=50)
     assert err.value.field == "grid.failure_step"
     with pytest.raises(ConfigError, match="condition robots=2 .*2 robots at the density of 30") as err:
-        AnalysisSpec(_champions("composite-F2"), Grid(robots=(2,), arena="scaled"), 2, steps=50).cells
+        _ = AnalysisSpec(_champions("composite-F2"), Grid(robots=(2,), arena="scaled"), 2, steps=50).cells
     assert err.value.field == "grid"
 
 

@@ -9,8 +9,8 @@ from services.run.coordinator import Coordinator
 from services.run.evaluators import LocalEvaluator, RayEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
-from tests.helpers import sqlite_repository
 from storage.records import CANCELLED, RUNNING
+from tests.helpers import sqlite_repository
 
 # One generation of exploration is 4 candidates × 1 episode × 100,000 steps: minutes, where the cancel
 # must land in seconds.

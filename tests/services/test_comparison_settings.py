@@ -7,9 +7,9 @@ import pytest
 from services.experiments.paper_comparison.run import rule_row, run_comparison
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
-from tests.helpers import sqlite_repository
 from storage.engine import make_engine
 from storage.repository import SqlRepository
+from tests.helpers import sqlite_repository
 from worker.errors import ConfigError
 
 TINY = {"generations": 1, "lam": 2, "mu": 1, "steps_subtask": 40, "steps_full": 40, "heldout": 1,

@@ -11,11 +11,11 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 from services.playback.env import ForagingEnv  # noqa: E402
 from worker.controllers.swarm import controller_from_artefact  # noqa: E402
 from worker.episode import run_episode  # noqa: E402
-from worker.sim.world import World  # noqa: E402
-from worker.sim.config import WorldConfig  # noqa: E402
-from worker.sim.scripted import ScriptedPolicy  # noqa: E402
 from worker.seeding import generator  # noqa: E402
+from worker.sim.config import WorldConfig  # noqa: E402
 from worker.sim.observation import COLLECTED  # noqa: E402
+from worker.sim.scripted import ScriptedPolicy  # noqa: E402
+from worker.sim.world import World  # noqa: E402
 
 
 def test_pettingzoo_api_test():

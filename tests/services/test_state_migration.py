@@ -13,10 +13,10 @@ from services.run.evaluators import LocalEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment
 from services.run.submit import submit
-from tests.helpers import CrashAfter, sqlite_repository
 from storage.engine import alembic_config, current_revision, make_engine, upgrade
 from storage.records import SUCCEEDED
 from storage.repository import SqlRepository, utcnow
+from tests.helpers import CrashAfter, sqlite_repository
 
 SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 13, {"generations": 4, "lam": 5, "steps_full": 80,
                                                              "heldout": 1})

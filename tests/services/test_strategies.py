@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from services import es
-from services.run.checkpoint import state_from_row, state_to_row
 from services.es.document import StateDocumentError
+from services.run.checkpoint import state_from_row, state_to_row
 from services.run.evaluators import LocalEvaluator, RayEvaluator
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_experiment

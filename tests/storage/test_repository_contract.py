@@ -1,6 +1,7 @@
 """One contract, run against the in-memory and the SQLite repository."""
 
 import sqlite3
+
 import pytest
 from sqlalchemy import make_url
 

@@ -10,9 +10,9 @@ import json
 import pytest
 
 from tests.worker.golden.record import CASES, PATH, SEEDS, run_case
-from worker.episode_loop import run_program
 from worker.controllers.swarm import ProgramController
 from worker.episode import run_episode
+from worker.episode_loop import run_program
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
 

@@ -18,9 +18,9 @@ import numpy as np
 from worker.controllers.elman import ElmanShape
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.errors import ArtefactError, ConfigError, SensorVersionError
+from worker.names import Experiment, Stage
 from worker.sim.config import WorldConfig, replace_config
 from worker.sim.observation import OBSERVATION_NAMES
-from worker.names import Experiment, Stage
 
 FORMAT = "swarmevo.controller/1"
 MAX_BYTES = 16 * 1024 * 1024
@@ -42,7 +42,7 @@ class Artefact:
     outputs: int
     genome: np.ndarray = field(compare=False)
     sigma: float
-    children: tuple["Artefact", ...] = ()
+    children: tuple[Artefact, ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property

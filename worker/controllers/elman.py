@@ -14,9 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from worker.jit import kernel
 
 from worker.fastmath import tanh
+from worker.jit import kernel
 
 
 @dataclass(frozen=True)

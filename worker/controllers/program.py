@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from numba import types
 from numba.experimental import structref
 
@@ -58,7 +57,7 @@ class Node:
     """One node before flattening. ``genome``/``shape``/``cols`` for networks; ``children`` for inner nodes."""
 
     kind: int
-    children: tuple["Node", ...] = ()
+    children: tuple[Node, ...] = ()
     genome: np.ndarray | None = None
     shape: ElmanShape | None = None
     cols: np.ndarray | None = None

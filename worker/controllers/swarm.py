@@ -13,11 +13,10 @@ from typing import Protocol
 import numpy as np
 
 from worker.controllers.artefact import Artefact
-from worker.controllers.program import (ARBITRATOR, GRIP_OFF, GRIP_ON, GRIP_OUTPUT, LEAF, Node,
-                                        Program)
+from worker.controllers.program import ARBITRATOR, GRIP_OFF, GRIP_ON, GRIP_OUTPUT, LEAF, Node, Program
 from worker.controllers.tasks import PRIMITIVES
-from worker.sim import observation as ob
 from worker.names import Experiment, Stage
+from worker.sim import observation as ob
 
 SINGLE = 3
 """Subtask label of a robot driven by a single network, which has no subtasks."""

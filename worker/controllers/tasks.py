@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from worker.sim.observation import OBSERVATION_NAMES
 from worker.names import Experiment, Stage
+from worker.sim.observation import OBSERVATION_NAMES
 
 IR = tuple(f"ir{k}" for k in range(8))
 PREVIOUS_OUTPUTS = ("prev_out0", "prev_out1", "prev_out2")

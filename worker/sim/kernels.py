@@ -19,11 +19,29 @@ import numpy as np
 from worker.jit import kernel
 from worker.sim import grid
 from worker.sim import observation as ob
-from worker.sim.batch_io import (N_ARBITER_REQ, N_EACH_ARBITER, N_GET_ANGLE, N_GET_ARBITER, N_GET_POSITION,
-                                 N_GET_ROTATION, N_SET_ANGULAR, N_SET_FILTER, N_SET_POSITION, N_SET_VELOCITY, N_SPACE,
-                                 N_STEP)
-from worker.sim.native import (call_ptr_double, call_ptr_filter, call_ptr_get_double, call_ptr_get_vect,
-                               call_ptr_vect, call_space_visit, int64_pointer)
+from worker.sim.batch_io import (
+    N_ARBITER_REQ,
+    N_EACH_ARBITER,
+    N_GET_ANGLE,
+    N_GET_ARBITER,
+    N_GET_POSITION,
+    N_GET_ROTATION,
+    N_SET_ANGULAR,
+    N_SET_FILTER,
+    N_SET_POSITION,
+    N_SET_VELOCITY,
+    N_SPACE,
+    N_STEP,
+)
+from worker.sim.native import (
+    call_ptr_double,
+    call_ptr_filter,
+    call_ptr_get_double,
+    call_ptr_get_vect,
+    call_ptr_vect,
+    call_space_visit,
+    int64_pointer,
+)
 from worker.sim.sensors import G_GRID_MIN, coverage, coverage_by_grid, grid_frame, sense, wrap_pi
 
 # Scalars of the world handed to the kernels in one vector.

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import sys
 
+import pymunk.batch as pb
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
-
-import pymunk.batch as pb
 
 _VOID_P = ir.IntType(8).as_pointer()
 

@@ -4,6 +4,7 @@ Each controller reads a subset of these columns by name, so the world computes t
 """
 
 from __future__ import annotations
+
 from worker.names import Stage
 
 OBSERVATION_NAMES: tuple[str, ...] = (

@@ -17,7 +17,6 @@ from numba.experimental import structref
 
 from worker.fastmath import tanh
 from worker.jit import kernel
-
 from worker.sim import grid
 from worker.sim import observation as ob
 from worker.sim.borrowed import borrowed

@@ -6,10 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from worker.names import Stage
 from worker.sim import observation as ob
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
-from worker.names import Stage
 
 
 @dataclass(frozen=True)

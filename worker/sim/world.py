@@ -15,8 +15,14 @@ import numpy as np
 import pymunk
 
 from worker import portable_math
-from worker.seeding import (ACTUATOR_NOISE_STREAM, COVERAGE_STREAM, FAILURE_STREAM, LAYOUT_STREAM,
-                             SENSOR_NOISE_STREAM, generator)
+from worker.seeding import (
+    ACTUATOR_NOISE_STREAM,
+    COVERAGE_STREAM,
+    FAILURE_STREAM,
+    LAYOUT_STREAM,
+    SENSOR_NOISE_STREAM,
+    generator,
+)
 from worker.sim import kernels, space_builder
 from worker.sim import observation as ob
 from worker.sim.batch_io import BodyIO

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import statistics
 
+from services.experiments.paper_comparison.arms import ARMS
 from services.run.coordinator import spec_of
 from services.run.experiment import ExperimentSpec
 from services.run.granularity import plan_tasks
-from services.experiments.paper_comparison.arms import ARMS
 from worker.names import PresetName, Stage
 from worker.protocols import STAGES
 

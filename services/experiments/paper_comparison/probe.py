@@ -21,12 +21,17 @@ import json
 import time
 from pathlib import Path
 
-from services.experiments.paper_comparison.run import (allocation_over_time, collected_and_unpacked,
-                                                       evaluate_on_layouts, report_seeds, subtask_shares)
+from services.experiments.paper_comparison.run import (
+    allocation_over_time,
+    collected_and_unpacked,
+    evaluate_on_layouts,
+    report_seeds,
+    subtask_shares,
+)
 from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
-from services.run.presets import parse_overrides
 from services.run.pipeline import run_stage
+from services.run.presets import parse_overrides
 from services.run.stage_cache import behaviour
 from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName

@@ -12,13 +12,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
+from worker.controllers.swarm import controller_from_artefact  # noqa: E402
+from worker.episode import run_episode  # noqa: E402
+from worker.names import Experiment, Stage
 from worker.render import snapshot_sheet  # noqa: E402
 from worker.sim.config import WorldConfig, replace_config  # noqa: E402
 from worker.sim.trajectory import Trajectory  # noqa: E402
 from worker.sim.world import World  # noqa: E402
-from worker.controllers.swarm import controller_from_artefact  # noqa: E402
-from worker.episode import run_episode  # noqa: E402
-from worker.names import Experiment, Stage
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 

@@ -17,28 +17,27 @@ from pathlib import Path
 
 import numpy as np
 
-from services.run.checkpoint import artefact_from
-from services.run.coordinator import Coordinator
-from services.run.evaluators import evaluator_for
-from services.run.coordinator import spec_of
-from services.run.documents.compile import DocumentSpec, paper_document
-from services.run.documents.parse import load_source
-from services.run.submit import submit
-from storage.door import open_repository
-from storage.records import CANCELLED, SUCCEEDED
 from services.experiments.paper_comparison.arms import Arm, arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
 from services.experiments.paper_comparison.cost import paper_cost, step_seconds
 from services.experiments.paper_comparison.settings_files import load_arm_settings, load_variants
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
-from worker.errors import ConfigError, SwarmEvoError
+from services.run.checkpoint import artefact_from
+from services.run.coordinator import Coordinator, spec_of
+from services.run.documents.compile import DocumentSpec, paper_document
+from services.run.documents.parse import load_source
+from services.run.evaluators import evaluator_for
+from services.run.submit import submit
+from storage.door import open_repository
+from storage.records import CANCELLED, SUCCEEDED
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
+from worker.errors import ConfigError, SwarmEvoError
+from worker.names import Experiment, FinalFitness, PresetName, Stage
 from worker.protocols import STAGES, RuleAllocation
 from worker.seeding import generator
 from worker.sim.config import WorldConfig
 from worker.sim.world import World
-from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20

@@ -18,9 +18,9 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from services.experiments.paper_comparison.arms import arms_for
 from services.run.experiment import ExperimentSpec
 from services.run.presets import ALLOCATION_PREFIX, PRESETS
-from services.experiments.paper_comparison.arms import arms_for
 from worker.errors import ConfigError
 
 SETTINGS = {"composite-F2": ("P", "A", "LA"), "single-a-F2": ("P", "G40", "E1"), "single-b-F2": ("P", "G40", "E1")}

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.experiments.paper_comparison.arms import Arm, arms_for
-
 from services.run.presets import resolve
 from worker.errors import ConfigError, shown
 

@@ -14,8 +14,7 @@ import json
 from dataclasses import dataclass, replace
 
 from services.run.documents.model import ARBITRATOR, FORMAT, LEAF, Document, Node
-from services.run.documents.parse import MAX_BYTES, from_dict, world_config
-from services.run.documents.parse import node_paths
+from services.run.documents.parse import MAX_BYTES, from_dict, node_paths, world_config
 from services.run.experiment import StagePlan
 from services.run.presets import ALLOCATION_PREFIX, PRESETS, check_sigma0, resolve
 from worker.controllers.tasks import TASKS
@@ -53,7 +52,7 @@ class DocumentSpec:
 
     @staticmethod
     def make(source: dict, preset: str | None = None, seed: int | None = None,
-             overrides: dict | None = None) -> "DocumentSpec":
+             overrides: dict | None = None) -> DocumentSpec:
         doc = from_dict(source)
         try:
             size = len(json.dumps(source))

@@ -70,7 +70,7 @@ class Node:
     task: str = ""
     """Leaves only: what the leaf does (exploration, decomposition, transportation): its gripper, its outputs
     and the subtask its robots are counted in."""
-    children: tuple["Node", ...] = ()
+    children: tuple[Node, ...] = ()
     """Arbitrators only: the nodes it picks among, in the order of its outputs."""
 
     def walk(self):

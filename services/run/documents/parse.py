@@ -12,15 +12,26 @@ import numpy as np
 import yaml
 
 from services.es.strategy import STRATEGY_NAMES
-from services.run.documents.model import (ARBITRATOR, DRIVES, FORMAT, GRIPS, LEAF, Document, Evolution, Fitness,
-                                          Network, Node, Training)
+from services.run.documents.model import (
+    ARBITRATOR,
+    DRIVES,
+    FORMAT,
+    GRIPS,
+    LEAF,
+    Document,
+    Evolution,
+    Fitness,
+    Network,
+    Node,
+    Training,
+)
 from services.run.presets import OVERRIDES, PRESETS
+from worker.controllers.tasks import PRIMITIVES
 from worker.errors import ConfigError, PlacementError, clipped, shown
 from worker.fitness import ACCOUNTING, FITNESS, weighted_sum
+from worker.names import Experiment, PresetName
 from worker.sim.config import WorldConfig
 from worker.sim.layout import sample_layout
-from worker.names import Experiment, PresetName
-from worker.controllers.tasks import PRIMITIVES
 from worker.sim.observation import OBSERVATION_NAMES
 
 MAX_BYTES = 256 * 1024

@@ -14,8 +14,19 @@ from dataclasses import fields
 
 from services.es.strategy import STRATEGY_NAMES
 from services.run.documents.model import ARBITRATOR, DRIVES, FORMAT, LEAF
-from services.run.documents.parse import (COUNTS, DOCUMENT_NAME, EVOLUTION_BOUNDS, GRIPPER, LEAF_TASKS, MAX_DEPTH, MAX_HIDDEN,
-                                          NAME, SINGLE_TASKS, WORLD_FIELDS, WORLD_INT_MAX)
+from services.run.documents.parse import (
+    COUNTS,
+    DOCUMENT_NAME,
+    EVOLUTION_BOUNDS,
+    GRIPPER,
+    LEAF_TASKS,
+    MAX_DEPTH,
+    MAX_HIDDEN,
+    NAME,
+    SINGLE_TASKS,
+    WORLD_FIELDS,
+    WORLD_INT_MAX,
+)
 from services.run.presets import OVERRIDES, PRESETS
 from worker.fitness import ACCOUNTING, FITNESS
 from worker.sim.config import WorldConfig

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from worker.controllers.artefact import composite_artefact, elman_artefact
+from worker.controllers.elman import ElmanShape
 from worker.controllers.swarm import SingleController, TreeController
 from worker.controllers.tasks import TASKS, allocation_inputs
-from worker.controllers.elman import ElmanShape
 from worker.episode import ScriptedController, run_episode
 from worker.protocols import RuleAllocation, RuleProtocol
 from worker.seeding import generator

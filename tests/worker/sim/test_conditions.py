@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
+from worker.episode_loop import run_program
 from worker.errors import ConfigError
 from worker.seeding import generator
 from worker.sim import observation as ob

@@ -1,9 +1,9 @@
 import pytest
 
 from worker.errors import ConfigError, PlacementError
+from worker.seeding import generator
 from worker.sim.config import WorldConfig, replace_config
 from worker.sim.layout import sample_layout
-from worker.seeding import generator
 
 
 def test_defaults_follow_the_spec():

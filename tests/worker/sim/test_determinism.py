@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from worker.episode_loop import run_program
 from worker.controllers.artefact import elman_artefact
 from worker.controllers.swarm import SingleController
+from worker.episode_loop import run_program
 from worker.seeding import generator
 from worker.sim.scripted import ScriptedPolicy
 from worker.sim.world import World

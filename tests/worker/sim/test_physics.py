@@ -71,7 +71,7 @@ def test_robots_driving_at_the_nest_pass_the_bollards_with_their_resource():
 def test_nothing_leaves_the_arena_at_full_speed():
     c_robots = []
     rng = generator(5)
-    for k in range(20):
+    for _ in range(20):
         c_robots.append((rng.uniform(12, 58), rng.uniform(2, 38), rng.uniform(-math.pi, math.pi)))
     resources = [(30.0, 0.3), (59.7, 20.0), (30.0, 39.7), (40.0, 0.4)]
     w, _ = small_world(c_robots, resources=resources)
