@@ -60,13 +60,19 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         from services.run.runtime import open_repository
 
         repo = open_repository(settings, BUSY_TIMEOUT_MS)
-    app = FastAPI(title="swarmevo", version="0.1.0", openapi_url=f"{PREFIX}/openapi.json",
-                  docs_url=f"{PREFIX}/docs", redoc_url=None, responses=GUARDED,
-                  # FastAPI's OpenTelemetry hooks asked the environment for providers on every request (a
-                  # tenth of /names' time); the service reports through /metrics instead
-                  telemetry={"tracing": False, "metrics": False, "logs": False, "operation_spans": False},
-                  description="Distributed evolution of swarm controllers: task partitioning with evolved "
-                              "task allocation (paper: doi 10.1007/s10015-018-0466-6).")
+    app = FastAPI(
+        title="swarmevo",
+        version="0.1.0",
+        openapi_url=f"{PREFIX}/openapi.json",
+        docs_url=f"{PREFIX}/docs",
+        redoc_url=None,
+        responses=GUARDED,
+        # FastAPI's OpenTelemetry hooks asked the environment for providers on every request (a
+        # tenth of /names' time); the service reports through /metrics instead
+        telemetry={"tracing": False, "metrics": False, "logs": False, "operation_spans": False},
+        description="Distributed evolution of swarm controllers: task partitioning with evolved "
+        "task allocation (paper: doi 10.1007/s10015-018-0466-6).",
+    )
     app.state.settings = settings
     app.state.repo = repo
     app.state.read_cache = ReadCache(repo)  # the read routes' answers while the database is unchanged
@@ -97,19 +103,26 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     @app.exception_handler(StorageError)
     async def _storage_error(_request: Request, exc: StorageError):
         headers = {"Retry-After": "5"} if isinstance(exc, StorageUnavailable) else None
-        return JSONResponse({"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE,
-                            headers=headers)
+        return JSONResponse(
+            {"detail": f"storage: {exc}"}, status_code=status.HTTP_503_SERVICE_UNAVAILABLE, headers=headers
+        )
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError):
         # Name what is wrong without echoing it back: an error per field of a huge body was a huge reply.
         errors = exc.errors()
-        shown = [{**{k: v for k, v in e.items() if k not in ("input", "url", "ctx")},
-                  "loc": [clipped(x) if isinstance(x, str) else x for x in e.get("loc", ())]}  # keys are input too
-                 for e in errors[:MAX_ERRORS]]
+        shown = [
+            {
+                **{k: v for k, v in e.items() if k not in ("input", "url", "ctx")},
+                "loc": [clipped(x) if isinstance(x, str) else x for x in e.get("loc", ())],
+            }  # keys are input too
+            for e in errors[:MAX_ERRORS]
+        ]
         detail = jsonable_encoder(shown)
         if len(errors) > MAX_ERRORS:
-            detail.append({"loc": ["body"], "msg": f"… and {len(errors) - MAX_ERRORS} more errors", "type": "value_error"})
+            detail.append(
+                {"loc": ["body"], "msg": f"… and {len(errors) - MAX_ERRORS} more errors", "type": "value_error"}
+            )
         return JSONResponse({"detail": detail}, status_code=422)
 
     @app.exception_handler(SwarmEvoError)
@@ -122,8 +135,10 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     async def _bug(request: Request, exc: Exception):
         # Anything not raised on purpose is the server's fault: a 500 that says so, with the cause in the log.
         log.error("%s %s failed", request.method, request.url.path, exc_info=exc)
-        return JSONResponse({"detail": "internal server error (the server's log has the cause)"},
-                            status_code=status.HTTP_500_INTERNAL_SERVER_ERROR)
+        return JSONResponse(
+            {"detail": "internal server error (the server's log has the cause)"},
+            status_code=status.HTTP_500_INTERNAL_SERVER_ERROR,
+        )
 
     if RESULTS.is_dir():  # a checkout's reports, linked from the dashboard's start page (not in an install)
         app.mount("/results", _Reports(directory=RESULTS), name="results")

@@ -9,8 +9,10 @@ from services import cli as services_cli
 
 
 def _add_server_commands(sub, positive) -> None:
-    for name, text in (("serve", "the api, a coordinator and a local Ray in one process (the embedded default)"),
-                       ("api", "the HTTP api alone (a coordinator runs elsewhere)")):
+    for name, text in (
+        ("serve", "the api, a coordinator and a local Ray in one process (the embedded default)"),
+        ("api", "the HTTP api alone (a coordinator runs elsewhere)"),
+    ):
         p = sub.add_parser(name, help=text)
         p.add_argument("--database-url")
         p.add_argument("--host")
@@ -29,8 +31,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     logging.getLogger("alembic").setLevel(logging.WARNING)  # its plugin set-up is no news to a user
-    settings = settings_from(database_url=args.database_url, host=args.host, port=args.port,
-                             workers=getattr(args, "workers", None))
+    settings = settings_from(
+        database_url=args.database_url, host=args.host, port=args.port, workers=getattr(args, "workers", None)
+    )
     run_api(settings, with_coordinator=args.with_coordinator, demo=getattr(args, "demo", False))
     return 0
 

@@ -21,12 +21,16 @@ MAX_HEAD_BYTES = 64 * 1024
 MAX_READ_BYTES = 256 * 1024
 """The most one read of the event loop hands over (asyncio's and uvloop's buffer)."""
 
-_HEAD_TOO_LARGE = (b"HTTP/1.1 431 Request Header Fields Too Large\r\ncontent-type: application/json\r\n"
-                   b"connection: close\r\ncontent-length: 57\r\n\r\n"
-                   b'{"detail": "the request head is larger than 65536 bytes"}')
-_TOO_MANY = (b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\nretry-after: 5\r\n"
-             b"connection: close\r\ncontent-length: 52\r\n\r\n"
-             b'{"detail": "too many connections open; retry later"}')
+_HEAD_TOO_LARGE = (
+    b"HTTP/1.1 431 Request Header Fields Too Large\r\ncontent-type: application/json\r\n"
+    b"connection: close\r\ncontent-length: 57\r\n\r\n"
+    b'{"detail": "the request head is larger than 65536 bytes"}'
+)
+_TOO_MANY = (
+    b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\nretry-after: 5\r\n"
+    b"connection: close\r\ncontent-length: 52\r\n\r\n"
+    b'{"detail": "too many connections open; retry later"}'
+)
 
 
 def bounded_protocol(settings: Settings) -> type[HttpToolsProtocol]:
@@ -110,8 +114,10 @@ def bounded_protocol(settings: Settings) -> type[HttpToolsProtocol]:
 
         def send_400_response(self, msg: str) -> None:
             body = json.dumps({"detail": msg}).encode()
-            self.transport.write(b"HTTP/1.1 400 Bad Request\r\ncontent-type: application/json\r\n"
-                                 b"connection: close\r\ncontent-length: %d\r\n\r\n%s" % (len(body), body))
+            self.transport.write(
+                b"HTTP/1.1 400 Bad Request\r\ncontent-type: application/json\r\n"
+                b"connection: close\r\ncontent-length: %d\r\n\r\n%s" % (len(body), body)
+            )
             self.transport.close()
 
         def on_message_begin(self) -> None:

@@ -34,16 +34,18 @@ RepoDep = Annotated[Repository, Depends(get_repo)]
 CacheDep = Annotated[ReadCache, Depends(get_read_cache)]
 
 
-async def require_token(settings: SettingsDep,
-                  credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
+async def require_token(
+    settings: SettingsDep, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> None:
     """Mutating routes need ``Authorization: Bearer <token>`` when a token is configured."""
     if settings.api_token is None:
         return
     expected = settings.api_token.get_secret_value().encode()
     given = credentials.credentials.encode() if credentials else b""
     if credentials is None or not hmac.compare_digest(given, expected):  # constant time
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing or wrong bearer token",
-                            headers={"WWW-Authenticate": "Bearer"})
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"}
+        )
 
 
 Authorized = Depends(require_token)
@@ -54,8 +56,10 @@ async def require_json(request: Request) -> None:
     only form encodings, so it cannot submit or cancel runs (cross-site request forgery)."""
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if kind != "application/json":
-        raise HTTPException(status.HTTP_415_UNSUPPORTED_MEDIA_TYPE,
-                            f"{request.method} needs Content-Type: application/json, got {kind or 'none'}")
+        raise HTTPException(
+            status.HTTP_415_UNSUPPORTED_MEDIA_TYPE,
+            f"{request.method} needs Content-Type: application/json, got {kind or 'none'}",
+        )
 
 
 JsonBody = Depends(require_json)
@@ -72,8 +76,11 @@ def require_service(request: Request) -> None:
     """Submissions wait while the coordinator cannot write: 503 with Retry-After, naming the cause."""
     problem = service_problem(request)
     if problem:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"the service cannot take runs now: {problem}",
-                            headers={"Retry-After": str(RETRY_AFTER_S)})
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
+            f"the service cannot take runs now: {problem}",
+            headers={"Retry-After": str(RETRY_AFTER_S)},
+        )
 
 
 Serving = Depends(require_service)
@@ -99,6 +106,13 @@ async def known_query_only(request: Request) -> None:
         from fastapi.exceptions import RequestValidationError
 
         shown = ", ".join(sorted(takes)) or "none"
-        raise RequestValidationError([{"loc": ["query", name], "type": "extra_forbidden",
-                                       "msg": f"unknown query parameter; this route takes: {shown}"}
-                                      for name in unknown])
+        raise RequestValidationError(
+            [
+                {
+                    "loc": ["query", name],
+                    "type": "extra_forbidden",
+                    "msg": f"unknown query parameter; this route takes: {shown}",
+                }
+                for name in unknown
+            ]
+        )

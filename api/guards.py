@@ -29,7 +29,7 @@ def loopback_host(host: str) -> bool:
     """``host`` as a Host header gives it (with or without a port, IPv6 in brackets) names this machine."""
     name = host.strip().lower()
     if name.startswith("["):
-        name = name[1:name.find("]")] if "]" in name else name
+        name = name[1 : name.find("]")] if "]" in name else name
     elif name.count(":") == 1:
         name = name.split(":", 1)[0]
     if name == "localhost" or name.endswith(".localhost"):
@@ -61,14 +61,21 @@ class RequestGuards:
             return await self.app(scope, receive, send)
         headers = {k.lower(): v for k, v in scope.get("headers", [])}
         if self.token is None and not loopback_host(headers.get(b"host", b"").decode("latin-1")):
-            return await _answer(send, 400, "this server has no token and answers only loopback Host names "
-                                            "(localhost, 127.0.0.1, [::1]); set SWARMEVO_API_TOKEN to serve others")
+            return await _answer(
+                send,
+                400,
+                "this server has no token and answers only loopback Host names "
+                "(localhost, 127.0.0.1, [::1]); set SWARMEVO_API_TOKEN to serve others",
+            )
         length = headers.get(b"content-length")
         if length is not None and b"transfer-encoding" in headers:
             # RFC 9112 §6.3: a request with both is a smuggling attempt or a broken client; never guess
             return await _answer(send, 400, "a request may not carry both Content-Length and Transfer-Encoding")
-        if (self.token is not None and scope["method"] in MUTATING
-                and not bearer_matches(headers.get(b"authorization", b"").decode("latin-1"), self.token)):
+        if (
+            self.token is not None
+            and scope["method"] in MUTATING
+            and not bearer_matches(headers.get(b"authorization", b"").decode("latin-1"), self.token)
+        ):
             # before a byte of the body is read (the route checks again, for its own 401 in the docs)
             return await _answer(send, 401, "missing or wrong bearer token", [(b"www-authenticate", b"Bearer")])
         if length is not None:
@@ -77,8 +84,9 @@ class RequestGuards:
             except ValueError:
                 return await _answer(send, 400, "Content-Length is not a number")
             if declared > self.limit:
-                return await _answer(send, 413, f"the body has {declared} bytes; at most {self.limit} are read "
-                                                "(SWARMEVO_MAX_BODY_BYTES)")
+                return await _answer(
+                    send, 413, f"the body has {declared} bytes; at most {self.limit} are read (SWARMEVO_MAX_BODY_BYTES)"
+                )
         if scope["method"] == "HEAD":
             # HEAD answers like GET without the body (RFC 9110 9.3.2); the routes declare GET only
             try:
@@ -103,15 +111,19 @@ class RequestGuards:
             try:
                 message = await asyncio.wait_for(receive(), max(0.0, deadline - loop.time()))
             except TimeoutError:
-                raise HTTPException(408, f"the body did not arrive within {self.body_timeout:.0f} s "
-                                         "(SWARMEVO_BODY_TIMEOUT_SECONDS)", headers=_CLOSE) from None
+                raise HTTPException(
+                    408,
+                    f"the body did not arrive within {self.body_timeout:.0f} s (SWARMEVO_BODY_TIMEOUT_SECONDS)",
+                    headers=_CLOSE,
+                ) from None
             if message["type"] != "http.request" or not message.get("more_body", False):
                 complete = True
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.limit:
-                    raise HTTPException(413, f"the body has more than {self.limit} bytes (SWARMEVO_MAX_BODY_BYTES)",
-                                        headers=_CLOSE)
+                    raise HTTPException(
+                        413, f"the body has more than {self.limit} bytes (SWARMEVO_MAX_BODY_BYTES)", headers=_CLOSE
+                    )
             return message
 
         return counted
@@ -136,7 +148,16 @@ def _headers_only(send):
 
 async def _answer(send, status: int, detail: str, extra: list | None = None) -> None:
     body = json.dumps({"detail": detail}).encode()
-    await send({"type": "http.response.start", "status": status,
-                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
-                            (b"connection", b"close"), *(extra or [])]})
+    await send(
+        {
+            "type": "http.response.start",
+            "status": status,
+            "headers": [
+                (b"content-type", b"application/json"),
+                (b"content-length", str(len(body)).encode()),
+                (b"connection", b"close"),
+                *(extra or []),
+            ],
+        }
+    )
     await send({"type": "http.response.body", "body": body})

@@ -31,8 +31,11 @@ def result_response(key: PlaybackKey, champion_id: int, result, cache: str) -> R
 
 def pending_response(job: Job) -> Response:
     url = f"/api/v1/playbacks/{job.id}"
-    return JSONResponse({"status": "running", "url": url}, status_code=status.HTTP_202_ACCEPTED,
-                        headers={"Location": url, "Retry-After": str(RETRY_S)})
+    return JSONResponse(
+        {"status": "running", "url": url},
+        status_code=status.HTTP_202_ACCEPTED,
+        headers={"Location": url, "Retry-After": str(RETRY_S)},
+    )
 
 
 def finished_response(request: Request, job: Job, champion_id: int) -> Response:
@@ -41,8 +44,9 @@ def finished_response(request: Request, job: Job, champion_id: int) -> Response:
             raise HTTPException(status.HTTP_504_GATEWAY_TIMEOUT, str(job.error))
         if isinstance(job.error, SwarmEvoError):  # what is stored does not fit the request (SPEC v1, …)
             raise HTTPException(status.HTTP_409_CONFLICT, str(job.error))
-        raise HTTPException(status.HTTP_500_INTERNAL_SERVER_ERROR,
-                            "internal server error (the server's log has the cause)")
+        raise HTTPException(
+            status.HTTP_500_INTERNAL_SERVER_ERROR, "internal server error (the server's log has the cause)"
+        )
     result = request.app.state.playback.cached(job.key)
     if result is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, "this playback's result has left the cache; ask for it again")
@@ -54,7 +58,9 @@ async def answer(request: Request, key: PlaybackKey, champion_id: int, work) -> 
     try:
         hit, job = playback.start(key, work)
     except Busy as exc:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(exc), headers={"Retry-After": str(RETRY_S)}) from None
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE, str(exc), headers={"Retry-After": str(RETRY_S)}
+        ) from None
     if job is None:
         return result_response(key, champion_id, hit, "hit")
     job.champion_id = job.champion_id or champion_id  # for its pollers

@@ -36,8 +36,9 @@ def _override_field(name: str, bounds) -> tuple:
 
 
 # The preset overrides of services.run.presets, with their bounds, as a request body.
-Overrides = create_model("Overrides", __base__=_OverridesBase,
-                         **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()})
+Overrides = create_model(
+    "Overrides", __base__=_OverridesBase, **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()}
+)
 
 
 class RunCreate(BaseModel):
@@ -230,16 +231,27 @@ class Problem(BaseModel):
 UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
 NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
-STREAMS_FULL = {503: {"model": Problem, "description": "As many event streams are open as the server keeps; "
-                                                       "see Retry-After"}}
-CONFLICT = {409: {"model": Problem, "description": "The stored champion cannot be replayed: evolved under "
-                                                  "SPEC v1, a malformed artefact, or its exploration champion missing"}}
+STREAMS_FULL = {
+    503: {"model": Problem, "description": "As many event streams are open as the server keeps; see Retry-After"}
+}
+CONFLICT = {
+    409: {
+        "model": Problem,
+        "description": "The stored champion cannot be replayed: evolved under "
+        "SPEC v1, a malformed artefact, or its exploration champion missing",
+    }
+}
 BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
 GUARDED = {
-    400: {"model": Problem, "description": "An unreadable body, or a Host that is not loopback on a server without a token"},
+    400: {
+        "model": Problem,
+        "description": "An unreadable body, or a Host that is not loopback on a server without a token",
+    },
     413: {"model": Problem, "description": "The body is larger than SWARMEVO_MAX_BODY_BYTES"},
-    503: {"model": Problem, "description": "The database is unavailable (e.g. locked by another process); "
-                                           "see Retry-After"},
+    503: {
+        "model": Problem,
+        "description": "The database is unavailable (e.g. locked by another process); see Retry-After",
+    },
 }
 """What api/guards.py may answer to any request, before a route sees it."""
 NOT_JSON = {415: {"model": Problem, "description": "A mutating request without Content-Type: application/json"}}
@@ -249,28 +261,37 @@ class GridCreate(BaseModel):
     """The conditions of an analysis (SPEC §10); each list a dimension of the cross product."""
 
     model_config = ConfigDict(extra="forbid", strict=True)
-    robots: list[Annotated[int, Field(ge=1, le=MAX_ROBOTS)]] = Field(default_factory=list, max_length=MAX_VALUES,
-                              description="swarm sizes; empty: each champion's own")
+    robots: list[Annotated[int, Field(ge=1, le=MAX_ROBOTS)]] = Field(
+        default_factory=list, max_length=MAX_VALUES, description="swarm sizes; empty: each champion's own"
+    )
     arena: Literal["same", "scaled"] = "same"
-    failures: list[Annotated[int, Field(ge=0, le=MAX_FAILURES)]] = Field(default_factory=lambda: [0], min_length=1,
-                                                                         max_length=MAX_VALUES)
+    failures: list[Annotated[int, Field(ge=0, le=MAX_FAILURES)]] = Field(
+        default_factory=lambda: [0], min_length=1, max_length=MAX_VALUES
+    )
     failure_step: int = Field(default=0, ge=0, le=MAX_FAILURE_STEP)
     failures_first: bool = False
     sensor_noise: list[Annotated[float, Field(ge=0, le=MAX_NOISE, allow_inf_nan=False)]] = Field(
-        default_factory=lambda: [0.0], min_length=1, max_length=MAX_VALUES)
+        default_factory=lambda: [0.0], min_length=1, max_length=MAX_VALUES
+    )
     actuator_noise: list[Annotated[float, Field(ge=0, le=MAX_NOISE, allow_inf_nan=False)]] = Field(
-        default_factory=lambda: [0.0], min_length=1, max_length=MAX_VALUES)
-    objects: list[Annotated[list[Annotated[int, Field(ge=0, le=MAX_OBJECTS)]], Field(min_length=2, max_length=2)]] = Field(
-        default_factory=list, max_length=MAX_VALUES,
-                                     description="[resources, packages] pairs; empty: each champion's own")
+        default_factory=lambda: [0.0], min_length=1, max_length=MAX_VALUES
+    )
+    objects: list[Annotated[list[Annotated[int, Field(ge=0, le=MAX_OBJECTS)]], Field(min_length=2, max_length=2)]] = (
+        Field(
+            default_factory=list,
+            max_length=MAX_VALUES,
+            description="[resources, packages] pairs; empty: each champion's own",
+        )
+    )
 
 
 class AnalysisCreate(BaseModel):
     """Stored champions (by id) × a grid of conditions × layouts; bounded like a run."""
 
     model_config = ConfigDict(extra="forbid", strict=True)
-    champions: list[Annotated[int, Field(ge=1, le=2**63 - 1)]] = Field(min_length=1, max_length=MAX_CHAMPIONS,
-                                                                      description="champion ids")
+    champions: list[Annotated[int, Field(ge=1, le=2**63 - 1)]] = Field(
+        min_length=1, max_length=MAX_CHAMPIONS, description="champion ids"
+    )
     grid: GridCreate = Field(default_factory=GridCreate)
     layouts: int = Field(default=DEFAULT_LAYOUTS, ge=1, le=MAX_LAYOUTS)
     layout_seed: int | None = Field(default=None, ge=0, lt=2**63)

@@ -19,8 +19,7 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
         try:
-            return all(ipaddress.ip_address(info[4][0]).is_loopback
-                       for info in socket.getaddrinfo(host, None))
+            return all(ipaddress.ip_address(info[4][0]).is_loopback for info in socket.getaddrinfo(host, None))
         except OSError:
             return False
 
@@ -71,20 +70,40 @@ def run_api(settings: Settings, with_coordinator: bool = False, demo: bool = Fal
         # What evolution reaches at the small preset, beside the demo's smoke-sized run (idempotent).
         imported = import_champions(repo, shipped_files())
         if imported:
-            log.info("reference champions: %d (%d new) from %s", len(imported), sum(i.created for i in imported),
-                     imported[0].path.parent)
-        run = submit(repo, ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 1, DEMO_OVERRIDES), "demo")
+            log.info(
+                "reference champions: %d (%d new) from %s",
+                len(imported),
+                sum(i.created for i in imported),
+                imported[0].path.parent,
+            )
+        run = submit(
+            repo,
+            ExperimentSpec.make(Experiment.COMPOSITE, FinalFitness.F2, PresetName.SMOKE, 1, DEMO_OVERRIDES),
+            "demo",
+        )
         log.info("demo run %s queued", run.id)
     coordinator = None
     if with_coordinator:
         coordinator = build_coordinator(settings, check=False)  # the api's open_repository checked the file
         loop = threading.Thread(target=coordinator.serve, name="coordinator", daemon=True)
         loop.start()
-        app.state.service_problem = lambda: (coordinator.health.problem() or
-                                             (None if loop.is_alive() or coordinator.stop.is_set()
-                                              else "the coordinator has stopped (the server's log says why)"))
-    config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level="info", access_log=False,
-                            http=bounded_protocol(settings), loop="uvloop")  # its own head deadline and connection bound
+        app.state.service_problem = lambda: (
+            coordinator.health.problem()
+            or (
+                None
+                if loop.is_alive() or coordinator.stop.is_set()
+                else "the coordinator has stopped (the server's log says why)"
+            )
+        )
+    config = uvicorn.Config(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_level="info",
+        access_log=False,
+        http=bounded_protocol(settings),
+        loop="uvloop",
+    )  # its own head deadline and connection bound
     server = uvicorn.Server(config)
     log.info("dashboard at http://%s:%d/  (api at /api/v1, docs at /api/v1/docs)", settings.host, settings.port)
     try:

@@ -35,9 +35,12 @@ def take_slot(request, settings, what: str) -> None:
     do without one."""
     open_streams = request.app.state.open_streams
     if open_streams[0] >= settings.max_streams:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
-                            f"{open_streams[0]} event streams are open, the most this server keeps "
-                            f"(SWARMEVO_MAX_STREAMS); {what} or retry later", headers={"Retry-After": "5"})
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
+            f"{open_streams[0]} event streams are open, the most this server keeps "
+            f"(SWARMEVO_MAX_STREAMS); {what} or retry later",
+            headers={"Retry-After": "5"},
+        )
     open_streams[0] += 1  # the event loop is one thread: no lock needed
 
 
@@ -57,5 +60,6 @@ class ClosingStream(StreamingResponse):
 
 
 def event_stream(body) -> ClosingStream:
-    return ClosingStream(body, media_type="text/event-stream",
-                         headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    return ClosingStream(
+        body, media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
+    )

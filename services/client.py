@@ -66,6 +66,7 @@ def _detail(detail) -> str:
     if isinstance(detail, str):
         return detail
     if isinstance(detail, list) and all(isinstance(d, dict) and "loc" in d and "msg" in d for d in detail):
+
         def where(loc) -> str:
             out = ""
             for part in loc:

@@ -70,7 +70,7 @@ class Settings(BaseSettings):
         if self.artefact_dir is not None:
             return self.artefact_dir
         if self.database_url.startswith("sqlite:///"):
-            return Path(self.database_url[len("sqlite:///"):].partition("?")[0]).parent / "artefacts"
+            return Path(self.database_url[len("sqlite:///") :].partition("?")[0]).parent / "artefacts"
         return Path("var/artefacts")
 
     @property
@@ -80,25 +80,30 @@ class Settings(BaseSettings):
     @model_validator(mode="after")
     def _busy_within_the_lease(self):
         if self.busy_timeout_seconds is not None and self.busy_timeout_seconds >= self.lease_seconds / 2:
-            raise ValueError(f"busy_timeout_seconds ({self.busy_timeout_seconds:g}) must be below half of "
-                             f"lease_seconds ({self.lease_seconds:g}): a heartbeat that waits that long on a lock "
-                             "would let the lease run out")
+            raise ValueError(
+                f"busy_timeout_seconds ({self.busy_timeout_seconds:g}) must be below half of "
+                f"lease_seconds ({self.lease_seconds:g}): a heartbeat that waits that long on a lock "
+                "would let the lease run out"
+            )
         return self
 
     @field_validator("api_token")
     @classmethod
     def _not_blank(cls, v: SecretStr | None) -> SecretStr | None:
         if v is not None and not v.get_secret_value().strip():
-            raise ValueError("is blank: set a real token (python3 -c 'import secrets; print(secrets.token_urlsafe(32))') "
-                             "or leave SWARMEVO_API_TOKEN unset")
+            raise ValueError(
+                "is blank: set a real token (python3 -c 'import secrets; print(secrets.token_urlsafe(32))') "
+                "or leave SWARMEVO_API_TOKEN unset"
+            )
         return v
 
     @field_validator("database_url")
     @classmethod
     def _sqlite_or_postgres(cls, v: str) -> str:
         if not v.startswith(("sqlite:///", "postgresql://", "postgresql+psycopg://")):
-            raise ValueError("must be a sqlite:/// file or a postgresql:// (psycopg 3) URL, got "
-                             f"{v.split('@')[-1]!r}")  # never the part that may hold a password
+            raise ValueError(
+                f"must be a sqlite:/// file or a postgresql:// (psycopg 3) URL, got {v.split('@')[-1]!r}"
+            )  # never the part that may hold a password
         return v
 
 

@@ -81,8 +81,10 @@ def _ordered(table, dialect: str):
     would sort 'a-b' and 'ab' by the locale's rules, and the hashes would differ for nothing). After the
     columns, for each JSON column whether it is SQL NULL: the driver reads SQL NULL and JSON ``null`` both
     as None, and the copy must keep which one it was."""
-    keys = [c.collate("C") if dialect == "postgresql" and isinstance(c.type, String) else c
-            for c in table.primary_key.columns]
+    keys = [
+        c.collate("C") if dialect == "postgresql" and isinstance(c.type, String) else c
+        for c in table.primary_key.columns
+    ]
     nulls = [c.is_(None).label(f"{NULL_FLAG}{c.name}") for c in _json_columns(table)]
     return select(table, *nulls).order_by(*keys)
 
@@ -95,9 +97,10 @@ def _insert(dst, table, batch: list[dict]) -> None:
     plain None would become JSON ``null``): one statement per pattern of such columns."""
     groups: dict[tuple, list[dict]] = {}
     for row in batch:
-        nulls = tuple(k[len(NULL_FLAG):] for k, v in row.items() if k.startswith(NULL_FLAG) and v)
-        groups.setdefault(nulls, []).append({k: v for k, v in row.items()
-                                             if not k.startswith(NULL_FLAG) and k not in nulls})
+        nulls = tuple(k[len(NULL_FLAG) :] for k, v in row.items() if k.startswith(NULL_FLAG) and v)
+        groups.setdefault(nulls, []).append(
+            {k: v for k, v in row.items() if not k.startswith(NULL_FLAG) and k not in nulls}
+        )
     for nulls, rows in groups.items():
         dst.execute(table.insert().values({name: null() for name in nulls}) if nulls else table.insert(), rows)
 
@@ -113,19 +116,24 @@ def _hash(conn, table) -> TableCopy:
 
 def _refuse_live_writers(conn, now: datetime) -> None:
     for model, what in ((m.Run, "run"), (m.Analysis, "analysis")):
-        live = conn.execute(select(model.id, model.lease_owner).where(
-            (model.status == RUNNING) & (model.lease_expires_at > now))).first()
+        live = conn.execute(
+            select(model.id, model.lease_owner).where((model.status == RUNNING) & (model.lease_expires_at > now))
+        ).first()
         if live is not None:
-            raise StorageError(f"the source is being written: {what} {live.id} is RUNNING under a live lease of "
-                               f"{live.lease_owner}; stop its coordinator (or wait for the run to end) and copy again")
+            raise StorageError(
+                f"the source is being written: {what} {live.id} is RUNNING under a live lease of "
+                f"{live.lease_owner}; stop its coordinator (or wait for the run to end) and copy again"
+            )
 
 
 def _refuse_nonempty(conn, destination: str) -> None:
     for table in tables():
         count = conn.execute(select(func.count()).select_from(table)).scalar_one()
         if count:
-            raise StorageError(f"the destination {destination} is not empty (its {table.name} table has {count} "
-                               "rows); copy into a new, empty database")
+            raise StorageError(
+                f"the destination {destination} is not empty (its {table.name} table has {count} "
+                "rows); copy into a new, empty database"
+            )
 
 
 def _reset_sequences(conn) -> None:
@@ -135,29 +143,43 @@ def _reset_sequences(conn) -> None:
     for table in tables():
         column = table.autoincrement_column
         if column is not None:
-            conn.execute(text(f"SELECT setval(pg_get_serial_sequence('{table.name}', '{column.name}'), "
-                              f"COALESCE(MAX({column.name}), 1), MAX({column.name}) IS NOT NULL) FROM {table.name}"))
+            conn.execute(
+                text(
+                    f"SELECT setval(pg_get_serial_sequence('{table.name}', '{column.name}'), "
+                    f"COALESCE(MAX({column.name}), 1), MAX({column.name}) IS NOT NULL) FROM {table.name}"
+                )
+            )
 
 
 def require_head(engine: Engine, url: str, what: str) -> str:
     revision, head = current_revision(engine), head_revision()
     if revision != head:
-        raise StorageError(f"the {what} {shown_url(url)} has schema revision {revision or 'none'}, this swarmevo's "
-                           f"is {head}; run: swarmevo db upgrade --database-url URL on it first")
+        raise StorageError(
+            f"the {what} {shown_url(url)} has schema revision {revision or 'none'}, this swarmevo's "
+            f"is {head}; run: swarmevo db upgrade --database-url URL on it first"
+        )
     return revision
 
 
-def copy_all(source: Engine, source_url: str, destination: Engine, destination_url: str,
-             now: datetime, log=None) -> CopyReport:
+def copy_all(
+    source: Engine, source_url: str, destination: Engine, destination_url: str, now: datetime, log=None
+) -> CopyReport:
     """Copy every table of ``source`` into the empty ``destination`` (both at this swarmevo's schema)."""
     src_name, dst_name = shown_url(source_url), shown_url(destination_url)
     revision = require_head(source, source_url, "source")
     require_head(destination, destination_url, "destination")
     try:
-        snapshot = source.execution_options(isolation_level="REPEATABLE READ") \
-            if source.dialect.name == "postgresql" else source
-        with snapshot.connect() as src, src.begin(), \
-                destination.execution_options(writer=True).connect() as dst, dst.begin() as written:
+        snapshot = (
+            source.execution_options(isolation_level="REPEATABLE READ")
+            if source.dialect.name == "postgresql"
+            else source
+        )
+        with (
+            snapshot.connect() as src,
+            src.begin(),
+            destination.execution_options(writer=True).connect() as dst,
+            dst.begin() as written,
+        ):
             _refuse_live_writers(src, now)
             _refuse_nonempty(dst, dst_name)
             copied = []
@@ -181,9 +203,11 @@ def copy_all(source: Engine, source_url: str, destination: Engine, destination_u
                 got = _hash(dst, m.Base.metadata.tables[want.table])
                 if got != want:
                     written.rollback()
-                    raise StorageError(f"the copy of {want.table} differs from its source ({got.rows} rows hashed "
-                                       f"{got.sha256[:12]}, the source's {want.rows} rows {want.sha256[:12]}); "
-                                       "nothing was committed")
+                    raise StorageError(
+                        f"the copy of {want.table} differs from its source ({got.rows} rows hashed "
+                        f"{got.sha256[:12]}, the source's {want.rows} rows {want.sha256[:12]}); "
+                        "nothing was committed"
+                    )
     except SQLAlchemyError as exc:
         cause = str(getattr(exc, "orig", None) or exc).splitlines()[0]
         raise StorageError(f"cannot copy {src_name} to {dst_name} ({cause}); nothing was committed") from None

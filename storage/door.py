@@ -37,8 +37,9 @@ def _as_storage_error(what: str):
         raise StorageError(f"{what}: {exc}; this swarmevo's newest schema is {head_revision()}") from None
 
 
-def open_repository(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS, check: bool = True,
-                    upgrade_old: bool = False, log=None) -> SqlRepository:
+def open_repository(
+    url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS, check: bool = True, upgrade_old: bool = False, log=None
+) -> SqlRepository:
     """The repository on ``url``, its schema created if the database is empty. ``check``: the file is
     checked first (``check_database``; once per process, before any engine on it exists). ``upgrade_old``:
     a database of an earlier schema is upgraded (a folder's own database, as ``analyze`` and the comparison
@@ -59,8 +60,10 @@ def open_repository(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS, check: boo
 def upgrade_database(url: str) -> str:
     """Migrate the database at ``url`` to this swarmevo's schema; returns the revision."""
     if in_memory(url):
-        raise StorageError(f"{url} is an in-memory database: an upgrade of it would vanish with this command; "
-                           "give the service's database file")
+        raise StorageError(
+            f"{url} is an in-memory database: an upgrade of it would vanish with this command; "
+            "give the service's database file"
+        )
     with _as_storage_error(f"cannot upgrade {shown_url(url)}"):
         return upgrade(url)
 

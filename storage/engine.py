@@ -39,8 +39,24 @@ and ``FOR UPDATE SKIP LOCKED`` would skip it for good, past its lease. Every tra
 statements back to back; below a lease (30 s by default), so the takeover waits for no more than the lease."""
 PROBE_TIMEOUT_S = 5
 """How long a change token's query on PostgreSQL may take before the server counts as unavailable."""
-NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "ncpfs", "afs", "glusterfs", "ceph",
-                       "fuse.sshfs", "fuse.glusterfs", "fuse.cephfs", "9p", "lustre", "gpfs", "beegfs")
+NETWORK_FILESYSTEMS = (
+    "nfs",
+    "nfs4",
+    "cifs",
+    "smb3",
+    "smbfs",
+    "ncpfs",
+    "afs",
+    "glusterfs",
+    "ceph",
+    "fuse.sshfs",
+    "fuse.glusterfs",
+    "fuse.cephfs",
+    "9p",
+    "lustre",
+    "gpfs",
+    "beegfs",
+)
 """Filesystems on which SQLite's WAL cannot work: it needs shared memory between the processes of one host,
 and their locking is unreliable."""
 
@@ -94,8 +110,10 @@ def check_database(url: str) -> None:
         return  # a server's database: nothing of it is a file here
     path = url.split("///", 1)[1] if "///" in url else ""
     if in_memory(url):
-        raise StorageError(f"{url} is an in-memory database, which vanishes with the process and cannot be shared "
-                           "with the coordinator; give a file, e.g. sqlite:///var/swarmevo.db")
+        raise StorageError(
+            f"{url} is an in-memory database, which vanishes with the process and cannot be shared "
+            "with the coordinator; give a file, e.g. sqlite:///var/swarmevo.db"
+        )
     p = Path(path)
     if p.is_dir():
         raise StorageError(f"the database {path} is a directory; give a file path inside it")
@@ -133,7 +151,7 @@ def is_postgres(url: str) -> bool:
 def driver_url(url: str) -> str:
     """``url`` with its driver named: ``postgresql://`` is psycopg 3's here (SQLAlchemy 2.0 would pick
     psycopg2, which is not installed)."""
-    return "postgresql+psycopg://" + url[len("postgresql://"):] if url.startswith("postgresql://") else url
+    return "postgresql+psycopg://" + url[len("postgresql://") :] if url.startswith("postgresql://") else url
 
 
 def shown_url(url: str) -> str:
@@ -152,22 +170,32 @@ def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
     if is_postgres(url):
         # a connection from the pool, and a lock, are waited for as long as SQLite's busy timeout: the
         # settings keep that below half a lease
-        return create_engine(driver_url(url), pool_pre_ping=True, pool_size=8, max_overflow=24,
-                             pool_timeout=busy_timeout_ms / 1000,
-                             connect_args={"connect_timeout": CONNECT_TIMEOUT_S,
-                                           "options": f"-c lock_timeout={int(busy_timeout_ms)} "
-                                                      f"-c idle_in_transaction_session_timeout={IDLE_IN_TRANSACTION_MS}"})
+        return create_engine(
+            driver_url(url),
+            pool_pre_ping=True,
+            pool_size=8,
+            max_overflow=24,
+            pool_timeout=busy_timeout_ms / 1000,
+            connect_args={
+                "connect_timeout": CONNECT_TIMEOUT_S,
+                "options": f"-c lock_timeout={int(busy_timeout_ms)} "
+                f"-c idle_in_transaction_session_timeout={IDLE_IN_TRANSACTION_MS}",
+            },
+        )
     if not url.startswith("sqlite"):
-        raise ValueError(f"only SQLite and PostgreSQL (postgresql+psycopg://) database URLs are supported, "
-                         f"got {shown_url(url)!r}")
+        raise ValueError(
+            f"only SQLite and PostgreSQL (postgresql+psycopg://) database URLs are supported, got {shown_url(url)!r}"
+        )
     path = url.split("///", 1)[1] if "///" in url else ""
     if path and path != ":memory:":
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         remote = network_filesystem(Path(path).parent)
         if remote:
-            raise StorageError(f"the database {path} is on a {remote} network filesystem, where SQLite's WAL "
-                               "cannot work (it needs shared memory on one host) and locking is unreliable; "
-                               "put it on a local disk of the host that runs the coordinator and the api")
+            raise StorageError(
+                f"the database {path} is on a {remote} network filesystem, where SQLite's WAL "
+                "cannot work (it needs shared memory on one host) and locking is unreliable; "
+                "put it on a local disk of the host that runs the coordinator and the api"
+            )
     engine = create_engine(url, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False})
 
     @event.listens_for(engine, "connect")
@@ -177,8 +205,10 @@ def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
         mode = cur.execute("PRAGMA journal_mode=WAL").fetchone()[0]
         if mode not in ("wal", "memory"):
             cur.close()
-            raise StorageError(f"the database {path or url} cannot use WAL (its journal mode stays {mode!r}); "
-                               "put it on a local disk where this process can create its -wal and -shm files")
+            raise StorageError(
+                f"the database {path or url} cannot use WAL (its journal mode stays {mode!r}); "
+                "put it on a local disk where this process can create its -wal and -shm files"
+            )
         cur.execute("PRAGMA synchronous=NORMAL")
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute(f"PRAGMA busy_timeout={int(busy_timeout_ms)}")
@@ -195,8 +225,10 @@ def make_engine(url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
 def write_session(engine: Engine):
     """A writer's session (on SQLite its transaction starts with BEGIN IMMEDIATE); commits on success, rolls
     back on error."""
-    with _unavailable_as_storage_error(), Session(engine.execution_options(writer=True),
-                                                  expire_on_commit=False) as session:
+    with (
+        _unavailable_as_storage_error(),
+        Session(engine.execution_options(writer=True), expire_on_commit=False) as session,
+    ):
         with session.begin():
             yield session
 
@@ -260,7 +292,8 @@ def ensure_schema(engine: Engine, url: str, create_if_empty: bool = True) -> Non
         return
     raise SchemaOutOfDate(
         f"the database at {shown_url(url)} has schema revision {current or 'none'}, this swarmevo needs {head}; "
-        f"run: swarmevo db upgrade --database-url URL")
+        f"run: swarmevo db upgrade --database-url URL"
+    )
 
 
 class ChangeProbe:
@@ -318,8 +351,7 @@ class ChangeProbe:
             import sqlite3
 
             # SQLite's own connection to the file (never a raw descriptor: storage/engine.py check_database)
-            return sqlite3.connect(self._engine.url.database, timeout=0, isolation_level=None,
-                                   check_same_thread=False)
+            return sqlite3.connect(self._engine.url.database, timeout=0, isolation_level=None, check_same_thread=False)
         conn = self._engine.raw_connection()  # held for good: one pool connection less
         conn.driver_connection.autocommit = True  # no transaction left open on it
         return conn

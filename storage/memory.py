@@ -49,8 +49,16 @@ class MemoryRepository(MemoryAnalyses):
 
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = self._now()
-        run = RunRecord(id=str(uuid.uuid4()), name=name, spec=copy.deepcopy(spec), status=QUEUED, created_at=now,
-                        updated_at=now, generations_total=generations_total, world_steps_total=world_steps_total)
+        run = RunRecord(
+            id=str(uuid.uuid4()),
+            name=name,
+            spec=copy.deepcopy(spec),
+            status=QUEUED,
+            created_at=now,
+            updated_at=now,
+            generations_total=generations_total,
+            world_steps_total=world_steps_total,
+        )
         with self._lock:
             self._runs[run.id] = run
             self._order.append(run.id)
@@ -65,10 +73,13 @@ class MemoryRepository(MemoryAnalyses):
     def list_runs(self, status=None, experiment=None, limit=50, offset=0):
         with self._lock:
             runs = [self._runs[i] for i in self._order]
-        runs = [r for r in runs if (not status or r.status == status)
-                and (not experiment or r.spec.get("experiment") == experiment)]
+        runs = [
+            r
+            for r in runs
+            if (not status or r.status == status) and (not experiment or r.spec.get("experiment") == experiment)
+        ]
         runs.sort(key=lambda r: r.created_at, reverse=True)
-        return runs[offset:offset + limit], len(runs)
+        return runs[offset : offset + limit], len(runs)
 
     def _set(self, run_id, **changes):
         self._runs[run_id] = replace(self._runs[run_id], updated_at=self._now(), **changes)
@@ -89,9 +100,14 @@ class MemoryRepository(MemoryAnalyses):
             for run_id in sorted(self._order, key=lambda i: (self._runs[i].created_at, i)):
                 r = self._runs[run_id]
                 if r.status == QUEUED or (r.status == RUNNING and r.lease_expires_at < now):
-                    return self._set(run_id, status=RUNNING, lease_owner=owner, heartbeat_at=now,
-                                     started_at=r.started_at or now,
-                                     lease_expires_at=now + timedelta(seconds=lease_seconds))
+                    return self._set(
+                        run_id,
+                        status=RUNNING,
+                        lease_owner=owner,
+                        heartbeat_at=now,
+                        started_at=r.started_at or now,
+                        lease_expires_at=now + timedelta(seconds=lease_seconds),
+                    )
         return None
 
     def renew_lease(self, run_id, owner, lease_seconds):
@@ -119,8 +135,9 @@ class MemoryRepository(MemoryAnalyses):
             for index, genome, sigma in rows:
                 key = (run_id, stage, generation, index)
                 if key not in self._candidates:
-                    self._candidates[key] = CandidateRow(run_id, stage, generation, index, bytes(genome), sigma,
-                                                         None, None, 0, None)
+                    self._candidates[key] = CandidateRow(
+                        run_id, stage, generation, index, bytes(genome), sigma, None, None, 0, None
+                    )
 
     def candidates(self, run_id, stage, generation):
         with self._lock:
@@ -134,8 +151,13 @@ class MemoryRepository(MemoryAnalyses):
                 key = (run_id, stage, generation, r.index)
                 if key not in self._candidates:
                     raise NotFound(f"candidate {r.index} of {stage} generation {generation} was never written")
-                self._candidates[key] = replace(self._candidates[key], fitness=r.fitness,
-                                                episodes=copy.deepcopy(r.episodes), attempts=r.attempts, error=r.error)
+                self._candidates[key] = replace(
+                    self._candidates[key],
+                    fitness=r.fitness,
+                    episodes=copy.deepcopy(r.episodes),
+                    attempts=r.attempts,
+                    error=r.error,
+                )
 
     def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
         with self._lock:
@@ -162,8 +184,10 @@ class MemoryRepository(MemoryAnalyses):
         return rows[:limit]
 
     def generation_metrics(self, run_id, after=-1, limit=1000):
-        return [GenerationMetrics(g.run_id, g.stage, g.index, g.seq, dict(g.metrics), g.committed_at)
-                for g in self.generations(run_id, after, limit)]
+        return [
+            GenerationMetrics(g.run_id, g.stage, g.index, g.seq, dict(g.metrics), g.committed_at)
+            for g in self.generations(run_id, after, limit)
+        ]
 
     # --- the stage cache, as SqlRepository's ------------------------------------------------------
     def mark_stage(self, run_id, owner, stage, cache_key):
@@ -178,8 +202,11 @@ class MemoryRepository(MemoryAnalyses):
 
     def cached_stage(self, cache_key, exclude_run):
         with self._lock:
-            done = [c for c in self._champions if c.run_id != exclude_run
-                    and self._stage_keys.get((c.run_id, c.stage)) == cache_key]
+            done = [
+                c
+                for c in self._champions
+                if c.run_id != exclude_run and self._stage_keys.get((c.run_id, c.stage)) == cache_key
+            ]
             done.sort(key=lambda c: ((c.run_id, c.stage) in self._cached_from, c.created_at, c.id))
             return done[0].run_id if done else None
 
@@ -190,22 +217,37 @@ class MemoryRepository(MemoryAnalyses):
             source = next((c for c in self._champions if c.run_id == source_run and c.stage == stage), None)
             if any(g.stage == stage for g in rows) or source is None:
                 return False
-            copied = sorted((g for g in self._generations.get(source_run, []) if g.stage == stage),
-                            key=lambda g: g.index)
+            copied = sorted(
+                (g for g in self._generations.get(source_run, []) if g.stage == stage), key=lambda g: g.index
+            )
             now = self._now()
             for g in copied:
-                rows.append(GenerationRow(run_id, stage, g.index, len(rows), dict(g.state), copy.deepcopy(g.metrics), now))
+                rows.append(
+                    GenerationRow(run_id, stage, g.index, len(rows), dict(g.state), copy.deepcopy(g.metrics), now)
+                )
             self._stage_keys[(run_id, stage)] = cache_key
             self._cached_from[(run_id, stage)] = source_run
             run = self._runs[run_id]
-            self._champions.append(replace(source, id=len(self._champions) + 1, run_id=run_id, created_at=now,
-                                           experiment=run.spec.get("experiment", source.experiment),
-                                           final_fitness=run.spec.get("fitness", source.final_fitness),
-                                           heldout=copy.deepcopy(source.heldout), reference=None))
+            self._champions.append(
+                replace(
+                    source,
+                    id=len(self._champions) + 1,
+                    run_id=run_id,
+                    created_at=now,
+                    experiment=run.spec.get("experiment", source.experiment),
+                    final_fitness=run.spec.get("fitness", source.final_fitness),
+                    heldout=copy.deepcopy(source.heldout),
+                    reference=None,
+                )
+            )
             last = copied[-1].metrics if copied else {}
-            self._set(run_id, stage=stage, generations_done=run.generations_done + len(copied),
-                      world_steps_total=max(run.world_steps_total - world_steps, run.world_steps_done),
-                      **({"best_fitness": last.get("best"), "mean_fitness": last.get("mean")} if copied else {}))
+            self._set(
+                run_id,
+                stage=stage,
+                generations_done=run.generations_done + len(copied),
+                world_steps_total=max(run.world_steps_total - world_steps, run.world_steps_done),
+                **({"best_fitness": last.get("best"), "mean_fitness": last.get("mean")} if copied else {}),
+            )
             return True
 
     def stage_sources(self, run_id):
@@ -226,9 +268,17 @@ class MemoryRepository(MemoryAnalyses):
             if run_id in self._runs:
                 return self.champion_of(run_id, champion.stage), False
             now = self._now()
-            self._runs[run_id] = RunRecord(id=run_id, name=name, spec=copy.deepcopy(spec), status=SUCCEEDED,
-                                           created_at=now, updated_at=now, stage=champion.stage,
-                                           generations_total=0, world_steps_total=0)
+            self._runs[run_id] = RunRecord(
+                id=run_id,
+                name=name,
+                spec=copy.deepcopy(spec),
+                status=SUCCEEDED,
+                created_at=now,
+                updated_at=now,
+                stage=champion.stage,
+                generations_total=0,
+                world_steps_total=0,
+            )
             self._order.append(run_id)
             self._add_champion(run_id, champion, now)
             return self.champion_of(run_id, champion.stage), True
@@ -236,18 +286,33 @@ class MemoryRepository(MemoryAnalyses):
     def _add_champion(self, run_id, champion, now) -> None:
         """As SqlRepository's: the champion, and its artefact unless the same document is stored already."""
         self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
-        self._champions.append(ChampionRecord(
-            len(self._champions) + 1, run_id, champion.stage, champion.experiment, champion.fitness_function,
-            champion.final_fitness, champion.heldout_fitness, copy.deepcopy(champion.heldout),
-            champion.artefact_sha256, now))
+        self._champions.append(
+            ChampionRecord(
+                len(self._champions) + 1,
+                run_id,
+                champion.stage,
+                champion.experiment,
+                champion.fitness_function,
+                champion.final_fitness,
+                champion.heldout_fitness,
+                copy.deepcopy(champion.heldout),
+                champion.artefact_sha256,
+                now,
+            )
+        )
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0, run_id=None):
         with self._lock:
-            rows = [c for c in self._champions if (not run_id or c.run_id == run_id)
-                    and (not experiment or c.experiment == experiment)
-                    and (not final_fitness or c.final_fitness == final_fitness) and (not stage or c.stage == stage)]
+            rows = [
+                c
+                for c in self._champions
+                if (not run_id or c.run_id == run_id)
+                and (not experiment or c.experiment == experiment)
+                and (not final_fitness or c.final_fitness == final_fitness)
+                and (not stage or c.stage == stage)
+            ]
             rows.sort(key=lambda c: (-c.heldout_fitness, c.id))
-            return [self._referenced(c) for c in rows[offset:offset + limit]], len(rows)
+            return [self._referenced(c) for c in rows[offset : offset + limit]], len(rows)
 
     def get_champion(self, champion_id):
         with self._lock:

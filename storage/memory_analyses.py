@@ -19,8 +19,16 @@ class MemoryAnalyses:
 
     def create_analysis(self, name, spec, artefacts, cells_total, world_steps_total):
         now = self._now()
-        a = AnalysisRecord(id=str(uuid.uuid4()), name=name, spec=copy.deepcopy(spec), status=QUEUED, created_at=now,
-                           updated_at=now, cells_total=cells_total, world_steps_total=world_steps_total)
+        a = AnalysisRecord(
+            id=str(uuid.uuid4()),
+            name=name,
+            spec=copy.deepcopy(spec),
+            status=QUEUED,
+            created_at=now,
+            updated_at=now,
+            cells_total=cells_total,
+            world_steps_total=world_steps_total,
+        )
         with self._lock:
             for sha, document in artefacts.items():
                 self._artefacts.setdefault(sha, document)
@@ -37,7 +45,7 @@ class MemoryAnalyses:
         with self._lock:
             rows = [a for a in self._analyses.values() if not status or a.status == status]
         rows.sort(key=lambda a: (a.created_at, a.id), reverse=True)
-        return rows[offset:offset + limit], len(rows)
+        return rows[offset : offset + limit], len(rows)
 
     def _set_analysis(self, analysis_id, **changes) -> AnalysisRecord:
         self._analyses[analysis_id] = replace(self._analyses[analysis_id], updated_at=self._now(), **changes)
@@ -50,8 +58,13 @@ class MemoryAnalyses:
                 if analysis_id is not None and a.id != analysis_id:
                     continue
                 if a.status == QUEUED or (a.status == RUNNING and a.lease_expires_at < now):
-                    return self._set_analysis(a.id, status=RUNNING, started_at=a.started_at or now, lease_owner=owner,
-                                              lease_expires_at=now + timedelta(seconds=lease_seconds))
+                    return self._set_analysis(
+                        a.id,
+                        status=RUNNING,
+                        started_at=a.started_at or now,
+                        lease_owner=owner,
+                        lease_expires_at=now + timedelta(seconds=lease_seconds),
+                    )
         return None
 
     def renew_analysis_lease(self, analysis_id, owner, lease_seconds):
@@ -59,8 +72,7 @@ class MemoryAnalyses:
             a = self._analyses.get(analysis_id)
             if a is None or a.lease_owner != owner or a.status != RUNNING:
                 return False
-            self._analyses[analysis_id] = replace(
-                a, lease_expires_at=self._now() + timedelta(seconds=lease_seconds))
+            self._analyses[analysis_id] = replace(a, lease_expires_at=self._now() + timedelta(seconds=lease_seconds))
             return True
 
     def request_analysis_cancel(self, analysis_id):
@@ -92,11 +104,13 @@ class MemoryAnalyses:
             for c in cells:
                 if (c.champion, c.condition) == (champion, condition):
                     return c
-            cell = AnalysisCell(analysis_id, champion, condition, copy.deepcopy(episodes), seconds, len(cells),
-                                self._now())
+            cell = AnalysisCell(
+                analysis_id, champion, condition, copy.deepcopy(episodes), seconds, len(cells), self._now()
+            )
             cells.append(cell)
-            self._set_analysis(analysis_id, cells_done=a.cells_done + 1,
-                               world_steps_done=a.world_steps_done + world_steps)
+            self._set_analysis(
+                analysis_id, cells_done=a.cells_done + 1, world_steps_done=a.world_steps_done + world_steps
+            )
             return cell
 
     def analysis_cells(self, analysis_id, after=-1):
@@ -107,5 +121,11 @@ class MemoryAnalyses:
     def finish_analysis(self, analysis_id, owner, status, reason=None, summary=None):
         with self._lock:
             self._owned_analysis(analysis_id, owner)
-            self._set_analysis(analysis_id, status=status, reason=reason, summary=copy.deepcopy(summary),
-                               lease_owner=None, lease_expires_at=None)
+            self._set_analysis(
+                analysis_id,
+                status=status,
+                reason=reason,
+                summary=copy.deepcopy(summary),
+                lease_owner=None,
+                lease_expires_at=None,
+            )

@@ -68,53 +68,79 @@ class CandidateResultRow:
 class Repository(AnalysisStore, Protocol):
     def create_run(self, name: str, spec: dict, generations_total: int, world_steps_total: int) -> RunRecord: ...
     def get_run(self, run_id: str) -> RunRecord: ...
-    def list_runs(self, status: str | None = None, experiment: str | None = None, limit: int = 50,
-                  offset: int = 0) -> tuple[list[RunRecord], int]: ...
+    def list_runs(
+        self, status: str | None = None, experiment: str | None = None, limit: int = 50, offset: int = 0
+    ) -> tuple[list[RunRecord], int]: ...
     def request_cancel(self, run_id: str) -> RunRecord: ...
     def claim_run(self, owner: str, lease_seconds: float) -> RunRecord | None: ...
     def renew_lease(self, run_id: str, owner: str, lease_seconds: float) -> bool: ...
     def finish_run(self, run_id: str, owner: str, status: str, reason: str | None = None) -> None: ...
-    def save_candidates(self, run_id: str, owner: str, stage: str, generation: int,
-                        rows: list[tuple[int, bytes, float]]) -> None: ...
+    def save_candidates(
+        self, run_id: str, owner: str, stage: str, generation: int, rows: list[tuple[int, bytes, float]]
+    ) -> None: ...
     def candidates(self, run_id: str, stage: str, generation: int) -> list[CandidateRow]: ...
-    def record_results(self, run_id: str, owner: str, stage: str, generation: int,
-                       results: list[CandidateResultRow]) -> None: ...
-    def commit_generation(self, run_id: str, owner: str, stage: str, index: int, state: dict, metrics: dict,
-                          progress: dict, champion: NewChampion | None = None) -> GenerationRow: ...
+    def record_results(
+        self, run_id: str, owner: str, stage: str, generation: int, results: list[CandidateResultRow]
+    ) -> None: ...
+    def commit_generation(
+        self,
+        run_id: str,
+        owner: str,
+        stage: str,
+        index: int,
+        state: dict,
+        metrics: dict,
+        progress: dict,
+        champion: NewChampion | None = None,
+    ) -> GenerationRow: ...
     def last_generation(self, run_id: str, stage: str) -> GenerationRow | None: ...
     def generations(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationRow]: ...
     def generation_metrics(self, run_id: str, after: int = -1, limit: int = 1000) -> list[GenerationMetrics]: ...
     def champion_of(self, run_id: str, stage: str) -> ChampionRecord | None: ...
-    def champions(self, experiment: str | None = None, final_fitness: str | None = None, stage: str | None = None,
-                  limit: int = 50, offset: int = 0, run_id: str | None = None) -> tuple[list[ChampionRecord], int]: ...
+    def champions(
+        self,
+        experiment: str | None = None,
+        final_fitness: str | None = None,
+        stage: str | None = None,
+        limit: int = 50,
+        offset: int = 0,
+        run_id: str | None = None,
+    ) -> tuple[list[ChampionRecord], int]: ...
     def get_champion(self, champion_id: int) -> ChampionRecord: ...
     def artefact(self, sha256: str) -> str: ...
     def mark_stage(self, run_id: str, owner: str, stage: str, cache_key: str) -> None:
         """The cache key of a stage this run evolves, written as it starts (under the lease); a stage begun
         under another key, or before keys were kept, gets ``MIXED`` and is never handed out."""
         ...
+
     def cached_stage(self, cache_key: str, exclude_run: str) -> str | None:
         """The id of another run whose stage of this key is finished (the first finished; one evolved there
         before a copy), or None."""
         ...
-    def adopt_stage(self, run_id: str, owner: str, stage: str, cache_key: str, source_run: str,
-                    world_steps: int) -> bool:
+
+    def adopt_stage(
+        self, run_id: str, owner: str, stage: str, cache_key: str, source_run: str, world_steps: int
+    ) -> bool:
         """The source run's generations and champion of ``stage``, copied into ``run_id`` as its own in one
         transaction (under the lease), with ``cached_from``. The run's progress counts the generations, and
         the stage's ``world_steps`` are taken off its total: they were spent by the source, so the run's
         world steps, rate and ETA stay those it computes itself. False, and nothing written, when ``run_id``
         has begun the stage already or the source has no champion of it."""
         ...
+
     def stage_sources(self, run_id: str) -> dict[str, str]:
         """Stage → the run it was copied from, for the stages of ``run_id`` that came from the cache."""
         ...
+
     def change_token(self) -> str | None:
         """A token that differs once anything has been committed since it was read (engine.ChangeProbe);
         None where there is none right now, and nothing may be kept for later."""
         ...
+
     async def change_token_async(self) -> str | None:
         """change_token, for an event loop: it never holds the loop up."""
         ...
+
     def import_champion(self, run_id: str, name: str, spec: dict, champion: NewChampion) -> tuple[ChampionRecord, bool]:
         """A champion made elsewhere, as the one champion of a finished run ``run_id`` whose ``spec`` says
         where it comes from (``spec["reference"]``). Idempotent: a run that exists is left as it is, and its
@@ -138,19 +164,37 @@ def _run(r: m.Run) -> RunRecord:
 
 
 def _generation(g: m.Generation) -> GenerationRow:
-    return GenerationRow(g.run_id, g.stage, g.index, g.seq, {"strategy": g.strategy, "document": g.state},
-                         dict(g.metrics), g.committed_at)
+    return GenerationRow(
+        g.run_id,
+        g.stage,
+        g.index,
+        g.seq,
+        {"strategy": g.strategy, "document": g.state},
+        dict(g.metrics),
+        g.committed_at,
+    )
 
 
 def _candidate(c: m.Candidate) -> CandidateRow:
-    return CandidateRow(c.run_id, c.stage, c.generation, c.index, c.genome, c.sigma, c.fitness, c.episodes,
-                        c.attempts, c.error)
+    return CandidateRow(
+        c.run_id, c.stage, c.generation, c.index, c.genome, c.sigma, c.fitness, c.episodes, c.attempts, c.error
+    )
 
 
 def _champion(c: m.Champion, reference=None) -> ChampionRecord:
-    return ChampionRecord(c.id, c.run_id, c.stage, c.experiment, c.fitness_function, c.final_fitness,
-                          c.heldout_fitness, _object(c.heldout), c.artefact_sha256, c.created_at,
-                          _reference(reference))
+    return ChampionRecord(
+        c.id,
+        c.run_id,
+        c.stage,
+        c.experiment,
+        c.fitness_function,
+        c.final_fitness,
+        c.heldout_fitness,
+        _object(c.heldout),
+        c.artefact_sha256,
+        c.created_at,
+        _reference(reference),
+    )
 
 
 def _with_reference(q):
@@ -162,10 +206,19 @@ def _add_champion(s, run_id: str, champion: NewChampion, now: datetime) -> None:
     """The champion's row, and its artefact's unless the same document is stored already."""
     if s.get(m.Artefact, champion.artefact_sha256) is None:
         s.add(m.Artefact(sha256=champion.artefact_sha256, document=champion.artefact_document))
-    s.add(m.Champion(run_id=run_id, stage=champion.stage, experiment=champion.experiment,
-                     fitness_function=champion.fitness_function, final_fitness=champion.final_fitness,
-                     heldout_fitness=champion.heldout_fitness, heldout=champion.heldout,
-                     artefact_sha256=champion.artefact_sha256, created_at=now))
+    s.add(
+        m.Champion(
+            run_id=run_id,
+            stage=champion.stage,
+            experiment=champion.experiment,
+            fitness_function=champion.fitness_function,
+            final_fitness=champion.final_fitness,
+            heldout_fitness=champion.heldout_fitness,
+            heldout=champion.heldout,
+            artefact_sha256=champion.artefact_sha256,
+            created_at=now,
+        )
+    )
 
 
 class SqlRepository(SqlAnalyses):
@@ -184,9 +237,20 @@ class SqlRepository(SqlAnalyses):
     # --- runs ---------------------------------------------------------------------------------------
     def create_run(self, name, spec, generations_total, world_steps_total):
         now = self._now()
-        row = m.Run(id=str(uuid.uuid4()), name=name, spec=spec, status=QUEUED, created_at=now, updated_at=now,
-                    cancel_requested=False, generations_done=0, generations_total=generations_total,
-                    evaluations_done=0, world_steps_done=0, world_steps_total=world_steps_total)
+        row = m.Run(
+            id=str(uuid.uuid4()),
+            name=name,
+            spec=spec,
+            status=QUEUED,
+            created_at=now,
+            updated_at=now,
+            cancel_requested=False,
+            generations_done=0,
+            generations_total=generations_total,
+            evaluations_done=0,
+            world_steps_done=0,
+            world_steps_total=world_steps_total,
+        )
         with write_session(self.engine) as s:
             s.add(row)
             s.flush()
@@ -229,8 +293,10 @@ class SqlRepository(SqlAnalyses):
             row = s.scalars(
                 select(m.Run)
                 .where(or_(m.Run.status == QUEUED, (m.Run.status == RUNNING) & (m.Run.lease_expires_at < now)))
-                .order_by(m.Run.created_at, m.Run.id).limit(1)
-                .with_for_update(skip_locked=True)).first()  # PostgreSQL: two claims never take one run
+                .order_by(m.Run.created_at, m.Run.id)
+                .limit(1)
+                .with_for_update(skip_locked=True)
+            ).first()  # PostgreSQL: two claims never take one run
             if row is None:
                 return None
             row.status = RUNNING
@@ -245,9 +311,11 @@ class SqlRepository(SqlAnalyses):
     def renew_lease(self, run_id, owner, lease_seconds):
         now = self._now()
         with write_session(self.engine) as s:
-            res = s.execute(update(m.Run).where(m.Run.id == run_id, m.Run.lease_owner == owner,
-                                                m.Run.status == RUNNING)
-                            .values(lease_expires_at=now + timedelta(seconds=lease_seconds), heartbeat_at=now))
+            res = s.execute(
+                update(m.Run)
+                .where(m.Run.id == run_id, m.Run.lease_owner == owner, m.Run.status == RUNNING)
+                .values(lease_expires_at=now + timedelta(seconds=lease_seconds), heartbeat_at=now)
+            )
             return res.rowcount == 1
 
     def _owned(self, s, run_id, owner) -> m.Run:
@@ -269,33 +337,66 @@ class SqlRepository(SqlAnalyses):
     def save_candidates(self, run_id, owner, stage, generation, rows):
         with write_session(self.engine) as s:
             self._owned(s, run_id, owner)
-            have = set(s.scalars(select(m.Candidate.index).where(
-                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)))
+            have = set(
+                s.scalars(
+                    select(m.Candidate.index).where(
+                        m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation
+                    )
+                )
+            )
             for index, genome, sigma in rows:
                 if index not in have:
-                    s.add(m.Candidate(run_id=run_id, stage=stage, generation=generation, index=index, genome=genome,
-                                      sigma=sigma, attempts=0))
+                    s.add(
+                        m.Candidate(
+                            run_id=run_id,
+                            stage=stage,
+                            generation=generation,
+                            index=index,
+                            genome=genome,
+                            sigma=sigma,
+                            attempts=0,
+                        )
+                    )
 
     def candidates(self, run_id, stage, generation):
         with read_session(self.engine) as s:
-            rows = s.scalars(select(m.Candidate).where(
-                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)
-                .order_by(m.Candidate.index)).all()
+            rows = s.scalars(
+                select(m.Candidate)
+                .where(m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)
+                .order_by(m.Candidate.index)
+            ).all()
             return [_candidate(c) for c in rows]
 
     def record_results(self, run_id, owner, stage, generation, results):
         with write_session(self.engine) as s:
             self._owned(s, run_id, owner)
-            have = set(s.scalars(select(m.Candidate.index).where(
-                m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation)))
+            have = set(
+                s.scalars(
+                    select(m.Candidate.index).where(
+                        m.Candidate.run_id == run_id, m.Candidate.stage == stage, m.Candidate.generation == generation
+                    )
+                )
+            )
             for r in results:
                 if r.index not in have:
                     raise NotFound(f"candidate {r.index} of {stage} generation {generation} was never written")
             if results:  # one UPDATE by primary key, executed for many rows (a get per row was 400 queries)
-                s.execute(update(m.Candidate), [
-                    {"run_id": run_id, "stage": stage, "generation": generation, "index": r.index,
-                     "fitness": r.fitness, "episodes": r.episodes, "attempts": r.attempts, "error": r.error}
-                    for r in results])
+                s.execute(
+                    update(m.Candidate),
+                    [
+                        {
+                            "run_id": run_id,
+                            "stage": stage,
+                            "generation": generation,
+                            "index": r.index,
+                            "fitness": r.fitness,
+                            "episodes": r.episodes,
+                            "attempts": r.attempts,
+                            "error": r.error,
+                        }
+                        for r in results
+                    ],
+                )
 
     def commit_generation(self, run_id, owner, stage, index, state, metrics, progress, champion=None):
         now = self._now()
@@ -304,9 +405,19 @@ class SqlRepository(SqlAnalyses):
             existing = s.get(m.Generation, (run_id, stage, index))
             if existing is not None:  # already committed: a retried commit changes nothing
                 return _generation(existing)
-            seq = s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id)) + 1
-            g = m.Generation(run_id=run_id, stage=stage, index=index, seq=seq, strategy=state["strategy"],
-                             state=state["document"], metrics=metrics, committed_at=now)
+            seq = (
+                s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id)) + 1
+            )
+            g = m.Generation(
+                run_id=run_id,
+                stage=stage,
+                index=index,
+                seq=seq,
+                strategy=state["strategy"],
+                state=state["document"],
+                metrics=metrics,
+                committed_at=now,
+            )
             s.add(g)
             stage_row = s.get(m.Stage, (run_id, stage))
             if stage_row is None:
@@ -325,22 +436,34 @@ class SqlRepository(SqlAnalyses):
 
     def last_generation(self, run_id, stage):
         with read_session(self.engine) as s:
-            g = s.scalars(select(m.Generation).where(m.Generation.run_id == run_id, m.Generation.stage == stage)
-                          .order_by(m.Generation.index.desc()).limit(1)).first()
+            g = s.scalars(
+                select(m.Generation)
+                .where(m.Generation.run_id == run_id, m.Generation.stage == stage)
+                .order_by(m.Generation.index.desc())
+                .limit(1)
+            ).first()
             return _generation(g) if g else None
 
     def generations(self, run_id, after=-1, limit=1000):
         with read_session(self.engine) as s:
-            rows = s.scalars(select(m.Generation).where(m.Generation.run_id == run_id, m.Generation.seq > after)
-                             .order_by(m.Generation.seq).limit(limit)).all()
+            rows = s.scalars(
+                select(m.Generation)
+                .where(m.Generation.run_id == run_id, m.Generation.seq > after)
+                .order_by(m.Generation.seq)
+                .limit(limit)
+            ).all()
             return [_generation(g) for g in rows]
 
     def generation_metrics(self, run_id, after=-1, limit=1000):
         # Only the columns a progress view sends: the ES state (parents, σ, best genome) stays on disk.
         g = m.Generation
         with read_session(self.engine) as s:
-            rows = s.execute(select(g.run_id, g.stage, g.index, g.seq, g.metrics, g.committed_at)
-                             .where(g.run_id == run_id, g.seq > after).order_by(g.seq).limit(limit)).all()
+            rows = s.execute(
+                select(g.run_id, g.stage, g.index, g.seq, g.metrics, g.committed_at)
+                .where(g.run_id == run_id, g.seq > after)
+                .order_by(g.seq)
+                .limit(limit)
+            ).all()
             return [GenerationMetrics(r.run_id, r.stage, r.index, r.seq, dict(r.metrics), r.committed_at) for r in rows]
 
     # --- the stage cache (services/run/stage_cache.py) ----------------------------------------------
@@ -355,10 +478,13 @@ class SqlRepository(SqlAnalyses):
                 row.cache_key = MIXED if row.cache_key is not None or row.generations_done else cache_key
 
     def cached_stage(self, cache_key, exclude_run):
-        q = (select(m.Stage.run_id).join(m.Champion, (m.Champion.run_id == m.Stage.run_id)
-                                         & (m.Champion.stage == m.Stage.name))
-             .where(m.Stage.cache_key == cache_key, m.Stage.run_id != exclude_run)
-             .order_by(m.Stage.cached_from.is_not(None), m.Champion.created_at, m.Champion.id).limit(1))
+        q = (
+            select(m.Stage.run_id)
+            .join(m.Champion, (m.Champion.run_id == m.Stage.run_id) & (m.Champion.stage == m.Stage.name))
+            .where(m.Stage.cache_key == cache_key, m.Stage.run_id != exclude_run)
+            .order_by(m.Stage.cached_from.is_not(None), m.Champion.created_at, m.Champion.id)
+            .limit(1)
+        )
         with read_session(self.engine) as s:
             return s.scalar(q)
 
@@ -366,32 +492,61 @@ class SqlRepository(SqlAnalyses):
         now = self._now()
         with write_session(self.engine) as s:
             run = self._owned(s, run_id, owner)
-            if s.scalar(select(func.count()).select_from(m.Generation).where(
-                    m.Generation.run_id == run_id, m.Generation.stage == stage)):
+            if s.scalar(
+                select(func.count())
+                .select_from(m.Generation)
+                .where(m.Generation.run_id == run_id, m.Generation.stage == stage)
+            ):
                 return False
-            source = s.scalars(select(m.Champion).where(m.Champion.run_id == source_run,
-                                                        m.Champion.stage == stage)).first()
+            source = s.scalars(
+                select(m.Champion).where(m.Champion.run_id == source_run, m.Champion.stage == stage)
+            ).first()
             if source is None:
                 return False
-            copied = s.scalars(select(m.Generation).where(m.Generation.run_id == source_run,
-                                                         m.Generation.stage == stage)
-                               .order_by(m.Generation.index)).all()
+            copied = s.scalars(
+                select(m.Generation)
+                .where(m.Generation.run_id == source_run, m.Generation.stage == stage)
+                .order_by(m.Generation.index)
+            ).all()
             seq = s.scalar(select(func.coalesce(func.max(m.Generation.seq), -1)).where(m.Generation.run_id == run_id))
             for g in copied:
                 seq += 1
-                s.add(m.Generation(run_id=run_id, stage=stage, index=g.index, seq=seq, strategy=g.strategy,
-                                   state=g.state, metrics=dict(g.metrics), committed_at=now))
+                s.add(
+                    m.Generation(
+                        run_id=run_id,
+                        stage=stage,
+                        index=g.index,
+                        seq=seq,
+                        strategy=g.strategy,
+                        state=g.state,
+                        metrics=dict(g.metrics),
+                        committed_at=now,
+                    )
+                )
             row = s.get(m.Stage, (run_id, stage))
             if row is None:
                 row = m.Stage(run_id=run_id, name=stage)
                 s.add(row)
-            row.status, row.generations_done, row.cache_key, row.cached_from = "DONE", len(copied), cache_key, source_run
+            row.status, row.generations_done, row.cache_key, row.cached_from = (
+                "DONE",
+                len(copied),
+                cache_key,
+                source_run,
+            )
             spec = _object(run.spec)  # this run's experiment and final fitness, the source's stage
-            s.add(m.Champion(run_id=run_id, stage=stage, experiment=spec.get("experiment", source.experiment),
-                             fitness_function=source.fitness_function,
-                             final_fitness=spec.get("fitness", source.final_fitness),
-                             heldout_fitness=source.heldout_fitness, heldout=dict(source.heldout),
-                             artefact_sha256=source.artefact_sha256, created_at=now))
+            s.add(
+                m.Champion(
+                    run_id=run_id,
+                    stage=stage,
+                    experiment=spec.get("experiment", source.experiment),
+                    fitness_function=source.fitness_function,
+                    final_fitness=spec.get("fitness", source.final_fitness),
+                    heldout_fitness=source.heldout_fitness,
+                    heldout=dict(source.heldout),
+                    artefact_sha256=source.artefact_sha256,
+                    created_at=now,
+                )
+            )
             run.generations_done += len(copied)
             run.world_steps_total = max(run.world_steps_total - world_steps, run.world_steps_done)
             run.stage, run.updated_at = stage, now
@@ -402,15 +557,19 @@ class SqlRepository(SqlAnalyses):
 
     def stage_sources(self, run_id):
         with read_session(self.engine) as s:
-            rows = s.execute(select(m.Stage.name, m.Stage.cached_from).where(
-                m.Stage.run_id == run_id, m.Stage.cached_from.is_not(None))).all()
+            rows = s.execute(
+                select(m.Stage.name, m.Stage.cached_from).where(
+                    m.Stage.run_id == run_id, m.Stage.cached_from.is_not(None)
+                )
+            ).all()
             return {name: source for name, source in rows}
 
     # --- champions ----------------------------------------------------------------------------------
     def champion_of(self, run_id, stage):
         with read_session(self.engine) as s:
-            row = s.execute(_with_reference(select(m.Champion)).where(m.Champion.run_id == run_id,
-                                                                      m.Champion.stage == stage)).first()
+            row = s.execute(
+                _with_reference(select(m.Champion)).where(m.Champion.run_id == run_id, m.Champion.stage == stage)
+            ).first()
             return _champion(*row) if row else None
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0, run_id=None):
@@ -425,8 +584,12 @@ class SqlRepository(SqlAnalyses):
             q = q.where(m.Champion.stage == stage)
         with read_session(self.engine) as s:
             count = s.scalar(select(func.count()).select_from(q.subquery()))
-            rows = s.execute(_with_reference(q).order_by(m.Champion.heldout_fitness.desc(), m.Champion.id)
-                             .limit(limit).offset(offset)).all()
+            rows = s.execute(
+                _with_reference(q)
+                .order_by(m.Champion.heldout_fitness.desc(), m.Champion.id)
+                .limit(limit)
+                .offset(offset)
+            ).all()
             return [_champion(*r) for r in rows], int(count)
 
     def get_champion(self, champion_id):
@@ -440,9 +603,23 @@ class SqlRepository(SqlAnalyses):
         now = self._now()
         with write_session(self.engine) as s:
             if s.get(m.Run, run_id) is None:
-                s.add(m.Run(id=run_id, name=name, spec=spec, status=SUCCEEDED, created_at=now, updated_at=now,
-                            cancel_requested=False, stage=champion.stage, generations_done=0, generations_total=0,
-                            evaluations_done=0, world_steps_done=0, world_steps_total=0))
+                s.add(
+                    m.Run(
+                        id=run_id,
+                        name=name,
+                        spec=spec,
+                        status=SUCCEEDED,
+                        created_at=now,
+                        updated_at=now,
+                        cancel_requested=False,
+                        stage=champion.stage,
+                        generations_done=0,
+                        generations_total=0,
+                        evaluations_done=0,
+                        world_steps_done=0,
+                        world_steps_total=0,
+                    )
+                )
                 _add_champion(s, run_id, champion, now)
                 created = True
             else:

@@ -59,5 +59,6 @@ class CrashAfter:
 def swarmevo(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:
     """The ``swarmevo`` command in a subprocess, as a user runs it."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "api.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "api.cli", *args], capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT
+    )

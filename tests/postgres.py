@@ -51,18 +51,46 @@ def _serve(root: Path, bin_dir: Path):
             os.chown(d, entry.pw_uid, entry.pw_gid)
     sock.chmod(0o700)  # trust authentication: only the server's own user may reach its socket
     role = user or pwd.getpwuid(os.geteuid()).pw_name
-    subprocess.run(_as_user([str(bin_dir / "initdb"), "-D", str(data), "-U", role, "--auth=trust", "-E", "UTF8",
-                             "--no-sync"], user), check=True, capture_output=True)
-    options = f"-c listen_addresses='' -k {sock} -c fsync=off -c autovacuum=off -c max_connections=300 -c shared_buffers=32MB"
-    started = subprocess.run(_as_user([str(bin_dir / "pg_ctl"), "-D", str(data), "-l", str(sock / "server.log"),
-                                       "-o", options, "-w", "-t", "60", "start"], user), capture_output=True, text=True)
+    subprocess.run(
+        _as_user(
+            [str(bin_dir / "initdb"), "-D", str(data), "-U", role, "--auth=trust", "-E", "UTF8", "--no-sync"], user
+        ),
+        check=True,
+        capture_output=True,
+    )
+    options = (
+        f"-c listen_addresses='' -k {sock} -c fsync=off -c autovacuum=off -c max_connections=300 -c shared_buffers=32MB"
+    )
+    started = subprocess.run(
+        _as_user(
+            [
+                str(bin_dir / "pg_ctl"),
+                "-D",
+                str(data),
+                "-l",
+                str(sock / "server.log"),
+                "-o",
+                options,
+                "-w",
+                "-t",
+                "60",
+                "start",
+            ],
+            user,
+        ),
+        capture_output=True,
+        text=True,
+    )
     made = [0]
 
     def database() -> str:
         made[0] += 1
         name = f"swarmevo_{made[0]}"
-        subprocess.run(_as_user([str(bin_dir / "createdb"), "-h", str(sock), "-U", role, name], user), check=True,
-                       capture_output=True)
+        subprocess.run(
+            _as_user([str(bin_dir / "createdb"), "-h", str(sock), "-U", role, name], user),
+            check=True,
+            capture_output=True,
+        )
         return f"postgresql+psycopg://{role}@/{name}?host={sock}"
 
     try:
@@ -71,5 +99,7 @@ def _serve(root: Path, bin_dir: Path):
             raise RuntimeError(f"PostgreSQL did not start: {started.stderr.strip()}\n{log}")
         yield database
     finally:  # stopped even when it started only half: pg_ctl finds the postmaster by its pid file
-        subprocess.run(_as_user([str(bin_dir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"], user),
-                       capture_output=True)
+        subprocess.run(
+            _as_user([str(bin_dir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"], user),
+            capture_output=True,
+        )

@@ -10,15 +10,24 @@ import pytest
 from tests.e2e.processes import ROOT
 
 COMPOSE = shutil.which("docker-compose")
-pytestmark = pytest.mark.skipif(COMPOSE is None and not os.environ.get("CI"),
-                                reason="docker-compose is installed by `make test` (Debian's package)")
+pytestmark = pytest.mark.skipif(
+    COMPOSE is None and not os.environ.get("CI"), reason="docker-compose is installed by `make test` (Debian's package)"
+)
 
 
 def _config(*flags: str, **env: str) -> subprocess.CompletedProcess:
-    clean = {k: v for k, v in os.environ.items()
-             if k not in ("RAY_AUTH_TOKEN", "SWARMEVO_API_TOKEN", "SWARMEVO_DATABASE_URL", "POSTGRES_PASSWORD")}
-    return subprocess.run([COMPOSE or "docker-compose", "-f", str(ROOT / "docker-compose.yml"), *flags, "config"],
-                          capture_output=True, text=True, env={**clean, **env}, timeout=60)
+    clean = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("RAY_AUTH_TOKEN", "SWARMEVO_API_TOKEN", "SWARMEVO_DATABASE_URL", "POSTGRES_PASSWORD")
+    }
+    return subprocess.run(
+        [COMPOSE or "docker-compose", "-f", str(ROOT / "docker-compose.yml"), *flags, "config"],
+        capture_output=True,
+        text=True,
+        env={**clean, **env},
+        timeout=60,
+    )
 
 
 def test_the_compose_file_is_valid_with_both_tokens_and_every_ray_process_gets_the_ray_token():
@@ -33,8 +42,9 @@ def test_the_compose_file_is_valid_with_both_tokens_and_every_ray_process_gets_t
     assert "RAY_AUTH_TOKEN" not in services["api"]["environment"]  # the api is no Ray node
 
 
-@pytest.mark.parametrize("missing, hint", [("RAY_AUTH_TOKEN", "secrets.token_hex"),
-                                           ("SWARMEVO_API_TOKEN", "SWARMEVO_API_TOKEN")])
+@pytest.mark.parametrize(
+    "missing, hint", [("RAY_AUTH_TOKEN", "secrets.token_hex"), ("SWARMEVO_API_TOKEN", "SWARMEVO_API_TOKEN")]
+)
 def test_the_compose_file_is_refused_without_a_token_and_says_how_to_make_it(missing, hint):
     env = {"RAY_AUTH_TOKEN": "a" * 64, "SWARMEVO_API_TOKEN": "t0ken"}
     del env[missing]
@@ -47,8 +57,14 @@ def test_the_postgres_profile_puts_both_replicas_and_both_coordinators_on_the_se
     import yaml
 
     url = "postgresql://swarmevo:pw@postgres:5432/swarmevo"
-    out = _config("--profile", "postgres", RAY_AUTH_TOKEN="a" * 64, SWARMEVO_API_TOKEN="t0ken",
-                  POSTGRES_PASSWORD="pw", SWARMEVO_DATABASE_URL=url)
+    out = _config(
+        "--profile",
+        "postgres",
+        RAY_AUTH_TOKEN="a" * 64,
+        SWARMEVO_API_TOKEN="t0ken",
+        POSTGRES_PASSWORD="pw",
+        SWARMEVO_DATABASE_URL=url,
+    )
     assert out.returncode == 0, out.stderr
     services = yaml.safe_load(out.stdout)["services"]
     assert services["postgres"]["environment"]["POSTGRES_PASSWORD"] == "pw"

@@ -11,8 +11,11 @@ from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = {str(m) for enum in (Experiment, Stage, FinalFitness, PresetName, RunStatus) for m in enum}
-DEFINED_IN = {"worker/names.py", "storage/records.py",
-              "worker/portable_controller.py"}  # copied alone, without swarmevo: it spells the names it reads
+DEFINED_IN = {
+    "worker/names.py",
+    "storage/records.py",
+    "worker/portable_controller.py",
+}  # copied alone, without swarmevo: it spells the names it reads
 
 
 def _docstrings(tree: ast.AST) -> set[int]:
@@ -28,9 +31,14 @@ def _docstrings(tree: ast.AST) -> set[int]:
 def literals(path: Path) -> list[str]:
     tree = ast.parse(path.read_text())
     docs = _docstrings(tree)
-    return [f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}" for node in ast.walk(tree)
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in NAMES
-            and id(node) not in docs]
+    return [
+        f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant)
+        and isinstance(node.value, str)
+        and node.value in NAMES
+        and id(node) not in docs
+    ]
 
 
 def test_no_shared_name_is_spelled_as_a_literal_outside_its_enum():

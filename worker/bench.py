@@ -54,8 +54,14 @@ class _Timers:
 @contextmanager
 def _instrumented(world: World, controller: SingleController, timers: _Timers):
     """The step taken part by part (``World.fused`` off), a timer around each part, while the block runs."""
-    names = {"drive": "drive_and_gripper", "apply_grip": "drive_and_gripper", "account": "sensors_and_accounting",
-             "write_controls": "body_io", "read_poses": "body_io", "contacts_begun": "body_io"}
+    names = {
+        "drive": "drive_and_gripper",
+        "apply_grip": "drive_and_gripper",
+        "account": "sensors_and_accounting",
+        "write_controls": "body_io",
+        "read_poses": "body_io",
+        "contacts_begun": "body_io",
+    }
     saved = {name: getattr(kernels, name) for name in names}
     for name, part in names.items():
         setattr(kernels, name, timers.wrap(part, saved[name]))
@@ -78,8 +84,9 @@ class _Stream:
     next episode, with the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
     steps are taken part by part, each part's time added to them."""
 
-    def __init__(self, world: World, controller: SingleController, steps: int, seed: int,
-                 timers: _Timers | None = None) -> None:
+    def __init__(
+        self, world: World, controller: SingleController, steps: int, seed: int, timers: _Timers | None = None
+    ) -> None:
         self.world, self.controller, self.steps, self.seed, self.timers = world, controller, steps, seed, timers
         self.left = 0
         self.obs = None
@@ -142,12 +149,16 @@ def bench_world(robots: int = 30, arena: str = "same") -> WorldConfig:
     k = robots / base.n_robots
     height = base.arena_height * k
     return WorldConfig(
-        n_robots=robots, arena_height=height, nest_center=(base.nest_center[0], height / 2),
+        n_robots=robots,
+        arena_height=height,
+        nest_center=(base.nest_center[0], height / 2),
         decomp_center=(base.decomp_center[0], height / 2),
         resource_y=(base.resource_y[0], height - (base.arena_height - base.resource_y[1])),
         package_y=(base.package_y[0], height - (base.arena_height - base.package_y[1])),
-        n_resources=max(1, round(base.n_resources * k)), n_packages=max(1, round(base.n_packages * k)),
-        placement_attempts=max(base.placement_attempts, round(base.placement_attempts * k)))
+        n_resources=max(1, round(base.n_resources * k)),
+        n_packages=max(1, round(base.n_packages * k)),
+        placement_attempts=max(base.placement_attempts, round(base.placement_attempts * k)),
+    )
 
 
 def _warmed(robots: int, arena: str, seed: int, steps: int) -> tuple[WorldConfig, World, SingleController]:
@@ -163,8 +174,7 @@ def _warmed(robots: int, arena: str, seed: int, steps: int) -> tuple[WorldConfig
     return config, world, controller
 
 
-def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30,
-              arena: str = "same") -> dict:
+def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: int = 30, arena: str = "same") -> dict:
     if repetitions < 1 or steps < 1:
         raise ValueError("repetitions and steps must be at least 1")
     config, world, controller = _warmed(robots, arena, seed, steps)
@@ -187,7 +197,7 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
         "benchmark": "sim",
         "robots": config.n_robots,
         "arena": f"{arena}: {config.arena_width:g} × {config.arena_height:g} m, {config.n_resources} resources, "
-                 f"{config.n_packages} packages",
+        f"{config.n_packages} packages",
         "controller": "random single-b Elman 20-20-3",
         "steps": steps,
         "repetitions": repetitions,
@@ -204,8 +214,9 @@ def bench_sim(repetitions: int = 5, steps: int = 3000, seed: int = 0, robots: in
     }
 
 
-def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rounds: int = 5, steps: int = 3000,
-                  seed: int = 0) -> dict:
+def bench_scaling(
+    sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rounds: int = 5, steps: int = 3000, seed: int = 0
+) -> dict:
     """How the step grows with the swarm, measured so that a drifting host cannot tilt it.
 
     Every size gets its own world in this one process. In a round the largest swarm runs one episode and
@@ -255,15 +266,18 @@ def bench_scaling(sizes: tuple[int, ...] = (30, 300), arena: str = "scaled", rou
         "steps": steps,
         "rounds": rounds,
         "sizes": [
-            {"robots": robots,
-             "episodes_per_round": episodes[k],
-             "us_per_step_median": round(statistics.median(full[k]), 2),
-             "us_per_step_min": round(min(full[k]), 2),
-             "us_space_step_median": round(statistics.median(parts[k]["physics"]), 2),
-             "growth_median": round(statistics.median(growth(full, k)), 3),
-             "growth_rounds": [round(g, 3) for g in growth(full, k)],
-             "space_step_growth_median": part_growth(k, "physics"),
-             "us_parts_median": {p: round(statistics.median(parts[k][p]), 2) for p in PARTS},
-             "parts_growth_median": {p: part_growth(k, p) for p in PARTS}}
-            for k, robots in enumerate(sizes)],
+            {
+                "robots": robots,
+                "episodes_per_round": episodes[k],
+                "us_per_step_median": round(statistics.median(full[k]), 2),
+                "us_per_step_min": round(min(full[k]), 2),
+                "us_space_step_median": round(statistics.median(parts[k]["physics"]), 2),
+                "growth_median": round(statistics.median(growth(full, k)), 3),
+                "growth_rounds": [round(g, 3) for g in growth(full, k)],
+                "space_step_growth_median": part_growth(k, "physics"),
+                "us_parts_median": {p: round(statistics.median(parts[k][p]), 2) for p in PARTS},
+                "parts_growth_median": {p: part_growth(k, p) for p in PARTS},
+            }
+            for k, robots in enumerate(sizes)
+        ],
     }

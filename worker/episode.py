@@ -13,8 +13,9 @@ from worker.sim.trajectory import Trajectory
 from worker.sim.world import World
 
 
-def run_episode(world: World, controller: SwarmController, seed: int, steps: int,
-                trajectory: Trajectory | None = None) -> EpisodeResult:
+def run_episode(
+    world: World, controller: SwarmController, seed: int, steps: int, trajectory: Trajectory | None = None
+) -> EpisodeResult:
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
     obs = world.reset(seed)
@@ -50,4 +51,3 @@ class ScriptedController:
 
 def run_scripted(world: World, seed: int, steps: int, trajectory: Trajectory | None = None) -> EpisodeResult:
     return run_episode(world, ScriptedController(world, seed), seed, steps, trajectory)
-

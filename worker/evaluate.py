@@ -133,4 +133,6 @@ def merge(parts: list[CandidateResult]) -> CandidateResult:
             return CandidateResult(math.nan, (), (), error=p.error or "an episode part came back empty")
     values = tuple(v for p in parts for v in p.episode_fitness)
     mean = float(np.mean(values))
-    return CandidateResult(mean if math.isfinite(mean) else math.nan, values, tuple(e for p in parts for e in p.episodes))
+    return CandidateResult(
+        mean if math.isfinite(mean) else math.nan, values, tuple(e for p in parts for e in p.episodes)
+    )

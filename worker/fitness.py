@@ -78,7 +78,7 @@ def weighted_sum(weights: dict[str, float]) -> str:
 
 def _sum_of(name: str) -> Callable[[EpisodeResult], float]:
     terms = []
-    for part in name[len(SUM_PREFIX):].split(","):
+    for part in name[len(SUM_PREFIX) :].split(","):
         term, _, weight = part.partition("=")
         try:
             terms.append((term, float(weight)))
@@ -95,8 +95,9 @@ def _sum_of(name: str) -> Callable[[EpisodeResult], float]:
     return score
 
 
-def fitness_function(name: str, collision_weight: float | None = None,
-                     n_robots: int = PAPER_ROBOTS) -> Callable[[EpisodeResult], float]:
+def fitness_function(
+    name: str, collision_weight: float | None = None, n_robots: int = PAPER_ROBOTS
+) -> Callable[[EpisodeResult], float]:
     """The named fitness (or a weighted sum of accounting terms, ``weighted_sum``); ``collision_weight`` is
     the w of F_ex (the others have no C term), None for the default 1/N of a swarm of ``n_robots``."""
     if name.startswith(SUM_PREFIX):
@@ -107,8 +108,12 @@ def fitness_function(name: str, collision_weight: float | None = None,
         raise ValueError(f"fitness must be one of {tuple(FITNESS)}, got {name!r}")
     if collision_weight is None:
         collision_weight = per_robot_weight(n_robots)
-    if (isinstance(collision_weight, bool) or not isinstance(collision_weight, (int, float))
-            or not math.isfinite(collision_weight) or collision_weight < 0):
+    if (
+        isinstance(collision_weight, bool)
+        or not isinstance(collision_weight, (int, float))
+        or not math.isfinite(collision_weight)
+        or collision_weight < 0
+    ):
         raise ValueError(f"collision_weight must be a finite number ≥ 0, got {collision_weight!r}")
     if name == "F_ex":
         return partial(f_exploration, collision_weight=float(collision_weight))

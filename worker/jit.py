@@ -30,8 +30,10 @@ def _source_hash() -> str:
 
 if numba.config.USING_SVML:
     # SVML's vector maths rounds differently from the C library's scalar functions, CPU by CPU
-    raise ImportError("numba is using Intel's SVML, which makes results depend on the CPU: set "
-                      "NUMBA_DISABLE_INTEL_SVML=1 (or uninstall icc_rt) before starting swarmevo")
+    raise ImportError(
+        "numba is using Intel's SVML, which makes results depend on the CPU: set "
+        "NUMBA_DISABLE_INTEL_SVML=1 (or uninstall icc_rt) before starting swarmevo"
+    )
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")

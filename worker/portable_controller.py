@@ -25,9 +25,26 @@ import numpy as np
 FORMAT = "swarmevo.controller/1"
 SENSORS = 2  # the SPEC version of the observation this code reads
 OBSERVATION_NAMES = (
-    "ir0", "ir1", "ir2", "ir3", "ir4", "ir5", "ir6", "ir7", "robot_dist", "robot_bearing", "package_dist",
-    "package_bearing", "resource_dist", "resource_bearing", "nest_bearing", "decomp_bearing", "holding",
-    "n_resources", "n_packages", "n_robots",
+    "ir0",
+    "ir1",
+    "ir2",
+    "ir3",
+    "ir4",
+    "ir5",
+    "ir6",
+    "ir7",
+    "robot_dist",
+    "robot_bearing",
+    "package_dist",
+    "package_bearing",
+    "resource_dist",
+    "resource_bearing",
+    "nest_bearing",
+    "decomp_bearing",
+    "holding",
+    "n_resources",
+    "n_packages",
+    "n_robots",
 )
 SUBTASKS = ("exploration", "decomposition", "transportation")
 SINGLE = 3  # the subtask label of a single network
@@ -41,8 +58,21 @@ def tanh(x: np.ndarray) -> np.ndarray:
     a = np.where(a < 19.5, a, 19.5)  # beyond 19.5, (1 − e)/(1 + e) rounds to exactly 1
     y = a * (-1.0 / 32.0)
     p = np.full_like(y, 1.0 / 6227020800.0)
-    for c in (1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0,
-              1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0):
+    for c in (
+        1.0 / 479001600.0,
+        1.0 / 39916800.0,
+        1.0 / 3628800.0,
+        1.0 / 362880.0,
+        1.0 / 40320.0,
+        1.0 / 5040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ):
         p = p * y + c
     for _ in range(6):
         p = p * p
@@ -55,14 +85,17 @@ class _Network:
         i, h, o = len(doc["inputs"]), int(doc["hidden"]), int(doc["outputs"])
         g = np.asarray(doc["genome"], dtype=np.float64)
         if g.shape != (h * i + h * h + h + o * h + o,):
-            raise ValueError(f"a {doc['task']} network of {i}-{h}-{o} needs {h * i + h * h + h + o * h + o} genes, "
-                             f"the artefact has {g.size}")
+            raise ValueError(
+                f"a {doc['task']} network of {i}-{h}-{o} needs {h * i + h * h + h + o * h + o} genes, "
+                f"the artefact has {g.size}"
+            )
         parts = np.split(g, np.cumsum((h * i, h * h, h, o * h))[:4])
         self.w_in, self.w_rec = parts[0].reshape(h, i), parts[1].reshape(h, h)
         self.b_h, self.w_out, self.b_out = parts[2], parts[3].reshape(o, h), parts[4]
         own = {f"prev_out{k}": k for k in range(o)} if children else {}
-        self.columns = [("own", own[name]) if name in own else ("obs", OBSERVATION_NAMES.index(name))
-                        for name in doc["inputs"]]
+        self.columns = [
+            ("own", own[name]) if name in own else ("obs", OBSERVATION_NAMES.index(name)) for name in doc["inputs"]
+        ]
         self.children, self.grip, self.label = children, grip, label
         self.hidden = np.zeros((h, n))
         self.out = np.zeros((o, n))
@@ -74,7 +107,7 @@ class _Network:
     def _layer(self, bias, weights, terms) -> np.ndarray:
         acc = np.broadcast_to(bias[:, None], (bias.size, terms.shape[1])).copy()
         for k in range(terms.shape[0]):  # term by term, in order: the same roundings as swarmevo's sums
-            acc = acc + weights[:, k:k + 1] * terms[k]
+            acc = acc + weights[:, k : k + 1] * terms[k]
         return tanh(acc)
 
     def step(self, obs: np.ndarray, active: np.ndarray, wheels, gripper, subtask) -> None:

@@ -36,8 +36,11 @@ from worker.controllers.swarm import (
 from worker.controllers.tasks import PRIMITIVES, TASKS, allocation_inputs
 from worker.names import Experiment, Stage
 
-RULES = {"package_in_view": RULE_PACKAGE_IN_VIEW, "resource_at_hand": RULE_RESOURCE_AT_HAND,
-         "object_in_view": RULE_OBJECT_IN_VIEW}
+RULES = {
+    "package_in_view": RULE_PACKAGE_IN_VIEW,
+    "resource_at_hand": RULE_RESOURCE_AT_HAND,
+    "object_in_view": RULE_OBJECT_IN_VIEW,
+}
 """When a candidate drives while it is trained, besides always: a package in view; a resource held or in
 view; either."""
 DRIVES = ("always", *RULES)
@@ -82,8 +85,14 @@ class RuleAllocation(ProgramController):
         super().__init__(Node(RULE, leaves, rule=RULE_ALLOCATION), n)
 
 
-def candidate_artefact(stage: str, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
-                       hidden: int | None = None, provenance: dict | None = None) -> Artefact:
+def candidate_artefact(
+    stage: str,
+    genome: np.ndarray,
+    sigma: float,
+    frozen: dict[str, Artefact],
+    hidden: int | None = None,
+    provenance: dict | None = None,
+) -> Artefact:
     """The artefact a candidate genome of ``stage`` becomes (composite for allocation)."""
     if stage == Stage.ALLOCATION:
         children = [frozen[name] for name in NEEDS[Stage.ALLOCATION]]
@@ -141,8 +150,9 @@ class TrainedNode:
         return ElmanShape(len(self.inputs or spec.inputs), self.hidden, spec.outputs)
 
 
-def node_candidate(node: TrainedNode, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact],
-                   provenance: dict | None = None) -> Artefact:
+def node_candidate(
+    node: TrainedNode, genome: np.ndarray, sigma: float, frozen: dict[str, Artefact], provenance: dict | None = None
+) -> Artefact:
     if node.kind == ARBITRATOR_NODE:
         return composite_artefact(genome, sigma, [frozen[c] for c in node.children], provenance, hidden=node.hidden)
     return elman_artefact(node.task, genome, sigma, provenance, hidden=node.hidden, inputs=node.inputs or None)

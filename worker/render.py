@@ -41,8 +41,10 @@ def draw_frame(traj: Trajectory, frame: Frame, scale: float = 12.0) -> Image.Ima
         d.ellipse([px - br, py - br, px + br, py + br], fill=INK)
     half = c.package_side / 2
     for x, y, a in frame.packages.tolist():
-        corners = [(x + half * (math.cos(a) * sx - math.sin(a) * sy), y + half * (math.sin(a) * sx + math.cos(a) * sy))
-                   for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+        corners = [
+            (x + half * (math.cos(a) * sx - math.sin(a) * sy), y + half * (math.sin(a) * sx + math.cos(a) * sy))
+            for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+        ]
         d.polygon([xy(*p) for p in corners], fill=PACKAGE)
     rr = max(c.resource_radius * scale, 1.5)
     for x, y in frame.resources.tolist():

@@ -24,26 +24,35 @@ async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
 
     problem = service_problem(request)
     if problem:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, f"degraded: {problem}",
-                            headers={"Retry-After": str(RETRY_AFTER_S)})
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE, f"degraded: {problem}", headers={"Retry-After": str(RETRY_AFTER_S)}
+        )
 
     def read() -> str:
         return (schema_revision(repo) if getattr(repo, "engine", None) is not None else "memory") or "none"
 
     try:  # the change token is a query too: a database that answers it is up (api/read_cache.py)
-        return await cache.answer("health", read, lambda revision: Health(status="ok", database=backend(repo),
-                                                                          schema_revision=revision))
+        return await cache.answer(
+            "health", read, lambda revision: Health(status="ok", database=backend(repo), schema_revision=revision)
+        )
     except StorageError:  # the database is unreachable: say so instead of a 500, and log where and why
         log.exception("health check: the database does not answer")
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
-                            "database unavailable (the server's log says why)") from None
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE, "database unavailable (the server's log says why)"
+        ) from None
 
 
 @router.get("/names", response_model=Names)
 async def names() -> Names:
     """Every name a request may use, from the enums the service itself uses (the dashboard's choices)."""
-    return Names(experiments=list(EXPERIMENTS), fitness=list(FINAL_FITNESS), presets=list(PRESET_NAMES),
-                 tasks=list(STAGES), statuses=list(STATUSES), strategies=list(STRATEGY_NAMES))
+    return Names(
+        experiments=list(EXPERIMENTS),
+        fitness=list(FINAL_FITNESS),
+        presets=list(PRESET_NAMES),
+        tasks=list(STAGES),
+        statuses=list(STATUSES),
+        strategies=list(STRATEGY_NAMES),
+    )
 
 
 @router.get("/presets", response_model=list[PresetCost])
@@ -65,10 +74,14 @@ def metrics(repo: RepoDep) -> Response:
         lines.append(f'swarmevo_runs{{status="{s}"}} {counts[s]}')
     running, _ = repo.list_runs(status=RunStatus.RUNNING, limit=500)
     rate = sum(r.evals_per_second or 0.0 for r in running)
-    lines += ["# HELP swarmevo_evaluations_per_second Candidate evaluations per second over running runs.",
-              "# TYPE swarmevo_evaluations_per_second gauge", f"swarmevo_evaluations_per_second {rate:.6g}",
-              "# HELP swarmevo_queue_depth Runs waiting for a coordinator.", "# TYPE swarmevo_queue_depth gauge",
-              f"swarmevo_queue_depth {counts[RunStatus.QUEUED]}"]
+    lines += [
+        "# HELP swarmevo_evaluations_per_second Candidate evaluations per second over running runs.",
+        "# TYPE swarmevo_evaluations_per_second gauge",
+        f"swarmevo_evaluations_per_second {rate:.6g}",
+        "# HELP swarmevo_queue_depth Runs waiting for a coordinator.",
+        "# TYPE swarmevo_queue_depth gauge",
+        f"swarmevo_queue_depth {counts[RunStatus.QUEUED]}",
+    ]
     return Response("\n".join(lines) + "\n", media_type="text/plain; version=0.0.4")
 
 

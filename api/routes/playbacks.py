@@ -12,8 +12,9 @@ from api.schemas import NOT_FOUND
 router = APIRouter(prefix="/playbacks", tags=["champions"])
 
 
-@router.get("/{job_id}", responses={200: {"content": {"application/json": {}, "video/mp4": {}}}, **PENDING,
-                                    **NOT_FOUND})
+@router.get(
+    "/{job_id}", responses={200: {"content": {"application/json": {}, "video/mp4": {}}}, **PENDING, **NOT_FOUND}
+)
 async def playback_result(request: Request, job_id: str = PathParam(pattern=r"^[0-9a-f]{32}$")) -> Response:
     """A replay's JSON or a video's MP4 once made; 202 while it is being made; 504 if it ran past its bound."""
     job = request.app.state.playback.job(job_id)

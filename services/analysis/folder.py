@@ -32,20 +32,23 @@ def folder_analysis(repo: SqlRepository, spec: AnalysisSpec, out: Path, name: st
     """The folder's analysis of ``spec``: the one it holds, or a new one; another analysis there is refused."""
     held, count = repo.list_analyses(limit=2)
     if count == 0:
-        return repo.create_analysis(name, spec.stored(), spec.artefact_documents(), len(spec.cells),
-                                    spec.world_steps())
+        return repo.create_analysis(name, spec.stored(), spec.artefact_documents(), len(spec.cells), spec.world_steps())
     record = held[0]
     if count > 1 or record.spec != spec.stored():
-        raise ConfigError("--out", f"{out} holds another analysis ({record.name}, {record.cells_done} of "
-                          f"{record.cells_total} cells); give the same champions and grid to go on with it, or "
-                          "another folder")
+        raise ConfigError(
+            "--out",
+            f"{out} holds another analysis ({record.name}, {record.cells_done} of "
+            f"{record.cells_total} cells); give the same champions and grid to go on with it, or "
+            "another folder",
+        )
     if record.status in (FAILED, CANCELLED):  # the same command again goes on, its recorded cells kept
         return repo.requeue_analysis(record.id)
     return record
 
 
-def analyze_in_folder(spec: AnalysisSpec, out: Path, make_evaluator, command: str = "swarmevo analyze",
-                      log=print) -> dict:
+def analyze_in_folder(
+    spec: AnalysisSpec, out: Path, make_evaluator, command: str = "swarmevo analyze", log=print
+) -> dict:
     """Run (or go on with) ``spec`` in ``out`` and write its report; returns the summary. ``make_evaluator()``
     gives the Evaluator (services/run/evaluators.py, a layer above this package), called only when there
     are cells to evaluate."""
@@ -59,14 +62,22 @@ def analyze_in_folder(spec: AnalysisSpec, out: Path, make_evaluator, command: st
             log(f"going on: {claimed.cells_done} of {claimed.cells_total} cells recorded")
         evaluator = make_evaluator()
         t0 = time.monotonic()
-        record = run_analysis(repo, record.id, owner, evaluator,
-                              progress=lambda done, total: log(f"cell {done}/{total}"))
+        record = run_analysis(
+            repo, record.id, owner, evaluator, progress=lambda done, total: log(f"cell {done}/{total}")
+        )
         wall = time.monotonic() - t0
         if record.status != SUCCEEDED:
-            raise ConfigError("analysis", f"ended {record.status}: {record.reason}; its {record.cells_done} recorded "
-                              f"cells stay in {out / DATABASE}, and the same command goes on with the rest")
-        meta = {"command": command, "workers": getattr(evaluator, "workers", 1), "wall_seconds": wall,
-                "world_steps_this_invocation": record.world_steps_done - before}
+            raise ConfigError(
+                "analysis",
+                f"ended {record.status}: {record.reason}; its {record.cells_done} recorded "
+                f"cells stay in {out / DATABASE}, and the same command goes on with the rest",
+            )
+        meta = {
+            "command": command,
+            "workers": getattr(evaluator, "workers", 1),
+            "wall_seconds": wall,
+            "world_steps_this_invocation": record.world_steps_done - before,
+        }
     else:
         meta = _previous_run(out) or {"command": command}  # the folder's report, rewritten as it was
     # the table is made again from the recorded cells, so a newer swarmevo's report covers an older run
@@ -84,8 +95,11 @@ def _claim(repo, analysis_id, owner, log):
             return claimed
         current = repo.get_analysis(analysis_id)
         if current.status != RUNNING or time.monotonic() > deadline:
-            raise ConfigError("--out", f"the analysis is {current.status}, held by {current.lease_owner} until "
-                              f"{current.lease_expires_at} UTC: is another swarmevo analyze running on this folder?")
+            raise ConfigError(
+                "--out",
+                f"the analysis is {current.status}, held by {current.lease_owner} until "
+                f"{current.lease_expires_at} UTC: is another swarmevo analyze running on this folder?",
+            )
         if not said:
             log(f"waiting for the lease of an earlier process ({current.lease_owner}) to expire")
             said = True

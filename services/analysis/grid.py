@@ -35,13 +35,19 @@ class Condition:
     @property
     def key(self) -> str:
         objects = "own" if self.objects is None else f"{self.objects[0]}+{self.objects[1]}"
-        return (f"robots={self.robots} failures={self.failures} sensor_noise={self.sensor_noise:g} "
-                f"actuator_noise={self.actuator_noise:g} objects={objects}")
+        return (
+            f"robots={self.robots} failures={self.failures} sensor_noise={self.sensor_noise:g} "
+            f"actuator_noise={self.actuator_noise:g} objects={objects}"
+        )
 
     def as_dict(self) -> dict:
-        return {"robots": self.robots, "failures": self.failures, "sensor_noise": self.sensor_noise,
-                "actuator_noise": self.actuator_noise,
-                "objects": list(self.objects) if self.objects is not None else None}
+        return {
+            "robots": self.robots,
+            "failures": self.failures,
+            "sensor_noise": self.sensor_noise,
+            "actuator_noise": self.actuator_noise,
+            "objects": list(self.objects) if self.objects is not None else None,
+        }
 
 
 @dataclass(frozen=True)
@@ -68,8 +74,13 @@ class Grid:
             raise ConfigError("failures_first", f"must be true or false, got {self.failures_first!r}")
         for name in ("sensor_noise", "actuator_noise"):
             values = getattr(self, name)
-            if not values or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                                 or not 0 <= v <= MAX_NOISE for v in values):
+            if not values or any(
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or not 0 <= v <= MAX_NOISE
+                for v in values
+            ):
                 raise ConfigError(name, f"must be one or more σ in [0, {MAX_NOISE}], got {list(values)!r}")
         for pair in self.objects:
             if len(pair) != 2:
@@ -83,8 +94,13 @@ class Grid:
             keys = [f"{v:g}" for v in getattr(self, name)]
             if len(set(keys)) != len(keys):
                 raise ConfigError(name, f"has values that agree to 6 significant digits: {list(getattr(self, name))!r}")
-        n = (max(len(self.robots), 1) * len(self.failures) * len(self.sensor_noise) * len(self.actuator_noise)
-             * max(len(self.objects), 1))
+        n = (
+            max(len(self.robots), 1)
+            * len(self.failures)
+            * len(self.sensor_noise)
+            * len(self.actuator_noise)
+            * max(len(self.objects), 1)
+        )
         if n > MAX_CONDITIONS:
             raise ConfigError("grid", f"has {n} conditions, more than an analysis may ({MAX_CONDITIONS})")
 
@@ -93,8 +109,12 @@ class Grid:
         own = own_condition(base)
         out = [own]
         for robots, failures, sensor, actuator, objects in itertools.product(
-                self.robots or (base.n_robots,), self.failures, self.sensor_noise, self.actuator_noise,
-                self.objects or (None,)):
+            self.robots or (base.n_robots,),
+            self.failures,
+            self.sensor_noise,
+            self.actuator_noise,
+            self.objects or (None,),
+        ):
             c = Condition(robots, failures, float(sensor), float(actuator), tuple(objects) if objects else None)
             if c != own:
                 out.append(c)
@@ -102,9 +122,13 @@ class Grid:
 
     def world(self, base: WorldConfig, condition: Condition) -> WorldConfig:
         """``condition``'s world for a champion evolved in ``base``; a ConfigError names what cannot be."""
-        changes: dict = {"sensor_noise": condition.sensor_noise, "actuator_noise": condition.actuator_noise,
-                         "failures": condition.failures, "failure_step": self.failure_step if condition.failures else 0,
-                         "failures_first": self.failures_first and condition.failures > 0}
+        changes: dict = {
+            "sensor_noise": condition.sensor_noise,
+            "actuator_noise": condition.actuator_noise,
+            "failures": condition.failures,
+            "failure_step": self.failure_step if condition.failures else 0,
+            "failures_first": self.failures_first and condition.failures > 0,
+        }
         if condition.objects is not None:
             changes.update(n_resources=condition.objects[0], n_packages=condition.objects[1])
         try:
@@ -113,15 +137,29 @@ class Grid:
             raise ConfigError("grid", f"condition {condition.key}: {exc.field} {exc.message}") from None
 
     def as_dict(self) -> dict:
-        return {"robots": list(self.robots), "arena": self.arena, "failures": list(self.failures),
-                "failure_step": self.failure_step, "failures_first": self.failures_first,
-                "sensor_noise": list(self.sensor_noise), "actuator_noise": list(self.actuator_noise),
-                "objects": [list(p) for p in self.objects]}
+        return {
+            "robots": list(self.robots),
+            "arena": self.arena,
+            "failures": list(self.failures),
+            "failure_step": self.failure_step,
+            "failures_first": self.failures_first,
+            "sensor_noise": list(self.sensor_noise),
+            "actuator_noise": list(self.actuator_noise),
+            "objects": [list(p) for p in self.objects],
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> Grid:
-        known = {"robots", "arena", "failures", "failure_step", "failures_first", "sensor_noise",
-                 "actuator_noise", "objects"}
+        known = {
+            "robots",
+            "arena",
+            "failures",
+            "failure_step",
+            "failures_first",
+            "sensor_noise",
+            "actuator_noise",
+            "objects",
+        }
         if not isinstance(data, dict):
             raise ConfigError("grid", f"must be an object, got {type(data).__name__}")
         unknown = sorted(set(data) - known)
@@ -149,7 +187,9 @@ def own_condition(base: WorldConfig) -> Condition:
 
 
 def _ints(name: str, values, lo: int, hi: int, empty: bool = True) -> None:
-    if (not empty and not values) or any(isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi
-                                         for v in values):
-        raise ConfigError(name, f"must be {'' if empty else 'one or more '}integers in {lo}..{hi}, "
-                          f"got {list(values)!r}")
+    if (not empty and not values) or any(
+        isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi for v in values
+    ):
+        raise ConfigError(
+            name, f"must be {'' if empty else 'one or more '}integers in {lo}..{hi}, got {list(values)!r}"
+        )

@@ -28,8 +28,11 @@ def series(summary: dict, dim: str) -> dict[str, list[dict]]:
             if other == dim:
                 continue
             values = [_value(r, other) for r in rows]
-            held[other] = _value(own, other) if _value(own, other) in values[1:] or len(set(values)) == 1 \
+            held[other] = (
+                _value(own, other)
+                if _value(own, other) in values[1:] or len(set(values)) == 1
                 else next(v for v in values[1:])
+            )
         line = [r for r in rows if all(_value(r, o) == v for o, v in held.items())]
         unique = {}
         for r in line:
@@ -48,10 +51,14 @@ def plot_png(summary: dict, dim: str) -> bytes:
         for label, rows in series(summary, dim).items():
             xs = [_tick(_value(r, dim)) for r in rows]
             means = [r[measure]["mean"] for r in rows]
-            low = [r[measure]["mean"] - (r[measure]["low"] if r[measure]["low"] is not None else r[measure]["mean"])
-                   for r in rows]
-            high = [(r[measure]["high"] if r[measure]["high"] is not None else r[measure]["mean"]) - r[measure]["mean"]
-                    for r in rows]
+            low = [
+                r[measure]["mean"] - (r[measure]["low"] if r[measure]["low"] is not None else r[measure]["mean"])
+                for r in rows
+            ]
+            high = [
+                (r[measure]["high"] if r[measure]["high"] is not None else r[measure]["mean"]) - r[measure]["mean"]
+                for r in rows
+            ]
             ax.errorbar(xs, means, yerr=[low, high], marker="o", capsize=3, label=label)
         ax.set_xlabel(DIMENSIONS[dim])
         ax.set_ylabel(f"{TITLES[measure]} (mean, 95 % interval)")
@@ -88,16 +95,20 @@ def _difference(stats: dict) -> str:
 
 
 def table(summary: dict) -> str:
-    lines = ["| champion | robots | failed | sensor σ | actuator σ | objects | collected | Δ own | unpacked | Δ own |",
-             "| --- | ---: | ---: | ---: | ---: | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| champion | robots | failed | sensor σ | actuator σ | objects | collected | Δ own | unpacked | Δ own |",
+        "| --- | ---: | ---: | ---: | ---: | --- | --- | --- | --- | --- |",
+    ]
     for r in summary["rows"]:
         c = r["condition"]
         objects = "own" if c["objects"] is None else f"{c['objects'][0]}+{c['objects'][1]}"
         own = " (own)" if r["own"] else ""
         col, unp = r["resources_collected"], r["packages_unpacked"]
-        lines.append(f"| {r['champion']}{own} | {c['robots']} | {c['failures']} | {c['sensor_noise']:g} | "
-                     f"{c['actuator_noise']:g} | {objects} | {_cell(col)} | {_difference(col['versus_own'])} | "
-                     f"{_cell(unp)} | {_difference(unp['versus_own'])} |")
+        lines.append(
+            f"| {r['champion']}{own} | {c['robots']} | {c['failures']} | {c['sensor_noise']:g} | "
+            f"{c['actuator_noise']:g} | {objects} | {_cell(col)} | {_difference(col['versus_own'])} | "
+            f"{_cell(unp)} | {_difference(unp['versus_own'])} |"
+        )
     return "\n".join(lines)
 
 
@@ -106,9 +117,11 @@ def versus_table(summary: dict) -> str:
     for v in summary.get("versus", []):
         c = v["condition"]
         objects = "" if c["objects"] is None else f", {c['objects'][0]}+{c['objects'][1]} objects"
-        lines.append(f"| {c['robots']} robots, {c['failures']} failed, sensor σ {c['sensor_noise']:g}, actuator σ "
-                     f"{c['actuator_noise']:g}{objects} | {v['against']} | {_difference(v['resources_collected'])} | "
-                     f"{_difference(v['packages_unpacked'])} |")
+        lines.append(
+            f"| {c['robots']} robots, {c['failures']} failed, sensor σ {c['sensor_noise']:g}, actuator σ "
+            f"{c['actuator_noise']:g}{objects} | {v['against']} | {_difference(v['resources_collected'])} | "
+            f"{_difference(v['packages_unpacked'])} |"
+        )
     return "\n".join(lines)
 
 
@@ -120,8 +133,10 @@ def write_report(summary: dict, out: Path, meta: dict) -> list[Path]:
     figures = [plot(summary, d, out / f"{d}.png") for d in varied(summary)]
     written += figures
     g = summary["grid"]
-    failures = (f"k robots fail at step {g['failure_step']} "
-                f"({'the first k' if g['failures_first'] else 'drawn by the failure stream of each layout'})")
+    failures = (
+        f"k robots fail at step {g['failure_step']} "
+        f"({'the first k' if g['failures_first'] else 'drawn by the failure stream of each layout'})"
+    )
     text = [
         "# Analysis: champions under other conditions",
         "",
@@ -139,16 +154,24 @@ def write_report(summary: dict, out: Path, meta: dict) -> list[Path]:
     ]
     if summary.get("versus"):
         first = summary["champions"][0]["label"]
-        text += [f"## {first} against the others, condition by condition", "",
-                 f"{first}'s value minus the other's on the same layouts (the same seeds and worlds), with the "
-                 "paired 95 % interval: an interval above 0 is a lead that these layouts support.", "",
-                 versus_table(summary), ""]
+        text += [
+            f"## {first} against the others, condition by condition",
+            "",
+            f"{first}'s value minus the other's on the same layouts (the same seeds and worlds), with the "
+            "paired 95 % interval: an interval above 0 is a lead that these layouts support.",
+            "",
+            versus_table(summary),
+            "",
+        ]
     if "wall_seconds" in meta:
         steps = meta.get("world_steps_this_invocation", summary["world_steps"])
         resumed = "" if steps == summary["world_steps"] else f" (the last invocation, of {summary['world_steps']:.3g})"
-        text += [f"Wall time {meta['wall_seconds']:.0f} s on {meta.get('workers')} workers for "
-                 f"{steps:.3g} world steps (of 30 robots){resumed}: "
-                 f"{steps / max(meta['wall_seconds'], 1e-9):.0f} world steps per second.", ""]
+        text += [
+            f"Wall time {meta['wall_seconds']:.0f} s on {meta.get('workers')} workers for "
+            f"{steps:.3g} world steps (of 30 robots){resumed}: "
+            f"{steps / max(meta['wall_seconds'], 1e-9):.0f} world steps per second.",
+            "",
+        ]
     text += [f"![{f.stem}]({f.name})" for f in figures]
     (out / "README.md").write_text("\n".join(text) + "\n")
     return written + [out / "README.md"]

@@ -69,14 +69,26 @@ def cells_in_flight(workers: int, layouts: int) -> int:
     return max(1, min(8, -(-workers // max(1, layouts)) + (1 if workers > 1 else 0)))
 
 
-def run_analysis(repo, analysis_id: str, owner: str, evaluator, lease_seconds: float = LEASE_SECONDS,
-                 progress=None, batches: int | None = None, halt: threading.Event | None = None) -> AnalysisRecord:
+def run_analysis(
+    repo,
+    analysis_id: str,
+    owner: str,
+    evaluator,
+    lease_seconds: float = LEASE_SECONDS,
+    progress=None,
+    batches: int | None = None,
+    halt: threading.Event | None = None,
+) -> AnalysisRecord:
     """Evaluate the analysis's missing cells under ``owner``'s lease (claimed by the caller) and finish it.
     ``progress(cells_done, cells_total)`` is called after each recorded cell; ``batches``: cells in flight
     at once (default ``cells_in_flight``); ``halt`` set: stop, leaving it RUNNING."""
     lost = threading.Event()
-    heartbeat = threading.Thread(target=_heartbeat, args=(repo, analysis_id, owner, lease_seconds, lost, halt),
-                                 daemon=True, name=f"analysis-lease-{analysis_id[:8]}")
+    heartbeat = threading.Thread(
+        target=_heartbeat,
+        args=(repo, analysis_id, owner, lease_seconds, lost, halt),
+        daemon=True,
+        name=f"analysis-lease-{analysis_id[:8]}",
+    )
     heartbeat.start()
 
     def stop() -> None:
@@ -98,17 +110,29 @@ def run_analysis(repo, analysis_id: str, owner: str, evaluator, lease_seconds: f
             t0 = time.perf_counter()
             result = evaluator.evaluate_batch(np.zeros((1, 0)), eval_spec(spec, cell), seeds, stop)[0]
             if result.error is not None or len(result.episodes) != len(seeds):
-                raise AnalysisFailed(f"{spec.champions[cell.champion].label} under {cell.condition.key}: "
-                                     f"{result.error or 'episodes missing'}")
+                raise AnalysisFailed(
+                    f"{spec.champions[cell.champion].label} under {cell.condition.key}: "
+                    f"{result.error or 'episodes missing'}"
+                )
             episodes = [{**e.as_dict(), "fitness": f} for e, f in zip(result.episodes, result.episode_fitness)]
-            now = patiently(lambda: repo.record_analysis_cell(analysis_id, owner, cell.champion, cell.condition.key,
-                                                              episodes, time.perf_counter() - t0,
-                                                              spec.cell_steps(cell)), halt)
+            now = patiently(
+                lambda: repo.record_analysis_cell(
+                    analysis_id,
+                    owner,
+                    cell.champion,
+                    cell.condition.key,
+                    episodes,
+                    time.perf_counter() - t0,
+                    spec.cell_steps(cell),
+                ),
+                halt,
+            )
             if progress is not None:
                 current = patiently(lambda: repo.get_analysis(analysis_id), halt)
                 progress(current.cells_done, current.cells_total)
-            log.info("analysis %s: cell %d of %d (%s)", analysis_id[:8], now.seq + 1, len(spec.cells),
-                     cell.condition.key)
+            log.info(
+                "analysis %s: cell %d of %d (%s)", analysis_id[:8], now.seq + 1, len(spec.cells), cell.condition.key
+            )
 
         _evaluate(todo, one, batches or cells_in_flight(int(getattr(evaluator, "workers", 1)), spec.layouts), lost)
         stop()  # a cancel asked while the last cells came back still cancels

@@ -85,16 +85,24 @@ class AnalysisSpec:
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.champions) <= MAX_CHAMPIONS:
-            raise ConfigError("champions", f"an analysis takes 1 to {MAX_CHAMPIONS} champions, got {len(self.champions)}")
+            raise ConfigError(
+                "champions", f"an analysis takes 1 to {MAX_CHAMPIONS} champions, got {len(self.champions)}"
+            )
         labels = [c.label for c in self.champions]
         for label in labels:
             if not LABEL.fullmatch(label):
-                raise ConfigError("champions", f"label {label!r} must be 1 to 64 letters, digits, '.', '_', '+', "
-                                  "'=' or '-', starting with a letter or digit")
+                raise ConfigError(
+                    "champions",
+                    f"label {label!r} must be 1 to 64 letters, digits, '.', '_', '+', "
+                    "'=' or '-', starting with a letter or digit",
+                )
         if len(set(labels)) != len(labels):
             raise ConfigError("champions", f"two champions have the same label: {labels}")
-        for name, value, hi in (("layouts", self.layouts, MAX_LAYOUTS), ("steps", self.steps, MAX_STEPS),
-                                ("layout_seed", self.layout_seed, 2**63 - 1)):
+        for name, value, hi in (
+            ("layouts", self.layouts, MAX_LAYOUTS),
+            ("steps", self.steps, MAX_STEPS),
+            ("layout_seed", self.layout_seed, 2**63 - 1),
+        ):
             lo = 0 if name == "layout_seed" else 1
             if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
                 raise ConfigError(name, f"must be an integer in {lo}..{hi}, got {value!r}")
@@ -104,8 +112,10 @@ class AnalysisSpec:
             except artefacts.ArtefactError as exc:
                 raise ConfigError("champions", f"{c.label}: {exc}") from None
         if self.grid.failure_step >= self.steps and any(self.grid.failures):
-            raise ConfigError("grid.failure_step", f"step {self.grid.failure_step} is past the episode's "
-                              f"{self.steps} steps: no robot would fail")
+            raise ConfigError(
+                "grid.failure_step",
+                f"step {self.grid.failure_step} is past the episode's {self.steps} steps: no robot would fail",
+            )
 
     def layout_seeds(self) -> list[int]:
         return [int(s) for s in generator(self.layout_seed).integers(0, 2**31, self.layouts)]
@@ -114,24 +124,31 @@ class AnalysisSpec:
     def cells(self) -> tuple[Cell, ...]:
         """Every (champion, condition), champions in order and each one's own condition first; a condition
         no world can hold (more failures than robots) is a ConfigError naming it."""
-        return tuple(Cell(i, condition, self.grid.world(champion.base, condition))
-                     for i, champion in enumerate(self.champions) for condition in self.grid.conditions(champion.base))
+        return tuple(
+            Cell(i, condition, self.grid.world(champion.base, condition))
+            for i, champion in enumerate(self.champions)
+            for condition in self.grid.conditions(champion.base)
+        )
 
     def check_placement(self) -> None:
         """A ConfigError naming the first condition whose objects cannot be placed; each distinct arena and
         object count is tried once (the other conditions do not move anything)."""
         tried = set()
         for cell in self.cells:
-            placed = replace(cell.world, failures=0, failure_step=0, failures_first=False, sensor_noise=0.0,
-                             actuator_noise=0.0)
+            placed = replace(
+                cell.world, failures=0, failure_step=0, failures_first=False, sensor_noise=0.0, actuator_noise=0.0
+            )
             if placed in tried:
                 continue
             tried.add(placed)
             try:
                 sample_layout(placed, generator(0))
             except PlacementError as exc:
-                raise ConfigError("grid", f"condition {cell.condition.key}: the objects cannot be placed for "
-                                  f"{self.champions[cell.champion].label} ({exc.field}: {exc.message})") from None
+                raise ConfigError(
+                    "grid",
+                    f"condition {cell.condition.key}: the objects cannot be placed for "
+                    f"{self.champions[cell.champion].label} ({exc.field}: {exc.message})",
+                ) from None
 
     def cell_steps(self, cell: Cell) -> int:
         """World steps of one cell, counted in steps of the paper's 30 robots (a larger swarm's step costs
@@ -143,10 +160,13 @@ class AnalysisSpec:
 
     def stored(self) -> dict:
         """The JSON the database keeps (the documents go to its artefacts table, by sha256)."""
-        return {"champions": [{"label": c.label, "sha256": c.sha256, "champion_id": c.champion_id}
-                              for c in self.champions],
-                "grid": self.grid.as_dict(), "layouts": self.layouts, "layout_seed": self.layout_seed,
-                "steps": self.steps}
+        return {
+            "champions": [{"label": c.label, "sha256": c.sha256, "champion_id": c.champion_id} for c in self.champions],
+            "grid": self.grid.as_dict(),
+            "layouts": self.layouts,
+            "layout_seed": self.layout_seed,
+            "steps": self.steps,
+        }
 
     def artefact_documents(self) -> dict[str, str]:
         return {c.sha256: c.document for c in self.champions}
@@ -154,6 +174,7 @@ class AnalysisSpec:
     @classmethod
     def from_stored(cls, data: dict, artefact_of) -> AnalysisSpec:
         """The spec ``stored`` wrote; ``artefact_of(sha256)`` gives a document back."""
-        champions = tuple(Champion(c["label"], artefact_of(c["sha256"]), c.get("champion_id"))
-                          for c in data["champions"])
+        champions = tuple(
+            Champion(c["label"], artefact_of(c["sha256"]), c.get("champion_id")) for c in data["champions"]
+        )
         return cls(champions, Grid.from_dict(data["grid"]), data["layouts"], data["layout_seed"], data["steps"])

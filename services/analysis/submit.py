@@ -15,8 +15,9 @@ def champion_label(record) -> str:
     return f"{name}-{record.id}"
 
 
-def spec_of_champions(repo, champion_ids: list[int], grid: dict, layouts: int, layout_seed: int | None,
-                      steps: int) -> AnalysisSpec:
+def spec_of_champions(
+    repo, champion_ids: list[int], grid: dict, layouts: int, layout_seed: int | None, steps: int
+) -> AnalysisSpec:
     if len(set(champion_ids)) != len(champion_ids):
         raise ConfigError("champions", f"names a champion twice: {champion_ids}")
     champions = []
@@ -26,13 +27,15 @@ def spec_of_champions(repo, champion_ids: list[int], grid: dict, layouts: int, l
         except NotFound:
             raise ConfigError(f"champions.{i}", f"champion {cid} not found") from None
         champions.append(Champion(champion_label(record), repo.artefact(record.artefact_sha256), cid))
-    return AnalysisSpec(tuple(champions), Grid.from_dict(grid), layouts,
-                        ANALYSIS_SEED if layout_seed is None else layout_seed, steps)
+    return AnalysisSpec(
+        tuple(champions), Grid.from_dict(grid), layouts, ANALYSIS_SEED if layout_seed is None else layout_seed, steps
+    )
 
 
 def submit_analysis(repo, spec: AnalysisSpec, name: str | None = None) -> AnalysisRecord:
     """Stored as queued, once every object of every condition can be placed."""
     spec.check_placement()
     name = name or f"analysis of {', '.join(c.label for c in spec.champions)}"
-    return repo.create_analysis(name[:200], spec.stored(), spec.artefact_documents(), len(spec.cells),
-                                spec.world_steps())
+    return repo.create_analysis(
+        name[:200], spec.stored(), spec.artefact_documents(), len(spec.cells), spec.world_steps()
+    )

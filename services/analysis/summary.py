@@ -9,8 +9,13 @@ from services.analysis.stats import interval, paired
 from worker.controllers.artefact import world_fields
 
 MEASURES = ("resources_collected", "packages_unpacked")
-DIMENSIONS = {"robots": "robots in the swarm", "failures": "robots failed", "sensor_noise": "sensor noise σ",
-              "actuator_noise": "actuator noise σ", "objects": "resources + packages"}
+DIMENSIONS = {
+    "robots": "robots in the swarm",
+    "failures": "robots failed",
+    "sensor_noise": "sensor noise σ",
+    "actuator_noise": "actuator noise σ",
+    "objects": "resources + packages",
+}
 """What a grid varies, as a condition's fields, with the axis label of its plot."""
 
 
@@ -39,19 +44,38 @@ def summarize(spec: AnalysisSpec, cells) -> dict:
         own = own_of[cell.champion]
         episodes = stored[(cell.champion, cell.condition.key)].episodes
         reference = stored[(own.champion, own.condition.key)].episodes
-        row = {"champion": champion.label, "condition": cell.condition.as_dict(), "key": cell.condition.key,
-               "own": cell.condition == own.condition, "world": world_fields(cell.world),
-               "seconds": stored[(cell.champion, cell.condition.key)].seconds}
+        row = {
+            "champion": champion.label,
+            "condition": cell.condition.as_dict(),
+            "key": cell.condition.key,
+            "own": cell.condition == own.condition,
+            "world": world_fields(cell.world),
+            "seconds": stored[(cell.champion, cell.condition.key)].seconds,
+        }
         for measure in MEASURES:
             values = [float(e[measure]) for e in episodes]
             row[measure] = {**interval(values), "per_layout": values}
             row[measure]["versus_own"] = paired(values, [float(e[measure]) for e in reference])
         rows.append(row)
-    return {"champions": [{"label": c.label, "sha256": c.sha256, "champion_id": c.champion_id,
-                           "own": spec.grid.conditions(c.base)[0].as_dict(), "fitness": c.fitness}
-                          for c in spec.champions],
-            "grid": spec.grid.as_dict(), "layouts": spec.layout_seeds(), "layout_seed": spec.layout_seed,
-            "steps": spec.steps, "world_steps": spec.world_steps(), "rows": rows, "versus": versus(spec, rows)}
+    return {
+        "champions": [
+            {
+                "label": c.label,
+                "sha256": c.sha256,
+                "champion_id": c.champion_id,
+                "own": spec.grid.conditions(c.base)[0].as_dict(),
+                "fitness": c.fitness,
+            }
+            for c in spec.champions
+        ],
+        "grid": spec.grid.as_dict(),
+        "layouts": spec.layout_seeds(),
+        "layout_seed": spec.layout_seed,
+        "steps": spec.steps,
+        "world_steps": spec.world_steps(),
+        "rows": rows,
+        "versus": versus(spec, rows),
+    }
 
 
 def versus(spec: AnalysisSpec, rows: list[dict]) -> list[dict]:
@@ -68,6 +92,13 @@ def versus(spec: AnalysisSpec, rows: list[dict]) -> list[dict]:
         if cell.champion == 0 or mine is None or mine["world"] != world_fields(cell.world):
             continue
         theirs = by[(other, cell.condition.key)]
-        out.append({"champion": first, "against": other, "condition": cell.condition.as_dict(), "key": cell.condition.key,
-                    **{m: paired(mine[m]["per_layout"], theirs[m]["per_layout"]) for m in MEASURES}})
+        out.append(
+            {
+                "champion": first,
+                "against": other,
+                "condition": cell.condition.as_dict(),
+                "key": cell.condition.key,
+                **{m: paired(mine[m]["per_layout"], theirs[m]["per_layout"]) for m in MEASURES},
+            }
+        )
     return out

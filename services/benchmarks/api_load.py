@@ -52,8 +52,13 @@ class _Server:
         self.base = f"http://127.0.0.1:{self.port}"
         self._log = log.open("w")
         env = dict(os.environ, SWARMEVO_DATABASE_URL=url)  # not in argv, where a password is anyone's to read
-        self.proc = subprocess.Popen([*_swarmevo(), "api", "--port", str(self.port)], env=env,
-                                     stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [*_swarmevo(), "api", "--port", str(self.port)],
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         deadline = time.monotonic() + 90
         while not _healthy(self.base):
             if self.proc.poll() is not None or time.monotonic() > deadline:
@@ -72,8 +77,13 @@ class _Server:
         self._log.close()
 
 
-def bench_api(urls: list[tuple[str, str]], routes: tuple[str, ...] = ROUTES, connections: int = 16,
-              seconds: float = 5.0, rounds: int = 3) -> dict:
+def bench_api(
+    urls: list[tuple[str, str]],
+    routes: tuple[str, ...] = ROUTES,
+    connections: int = 16,
+    seconds: float = 5.0,
+    rounds: int = 3,
+) -> dict:
     """For each ``(label, url)`` and each route: requests a second, p50 and p99 in ms (medians over
     ``rounds``), the errors (any answer but 2xx), and the rate's ratio to the first database's."""
     for _, url in urls:
@@ -97,11 +107,20 @@ def bench_api(urls: list[tuple[str, str]], routes: tuple[str, ...] = ROUTES, con
     def summary(label: str, route: str) -> dict:
         runs = loads[label][route]
         rate = statistics.median(x.per_second for x in runs)
-        return {"route": route, "per_second": round(rate, 1),
-                "p50_ms": round(statistics.median(x.p50_ms for x in runs), 2),
-                "p99_ms": round(statistics.median(x.p99_ms for x in runs), 2),
-                "errors": sum(x.errors for x in runs), "requests": sum(x.requests for x in runs),
-                "ratio": round(rate / statistics.median(x.per_second for x in loads[first][route]), 3)}
+        return {
+            "route": route,
+            "per_second": round(rate, 1),
+            "p50_ms": round(statistics.median(x.p50_ms for x in runs), 2),
+            "p99_ms": round(statistics.median(x.p99_ms for x in runs), 2),
+            "errors": sum(x.errors for x in runs),
+            "requests": sum(x.requests for x in runs),
+            "ratio": round(rate / statistics.median(x.per_second for x in loads[first][route]), 3),
+        }
 
-    return {"connections": connections, "seconds": seconds, "rounds": rounds, "cpus": os.cpu_count(),
-            "databases": [{"backend": label, "routes": [summary(label, r) for r in routes]} for label, _ in servers]}
+    return {
+        "connections": connections,
+        "seconds": seconds,
+        "rounds": rounds,
+        "cpus": os.cpu_count(),
+        "databases": [{"backend": label, "routes": [summary(label, r) for r in routes]} for label, _ in servers],
+    }

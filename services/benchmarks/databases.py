@@ -23,8 +23,10 @@ def databases(urls: list[str]):
     with tempfile.TemporaryDirectory(prefix="swarmevo-bench-") as tmp:
         given = [database_url(u) for u in urls] or [f"sqlite:///{Path(tmp) / 'bench.db'}"]
         labels = [backend_label(u) for u in given]
-        yield [(f"{label} {i + 1}" if labels.count(label) > 1 else label, u)
-               for i, (label, u) in enumerate(zip(labels, given))]
+        yield [
+            (f"{label} {i + 1}" if labels.count(label) > 1 else label, u)
+            for i, (label, u) in enumerate(zip(labels, given))
+        ]
 
 
 def backend_label(url: str) -> str:
@@ -42,8 +44,10 @@ def is_empty(url: str) -> bool:
 def seed_with_comparison(url: str) -> None:
     """Fill the empty database at ``url`` with the committed comparison (through ``db copy``)."""
     if not COMMITTED.is_file():
-        raise FileNotFoundError(f"{shown_url(url)} is empty and {COMMITTED} is not here to fill it (it ships "
-                                "with a checkout): give a database that holds runs")
+        raise FileNotFoundError(
+            f"{shown_url(url)} is empty and {COMMITTED} is not here to fill it (it ships "
+            "with a checkout): give a database that holds runs"
+        )
     with tempfile.TemporaryDirectory(prefix="swarmevo-seed-") as tmp:
         source = Path(tmp) / "comparison.db"
         shutil.copyfile(COMMITTED, source)

@@ -26,9 +26,14 @@ class PathLoad:
     p99_ms: float
 
     def as_dict(self) -> dict:
-        return {"path": self.path, "requests": self.requests, "errors": self.errors,
-                "per_second": round(self.per_second, 1), "p50_ms": round(self.p50_ms, 2),
-                "p99_ms": round(self.p99_ms, 2)}
+        return {
+            "path": self.path,
+            "requests": self.requests,
+            "errors": self.errors,
+            "per_second": round(self.per_second, 1),
+            "p50_ms": round(self.p50_ms, 2),
+            "p99_ms": round(self.p99_ms, 2),
+        }
 
 
 def _quantile(values: list[float], q: float) -> float:
@@ -53,8 +58,15 @@ async def _read_answer(reader: asyncio.StreamReader) -> int:
     return status
 
 
-async def _client(host: str, port: int, requests: list[bytes], offset: int, until: float,
-                  latencies: list[list[float]], errors: list[int]) -> None:
+async def _client(
+    host: str,
+    port: int,
+    requests: list[bytes],
+    offset: int,
+    until: float,
+    latencies: list[list[float]],
+    errors: list[int],
+) -> None:
     reader, writer = await asyncio.open_connection(host, port)
     i = offset
     try:
@@ -77,8 +89,9 @@ async def _client(host: str, port: int, requests: list[bytes], offset: int, unti
         writer.close()
 
 
-def drive(url: str, paths: list[str], connections: int = 16, seconds: float = 10.0,
-          headers: dict[str, str] | None = None) -> list[PathLoad]:
+def drive(
+    url: str, paths: list[str], connections: int = 16, seconds: float = 10.0, headers: dict[str, str] | None = None
+) -> list[PathLoad]:
     """Load ``paths`` of the server at ``url`` for ``seconds``: for each path, then for all of them ("all"),
     the answers, the errors, the rate and the latency quantiles (from sending a request to its answer's last
     byte)."""
@@ -92,17 +105,23 @@ def drive(url: str, paths: list[str], connections: int = 16, seconds: float = 10
     async def main() -> float:
         start = time.perf_counter()
         until = start + seconds
-        await asyncio.gather(*(_client(host, port, requests, c, until, latencies, errors)
-                               for c in range(connections)))
+        await asyncio.gather(*(_client(host, port, requests, c, until, latencies, errors) for c in range(connections)))
         return time.perf_counter() - start
 
     elapsed = asyncio.run(main())
     every = sorted(x for lat in latencies for x in lat)
-    return [_load(path, lat, err, elapsed) for path, lat, err in zip(paths, latencies, errors)] + \
-        [_load("all", every, sum(errors), elapsed)]
+    return [_load(path, lat, err, elapsed) for path, lat, err in zip(paths, latencies, errors)] + [
+        _load("all", every, sum(errors), elapsed)
+    ]
 
 
 def _load(path: str, latencies: list[float], errors: int, elapsed: float) -> PathLoad:
     ordered = sorted(latencies)
-    return PathLoad(path, len(ordered), errors, len(ordered) / elapsed, 1000 * _quantile(ordered, 0.50),
-                    1000 * _quantile(ordered, 0.99))
+    return PathLoad(
+        path,
+        len(ordered),
+        errors,
+        len(ordered) / elapsed,
+        1000 * _quantile(ordered, 0.50),
+        1000 * _quantile(ordered, 0.99),
+    )

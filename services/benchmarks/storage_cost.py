@@ -27,14 +27,31 @@ from worker.names import Experiment, FinalFitness, PresetName, Stage
 
 MU, GENES, LAM = 60, 883, 400
 OWNER = "bench-storage"
-EPISODE = {"fitness": 1.5, "collected": 3, "unpacked": 0, "collisions": 12, "f1": 3.0, "f2": 1.5,
-           Stage.EXPLORATION: 0.4, Stage.DECOMPOSITION: 0.0, Stage.TRANSPORTATION: 0.2, "steps": 1500}
+EPISODE = {
+    "fitness": 1.5,
+    "collected": 3,
+    "unpacked": 0,
+    "collisions": 12,
+    "f1": 3.0,
+    "f2": 1.5,
+    Stage.EXPLORATION: 0.4,
+    Stage.DECOMPOSITION: 0.0,
+    Stage.TRANSPORTATION: 0.2,
+    "steps": 1500,
+}
 """An episode's record of about the size a real one has (its values do not matter)."""
 
 
 def _state(rng: np.random.Generator, generation: int) -> dict:
-    state = es.ESState(generation, es.frozen_array(rng.uniform(-1, 1, (MU, GENES))),
-                       es.frozen_array(np.full(MU, 0.05)), es.frozen_array(rng.uniform(-1, 1, GENES)), 0.05, 1.0, 0)
+    state = es.ESState(
+        generation,
+        es.frozen_array(rng.uniform(-1, 1, (MU, GENES))),
+        es.frozen_array(np.full(MU, 0.05)),
+        es.frozen_array(rng.uniform(-1, 1, GENES)),
+        0.05,
+        1.0,
+        0,
+    )
     return state_to_row(es.DEFAULT_STRATEGY, state)
 
 
@@ -54,10 +71,25 @@ class _Run:
         rows = [(i, genome_bytes(rng.uniform(-1, 1, GENES)), 0.05) for i in range(lam)]
         results = [CandidateResultRow(i, float(rng.normal()), [EPISODE, EPISODE], 1, None) for i in range(lam)]
         state = _state(rng, g + 1)
-        metrics = {"best": 2.0, "mean": 1.0, "median": 1.0, "worst": 0.0, "best_so_far": 2.0, "sigma_mean": 0.05,
-                   "evaluations": lam, "failed": 0, "seconds": 1.0}
-        progress = {"generations_done": g + 1, "evaluations_done": (g + 1) * lam, "world_steps_done": 0,
-                    "best_fitness": 2.0, "mean_fitness": 1.0, "evals_per_second": 100.0}
+        metrics = {
+            "best": 2.0,
+            "mean": 1.0,
+            "median": 1.0,
+            "worst": 0.0,
+            "best_so_far": 2.0,
+            "sigma_mean": 0.05,
+            "evaluations": lam,
+            "failed": 0,
+            "seconds": 1.0,
+        }
+        progress = {
+            "generations_done": g + 1,
+            "evaluations_done": (g + 1) * lam,
+            "world_steps_done": 0,
+            "best_fitness": 2.0,
+            "mean_fitness": 1.0,
+            "evals_per_second": 100.0,
+        }
         out = {}
         t0 = time.perf_counter()
         repo.save_candidates(run_id, OWNER, Stage.SINGLE_B, g, rows)
@@ -72,9 +104,12 @@ class _Run:
 
     def reads(self) -> dict[str, float]:
         repo, run_id, out = self.repo, self.run.id, {}
-        for name, read in (("list_runs", lambda: repo.list_runs()), ("get_run", lambda: repo.get_run(run_id)),
-                           ("generation_metrics", lambda: repo.generation_metrics(run_id)),
-                           ("champions", lambda: repo.champions())):
+        for name, read in (
+            ("list_runs", lambda: repo.list_runs()),
+            ("get_run", lambda: repo.get_run(run_id)),
+            ("generation_metrics", lambda: repo.generation_metrics(run_id)),
+            ("champions", lambda: repo.champions()),
+        ):
             t0 = time.perf_counter()
             read()
             out[name] = time.perf_counter() - t0
@@ -105,8 +140,19 @@ def bench_storage(urls: list[tuple[str, str]], generations: int = 10, lam: int =
             run.close()
     medians = {label: {k: 1000 * statistics.median(v) for k, v in parts.items()} for label, parts in times.items()}
     first = runs[0][0]
-    return {"mu": MU, "genes": GENES, "lam": lam, "generations": generations, "reads": reads,
-            "state_bytes": len(_state(np.random.default_rng(0), 1)["document"]),
-            "databases": [{"backend": label, "ms": {k: round(v, 3) for k, v in medians[label].items()},
-                           "ratio": {k: round(v / medians[first][k], 3) for k, v in medians[label].items()}}
-                          for label, _ in runs]}
+    return {
+        "mu": MU,
+        "genes": GENES,
+        "lam": lam,
+        "generations": generations,
+        "reads": reads,
+        "state_bytes": len(_state(np.random.default_rng(0), 1)["document"]),
+        "databases": [
+            {
+                "backend": label,
+                "ms": {k: round(v, 3) for k, v in medians[label].items()},
+                "ratio": {k: round(v / medians[first][k], 3) for k, v in medians[label].items()},
+            }
+            for label, _ in runs
+        ],
+    }

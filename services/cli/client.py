@@ -16,15 +16,26 @@ from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 def register(sub) -> None:
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
-        p.add_argument("--server", type=server, default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
-                       help="the api's URL (env SWARMEVO_SERVER)")
-        p.add_argument("--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)")
+        p.add_argument(
+            "--server",
+            type=server,
+            default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
+            help="the api's URL (env SWARMEVO_SERVER)",
+        )
+        p.add_argument(
+            "--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)"
+        )
         p.add_argument("--json", action="store_true")
         return p
 
     p = client_parser("submit", "queue a run on a server")
-    p.add_argument("document", nargs="?", type=Path, metavar="FILE",
-                   help="an experiment document (YAML or JSON); --preset and --seed then default to its own")
+    p.add_argument(
+        "document",
+        nargs="?",
+        type=Path,
+        metavar="FILE",
+        help="an experiment document (YAML or JSON); --preset and --seed then default to its own",
+    )
     p.add_argument("--experiment", choices=EXPERIMENTS, help="a built-in arm (without FILE)")
     p.add_argument("--fitness", choices=FINAL_FITNESS, help="the built-in arm's final fitness (without FILE)")
     p.add_argument("--preset", choices=PRESET_NAMES, help="default: the document's, or smoke")
@@ -57,17 +68,16 @@ def _client(args):
     return Client(args.server, args.token)
 
 
-
 def _show(args, obj, line: str) -> None:
     print(json.dumps(obj) if args.json else line)
 
 
-
 def _run_line(r: dict) -> str:
     best = "-" if r["best_fitness"] is None else f"{r['best_fitness']:.3f}"
-    return (f"{r['id']}  {r['name'][:24]:<24} {r['status']:<9} {r['experiment']:<9} {r['fitness']} {r['preset']:<5} "
-            f"seed {r['seed']:<4} {r['stage'] or '-':<14} gen {r['generation']}/{r['generations_total']}  best {best}")
-
+    return (
+        f"{r['id']}  {r['name'][:24]:<24} {r['status']:<9} {r['experiment']:<9} {r['fitness']} {r['preset']:<5} "
+        f"seed {r['seed']:<4} {r['stage'] or '-':<14} gen {r['generation']}/{r['generations_total']}  best {best}"
+    )
 
 
 def _cmd_submit(args) -> int:
@@ -77,12 +87,16 @@ def _cmd_submit(args) -> int:
     body: dict = {"overrides": parse_overrides(args.set)}
     if args.document is not None:
         if args.experiment is not None or args.fitness is not None:
-            raise ConfigError("--experiment", "a document names its experiment and fitness itself; give FILE or "
-                              "--experiment and --fitness, not both")
+            raise ConfigError(
+                "--experiment",
+                "a document names its experiment and fitness itself; give FILE or --experiment and --fitness, not both",
+            )
         body["document"] = load_source(args.document)
     elif args.experiment is None or args.fitness is None:
-        raise ConfigError("--experiment" if args.experiment is None else "--fitness",
-                          "is required without an experiment document (FILE)")
+        raise ConfigError(
+            "--experiment" if args.experiment is None else "--fitness",
+            "is required without an experiment document (FILE)",
+        )
     else:
         body.update(experiment=args.experiment, fitness=args.fitness)
     body.update({k: getattr(args, k) for k in ("preset", "seed") if getattr(args, k) is not None})
@@ -93,12 +107,10 @@ def _cmd_submit(args) -> int:
     return 0
 
 
-
 def _cmd_status(args) -> int:
     r = _client(args).run(args.run_id)
     _show(args, r, _run_line(r))
     return 0
-
 
 
 def _cmd_runs(args) -> int:
@@ -107,15 +119,15 @@ def _cmd_runs(args) -> int:
     return 0
 
 
-
 def _cmd_champions(args) -> int:
-    page = _client(args).champions(experiment=args.experiment, fitness=args.fitness, task=args.task,
-                                   run_id=args.run)
-    lines = [f"{c['id']:>5}  {c['experiment']:<9} {c['fitness']} {c['task']:<14} held-out {c['heldout_fitness']:10.3f}  "
-             f"collected {c['heldout'].get('resources_collected', 0):.2f}  run {c['run_id']}" for c in page["data"]]
+    page = _client(args).champions(experiment=args.experiment, fitness=args.fitness, task=args.task, run_id=args.run)
+    lines = [
+        f"{c['id']:>5}  {c['experiment']:<9} {c['fitness']} {c['task']:<14} held-out {c['heldout_fitness']:10.3f}  "
+        f"collected {c['heldout'].get('resources_collected', 0):.2f}  run {c['run_id']}"
+        for c in page["data"]
+    ]
     _show(args, page, "\n".join(lines) or "no champions")
     return 0
-
 
 
 def _cmd_download(args) -> int:

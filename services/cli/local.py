@@ -22,28 +22,48 @@ def register(sub) -> None:
 
     p = sub.add_parser("replay", help="draw an episode top-down, like the paper's Fig. 7: a picture, a GIF or an MP4")
     add_controller_choice(p)
-    p.add_argument("--out", type=writable_file, required=True, metavar="FILE.png|FILE.gif|FILE.mp4",
-                   help="a snapshot sheet (.png), an animation (.gif) or a video at 25 frames per second (.mp4)")
+    p.add_argument(
+        "--out",
+        type=writable_file,
+        required=True,
+        metavar="FILE.png|FILE.gif|FILE.mp4",
+        help="a snapshot sheet (.png), an animation (.gif) or a video at 25 frames per second (.mp4)",
+    )
     p.add_argument("--every", type=positive, default=25, help="record a frame every N steps (default 25)")
     p.add_argument("--force", action="store_true", help="replace FILE if it exists (by default it is kept)")
     p.set_defaults(func=_cmd_replay)
 
     p = sub.add_parser("evolve", help="evolve one experiment on this machine (no server), with a progress bar")
-    p.add_argument("document", nargs="?", type=Path, metavar="FILE",
-                   help="an experiment document (YAML or JSON, format swarmevo.experiment/1, e.g. "
-                        "experiments/paper/composite-F2.yaml); --preset and --seed then default to its own")
+    p.add_argument(
+        "document",
+        nargs="?",
+        type=Path,
+        metavar="FILE",
+        help="an experiment document (YAML or JSON, format swarmevo.experiment/1, e.g. "
+        "experiments/paper/composite-F2.yaml); --preset and --seed then default to its own",
+    )
     p.add_argument("--experiment", choices=EXPERIMENTS, help="a built-in arm (without FILE)")
     p.add_argument("--fitness", choices=FINAL_FITNESS, help="the built-in arm's final fitness (without FILE)")
     p.add_argument("--preset", choices=PRESET_NAMES)
     p.add_argument("--seed", type=non_negative)
     p.add_argument("--out", type=Path, required=True, metavar="DIR")
-    p.add_argument("--workers", type=positive, default=os.cpu_count() or 1,
-                   help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
-                        "with RAY_ADDRESS set, the cluster there")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help=f"override a preset value ({', '.join(OVERRIDES)}; e.g. strategy=cma); repeatable")
-    p.add_argument("--force", action="store_true",
-                   help="replace the run a DIR already holds (by default such a DIR is refused)")
+    p.add_argument(
+        "--workers",
+        type=positive,
+        default=os.cpu_count() or 1,
+        help="1: in this process; more: a local Ray with that many workers (default: all CPUs); "
+        "with RAY_ADDRESS set, the cluster there",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=f"override a preset value ({', '.join(OVERRIDES)}; e.g. strategy=cma); repeatable",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace the run a DIR already holds (by default such a DIR is refused)"
+    )
     p.set_defaults(func=_cmd_evolve)
 
 
@@ -57,13 +77,16 @@ def spec_from_args(args: argparse.Namespace):
     if args.document is not None:
         given = [f"--{k}" for k in ("experiment", "fitness") if getattr(args, k) is not None]
         if given:
-            raise ConfigError(given[0], "a document names its experiment and fitness itself; give FILE or "
-                              "--experiment and --fitness, not both")
+            raise ConfigError(
+                given[0],
+                "a document names its experiment and fitness itself; give FILE or --experiment and --fitness, not both",
+            )
         return DocumentSpec.make(load_source(args.document), args.preset, args.seed, overrides)
     missing = [f"--{k}" for k in ("experiment", "fitness", "preset", "seed") if getattr(args, k) is None]
     if missing:
-        raise ConfigError(missing[0], "is required without an experiment document (FILE); missing: "
-                          + ", ".join(missing))
+        raise ConfigError(
+            missing[0], "is required without an experiment document (FILE); missing: " + ", ".join(missing)
+        )
     return ExperimentSpec.make(args.experiment, args.fitness, args.preset, args.seed, overrides)
 
 
@@ -73,8 +96,10 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     held = [name for name in RUN_FILES if (args.out / name).exists()]
     if held and not args.force:
-        raise ConfigError("--out", f"{args.out} already holds a run ({', '.join(held)}); give --force to replace "
-                          "it, or another folder")
+        raise ConfigError(
+            "--out",
+            f"{args.out} already holds a run ({', '.join(held)}); give --force to replace it, or another folder",
+        )
     for name in held:
         target = args.out / name
         if target.is_dir():
@@ -84,21 +109,27 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     summary = evolve(spec, args.out, args.workers)
     for name, champion in summary["champions"].items():
         h = champion["heldout"]
-        print(f"{name:<15} held-out fitness {h['fitness']:10.3f}  collected {h['resources_collected']:.2f}  "
-              f"unpacked {h['packages_unpacked']:.2f}  -> {args.out / champion['file']}")
-    print(f"{summary['world_steps']:,} world steps in {summary['wall_seconds']:.1f} s; history, plots and "
-          f"champions in {args.out}")
+        print(
+            f"{name:<15} held-out fitness {h['fitness']:10.3f}  collected {h['resources_collected']:.2f}  "
+            f"unpacked {h['packages_unpacked']:.2f}  -> {args.out / champion['file']}"
+        )
+    print(
+        f"{summary['world_steps']:,} world steps in {summary['wall_seconds']:.1f} s; history, plots and "
+        f"champions in {args.out}"
+    )
     return 0
-
 
 
 def _episode(args: argparse.Namespace, record_every: int):
     from services.playback.simulation import EpisodeRequest, simulate
 
-    request = EpisodeRequest(seed=args.seed, steps=args.steps, controller=None if args.scripted else args.controller,
-                             record_every=record_every)
+    request = EpisodeRequest(
+        seed=args.seed,
+        steps=args.steps,
+        controller=None if args.scripted else args.controller,
+        record_every=record_every,
+    )
     return simulate(request)
-
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -107,8 +138,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     result, _ = _episode(args, 0)
     # the episode's own numbers first, then what each of the paper's fitness functions makes of them (F_ex at
     # its default weight, 1/N collisions per robot of the paper's 30)
-    metrics = {"seed": args.seed, "controller": "scripted" if args.scripted else str(args.controller),
-               **result.as_dict()}
+    metrics = {
+        "seed": args.seed,
+        "controller": "scripted" if args.scripted else str(args.controller),
+        **result.as_dict(),
+    }
     fitness = {name: fn(result) for name, fn in FITNESS.items()}
     if args.json:
         print(json.dumps({**metrics, "fitness": fitness}))
@@ -118,7 +152,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         for key, value in rows.items():
             print(f"{key:<{width}}  {value:.4f}" if isinstance(value, float) else f"{key:<{width}}  {value}")
     return 0
-
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -139,6 +172,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         save_mp4(trajectory, args.out)
     else:
         save(trajectory, args.out)
-    print(f"wrote {args.out} ({len(trajectory.frames)} frames; collected {result.resources_collected}, "
-          f"unpacked {result.packages_unpacked})")
+    print(
+        f"wrote {args.out} ({len(trajectory.frames)} frames; collected {result.resources_collected}, "
+        f"unpacked {result.packages_unpacked})"
+    )
     return 0

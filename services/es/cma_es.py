@@ -65,15 +65,31 @@ class CMAES:
         x0 = rng.uniform(params.lower, params.upper, params.n)
         sigma0 = SIGMA0_OF_RANGE * (params.upper - params.lower) if params.sigma0 is None else params.sigma0
         normals = _Normals()
-        inner = cma.CMAEvolutionStrategy(x0, sigma0, {
-            "popsize": params.lam, "bounds": [params.lower, params.upper], "CMA_diagonal": True,
-            "randn": normals, "seed": math.nan, "verbose": -9, "verb_disp": 0, "verb_log": 0,
-            "maxfevals": math.inf, "maxiter": math.inf, "tolfun": 0, "tolx": 0, "tolstagnation": math.inf})
+        inner = cma.CMAEvolutionStrategy(
+            x0,
+            sigma0,
+            {
+                "popsize": params.lam,
+                "bounds": [params.lower, params.upper],
+                "CMA_diagonal": True,
+                "randn": normals,
+                "seed": math.nan,
+                "verbose": -9,
+                "verb_disp": 0,
+                "verb_log": 0,
+                "maxfevals": math.inf,
+                "maxiter": math.inf,
+                "tolfun": 0,
+                "tolx": 0,
+                "tolstagnation": math.inf,
+            },
+        )
         inner.swarmevo_normals = normals
         _drop_last_population(inner)
         parents = frozen_array(np.tile(x0, (params.mu, 1)))
-        return ESState(0, parents, frozen_array(np.full(params.mu, sigma0)), frozen_array(x0), sigma0, -math.inf, -1,
-                       inner)
+        return ESState(
+            0, parents, frozen_array(np.full(params.mu, sigma0)), frozen_array(x0), sigma0, -math.inf, -1, inner
+        )
 
     def draw(self, params: ESParams, rng: np.random.Generator) -> np.random.Generator:
         return rng  # pycma draws inside ask, from this generator
@@ -85,8 +101,12 @@ class CMAES:
             genomes = np.array(inner.ask(), dtype=np.float64)
         finally:
             inner.swarmevo_normals.rng = None
-        return Offspring(owned_frozen(genomes), owned_frozen(np.full(params.lam, float(inner.sigma))),
-                         np.zeros(params.lam, dtype=np.int64), inner)
+        return Offspring(
+            owned_frozen(genomes),
+            owned_frozen(np.full(params.lam, float(inner.sigma))),
+            np.zeros(params.lam, dtype=np.int64),
+            inner,
+        )
 
     def tell(self, state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
         ranked = ranked_fitness(params, fitness)
@@ -108,10 +128,20 @@ class CMAES:
         state, extra = document.decode(blob, self.name, params)
         written = str(extra.get("cma_version", ""))
         if written != _cma_version():
-            raise document.StateDocumentError(f"this CMA-ES state was written by cma {written}; cma "
-                                              f"{_cma_version()} is installed, and its state may differ between "
-                                              f"versions: install cma {written} to resume this run")
+            raise document.StateDocumentError(
+                f"this CMA-ES state was written by cma {written}; cma "
+                f"{_cma_version()} is installed, and its state may differ between "
+                f"versions: install cma {written} to resume this run"
+            )
         # The document is this service's own database content, written by encode above.
         inner = pickle.loads(extra["cma"].tobytes())
-        return ESState(state.generation, state.parents, state.sigmas, state.best_genome, state.best_sigma,
-                       state.best_fitness, state.best_generation, inner)
+        return ESState(
+            state.generation,
+            state.parents,
+            state.sigmas,
+            state.best_genome,
+            state.best_sigma,
+            state.best_fitness,
+            state.best_generation,
+            inner,
+        )

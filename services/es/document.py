@@ -26,10 +26,19 @@ class StateDocumentError(SwarmEvoError):
 
 def encode(strategy: str, state: ESState, extra: dict[str, np.ndarray] | None = None) -> bytes:
     buf = io.BytesIO()
-    np.savez(buf, format=np.array(FORMAT), strategy=np.array(strategy), parents=state.parents, sigmas=state.sigmas,
-             best_genome=state.best_genome, generation=np.array(state.generation, dtype=np.int64),
-             best_sigma=np.array(state.best_sigma), best_fitness=np.array(state.best_fitness),
-             best_generation=np.array(state.best_generation, dtype=np.int64), **(extra or {}))
+    np.savez(
+        buf,
+        format=np.array(FORMAT),
+        strategy=np.array(strategy),
+        parents=state.parents,
+        sigmas=state.sigmas,
+        best_genome=state.best_genome,
+        generation=np.array(state.generation, dtype=np.int64),
+        best_sigma=np.array(state.best_sigma),
+        best_fitness=np.array(state.best_fitness),
+        best_generation=np.array(state.best_generation, dtype=np.int64),
+        **(extra or {}),
+    )
     return buf.getvalue()
 
 
@@ -51,7 +60,13 @@ def decode(document: bytes, strategy: str, params: ESParams) -> tuple[ESState, d
         raise StateDocumentError(f"a stored ES state has parents {parents.shape}, expected ({params.mu}, {params.n})")
     scalars = {k: arrays.pop(k).item() for k in _SCALARS}
     best_fitness = float(scalars["best_fitness"])
-    state = ESState(int(scalars["generation"]), frozen_array(parents), frozen_array(sigmas), frozen_array(best),
-                    float(scalars["best_sigma"]), best_fitness if not math.isnan(best_fitness) else -math.inf,
-                    int(scalars["best_generation"]))
+    state = ESState(
+        int(scalars["generation"]),
+        frozen_array(parents),
+        frozen_array(sigmas),
+        frozen_array(best),
+        float(scalars["best_sigma"]),
+        best_fitness if not math.isnan(best_fitness) else -math.inf,
+        int(scalars["best_generation"]),
+    )
     return state, arrays

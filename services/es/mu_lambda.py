@@ -24,8 +24,10 @@ MU_LAMBDA_SIGMA0 = 0.05
 def initial_sigma(params: ESParams) -> float:
     sigma0 = MU_LAMBDA_SIGMA0 if params.sigma0 is None else params.sigma0
     if not params.sigma_min <= sigma0 <= params.sigma_max:
-        raise ValueError(f"the (μ,λ)-ES keeps σ within {params.sigma_min:g}..{params.sigma_max:g}, "
-                         f"so sigma0 must be in it, got {sigma0!r}")
+        raise ValueError(
+            f"the (μ,λ)-ES keeps σ within {params.sigma_min:g}..{params.sigma_max:g}, "
+            f"so sigma0 must be in it, got {sigma0!r}"
+        )
     return sigma0
 
 
@@ -33,8 +35,15 @@ def init(params: ESParams, rng: np.random.Generator) -> ESState:
     """Initial parents: genes uniform in [lower, upper], σ = σ0."""
     sigma0 = initial_sigma(params)
     parents = rng.uniform(params.lower, params.upper, size=(params.mu, params.n))
-    return ESState(0, frozen_array(parents), frozen_array(np.full(params.mu, sigma0)), frozen_array(parents[0]),
-                   sigma0, -math.inf, -1)
+    return ESState(
+        0,
+        frozen_array(parents),
+        frozen_array(np.full(params.mu, sigma0)),
+        frozen_array(parents[0]),
+        sigma0,
+        -math.inf,
+        -1,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,9 +82,9 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> O
     genes = np.empty_like(d.z_genes) if given else d.z_genes
     for a in range(0, genes.shape[0], _ROWS):
         # sigma·z + parent, in place: the same two roundings as parent + sigma·z (IEEE + and × commute)
-        rows = genes[a:a + _ROWS]
-        np.multiply(d.z_genes[a:a + _ROWS], sigma[a:a + _ROWS, None], out=rows)
-        rows += state.parents[parent[a:a + _ROWS]]
+        rows = genes[a : a + _ROWS]
+        np.multiply(d.z_genes[a : a + _ROWS], sigma[a : a + _ROWS, None], out=rows)
+        rows += state.parents[parent[a : a + _ROWS]]
         np.clip(rows, params.lower, params.upper, out=rows)
     return Offspring(owned_frozen(genes), owned_frozen(sigma), parent)
 

@@ -71,12 +71,17 @@ class ESState:
     """The strategy's own state (None for the (μ,λ)-ES, whose state is the common part)."""
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, ESState) and self.generation == other.generation
-                and self.best_sigma == other.best_sigma and self.best_generation == other.best_generation
-                and (self.best_fitness == other.best_fitness
-                     or (math.isnan(self.best_fitness) and math.isnan(other.best_fitness)))
-                and all(np.array_equal(getattr(self, f), getattr(other, f))
-                        for f in ("parents", "sigmas", "best_genome")))
+        return (
+            isinstance(other, ESState)
+            and self.generation == other.generation
+            and self.best_sigma == other.best_sigma
+            and self.best_generation == other.best_generation
+            and (
+                self.best_fitness == other.best_fitness
+                or (math.isnan(self.best_fitness) and math.isnan(other.best_fitness))
+            )
+            and all(np.array_equal(getattr(self, f), getattr(other, f)) for f in ("parents", "sigmas", "best_genome"))
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -98,8 +103,14 @@ def ranked_fitness(params: ESParams, fitness) -> np.ndarray:
     return np.where(np.isnan(f), -np.inf, f)
 
 
-def comma_selection(state: ESState, params: ESParams, offspring: Offspring, ranked: np.ndarray,
-                    parent_sigmas: np.ndarray | None = None, inner: object = None) -> ESState:
+def comma_selection(
+    state: ESState,
+    params: ESParams,
+    offspring: Offspring,
+    ranked: np.ndarray,
+    parent_sigmas: np.ndarray | None = None,
+    inner: object = None,
+) -> ESState:
     """The next common state: the best μ offspring as the parents (their own σ unless ``parent_sigmas``
     is given), and the best so far. Ties keep offspring order, so the choice is deterministic."""
     order = np.argsort(-ranked, kind="stable")

@@ -36,8 +36,9 @@ class ForagingEnv(ParallelEnv):
     def __init__(self, n_robots: int = 30, steps: int = DEFAULT_STEPS) -> None:
         self._configure(n_robots, steps)
         self._obs_space = spaces.Box(-1.0, 1.0, (len(OBSERVATION_NAMES),), np.float64)
-        self._act_space = spaces.Box(np.array([-MAX_WHEEL, -MAX_WHEEL, -1.0]), np.array([MAX_WHEEL, MAX_WHEEL, 1.0]),
-                                     dtype=np.float64)
+        self._act_space = spaces.Box(
+            np.array([-MAX_WHEEL, -MAX_WHEEL, -1.0]), np.array([MAX_WHEEL, MAX_WHEEL, 1.0]), dtype=np.float64
+        )
         self.agents: list[str] = []
 
     def _configure(self, n_robots: int, steps: int) -> None:
@@ -125,11 +126,20 @@ def bench_env(repetitions: int = 5, steps: int = 2000, n_robots: int = 30, seed:
         env_us.append((time.perf_counter() - t0) / steps * 1e6)
         api_us.append(_api_only(env, per_step))
     w, e, api = statistics.median(world_us), statistics.median(env_us), statistics.median(api_us)
-    return {"benchmark": "env", "robots": n_robots, "steps": steps, "repetitions": repetitions,
-            "us_world_step_median": round(w, 2), "us_env_step_median": round(e, 2), "ratio": round(e / w, 3),
-            "us_api_only_median": round(api, 2), "api_only_ratio": round(api / w, 3),
-            "us_world_step_runs": [round(v, 2) for v in world_us], "us_env_step_runs": [round(v, 2) for v in env_us],
-            "us_api_only_runs": [round(v, 2) for v in api_us]}
+    return {
+        "benchmark": "env",
+        "robots": n_robots,
+        "steps": steps,
+        "repetitions": repetitions,
+        "us_world_step_median": round(w, 2),
+        "us_env_step_median": round(e, 2),
+        "ratio": round(e / w, 3),
+        "us_api_only_median": round(api, 2),
+        "api_only_ratio": round(api / w, 3),
+        "us_world_step_runs": [round(v, 2) for v in world_us],
+        "us_env_step_runs": [round(v, 2) for v in env_us],
+        "us_api_only_runs": [round(v, 2) for v in api_us],
+    }
 
 
 def _api_only(env: ForagingEnv, per_step: list[dict]) -> float:

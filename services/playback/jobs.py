@@ -42,7 +42,7 @@ def frames_error(steps: int, every: int) -> str | None:
     """Why ``steps`` at ``every`` records too many frames, or None."""
     frames = steps // every
     if frames > MAX_REPLAY_FRAMES:
-        return (f"{steps} steps at every={every} are {frames} frames; at most {MAX_REPLAY_FRAMES} (raise every)")
+        return f"{steps} steps at every={every} are {frames} frames; at most {MAX_REPLAY_FRAMES} (raise every)"
     return None
 
 
@@ -103,7 +103,7 @@ class Playback:
             self._running[key] = job
             self._jobs[job.id] = job
             finished = [i for i, j in self._jobs.items() if j.done.is_set()]
-            for i in finished[:max(0, len(self._jobs) - 4 * self.cache_entries)]:  # a running job is never dropped
+            for i in finished[: max(0, len(self._jobs) - 4 * self.cache_entries)]:  # a running job is never dropped
                 del self._jobs[i]
         self._pool.submit(self._run, job, work)
         return None, job

@@ -29,27 +29,40 @@ class _Bounded(Trajectory):
     def record(self, world, subtask) -> None:
         super().record(world, subtask)
         if world.step_count % self.every == 0 and time.monotonic() > self.deadline:
-            raise PlaybackTimeout(f"the replay was stopped at step {world.step_count}: it took longer than this "
-                                  "server allows (SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS)")
+            raise PlaybackTimeout(
+                f"the replay was stopped at step {world.step_count}: it took longer than this "
+                "server allows (SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS)"
+            )
 
 
-def replay(document: str, seed: int, steps: int | None = None, every: int = 20,
-           explorer_document: str | None = None, deadline: float = float("inf")) -> tuple[int, dict, dict]:
+def replay(
+    document: str,
+    seed: int,
+    steps: int | None = None,
+    every: int = 20,
+    explorer_document: str | None = None,
+    deadline: float = float("inf"),
+) -> tuple[int, dict, dict]:
     """Run the artefact ``document`` on ``seed``: (steps, metrics, trajectory as a dict)."""
     steps, result, trajectory = _episode(document, seed, steps, every, explorer_document, deadline)
     return steps, result.as_dict(), trajectory.as_dict()
 
 
-def replay_video(document: str, seed: int, steps: int | None = None, every: int = 20,
-                 explorer_document: str | None = None, deadline: float = float("inf")) -> bytes:
+def replay_video(
+    document: str,
+    seed: int,
+    steps: int | None = None,
+    every: int = 20,
+    explorer_document: str | None = None,
+    deadline: float = float("inf"),
+) -> bytes:
     """The same episode as an MP4 video (services/playback/video.py)."""
     from services.playback.video import mp4_bytes
 
     return mp4_bytes(_episode(document, seed, steps, every, explorer_document, deadline)[2], deadline=deadline)
 
 
-def _episode(document: str, seed: int, steps: int | None, every: int, explorer_document: str | None,
-             deadline: float):
+def _episode(document: str, seed: int, steps: int | None, every: int, explorer_document: str | None, deadline: float):
     """A decomposition or transportation champion replays inside its training protocol, beside the exploration
     champion of its run (``explorer_document``)."""
     art = artefacts.loads(document)

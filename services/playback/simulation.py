@@ -30,7 +30,11 @@ class EpisodeRequest:
 
 
 def default_steps(task: str | None) -> int:
-    return SUBCONTROLLER_STEPS if task in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION) else FULL_TASK_STEPS
+    return (
+        SUBCONTROLLER_STEPS
+        if task in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
+        else FULL_TASK_STEPS
+    )
 
 
 def simulate(request: EpisodeRequest, config: WorldConfig | None = None) -> tuple[EpisodeResult, Trajectory | None]:

@@ -31,12 +31,22 @@ def save_mp4(traj: Trajectory, out: Path, fps: int = FPS, deadline: float = floa
 
     if not traj.frames:
         raise ValueError("the trajectory has no frames to draw")
-    with imageio.get_writer(out, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
-                            macro_block_size=1, ffmpeg_log_level="error") as writer:
+    with imageio.get_writer(
+        out,
+        format="FFMPEG",
+        mode="I",
+        fps=fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+    ) as writer:
         for frame in traj.frames:
             if time.monotonic() > deadline:
-                raise PlaybackTimeout("the video was stopped while it was drawn: it took longer than this server "
-                                      "allows (SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS)")
+                raise PlaybackTimeout(
+                    "the video was stopped while it was drawn: it took longer than this server "
+                    "allows (SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS)"
+                )
             writer.append_data(_even(np.asarray(draw_frame(traj, frame, SCALE))))
     return len(traj.frames)
 

@@ -40,8 +40,9 @@ def _small_generation(lam: int | None = None, stage: str = Stage.EXPLORATION, st
     return offspring.genomes, eval_spec(plan, frozen, WorldConfig()), training_seeds(0, plan, 0)
 
 
-def dispatch_efficiency(workers: int, stage: str = Stage.ALLOCATION, lam: int | None = None,
-                        steps: int | None = None) -> dict:
+def dispatch_efficiency(
+    workers: int, stage: str = Stage.ALLOCATION, lam: int | None = None, steps: int | None = None
+) -> dict:
     """One generation of ``stage`` on a local Ray of ``workers`` (warmed first), and where the time that
     was not computing went: idle at the generation's end (workers done before the last task) or the rest
     (dispatch, argument and result transfer between tasks)."""
@@ -62,7 +63,8 @@ def dispatch_efficiency(workers: int, stage: str = Stage.ALLOCATION, lam: int | 
     barrier = sum(max(0.0, end - t) for t in ray_ev.last_end.values()) + (workers - len(ray_ev.last_end)) * wall
     return {
         "generation": f"small preset, {stage}: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
-        "tasks": plan.tasks, "cut": plan.describe(),
+        "tasks": plan.tasks,
+        "cut": plan.describe(),
         "wall_seconds": round(wall, 3),
         "dispatch_efficiency": round(ray_ev.compute_seconds / capacity, 4),
         "lost_idle_at_generation_end": round(barrier / capacity, 4),
@@ -87,8 +89,12 @@ def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20, drawn_ahead:
     return statistics.median(times) * 1e3
 
 
-def bench_evolve(workers: int | None = None, local_candidates: int = 6, allocation_lam: int | None = None,
-                 allocation_steps: int | None = None) -> dict:
+def bench_evolve(
+    workers: int | None = None,
+    local_candidates: int = 6,
+    allocation_lam: int | None = None,
+    allocation_steps: int | None = None,
+) -> dict:
     workers = workers or os.cpu_count() or 1
     genomes, spec, seeds = _small_generation()
     local = LocalEvaluator()

@@ -29,8 +29,10 @@ def state_to_row(strategy: str, state: es.ESState) -> dict:
 
 def state_from_row(row: dict, params: es.ESParams, strategy: str) -> es.ESState:
     if row["strategy"] != strategy:
-        raise StateDocumentError(f"this stage was evolved with strategy {row['strategy']!r}, but the run's "
-                                 f"settings say {strategy!r}; resume it with strategy={row['strategy']}")
+        raise StateDocumentError(
+            f"this stage was evolved with strategy {row['strategy']!r}, but the run's "
+            f"settings say {strategy!r}; resume it with strategy={row['strategy']}"
+        )
     return es.strategy(strategy).decode(row["document"], params)
 
 

@@ -40,8 +40,17 @@ def spec_of(run: RunRecord):
 
 
 class Coordinator:
-    def __init__(self, repo: Repository, evaluator: Evaluator, owner: str | None = None, lease_seconds: float = 30.0,
-                 poll_seconds: float = 1.0, max_runs: int = 2, artefact_dir=None, stage_cache: bool = True) -> None:
+    def __init__(
+        self,
+        repo: Repository,
+        evaluator: Evaluator,
+        owner: str | None = None,
+        lease_seconds: float = 30.0,
+        poll_seconds: float = 1.0,
+        max_runs: int = 2,
+        artefact_dir=None,
+        stage_cache: bool = True,
+    ) -> None:
         self.repo = repo
         self.stage_cache = stage_cache
         """Take a stage another run has evolved with the same key from the store (services/run/stage_cache.py)."""
@@ -96,8 +105,9 @@ class Coordinator:
         if len(self._threads) < self.max_runs:  # an analysis is bounded work too: it takes a run's slot
             analysis = self._patiently(lambda: self.repo.claim_analysis(self.owner, self.lease_seconds), "claim")
             if analysis is not None and analysis.id not in self._threads:
-                t = threading.Thread(target=self.execute_analysis, args=(analysis,),
-                                     name=f"analysis-{analysis.id[:8]}", daemon=True)
+                t = threading.Thread(
+                    target=self.execute_analysis, args=(analysis,), name=f"analysis-{analysis.id[:8]}", daemon=True
+                )
                 self._threads[analysis.id] = t
                 t.start()
                 return False
@@ -109,9 +119,11 @@ class Coordinator:
         return False
 
     def _pending(self) -> bool:
-        return any(self._patiently(lambda s=s: self.repo.list_runs(status=s, limit=1)[1], "claim")
-                   or self._patiently(lambda s=s: self.repo.list_analyses(status=s, limit=1)[1], "claim")
-                   for s in (QUEUED, RUNNING))
+        return any(
+            self._patiently(lambda s=s: self.repo.list_runs(status=s, limit=1)[1], "claim")
+            or self._patiently(lambda s=s: self.repo.list_analyses(status=s, limit=1)[1], "claim")
+            for s in (QUEUED, RUNNING)
+        )
 
     def join(self, timeout: float | None = None) -> None:
         for t in list(self._threads.values()):
@@ -125,8 +137,17 @@ class Coordinator:
         beat.start()
         try:
             spec = spec_of(run)
-            checkpoint = RepositoryCheckpoint(self.repo, run.id, self.owner, spec, lease_lost, self.artefact_dir,
-                                              self.health, self.stop, stage_cache=self.stage_cache)
+            checkpoint = RepositoryCheckpoint(
+                self.repo,
+                run.id,
+                self.owner,
+                spec,
+                lease_lost,
+                self.artefact_dir,
+                self.health,
+                self.stop,
+                stage_cache=self.stage_cache,
+            )
             run_experiment(spec, self.evaluator, run_id=run.id, checkpoint=checkpoint)
             self._patiently(lambda: self.repo.finish_run(run.id, self.owner, SUCCEEDED), f"run {run.id[:8]}")
             log.info("run %s succeeded", run.id)
@@ -147,8 +168,7 @@ class Coordinator:
 
     def execute_analysis(self, analysis: AnalysisRecord) -> None:
         try:
-            done = run_analysis(self.repo, analysis.id, self.owner, self.evaluator, self.lease_seconds,
-                                halt=self.stop)
+            done = run_analysis(self.repo, analysis.id, self.owner, self.evaluator, self.lease_seconds, halt=self.stop)
             log.info("analysis %s: %s", analysis.id, done.status)
         except Exception:  # run_analysis has marked it FAILED with the reason
             log.exception("analysis %s failed", analysis.id)
@@ -178,4 +198,3 @@ class Coordinator:
             if not ok:
                 lease_lost.set()
                 return
-

@@ -34,8 +34,9 @@ STEP_SECONDS_ESTIMATE = 120e-6
 class Evaluator(Protocol):
     workers: int
 
-    def evaluate_batch(self, genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray,
-                       stop: Callable[[], None] | None = None) -> list[CandidateResult]:
+    def evaluate_batch(
+        self, genomes: np.ndarray, spec: EvalSpec, seeds: np.ndarray, stop: Callable[[], None] | None = None
+    ) -> list[CandidateResult]:
         """``stop`` is called every second or so while the batch runs; what it raises (the run was
         cancelled, its lease lost) ends the batch at once, its tasks cancelled, and propagates."""
         ...
@@ -59,7 +60,7 @@ class LocalEvaluator:
                 out = []
                 for i in range(len(genomes)):
                     stop()
-                    out += evaluate(genomes[i:i + 1], spec, seeds[i:i + 1] if seeds.ndim == 2 else seeds)
+                    out += evaluate(genomes[i : i + 1], spec, seeds[i : i + 1] if seeds.ndim == 2 else seeds)
             settle()  # as a Ray worker does after its first chunk (worker/heap.py)
             return out
         finally:
@@ -91,8 +92,13 @@ def connect_ray(workers: int | None = None, address: str | None = None, node_ip:
         extra = {"_node_ip_address": node_ip} if node_ip else {}
         ray.init(address=address, log_to_driver=False, **extra)
     else:
-        ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
-                 _node_ip_address="127.0.0.1", log_to_driver=False)
+        ray.init(
+            address="local",
+            num_cpus=workers or os.cpu_count() or 1,
+            include_dashboard=False,
+            _node_ip_address="127.0.0.1",
+            log_to_driver=False,
+        )
 
 
 class RayEvaluator:
@@ -100,8 +106,14 @@ class RayEvaluator:
     and then share the workers fairly: each batch keeps at most its share of the workers busy, so a large
     batch submitted first cannot hold the cluster until it is done."""
 
-    def __init__(self, workers: int | None = None, max_attempts: int = 3, chunk_seconds: float = 0.25,
-                 task_timeout: float | None = None, episodes_per_task: int | None = None) -> None:
+    def __init__(
+        self,
+        workers: int | None = None,
+        max_attempts: int = 3,
+        chunk_seconds: float = 0.25,
+        task_timeout: float | None = None,
+        episodes_per_task: int | None = None,
+    ) -> None:
         import ray
 
         if not ray.is_initialized():
@@ -131,8 +143,7 @@ class RayEvaluator:
         if self.episodes_per_task is not None:  # fixed by the caller (tests of the cut's invariance)
             e = self.episodes_per_task
             return TaskPlan(1, e, n_candidates * math.ceil(episodes / e), 0.0)
-        return plan_tasks(n_candidates, episodes, self._share(), spec.steps * STEP_SECONDS_ESTIMATE,
-                          self.chunk_seconds)
+        return plan_tasks(n_candidates, episodes, self._share(), spec.steps * STEP_SECONDS_ESTIMATE, self.chunk_seconds)
 
     def _spec_ref(self, spec: EvalSpec):
         with self._lock:
@@ -167,8 +178,8 @@ class RayEvaluator:
 
             def submit(unit):
                 start, n, first, u = unit
-                part = seeds[start:start + n, first:first + u] if seeds.ndim == 2 else seeds[first:first + u]
-                return task.remote(spec_ref, genomes[start:start + n], part, start)
+                part = seeds[start : start + n, first : first + u] if seeds.ndim == 2 else seeds[first : first + u]
+                return task.remote(spec_ref, genomes[start : start + n], part, start)
 
             # A unit is (first candidate, candidates, first episode, episodes); parts[i][e] is candidate i's
             # result for its episodes from e on, merged in episode order at the end.
@@ -218,8 +229,13 @@ class RayEvaluator:
         finally:
             with self._lock:
                 self._active -= 1
-        log.info("batch of %d candidates in %d tasks (%s) on nodes %s", k, plan.tasks, plan.describe(),
-                 ",".join(sorted(nodes)))
+        log.info(
+            "batch of %d candidates in %d tasks (%s) on nodes %s",
+            k,
+            plan.tasks,
+            plan.describe(),
+            ",".join(sorted(nodes)),
+        )
         return [merge([p[e] for e in sorted(p)]) for p in parts]
 
     def _retry(self, waiting, parts, unit, attempt, reason):

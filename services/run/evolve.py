@@ -46,15 +46,22 @@ class Progress:
         self.tty = stream.isatty()
         self._bar = None
         if self.tty:
-            self._bar = RichProgress(BarColumn(bar_width=24), TextColumn("{task.fields[line]}"), TextColumn("ETA"),
-                                     TimeRemainingColumn(), console=Console(file=stream))
+            self._bar = RichProgress(
+                BarColumn(bar_width=24),
+                TextColumn("{task.fields[line]}"),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(file=stream),
+            )
             self._task = self._bar.add_task("evolve", total=self.total, line="starting")
             self._bar.start()
 
     def update(self, r: GenerationRecord) -> None:
         self.done += self.plans[r.stage].generation_steps()
-        line = (f"{r.stage:<14} gen {r.generation + 1}/{r.generations}  best {r.best:10.3f}  mean {r.mean:10.3f}  "
-                f"{r.evals_per_second:6.1f} eval/s")
+        line = (
+            f"{r.stage:<14} gen {r.generation + 1}/{r.generations}  best {r.best:10.3f}  mean {r.mean:10.3f}  "
+            f"{r.evals_per_second:6.1f} eval/s"
+        )
         if self._bar is not None:
             self._bar.update(self._task, completed=self.done, line=line)
             return
@@ -73,8 +80,15 @@ class Progress:
             self._bar.stop()
 
 
-RUN_FILES = ("summary.json", "history.jsonl", "history.csv", "experiment.json", "champions", "fitness.png",
-             "subtasks.png")
+RUN_FILES = (
+    "summary.json",
+    "history.jsonl",
+    "history.csv",
+    "experiment.json",
+    "champions",
+    "fitness.png",
+    "subtasks.png",
+)
 """What ``evolve`` leaves in its folder: a folder holding any of them holds a run."""
 
 
@@ -86,16 +100,23 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
         (out / "experiment.json").write_text(json.dumps(source, indent=2, ensure_ascii=False) + "\n")
     step_seconds = measure_step_seconds(world=spec.world)
     steps = spec.world_steps()
-    what = f"{spec.document.name} ({spec.experiment} {spec.fitness})" if source is not None else f"{spec.experiment} {spec.fitness}"
-    stream.write(f"{what} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
-                 f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
-                 f"at {step_seconds * 1e6:.0f} µs/step measured here\n")
+    what = (
+        f"{spec.document.name} ({spec.experiment} {spec.fitness})"
+        if source is not None
+        else f"{spec.experiment} {spec.fitness}"
+    )
+    stream.write(
+        f"{what} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
+        f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
+        f"at {step_seconds * 1e6:.0f} µs/step measured here\n"
+    )
     evaluator = evaluator_for(workers)
     progress = Progress(spec, stream)
     history_path = out / "history.jsonl"
     history: list[dict] = []
     t0 = time.perf_counter()
     with history_path.open("w") as jsonl:
+
         def on_generation(r: GenerationRecord) -> None:
             row = r.as_dict()
             history.append(row)
@@ -107,8 +128,9 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
             progress.stage_done(o.stage)
             save_artefact(o.champion, out / "champions" / f"{o.stage}.json")
 
-        outcomes = run_experiment(spec, evaluator, run_id=f"local-{spec.seed}", on_generation=on_generation,
-                                  on_stage=on_stage)
+        outcomes = run_experiment(
+            spec, evaluator, run_id=f"local-{spec.seed}", on_generation=on_generation, on_stage=on_stage
+        )
     progress.close()
     wall = time.perf_counter() - t0
     with (out / "history.csv").open("w", newline="") as f:

@@ -81,14 +81,21 @@ class ExperimentSpec:
         p = self.resolved()  # validates preset and overrides
         check_sigma0(p.sigma0, p.strategy)
         if p.f2_bootstrap is not None and self.fitness != FinalFitness.F2:
-            raise ConfigError("overrides.f2_bootstrap", f"only F2 has bootstrapping terms; this run's fitness is "
-                              f"{self.fitness}")
-        budgets = ({"subtask": p.composite, Stage.ALLOCATION: p.allocation} if self.experiment == Experiment.COMPOSITE
-                   else {"single-network": p.single})
+            raise ConfigError(
+                "overrides.f2_bootstrap", f"only F2 has bootstrapping terms; this run's fitness is {self.fitness}"
+            )
+        budgets = (
+            {"subtask": p.composite, Stage.ALLOCATION: p.allocation}
+            if self.experiment == Experiment.COMPOSITE
+            else {"single-network": p.single}
+        )
         for label, b in budgets.items():
             if b.lam < b.mu:
-                raise ConfigError("overrides.lam", f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} "
-                                  f"stages of preset {self.preset!r}; set both")
+                raise ConfigError(
+                    "overrides.lam",
+                    f"lam ({b.lam}) must be at least mu ({b.mu}) for the {label} "
+                    f"stages of preset {self.preset!r}; set both",
+                )
 
     @staticmethod
     def make(experiment: str, fitness: str, preset: str, seed: int, overrides: dict | None = None) -> ExperimentSpec:
@@ -114,15 +121,38 @@ class ExperimentSpec:
         p = self.resolved()
         top = self.final_fitness_function(p)
         if self.experiment == Experiment.COMPOSITE:
-            plans = [StagePlan(s, STAGE_FITNESS[s], p.composite, p.steps_subtask, NEEDS[s], p.common_layouts,
-                               p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None, p.strategy,
-                               sigma0=p.sigma0)
-                     for s in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)]
-            plans.append(StagePlan(Stage.ALLOCATION, top, p.allocation, p.steps_full, NEEDS[Stage.ALLOCATION],
-                                   p.common_layouts, strategy=p.strategy, sigma0=p.sigma0))
+            plans = [
+                StagePlan(
+                    s,
+                    STAGE_FITNESS[s],
+                    p.composite,
+                    p.steps_subtask,
+                    NEEDS[s],
+                    p.common_layouts,
+                    p.collision_weight if STAGE_FITNESS[s] == "F_ex" else None,
+                    p.strategy,
+                    sigma0=p.sigma0,
+                )
+                for s in (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
+            ]
+            plans.append(
+                StagePlan(
+                    Stage.ALLOCATION,
+                    top,
+                    p.allocation,
+                    p.steps_full,
+                    NEEDS[Stage.ALLOCATION],
+                    p.common_layouts,
+                    strategy=p.strategy,
+                    sigma0=p.sigma0,
+                )
+            )
             return plans
-        return [StagePlan(self.experiment, top, p.single, p.steps_full, (), p.common_layouts,
-                          strategy=p.strategy, sigma0=p.sigma0)]
+        return [
+            StagePlan(
+                self.experiment, top, p.single, p.steps_full, (), p.common_layouts, strategy=p.strategy, sigma0=p.sigma0
+            )
+        ]
 
     @property
     def world(self) -> WorldConfig:
@@ -134,8 +164,13 @@ class ExperimentSpec:
         return sum(plan.world_steps() for plan in self.stages())
 
     def as_dict(self) -> dict:
-        return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,
-                "overrides": dict(self.overrides)}
+        return {
+            "experiment": self.experiment,
+            "fitness": self.fitness,
+            "preset": self.preset,
+            "seed": self.seed,
+            "overrides": dict(self.overrides),
+        }
 
     def provenance(self) -> dict:
         """What a champion records of its run."""
@@ -150,9 +185,13 @@ def training_seeds(seed: int, plan: StagePlan, generation: int) -> np.ndarray:
     """Layout seeds of one generation: (episodes,) shared by all offspring, or (λ, episodes)."""
     b = plan.budget
     if plan.common_layouts:
-        return np.array([_seed_of(seed, LAYOUT, plan.key, generation, 0, e) for e in range(b.episodes)], dtype=np.uint64)
-    return np.array([[_seed_of(seed, LAYOUT, plan.key, generation, k, e) for e in range(b.episodes)]
-                     for k in range(b.lam)], dtype=np.uint64)
+        return np.array(
+            [_seed_of(seed, LAYOUT, plan.key, generation, 0, e) for e in range(b.episodes)], dtype=np.uint64
+        )
+    return np.array(
+        [[_seed_of(seed, LAYOUT, plan.key, generation, k, e) for e in range(b.episodes)] for k in range(b.lam)],
+        dtype=np.uint64,
+    )
 
 
 def heldout_seeds(seed: int, plan: StagePlan) -> np.ndarray:

@@ -53,18 +53,23 @@ def task_units(plan: TaskPlan, n_candidates: int, episodes: int) -> list[tuple[i
     """The tasks of a generation in the order they are queued: (first candidate, candidates, first episode,
     episodes) each; every candidate's episodes are covered once."""
     c, e = plan.candidates_per_task, plan.episodes_per_task
-    units = [(s, min(c, n_candidates - s), f, min(e, episodes - f))
-             for s in range(0, n_candidates, c) for f in range(0, episodes, e)]
+    units = [
+        (s, min(c, n_candidates - s), f, min(e, episodes - f))
+        for s in range(0, n_candidates, c)
+        for f in range(0, episodes, e)
+    ]
     if not plan.tail_units:
         return units
-    head, last = units[:-plan.tail_units], units[-plan.tail_units:]
+    head, last = units[: -plan.tail_units], units[-plan.tail_units :]
     t = plan.tail_episodes
-    return head + [(s + i, 1, g, min(t, f + u - g))
-                   for s, n, f, u in last for i in range(n) for g in range(f, f + u, t)]
+    return head + [
+        (s + i, 1, g, min(t, f + u - g)) for s, n, f, u in last for i in range(n) for g in range(f, f + u, t)
+    ]
 
 
-def _with_tail(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, episode_seconds: float,
-               min_task_seconds: float) -> TaskPlan:
+def _with_tail(
+    plan: TaskPlan, n_candidates: int, episodes: int, workers: int, episode_seconds: float, min_task_seconds: float
+) -> TaskPlan:
     """``plan`` with its last wave cut into single candidates and the fewest episodes that still last half a
     minimum task, when that is finer than the plan's own cut."""
     e = plan.episodes_per_task
@@ -75,8 +80,7 @@ def _with_tail(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, e
     return replace(tailed, tasks=len(task_units(tailed, n_candidates, episodes)))
 
 
-def _predict(k: int, episodes: int, workers: int, episode_seconds: float, c: int, e: int,
-             overhead: float) -> TaskPlan:
+def _predict(k: int, episodes: int, workers: int, episode_seconds: float, c: int, e: int, overhead: float) -> TaskPlan:
     tasks = math.ceil(k / c) * math.ceil(episodes / e)
     waves = math.ceil(tasks / workers)
     work = k * episodes * episode_seconds
@@ -84,8 +88,14 @@ def _predict(k: int, episodes: int, workers: int, episode_seconds: float, c: int
     return TaskPlan(c, e, tasks, work / (workers * wall))
 
 
-def plan_tasks(n_candidates: int, episodes: int, workers: int, episode_seconds: float,
-               min_task_seconds: float = 0.25, overhead: float = TASK_OVERHEAD_SECONDS) -> TaskPlan:
+def plan_tasks(
+    n_candidates: int,
+    episodes: int,
+    workers: int,
+    episode_seconds: float,
+    min_task_seconds: float = 0.25,
+    overhead: float = TASK_OVERHEAD_SECONDS,
+) -> TaskPlan:
     """The cut with the best predicted efficiency; among equals, the one with the fewest tasks.
 
     Candidates whole (grouped so that a task lasts at least ``min_task_seconds``, but never more per task
@@ -104,15 +114,23 @@ def plan_tasks(n_candidates: int, episodes: int, workers: int, episode_seconds: 
     return _with_tail(best, n_candidates, episodes, workers, episode_seconds, min_task_seconds)
 
 
-def simulate(plan: TaskPlan, n_candidates: int, episodes: int, workers: int, durations: np.ndarray,
-             overhead: float = TASK_OVERHEAD_SECONDS) -> float:
+def simulate(
+    plan: TaskPlan,
+    n_candidates: int,
+    episodes: int,
+    workers: int,
+    durations: np.ndarray,
+    overhead: float = TASK_OVERHEAD_SECONDS,
+) -> float:
     """Efficiency of one generation under list scheduling: each free worker takes the next queued task.
 
     ``durations`` (λ × E seconds) are the episodes' own times; a task lasts the sum of its episodes plus
     the overhead; the generation ends when the last task does.
     """
-    tasks = [float(durations[s:s + n, f:f + u].sum()) + overhead
-             for s, n, f, u in task_units(plan, n_candidates, episodes)]
+    tasks = [
+        float(durations[s : s + n, f : f + u].sum()) + overhead
+        for s, n, f, u in task_units(plan, n_candidates, episodes)
+    ]
     free = [0.0] * min(workers, len(tasks))
     heapq.heapify(free)
     end = 0.0
@@ -145,8 +163,15 @@ def measured_durations(episodes: int = 16, steps: int = 600, seed: int = 0) -> n
     return np.array(out)
 
 
-def efficiency_table(per_step: np.ndarray, steps: int = 3000, episodes: int = 5, lams=(100, 400),
-                     workers=(64, 256), generations: int = 20, seed: int = 0) -> list[dict]:
+def efficiency_table(
+    per_step: np.ndarray,
+    steps: int = 3000,
+    episodes: int = 5,
+    lams=(100, 400),
+    workers=(64, 256),
+    generations: int = 20,
+    seed: int = 0,
+) -> list[dict]:
     """Simulated efficiency of one task per candidate against the chosen cut, for each λ and W: episode
     durations drawn from the measured per-step times (their spread), over ``generations`` generations."""
     rng = np.random.default_rng(seed)
@@ -161,8 +186,15 @@ def efficiency_table(per_step: np.ndarray, steps: int = 3000, episodes: int = 5,
                 d = rng.choice(per_step, size=(lam, episodes)) * steps
                 sims["whole"].append(simulate(whole, lam, episodes, w, d))
                 sims["chosen"].append(simulate(chosen, lam, episodes, w, d))
-            rows.append({"lam": lam, "episodes": episodes, "workers": w,
-                         "one_task_per_candidate": round(float(np.mean(sims["whole"])), 3),
-                         "chosen": chosen.describe(),
-                         "tasks": chosen.tasks, "chosen_efficiency": round(float(np.mean(sims["chosen"])), 3)})
+            rows.append(
+                {
+                    "lam": lam,
+                    "episodes": episodes,
+                    "workers": w,
+                    "one_task_per_candidate": round(float(np.mean(sims["whole"])), 3),
+                    "chosen": chosen.describe(),
+                    "tasks": chosen.tasks,
+                    "chosen_efficiency": round(float(np.mean(sims["chosen"])), 3),
+                }
+            )
     return rows

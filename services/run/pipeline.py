@@ -69,8 +69,13 @@ class StageOutcome:
 
 
 def software() -> dict:
-    return {"swarmevo": SOFTWARE_VERSION, "python": platform.python_version(), "numpy": np.__version__,
-            "pymunk": pymunk.version, "numba": numba.__version__}
+    return {
+        "swarmevo": SOFTWARE_VERSION,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pymunk": pymunk.version,
+        "numba": numba.__version__,
+    }
 
 
 def genome_length(stage: str | StagePlan) -> int:
@@ -86,8 +91,15 @@ def genome_length(stage: str | StagePlan) -> int:
 
 
 def eval_spec(plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig) -> EvalSpec:
-    return EvalSpec(plan.stage, plan.fitness, plan.steps, world, tuple((n, frozen[n]) for n in plan.needs),
-                    collision_weight=plan.collision_weight, node=plan.node)
+    return EvalSpec(
+        plan.stage,
+        plan.fitness,
+        plan.steps,
+        world,
+        tuple((n, frozen[n]) for n in plan.needs),
+        collision_weight=plan.collision_weight,
+        node=plan.node,
+    )
 
 
 def _fitness(results: list[CandidateResult]) -> np.ndarray:
@@ -102,8 +114,11 @@ def _evaluate_generation(evaluator, evaluation, genomes, seeds, known, max_attem
     """Results for every offspring: those already known, the rest evaluated (failures retried)."""
     results = dict(known)
     for _ in range(max_attempts):
-        todo = [i for i in range(len(genomes))
-                if i not in results or (not np.isfinite(results[i][0].fitness) and results[i][1] < max_attempts)]
+        todo = [
+            i
+            for i in range(len(genomes))
+            if i not in results or (not np.isfinite(results[i][0].fitness) and results[i][1] < max_attempts)
+        ]
         if not todo:
             break
         part = seeds[todo] if seeds.ndim == 2 else seeds
@@ -144,10 +159,17 @@ class _DrawsAhead:
         self._pool.shutdown(wait=False, cancel_futures=True)
 
 
-def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact], evaluator: Evaluator,
-              run_id: str = "", world: WorldConfig | None = None,
-              on_generation: Callable[[GenerationRecord], None] | None = None,
-              checkpoint: Checkpoint | None = None, max_attempts: int = MAX_ATTEMPTS) -> StageOutcome:
+def run_stage(
+    spec: ExperimentSpec,
+    plan: StagePlan,
+    frozen: dict[str, Artefact],
+    evaluator: Evaluator,
+    run_id: str = "",
+    world: WorldConfig | None = None,
+    on_generation: Callable[[GenerationRecord], None] | None = None,
+    checkpoint: Checkpoint | None = None,
+    max_attempts: int = MAX_ATTEMPTS,
+) -> StageOutcome:
     checkpoint = checkpoint or NullCheckpoint()
     done = checkpoint.completed(plan.stage)
     if done is not None:
@@ -175,27 +197,39 @@ def run_stage(spec: ExperimentSpec, plan: StagePlan, frozen: dict[str, Artefact]
             offspring = strategy.ask(state, params, draws.take(g))
             checkpoint.offspring(plan.stage, g, offspring)
             results = _evaluate_generation(
-                evaluator, evaluation, offspring.genomes, training_seeds(spec.seed, plan, g),
-                checkpoint.known_results(plan.stage, g), max_attempts,
-                lambda batch, g=g: checkpoint.results(plan.stage, g, batch), stop=checkpoint.check)
+                evaluator,
+                evaluation,
+                offspring.genomes,
+                training_seeds(spec.seed, plan, g),
+                checkpoint.known_results(plan.stage, g),
+                max_attempts,
+                lambda batch, g=g: checkpoint.results(plan.stage, g, batch),
+                stop=checkpoint.check,
+            )
             fitness = _fitness(results)
             state = strategy.tell(state, params, offspring, fitness)
             ok = fitness[np.isfinite(fitness)]
             record = GenerationRecord(
-                plan.stage, g, b.generations,
+                plan.stage,
+                g,
+                b.generations,
                 best=float(ok.max()) if ok.size else float("nan"),
                 mean=float(ok.mean()) if ok.size else float("nan"),
                 median=float(np.median(ok)) if ok.size else float("nan"),
                 worst=float(ok.min()) if ok.size else float("nan"),
-                best_so_far=state.best_fitness, sigma_mean=float(state.sigmas.mean()),
-                evaluations=len(results), failed=int((~np.isfinite(fitness)).sum()),
-                seconds=time.perf_counter() - t0)
+                best_so_far=state.best_fitness,
+                sigma_mean=float(state.sigmas.mean()),
+                evaluations=len(results),
+                failed=int((~np.isfinite(fitness)).sum()),
+                seconds=time.perf_counter() - t0,
+            )
             history.append(record)
             outcome = None
             if g == b.generations - 1:
                 # The champion is committed with the last generation, in the same transaction.
-                champion, heldout = choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id,
-                                                    stop=checkpoint.check)
+                champion, heldout = choose_champion(
+                    spec, plan, state, evaluation, evaluator, frozen, run_id, stop=checkpoint.check
+                )
                 outcome = StageOutcome(plan.stage, champion, heldout, tuple(history))
             checkpoint.commit(plan.stage, g, state, record, outcome)
             if on_generation:
@@ -215,15 +249,30 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
     fitness = np.where(np.isfinite(fitness), fitness, -np.inf)
     best = int(np.argmax(fitness))
     chosen = results[best]
-    heldout = {"seeds": [int(s) for s in seeds], "fitness": float(chosen.fitness),
-               "episode_fitness": list(chosen.episode_fitness), **chosen.mean_metrics(),
-               # every held-out episode's own metrics, for analysis beyond the means (issue 33)
-               "episodes": [{"seed": int(s), **e.as_dict(), "fitness": float(f)}
-                            for s, e, f in zip(seeds, chosen.episodes, chosen.episode_fitness)]}
-    provenance = {"run_id": run_id, "stage": plan.stage, "generation": state.generation, "seed": spec.seed,
-                  "experiment": spec.provenance(), "fitness": float(results[best].fitness),
-                  "fitness_function": plan.fitness, "steps": plan.steps, "heldout": heldout,
-                  "world": world_fields(evaluation.world), "software": software()}
+    heldout = {
+        "seeds": [int(s) for s in seeds],
+        "fitness": float(chosen.fitness),
+        "episode_fitness": list(chosen.episode_fitness),
+        **chosen.mean_metrics(),
+        # every held-out episode's own metrics, for analysis beyond the means (issue 33)
+        "episodes": [
+            {"seed": int(s), **e.as_dict(), "fitness": float(f)}
+            for s, e, f in zip(seeds, chosen.episodes, chosen.episode_fitness)
+        ],
+    }
+    provenance = {
+        "run_id": run_id,
+        "stage": plan.stage,
+        "generation": state.generation,
+        "seed": spec.seed,
+        "experiment": spec.provenance(),
+        "fitness": float(results[best].fitness),
+        "fitness_function": plan.fitness,
+        "steps": plan.steps,
+        "heldout": heldout,
+        "world": world_fields(evaluation.world),
+        "software": software(),
+    }
     if plan.node is not None:
         champion = node_candidate(plan.node, candidates[best], float(sigmas[best]), frozen, provenance)
     else:
@@ -231,10 +280,15 @@ def choose_champion(spec, plan, state, evaluation, evaluator, frozen, run_id, st
     return champion, heldout
 
 
-def run_experiment(spec: ExperimentSpec, evaluator: Evaluator, run_id: str = "", world: WorldConfig | None = None,
-                   on_generation: Callable[[GenerationRecord], None] | None = None,
-                   on_stage: Callable[[StageOutcome], None] | None = None,
-                   checkpoint: Checkpoint | None = None) -> dict[str, StageOutcome]:
+def run_experiment(
+    spec: ExperimentSpec,
+    evaluator: Evaluator,
+    run_id: str = "",
+    world: WorldConfig | None = None,
+    on_generation: Callable[[GenerationRecord], None] | None = None,
+    on_stage: Callable[[StageOutcome], None] | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> dict[str, StageOutcome]:
     plans = {p.stage: p for p in spec.stages()}
     world = world or spec.world
     outcomes: dict[str, StageOutcome] = {}

@@ -49,13 +49,22 @@ class Preset:
 
 
 PRESETS: dict[str, Preset] = {
-    PresetName.PAPER: Preset(PresetName.PAPER, Budget(15, 100, 500, 5, 20), Budget(15, 100, 500, 5, 20), Budget(60, 400, 500, 5, 20),
-                    3000, 6000),
+    PresetName.PAPER: Preset(
+        PresetName.PAPER,
+        Budget(15, 100, 500, 5, 20),
+        Budget(15, 100, 500, 5, 20),
+        Budget(60, 400, 500, 5, 20),
+        3000,
+        6000,
+    ),
     # v2: the arbitrator and the single networks train on the paper's 6000 steps, since no package is
     # unpacked within 3000 and a shorter episode selects against decomposition (SPEC §7).
-    PresetName.SMALL: Preset(PresetName.SMALL, Budget(5, 30, 20, 2, 10), Budget(10, 50, 20, 2, 10), Budget(20, 120, 20, 2, 10),
-                    1500, 6000),
-    PresetName.SMOKE: Preset(PresetName.SMOKE, Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200),
+    PresetName.SMALL: Preset(
+        PresetName.SMALL, Budget(5, 30, 20, 2, 10), Budget(10, 50, 20, 2, 10), Budget(20, 120, 20, 2, 10), 1500, 6000
+    ),
+    PresetName.SMOKE: Preset(
+        PresetName.SMOKE, Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), Budget(2, 4, 2, 1, 2), 100, 200
+    ),
 }
 
 # Overrides a user can give (HTTP body, CLI, comparison --set), defined once: name → (low, high) for an
@@ -83,14 +92,16 @@ OVERRIDES = {
 }
 ALLOCATION_PREFIX = "allocation_"
 MU_LAMBDA_SIGMA_RANGE = (ESParams.sigma_min, ESParams.sigma_max)
-OVERRIDE_HELP = {"collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
-                 "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES",
-                 "f2_bootstrap": "the weight of F2's bootstrapping terms ΣP_s/M and ΣD_rp (paper: 0.1); "
-                                 "F2 arms only",
-                 "sigma0": "the initial step size σ₀ (default 0.05 for the (μ,λ)-ES, which keeps σ in "
-                           "0.0001..0.2; 0.3 for CMA-ES)",
-                 **{f"{ALLOCATION_PREFIX}{k}": f"{k} of the arbitrator's stage alone"
-                    for k in ("mu", "lam", "generations", "episodes")}}
+OVERRIDE_HELP = {
+    "collision_weight": "w in F_ex = ΣP_s/M − w·C (SPEC v2 default: 1/N)",
+    "strategy": "the evolution strategy: the paper's (μ,λ)-ES (default) or CMA-ES",
+    "f2_bootstrap": "the weight of F2's bootstrapping terms ΣP_s/M and ΣD_rp (paper: 0.1); F2 arms only",
+    "sigma0": "the initial step size σ₀ (default 0.05 for the (μ,λ)-ES, which keeps σ in 0.0001..0.2; 0.3 for CMA-ES)",
+    **{
+        f"{ALLOCATION_PREFIX}{k}": f"{k} of the arbitrator's stage alone"
+        for k in ("mu", "lam", "generations", "episodes")
+    },
+}
 
 
 def is_choice(bounds) -> bool:
@@ -120,29 +131,53 @@ def resolve(preset: str, overrides: dict | None = None) -> Preset:
             if value not in bounds or not isinstance(value, str):
                 raise ConfigError(f"overrides.{clipped(name)}", f"must be one of {bounds}, got {shown(value)}")
         elif _is_number(name):
-            if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
-                    or not bounds[0] <= value <= bounds[1]):
-                raise ConfigError(f"overrides.{clipped(name)}", f"must be a number in {bounds[0]}..{bounds[1]}, got {shown(value)}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or not bounds[0] <= value <= bounds[1]
+            ):
+                raise ConfigError(
+                    f"overrides.{clipped(name)}", f"must be a number in {bounds[0]}..{bounds[1]}, got {shown(value)}"
+                )
         elif isinstance(value, bool) or not isinstance(value, int) or not bounds[0] <= value <= bounds[1]:
-            raise ConfigError(f"overrides.{clipped(name)}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {shown(value)}")
+            raise ConfigError(
+                f"overrides.{clipped(name)}", f"must be an integer in {bounds[0]}..{bounds[1]}, got {shown(value)}"
+            )
     budget_fields = {f.name for f in fields(Budget)}
     budget = {k: v for k, v in overrides.items() if k in budget_fields}
-    allocation = {**budget, **{k[len(ALLOCATION_PREFIX):]: v for k, v in overrides.items()
-                               if k.startswith(ALLOCATION_PREFIX)}}
-    rest = {k: float(v) if _is_number(k) else v for k, v in overrides.items()
-            if k not in budget_fields and not k.startswith(ALLOCATION_PREFIX)}
+    allocation = {
+        **budget,
+        **{k[len(ALLOCATION_PREFIX) :]: v for k, v in overrides.items() if k.startswith(ALLOCATION_PREFIX)},
+    }
+    rest = {
+        k: float(v) if _is_number(k) else v
+        for k, v in overrides.items()
+        if k not in budget_fields and not k.startswith(ALLOCATION_PREFIX)
+    }
     # lam ≥ mu is checked by the experiment, for the budget its stages use (services/run/experiment.py).
-    out = replace(p, composite=replace(p.composite, **budget), allocation=replace(p.allocation, **allocation),
-                  single=replace(p.single, **budget), **rest)
+    out = replace(
+        p,
+        composite=replace(p.composite, **budget),
+        allocation=replace(p.allocation, **allocation),
+        single=replace(p.single, **budget),
+        **rest,
+    )
     return out
 
 
 def check_sigma0(sigma0: float | None, strategy: str, field: str = "overrides.sigma0") -> None:
     """σ₀ for a stage evolved by ``strategy``: the (μ,λ)-ES keeps σ within its bounds, so σ₀ must start there."""
-    if sigma0 is not None and strategy == DEFAULT_STRATEGY and not \
-            MU_LAMBDA_SIGMA_RANGE[0] <= sigma0 <= MU_LAMBDA_SIGMA_RANGE[1]:
-        raise ConfigError(field, f"the (μ,λ)-ES keeps σ within {MU_LAMBDA_SIGMA_RANGE[0]:g}.."
-                          f"{MU_LAMBDA_SIGMA_RANGE[1]:g}, so σ₀ must be in it, got {shown(sigma0)}")
+    if (
+        sigma0 is not None
+        and strategy == DEFAULT_STRATEGY
+        and not MU_LAMBDA_SIGMA_RANGE[0] <= sigma0 <= MU_LAMBDA_SIGMA_RANGE[1]
+    ):
+        raise ConfigError(
+            field,
+            f"the (μ,λ)-ES keeps σ within {MU_LAMBDA_SIGMA_RANGE[0]:g}.."
+            f"{MU_LAMBDA_SIGMA_RANGE[1]:g}, so σ₀ must be in it, got {shown(sigma0)}",
+        )
 
 
 def parse_overrides(items: list[str]) -> dict:

@@ -58,8 +58,10 @@ def import_champions(repo, paths: list[Path]) -> list[Imported]:
         except ArtefactError as exc:  # the same error, naming the file among several
             raise type(exc)(exc.field, exc.message if str(path) in exc.message else f"{path}: {exc.message}") from None
         if artefact.kind != Experiment.COMPOSITE and artefact.task not in (Stage.SINGLE_A, Stage.SINGLE_B):
-            raise ArtefactError("task", f"{path}: a {artefact.task} network is a part of a composite controller, "
-                                "not a champion of an arm")
+            raise ArtefactError(
+                "task",
+                f"{path}: a {artefact.task} network is a part of a composite controller, not a champion of an arm",
+            )
         _check_provenance(Path(path), artefact.provenance or {})
         loaded.append((Path(path), artefact))
     return [_import(repo, path, artefact) for path, artefact in loaded]
@@ -99,18 +101,23 @@ def _check_provenance(path: Path, prov: dict) -> None:
                 raise ValueError
             fitness_function(named)
         except (ValueError, TypeError):
-            bad("fitness_function", f"must be one of {[*FINAL_FITNESS, *STAGE_FITNESS]} or a weighted sum "
-                                    f"({SUM_PREFIX}term=weight,…)")
+            bad(
+                "fitness_function",
+                f"must be one of {[*FINAL_FITNESS, *STAGE_FITNESS]} or a weighted sum ({SUM_PREFIX}term=weight,…)",
+            )
     heldout = prov.get("heldout", {})
     if heldout is not None:
         if not isinstance(heldout, dict):
             bad("heldout", "must be a JSON object")
         value = heldout.get("fitness")
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                  or not math.isfinite(value)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+        ):
             bad("heldout.fitness", "must be a finite number")
     value = prov.get("fitness")
-    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)):
+    if value is not None and (
+        isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+    ):
         bad("fitness", "must be a finite number")
     if prov.get("run_id") is not None and not isinstance(prov["run_id"], str):
         bad("run_id", "must be a string")
@@ -125,15 +132,35 @@ def _import(repo, path: Path, artefact) -> Imported:
     heldout = dict(prov.get("heldout") or {})
     fitness = experiment.get("fitness") or prov.get("fitness_function") or ""
     overrides = experiment.get("overrides") or {}
-    reference = {"file": path.name, "preset": experiment.get("preset"), "seed": experiment.get("seed"),
-                 "overrides": overrides, "source_run": prov.get("run_id"), **_index_entry(path)}
-    spec = {"experiment": kind, "fitness": fitness, "preset": experiment.get("preset") or "unknown",
-            "seed": experiment.get("seed", 0), "overrides": overrides, "reference": reference}
+    reference = {
+        "file": path.name,
+        "preset": experiment.get("preset"),
+        "seed": experiment.get("seed"),
+        "overrides": overrides,
+        "source_run": prov.get("run_id"),
+        **_index_entry(path),
+    }
+    spec = {
+        "experiment": kind,
+        "fitness": fitness,
+        "preset": experiment.get("preset") or "unknown",
+        "seed": experiment.get("seed", 0),
+        "overrides": overrides,
+        "reference": reference,
+    }
     name = f"reference {kind}-{fitness}" + (f" ({reference['preset']} preset)" if reference["preset"] else "")
     scored = prov.get("fitness_function") or fitness
     label = scored if scored.startswith(SUM_PREFIX) else fitness  # a sum is never ranked as the paper's F2
-    champion = NewChampion(artefact.task, kind, scored, label,
-                           float(heldout.get("fitness", prov.get("fitness", 0.0)) or 0.0), heldout, sha, doc)
+    champion = NewChampion(
+        artefact.task,
+        kind,
+        scored,
+        label,
+        float(heldout.get("fitness", prov.get("fitness", 0.0)) or 0.0),
+        heldout,
+        sha,
+        doc,
+    )
     record, created = repo.import_champion(str(uuid.uuid5(_NAMESPACE, sha)), name, spec, champion)
     return Imported(path, record, created)
 
@@ -147,12 +174,23 @@ def _index_entry(path: Path) -> dict:
         return {}
     if not isinstance(entries, dict):
         return {}
-    entry = next((e for e in entries.values() if isinstance(e, dict) and isinstance(e.get("file"), str)
-                  and e["file"].endswith(path.name)), None)
+    entry = next(
+        (
+            e
+            for e in entries.values()
+            if isinstance(e, dict) and isinstance(e.get("file"), str) and e["file"].endswith(path.name)
+        ),
+        None,
+    )
     if entry is None:
         return {}
     # an index is untrusted too: only fields of the expected type and size are kept
     kept = {k: entry[k] for k in ("arm", "report") if isinstance(entry.get(k), str) and len(entry[k]) <= 200}
-    kept.update({k: entry[k] for k in ("trial", "trials")
-                 if isinstance(entry.get(k), int) and not isinstance(entry[k], bool) and 0 <= entry[k] < 10**6})
+    kept.update(
+        {
+            k: entry[k]
+            for k in ("trial", "trials")
+            if isinstance(entry.get(k), int) and not isinstance(entry[k], bool) and 0 <= entry[k] < 10**6
+        }
+    )
     return kept

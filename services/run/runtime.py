@@ -25,8 +25,13 @@ def build_coordinator(settings: Settings | None = None, check: bool = True, **fl
     """``check=False`` beside an api whose repository already checked the file (``open_repository``)."""
     settings = settings or settings_from(**flags)
     repo = open_repository(settings, round(settings.coordinator_busy_timeout_seconds * 1000), check=check)
-    coordinator = Coordinator(repo, make_evaluator(settings), lease_seconds=settings.lease_seconds,
-                              max_runs=settings.max_runs, artefact_dir=settings.artefacts_folder,
-                              stage_cache=settings.stage_cache)
+    coordinator = Coordinator(
+        repo,
+        make_evaluator(settings),
+        lease_seconds=settings.lease_seconds,
+        max_runs=settings.max_runs,
+        artefact_dir=settings.artefacts_folder,
+        stage_cache=settings.stage_cache,
+    )
     coordinator.settings = settings
     return coordinator

@@ -39,10 +39,18 @@ def _clean(x: float) -> float | None:
 class RepositoryCheckpoint:
     """Every call waits out a busy or full database (``services/run/patience.py``) until ``stop`` is set."""
 
-    def __init__(self, repo: Repository, run_id: str, owner: str, spec: ExperimentSpec,
-                 lease_lost: threading.Event | None = None, artefact_dir: Path | None = None,
-                 health: ServiceHealth | None = None, stop: threading.Event | None = None,
-                 stage_cache: bool = True) -> None:
+    def __init__(
+        self,
+        repo: Repository,
+        run_id: str,
+        owner: str,
+        spec: ExperimentSpec,
+        lease_lost: threading.Event | None = None,
+        artefact_dir: Path | None = None,
+        health: ServiceHealth | None = None,
+        stop: threading.Event | None = None,
+        stage_cache: bool = True,
+    ) -> None:
         self.stage_cache = stage_cache
         self.repo = _Patient(repo, health or ServiceHealth(), f"run {run_id[:8]}", stop or threading.Event())
         self.artefact_dir = artefact_dir
@@ -66,8 +74,9 @@ class RepositoryCheckpoint:
         champ = self.repo.champion_of(self.run_id, stage)
         if champ is None:
             return None
-        return StageOutcome(stage, artefact_from(self.repo.artefact(champ.artefact_sha256)), champ.heldout,
-                            tuple(self._history(stage)))
+        return StageOutcome(
+            stage, artefact_from(self.repo.artefact(champ.artefact_sha256)), champ.heldout, tuple(self._history(stage))
+        )
 
     def cached(self, stage, key):
         if not self.stage_cache:
@@ -76,8 +85,9 @@ class RepositoryCheckpoint:
         if source is None:
             return None
         with self._lock:  # the run's progress counters: a sibling stage's commit must not overwrite them
-            adopted = self.repo.adopt_stage(self.run_id, self.owner, stage, key, source,
-                                            self.plans[stage].world_steps())
+            adopted = self.repo.adopt_stage(
+                self.run_id, self.owner, stage, key, source, self.plans[stage].world_steps()
+            )
         if not adopted:  # begun here already, or adopted by a retried call that did commit
             return self.completed(stage)
         log.info("run %s: %s taken from the stage cache (evolved by run %s)", self.run_id, stage, source)
@@ -106,8 +116,10 @@ class RepositoryCheckpoint:
         return out
 
     def results(self, stage, generation, results):
-        rows = [CandidateResultRow(i, _clean(r.fitness), episodes_to_json(r), attempts, r.error)
-                for i, (r, attempts) in results.items()]
+        rows = [
+            CandidateResultRow(i, _clean(r.fitness), episodes_to_json(r), attempts, r.error)
+            for i, (r, attempts) in results.items()
+        ]
         self.repo.record_results(self.run_id, self.owner, stage, generation, rows)
 
     def commit(self, stage, generation, state, record: GenerationRecord, outcome: StageOutcome | None = None):
@@ -115,22 +127,39 @@ class RepositoryCheckpoint:
         champion = None
         if outcome is not None:
             doc = outcome.champion.to_json()
-            champion = NewChampion(stage, self.spec.experiment, plan.fitness, self.spec.top_fitness,
-                                   float(outcome.heldout["fitness"]), outcome.heldout, artefact_sha256(doc), doc)
+            champion = NewChampion(
+                stage,
+                self.spec.experiment,
+                plan.fitness,
+                self.spec.top_fitness,
+                float(outcome.heldout["fitness"]),
+                outcome.heldout,
+                artefact_sha256(doc),
+                doc,
+            )
         metrics = {k: (_clean(v) if isinstance(v, float) else v) for k, v in record.as_dict().items()}
         with self._lock:
             run = self.repo.get_run(self.run_id)
             progress = {
                 "generations_done": run.generations_done + 1,
                 "evaluations_done": run.evaluations_done + record.evaluations,
-                "world_steps_done": run.world_steps_done + plan.generation_steps()
+                "world_steps_done": run.world_steps_done
+                + plan.generation_steps()
                 + (plan.heldout_steps() if outcome is not None else 0),
                 "best_fitness": _clean(record.best),
                 "mean_fitness": _clean(record.mean),
                 "evals_per_second": _clean(record.evals_per_second),
             }
-            self.repo.commit_generation(self.run_id, self.owner, stage, generation, state_to_row(plan.strategy, state), metrics,
-                                        progress, champion)
+            self.repo.commit_generation(
+                self.run_id,
+                self.owner,
+                stage,
+                generation,
+                state_to_row(plan.strategy, state),
+                metrics,
+                progress,
+                champion,
+            )
         if champion is not None:
             self._keep_copy(stage, champion.artefact_document)
 

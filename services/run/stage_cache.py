@@ -57,8 +57,7 @@ def behaviour(artefact: Artefact) -> dict:
     return strip(doc)
 
 
-def stage_key(seed: int, plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig,
-              software: dict) -> str:
+def stage_key(seed: int, plan: StagePlan, frozen: dict[str, Artefact], world: WorldConfig, software: dict) -> str:
     """SHA-256 of the canonical JSON of everything a stage's outcome depends on."""
     content = {
         "code": code_digest(),

@@ -24,8 +24,9 @@ def service(tmp_path):
     repo = sqlite_repository(url)
     imported = import_champions(repo, [SHIPPED / "composite-F2.json", SHIPPED / "single-b-F2.json"])
     ids = [i.champion.id for i in imported]
-    with TestClient(create_app(Settings(database_url=url, max_run_world_steps=10**6), repo),
-                    base_url=LOOPBACK) as client:
+    with TestClient(
+        create_app(Settings(database_url=url, max_run_world_steps=10**6), repo), base_url=LOOPBACK
+    ) as client:
         yield client, repo, ids
 
 
@@ -58,24 +59,31 @@ def test_an_analysis_is_submitted_run_followed_and_plotted(service):
         assert "".join(stream.iter_text()).count("event: cell") == 1  # resumes after seq 14
 
 
-@pytest.mark.parametrize("body, loc, message", [
-    ({"champions": [999], "grid": GRID}, ["body", "champions", "0"], "champion 999 not found"),
-    ({"champions": [1], "grid": {"robots": [10], "failures": [20]}}, ["body", "grid"], "20 robots cannot fail"),
-    ({"champions": [1], "grid": {"sensor_noise": [-1.0]}}, ["body", "grid", "sensor_noise"], "greater than or equal to 0"),
-    ({"champions": [1], "grid": {"robots": [10, 10]}}, ["body", "grid", "robots"], "names a value twice"),
-    ({"champions": [1], "grid": {"arena": "huge"}}, ["body", "grid", "arena"], "Input should be"),
-    ({"champions": [1, 1]}, ["body", "champions"], "names a champion twice"),
-    ({"champions": [1], "layouts": 0}, ["body", "layouts"], "greater than or equal to 1"),
-    ({"champions": [1], "grid": {"robots": [10]}, "extra": 1}, ["body", "extra"], "Extra inputs"),
-    ({"champions": [1], "layouts": 1000, "steps": 100000}, ["body"], "SWARMEVO_MAX_RUN_WORLD_STEPS"),
-])
+@pytest.mark.parametrize(
+    "body, loc, message",
+    [
+        ({"champions": [999], "grid": GRID}, ["body", "champions", "0"], "champion 999 not found"),
+        ({"champions": [1], "grid": {"robots": [10], "failures": [20]}}, ["body", "grid"], "20 robots cannot fail"),
+        (
+            {"champions": [1], "grid": {"sensor_noise": [-1.0]}},
+            ["body", "grid", "sensor_noise"],
+            "greater than or equal to 0",
+        ),
+        ({"champions": [1], "grid": {"robots": [10, 10]}}, ["body", "grid", "robots"], "names a value twice"),
+        ({"champions": [1], "grid": {"arena": "huge"}}, ["body", "grid", "arena"], "Input should be"),
+        ({"champions": [1, 1]}, ["body", "champions"], "names a champion twice"),
+        ({"champions": [1], "layouts": 0}, ["body", "layouts"], "greater than or equal to 1"),
+        ({"champions": [1], "grid": {"robots": [10]}, "extra": 1}, ["body", "extra"], "Extra inputs"),
+        ({"champions": [1], "layouts": 1000, "steps": 100000}, ["body"], "SWARMEVO_MAX_RUN_WORLD_STEPS"),
+    ],
+)
 def test_a_bad_analysis_is_refused_naming_the_field_and_nothing_is_stored(service, body, loc, message):
     client, repo, ids = service
     body = {**body, "champions": [ids[0] if c == 1 else c for c in body["champions"]]}
     r = client.post(f"{V1}/analyses", json=body)
     assert r.status_code == 422, r.text
     detail = r.json()["detail"][0]
-    assert [str(x) for x in detail["loc"]][:len(loc)] == loc and message in detail["msg"], detail
+    assert [str(x) for x in detail["loc"]][: len(loc)] == loc and message in detail["msg"], detail
     assert repo.list_analyses()[1] == 0
 
 

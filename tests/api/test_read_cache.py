@@ -44,8 +44,9 @@ def test_answers_are_kept_until_anything_is_committed_and_never_after(backend, t
             # a miss of another key, and a 404, are not kept in place of the answer
             assert client.get("/api/v1/runs/nope").status_code == 404
             assert client.get("/api/v1/champions").json() == {"data": [], "count": 0}
-            assert client.get("/api/v1/health").json()["database"] == ("postgresql" if backend == "postgres"
-                                                                       else "sqlite")
+            assert client.get("/api/v1/health").json()["database"] == (
+                "postgresql" if backend == "postgres" else "sqlite"
+            )
     finally:
         served.engine.dispose()
         other.engine.dispose()

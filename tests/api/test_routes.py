@@ -28,8 +28,17 @@ def test_health_and_openapi(client, finished):
 
 
 def test_create_list_get_and_cancel_a_run(client):
-    r = client.post(f"{V1}/runs", json={"experiment": "single-b", "fitness": "F1", "preset": "smoke", "seed": 4,
-                                        "name": "mine", "overrides": {"lam": 6}})
+    r = client.post(
+        f"{V1}/runs",
+        json={
+            "experiment": "single-b",
+            "fitness": "F1",
+            "preset": "smoke",
+            "seed": 4,
+            "name": "mine",
+            "overrides": {"lam": 6},
+        },
+    )
     assert r.status_code == 201
     run = r.json()
     assert run["status"] == "QUEUED" and run["overrides"] == {"lam": 6} and run["generations_total"] == 2
@@ -83,7 +92,8 @@ def test_champions_query_artefact_etag_and_replay(client, finished):
     episodes = top["heldout"]["episodes"]  # every held-out episode's metrics, beside their means
     assert [e["seed"] for e in episodes] == top["heldout"]["seeds"]
     assert sum(e["resources_collected"] for e in episodes) / len(episodes) == pytest.approx(
-        top["heldout"]["resources_collected"])
+        top["heldout"]["resources_collected"]
+    )
     r = client.get(top["artefact_url"])
     assert r.status_code == 200 and r.headers["etag"]
     doc = art.loads(r.text)
@@ -108,21 +118,24 @@ def test_a_replay_downloads_as_an_mp4_video(client, tmp_path):
     assert client.post(f"{V1}/champions/{top['id']}/videos", json={"seed": 1, "steps": 99999}).status_code == 422
 
 
-@pytest.mark.parametrize("body, field", [
-    ({"experiment": "flying", "fitness": "F1"}, "experiment"),
-    ({"experiment": "composite", "fitness": "F3"}, "fitness"),
-    ({"experiment": "composite", "fitness": "F1", "seed": -1}, "seed"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"generations": 100000}}, "generations"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"lam": 5000}}, "lam"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"episodes": 99}}, "episodes"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"steps_full": 10**6}}, "steps_full"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"mu": 9}}, "lam"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"lamda": 9}}, "lamda"),
-    ({"experiment": "composite", "fitness": "F1", "colour": "red"}, "colour"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": -0.5}}, "collision_weight"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": "0.1"}}, "collision_weight"),
-    ({"experiment": "composite", "fitness": "F1", "overrides": {"strategy": "nelder-mead"}}, "strategy"),
-])
+@pytest.mark.parametrize(
+    "body, field",
+    [
+        ({"experiment": "flying", "fitness": "F1"}, "experiment"),
+        ({"experiment": "composite", "fitness": "F3"}, "fitness"),
+        ({"experiment": "composite", "fitness": "F1", "seed": -1}, "seed"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"generations": 100000}}, "generations"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"lam": 5000}}, "lam"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"episodes": 99}}, "episodes"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"steps_full": 10**6}}, "steps_full"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"mu": 9}}, "lam"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"lamda": 9}}, "lamda"),
+        ({"experiment": "composite", "fitness": "F1", "colour": "red"}, "colour"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": -0.5}}, "collision_weight"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"collision_weight": "0.1"}}, "collision_weight"),
+        ({"experiment": "composite", "fitness": "F1", "overrides": {"strategy": "nelder-mead"}}, "strategy"),
+    ],
+)
 def test_bad_bodies_get_422_naming_the_field(client, body, field):
     r = client.post(f"{V1}/runs", json=body)
     assert r.status_code == 422
@@ -164,7 +177,9 @@ def test_bad_ids_and_params_are_4xx(client):
     assert misspelt.status_code == 422 and misspelt.json()["detail"][0]["loc"] == ["query", "experimant"]
     assert "this route takes: experiment, fitness, limit, offset, run_id, task" in misspelt.text
     assert client.get(f"{V1}/names", params={"x": 1}).status_code == 422
-    assert client.post(f"{V1}/runs", content=b"{not json", headers={"content-type": "application/json"}).status_code == 422
+    assert (
+        client.post(f"{V1}/runs", content=b"{not json", headers={"content-type": "application/json"}).status_code == 422
+    )
 
 
 def test_mutating_routes_need_the_token_when_configured(token_client):
@@ -271,20 +286,32 @@ def test_a_run_is_submitted_as_a_document_stored_verbatim_and_evolved(tmp_path):
         assert artefact["provenance"]["experiment"]["document_sha256"] == got["document_sha256"]
 
 
-@pytest.mark.parametrize("body, loc, msg", [
-    ({"document": _paper_document(tree={**_paper_document()["tree"], "fitness": "F_xy"})},
-     ["body", "document", "tree", "fitness"], "unknown term 'F_xy'"),
-    ({"document": _paper_document(world={"n_packages": 300})}, ["body", "document", "world", "n_packages"],
-     "cannot be placed"),
-    ({"document": _paper_document(), "overrides": {"lam": 1, "mu": 2}}, ["body", "document", "tree", "evolution", "lam"],
-     "must be at least mu"),
-    ({"document": _paper_document(), "experiment": "single-a"}, ["body"], "not both"),
-    ({"preset": "smoke"}, ["body"], "give experiment and fitness"),
-])
+@pytest.mark.parametrize(
+    "body, loc, msg",
+    [
+        (
+            {"document": _paper_document(tree={**_paper_document()["tree"], "fitness": "F_xy"})},
+            ["body", "document", "tree", "fitness"],
+            "unknown term 'F_xy'",
+        ),
+        (
+            {"document": _paper_document(world={"n_packages": 300})},
+            ["body", "document", "world", "n_packages"],
+            "cannot be placed",
+        ),
+        (
+            {"document": _paper_document(), "overrides": {"lam": 1, "mu": 2}},
+            ["body", "document", "tree", "evolution", "lam"],
+            "must be at least mu",
+        ),
+        ({"document": _paper_document(), "experiment": "single-a"}, ["body"], "not both"),
+        ({"preset": "smoke"}, ["body"], "give experiment and fitness"),
+    ],
+)
 def test_a_bad_document_is_a_422_naming_its_path_and_nothing_is_stored(client, body, loc, msg):
     before = client.get(f"{V1}/runs").json()["count"]
     r = client.post(f"{V1}/runs", json=body)
     assert r.status_code == 422, r.text
     detail = r.json()["detail"][0]
-    assert detail["loc"][:len(loc)] == loc and msg in detail["msg"], detail
+    assert detail["loc"][: len(loc)] == loc and msg in detail["msg"], detail
     assert client.get(f"{V1}/runs").json()["count"] == before

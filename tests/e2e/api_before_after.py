@@ -9,6 +9,7 @@ server's median and per-round rates (negative: some answers were not 2xx).
     python -m tests.e2e.api_before_after /tmp/old 3 3
 
 (The sed gives the old tree the event loop it had: with uvloop installed, uvicorn's "auto" would pick it.)"""
+
 import os
 import re
 import shutil
@@ -37,9 +38,16 @@ with postgres_server() as db:
         for backend, url in urls.items():
             port = 8800 + len(ports)
             env = dict(os.environ, PYTHONPATH=old if tree == "old" else str(ROOT))
-            procs.append(subprocess.Popen([PY, "-m", "api.cli", "api", "--database-url", url, "--port", str(port)],
-                                          env=env, cwd=old if tree == "old" else ROOT,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+            procs.append(
+                subprocess.Popen(
+                    [PY, "-m", "api.cli", "api", "--database-url", url, "--port", str(port)],
+                    env=env,
+                    cwd=old if tree == "old" else ROOT,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
+            )
             ports[(tree, backend)] = port
     time.sleep(10)
     rates = {k: {r: [] for r in routes} for k in ports}
@@ -47,8 +55,11 @@ with postgres_server() as db:
         for _ in range(rounds):
             for r in routes:
                 for k, port in ports.items():
-                    out = subprocess.run(["wrk", "-t1", "-c16", f"-d{seconds}s", f"http://127.0.0.1:{port}{r}"],
-                                         capture_output=True, text=True).stdout
+                    out = subprocess.run(
+                        ["wrk", "-t1", "-c16", f"-d{seconds}s", f"http://127.0.0.1:{port}{r}"],
+                        capture_output=True,
+                        text=True,
+                    ).stdout
                     rate = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))
                     bad = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
                     rates[k][r].append(rate if not bad else -rate)

@@ -31,8 +31,9 @@ MIRROR = "http://deb.debian.org/debian"
 
 
 def docker(*args: str, check: bool = True, timeout: float = 1800, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(["docker", "-H", HOST, *args], capture_output=True, text=True, check=check,
-                          timeout=timeout, **kw)
+    return subprocess.run(
+        ["docker", "-H", HOST, *args], capture_output=True, text=True, check=check, timeout=timeout, **kw
+    )
 
 
 def available() -> str | None:
@@ -55,9 +56,20 @@ class Daemon:
             return self
         log = open(STATE / "dockerd.log", "ab")
         self.proc = subprocess.Popen(
-            ["dockerd", "--bridge=none", "--iptables=false", "--ip6tables=false", f"--host={HOST}",
-             f"--data-root={STATE / 'data'}", f"--exec-root={STATE / 'exec'}", f"--pidfile={STATE / 'dockerd.pid'}"],
-            stdout=log, stderr=log, start_new_session=True)
+            [
+                "dockerd",
+                "--bridge=none",
+                "--iptables=false",
+                "--ip6tables=false",
+                f"--host={HOST}",
+                f"--data-root={STATE / 'data'}",
+                f"--exec-root={STATE / 'exec'}",
+                f"--pidfile={STATE / 'dockerd.pid'}",
+            ],
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.running():
@@ -92,8 +104,19 @@ def base_image() -> None:
     rootfs = STATE / "rootfs"
     if rootfs.exists():
         shutil.rmtree(rootfs)
-    subprocess.run(["debootstrap", "--variant=minbase", "--include=python3,python3-pip,python3-venv,ca-certificates",
-                    "bookworm", str(rootfs), MIRROR], check=True, capture_output=True, timeout=1800)
+    subprocess.run(
+        [
+            "debootstrap",
+            "--variant=minbase",
+            "--include=python3,python3-pip,python3-venv,ca-certificates",
+            "bookworm",
+            str(rootfs),
+            MIRROR,
+        ],
+        check=True,
+        capture_output=True,
+        timeout=1800,
+    )
     for marker in rootfs.glob("usr/lib/python3*/EXTERNALLY-MANAGED"):
         marker.unlink()
     for name, target in (("python", "python3"), ("pip", "pip3")):
@@ -106,8 +129,13 @@ def base_image() -> None:
     (rootfs / "etc/pip.conf").write_text("[global]\ncert = /etc/ssl/certs/ca-certificates.crt\n")
     shutil.rmtree(rootfs / "var/cache/apt/archives", ignore_errors=True)
     tar = subprocess.Popen(["tar", "-C", str(rootfs), "-c", "."], stdout=subprocess.PIPE)
-    subprocess.run(["docker", "-H", HOST, "import", "--change", 'CMD ["python3"]', "-", BASE],
-                   stdin=tar.stdout, check=True, capture_output=True, timeout=900)
+    subprocess.run(
+        ["docker", "-H", HOST, "import", "--change", 'CMD ["python3"]', "-", BASE],
+        stdin=tar.stdout,
+        check=True,
+        capture_output=True,
+        timeout=900,
+    )
     tar.wait()
     shutil.rmtree(rootfs)
 

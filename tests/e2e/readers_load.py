@@ -45,20 +45,55 @@ def synthetic_run(path: Path, generations: int = GENERATIONS) -> str:
     url = f"sqlite:///{path}"
     engine = make_engine(url)
     ensure_schema(engine, url)
-    run = submit(SqlRepository(engine), ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 1), "paper-sized")
+    run = submit(
+        SqlRepository(engine),
+        ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 1),
+        "paper-sized",
+    )
     engine.dispose()
     now = datetime.now(UTC).replace(tzinfo=None).isoformat(sep=" ")
     rng = np.random.default_rng(0)  # the values do not matter, only the size of the stored state
-    state = es.ESState(0, es.frozen_array(rng.uniform(-1, 1, (PARENTS, GENES))), es.frozen_array(np.full(PARENTS, 0.05)),
-                       es.frozen_array(rng.uniform(-1, 1, GENES)), 0.05, 1.0, 0)
+    state = es.ESState(
+        0,
+        es.frozen_array(rng.uniform(-1, 1, (PARENTS, GENES))),
+        es.frozen_array(np.full(PARENTS, 0.05)),
+        es.frozen_array(rng.uniform(-1, 1, GENES)),
+        0.05,
+        1.0,
+        0,
+    )
     document = es.strategy(es.DEFAULT_STRATEGY).encode(state)
     conn = sqlite3.connect(path)
-    rows = ((run.id, Stage.SINGLE_B, i, i, es.DEFAULT_STRATEGY, document,
-             json.dumps({"best": float(i), "mean": i / 2, "median": i / 2, "worst": 0.0, "best_so_far": float(i),
-                         "sigma_mean": 0.05, "evaluations": 400, "failed": 0, "seconds": 1.0}), now)
-            for i in range(generations))
-    conn.executemany("INSERT INTO generations (run_id, stage, \"index\", seq, strategy, state, metrics, committed_at) "
-                     "VALUES (?, ?, ?, ?, ?, ?, ?, ?)", rows)
+    rows = (
+        (
+            run.id,
+            Stage.SINGLE_B,
+            i,
+            i,
+            es.DEFAULT_STRATEGY,
+            document,
+            json.dumps(
+                {
+                    "best": float(i),
+                    "mean": i / 2,
+                    "median": i / 2,
+                    "worst": 0.0,
+                    "best_so_far": float(i),
+                    "sigma_mean": 0.05,
+                    "evaluations": 400,
+                    "failed": 0,
+                    "seconds": 1.0,
+                }
+            ),
+            now,
+        )
+        for i in range(generations)
+    )
+    conn.executemany(
+        'INSERT INTO generations (run_id, stage, "index", seq, strategy, state, metrics, committed_at) '
+        "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+        rows,
+    )
     conn.execute("UPDATE runs SET status = 'SUCCEEDED', generations_done = ? WHERE id = ?", (generations, run.id))
     conn.commit()
     conn.close()
@@ -79,8 +114,9 @@ def measure(workdir: Path, readers: int = 8, streams: int = 0, rounds: int = 5) 
     base = f"http://127.0.0.1:{port}/api/v1"
     procs = Processes(workdir)
     try:
-        api = procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", f"sqlite:///{db}",
-                                  "--port", str(port)])
+        api = procs.start(
+            "api", [str(BIN / "swarmevo"), "api", "--database-url", f"sqlite:///{db}", "--port", str(port)]
+        )
         wait_until(lambda: api_healthy(base), 60, 0.3, "the api")
         httpx.get(f"{base}/runs/{run_id}/generations", params={"limit": 5}).raise_for_status()  # warm
         rss_before = _kib(api.pid, "VmRSS")
@@ -128,15 +164,29 @@ def measure(workdir: Path, readers: int = 8, streams: int = 0, rounds: int = 5) 
         wall = time.monotonic() - t0
         done.set()
         probe.join()
-        cpu = (sum(int(x) for x in Path(f"/proc/{api.pid}/stat").read_text().split()[13:15]) - cpu_before) \
-            / os.sysconf("SC_CLK_TCK")
-        return {"readers": readers, "streams": streams, "rounds": rounds, "generations": GENERATIONS,
-                "state_bytes_per_generation": len(es.strategy(es.DEFAULT_STRATEGY).encode(
-                    es.ESState(0, np.zeros((PARENTS, GENES)), np.zeros(PARENTS), np.zeros(GENES), 0.0, 0.0, 0))),
-                "rss_before_mb": round(rss_before / 1024, 1), "rss_peak_mb": round(_kib(api.pid, "VmHWM") / 1024, 1),
-                "rss_after_mb": round(_kib(api.pid, "VmRSS") / 1024, 1), "wall_s": round(wall, 2),
-                "api_cpu_s": round(cpu, 2), "runs_latency_median_s": round(statistics.median(latencies), 4) if latencies else None,
-                "runs_latency_max_s": round(max(latencies), 4) if latencies else None, "probes": len(latencies), "errors": errors[:5]}
+        cpu = (sum(int(x) for x in Path(f"/proc/{api.pid}/stat").read_text().split()[13:15]) - cpu_before) / os.sysconf(
+            "SC_CLK_TCK"
+        )
+        return {
+            "readers": readers,
+            "streams": streams,
+            "rounds": rounds,
+            "generations": GENERATIONS,
+            "state_bytes_per_generation": len(
+                es.strategy(es.DEFAULT_STRATEGY).encode(
+                    es.ESState(0, np.zeros((PARENTS, GENES)), np.zeros(PARENTS), np.zeros(GENES), 0.0, 0.0, 0)
+                )
+            ),
+            "rss_before_mb": round(rss_before / 1024, 1),
+            "rss_peak_mb": round(_kib(api.pid, "VmHWM") / 1024, 1),
+            "rss_after_mb": round(_kib(api.pid, "VmRSS") / 1024, 1),
+            "wall_s": round(wall, 2),
+            "api_cpu_s": round(cpu, 2),
+            "runs_latency_median_s": round(statistics.median(latencies), 4) if latencies else None,
+            "runs_latency_max_s": round(max(latencies), 4) if latencies else None,
+            "probes": len(latencies),
+            "errors": errors[:5],
+        }
     finally:
         procs.stop()
 

@@ -13,8 +13,13 @@ from tests.e2e.processes import BIN, Processes, api_healthy, environment, free_p
 
 
 def _start(url: str) -> subprocess.CompletedProcess:
-    return subprocess.run([str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(free_port())],
-                          capture_output=True, text=True, timeout=90, env=environment())
+    return subprocess.run(
+        [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(free_port())],
+        capture_output=True,
+        text=True,
+        timeout=90,
+        env=environment(),
+    )
 
 
 def _made(tmp_path, kind: str):
@@ -37,10 +42,15 @@ def _made(tmp_path, kind: str):
     return p
 
 
-@pytest.mark.parametrize("kind, needle", [("random bytes", "not a SQLite database"),
-                                          ("not sqlite", "not a SQLite database"),
-                                          ("directory", "is a directory"),
-                                          ("corrupted", "corrupted")])
+@pytest.mark.parametrize(
+    "kind, needle",
+    [
+        ("random bytes", "not a SQLite database"),
+        ("not sqlite", "not a SQLite database"),
+        ("directory", "is a directory"),
+        ("corrupted", "corrupted"),
+    ],
+)
 def test_a_bad_database_file_is_one_line_and_exit_2(tmp_path, kind, needle):
     p = _made(tmp_path, kind)
     before = p.read_bytes() if p.is_file() else None

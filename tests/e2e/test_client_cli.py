@@ -25,13 +25,30 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
     server = f"http://127.0.0.1:{port}"
     procs = Processes(tmp_path)
     try:
-        procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
-                    env=environment(SWARMEVO_API_TOKEN="tok"))
+        procs.start(
+            "api",
+            [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
+            env=environment(SWARMEVO_API_TOKEN="tok"),
+        )
         wait_until(lambda: cli("runs", "--server", server).returncode == 0, 60, 0.5, "the api")
         denied = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", token="bad")
         assert denied.returncode == 2 and "401" in denied.stderr
-        out = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--seed", "5",
-                  "--set", "lam=5", "--name", "lab-run-5", "--json")
+        out = cli(
+            "submit",
+            "--server",
+            server,
+            "--experiment",
+            "single-b",
+            "--fitness",
+            "F1",
+            "--seed",
+            "5",
+            "--set",
+            "lam=5",
+            "--name",
+            "lab-run-5",
+            "--json",
+        )
         assert out.returncode == 0, out.stderr
         run_id = json.loads(out.stdout)["id"]
         bad = cli("submit", "--server", server, "--experiment", "single-b", "--fitness", "F1", "--set", "lam=0")
@@ -44,8 +61,11 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         broken.write_text(paper.read_text().replace("fitness: F2", "fitness: F_xy"))
         refused = cli("submit", str(broken), "--server", server)
         assert refused.returncode == 2 and "body.document.tree.fitness: unknown term 'F_xy'" in refused.stderr
-        procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
-                                    "--exit-when-idle"], env=environment(SWARMEVO_ARTEFACT_DIR=str(tmp_path / "art")))
+        procs.start(
+            "coordinator",
+            [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1", "--exit-when-idle"],
+            env=environment(SWARMEVO_ARTEFACT_DIR=str(tmp_path / "art")),
+        )
         wait_until(lambda: "SUCCEEDED" in cli("status", run_id, "--server", server).stdout, 180, 0.5, "the run")
         listed = cli("runs", "--server", server, "--status", "SUCCEEDED").stdout
         assert any(run_id in line and "lab-run-5" in line for line in listed.splitlines()), listed  # its --name

@@ -41,8 +41,13 @@ CLUSTER = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "1"}
 
 
 def _ray_nodes(address: str, ray_env: dict) -> int:
-    out = subprocess.run([str(BIN / "ray"), "status", f"--address={address}"], capture_output=True, text=True,
-                         env=environment(**ray_env), timeout=60)
+    out = subprocess.run(
+        [str(BIN / "ray"), "status", f"--address={address}"],
+        capture_output=True,
+        text=True,
+        env=environment(**ray_env),
+        timeout=60,
+    )
     active = out.stdout.split("Active:")[-1].split("Pending:")[0] if "Active:" in out.stdout else ""
     return sum(1 for line in active.splitlines() if line.strip().startswith("1 node_"))
 
@@ -59,22 +64,34 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
     ray_env = {**CLUSTER, "HOME": str(home), "RAY_AUTH_TOKEN": secrets.token_hex(32)}
     procs = Processes(tmp_path)
     try:
-        procs.start("ray-head", _compose_command("ray-head", **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2",
-                                                               "--port=6379": f"--port={port}"}),
-                    env=environment(**ray_env))
+        procs.start(
+            "ray-head",
+            _compose_command(
+                "ray-head",
+                **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2", "--port=6379": f"--port={port}"},
+            ),
+            env=environment(**ray_env),
+        )
         wait_until(lambda: _ray_nodes(head, ray_env) >= 1, 90, 1.0, "the Ray head")
         worker = _compose_command("ray-worker", **{"ray-head:6379": head})
         procs.start("ray-worker", [*worker, "--node-ip-address=127.0.0.3", "--num-cpus=1"], env=environment(**ray_env))
         wait_until(lambda: _ray_nodes(head, ray_env) >= 2, 90, 1.0, "the second Ray node")
 
         db = {"SWARMEVO_DATABASE_URL": f"sqlite:///{data}swarmevo.db"}  # as the compose file passes it
-        procs.start("api", _compose_command("api", **{"0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
-                    env=environment(SWARMEVO_API_TOKEN=TOKEN, **db))
+        procs.start(
+            "api",
+            _compose_command("api", **{"0.0.0.0": "127.0.0.1", "8000": str(api_port)}),
+            env=environment(SWARMEVO_API_TOKEN=TOKEN, **db),
+        )
         base = f"http://127.0.0.1:{api_port}/api/v1"
         wait_until(lambda: api_healthy(base), 60, 0.5, "the api")
-        procs.start("coordinator", _compose_command("coordinator", **{
-            "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
-            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **ray_env, **db))
+        procs.start(
+            "coordinator",
+            _compose_command(
+                "coordinator", **{"ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}
+            ),
+            env=environment(RAY_ADDRESS=head, SWARMEVO_RAY_NODE_IP="127.0.0.4", **ray_env, **db),
+        )
 
         auth = {"Authorization": f"Bearer {TOKEN}"}
         body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 13, "overrides": OVERRIDES}
@@ -87,15 +104,34 @@ def test_compose_services_as_processes_across_two_nodes_survive_losing_one(tmp_p
         # and the run must end as an uninterrupted one would (checked below).
         wrong = environment(**{**ray_env, "RAY_AUTH_TOKEN": secrets.token_hex(32)})
         intruders = ThreadPoolExecutor(max_workers=2)
-        node = intruders.submit(subprocess.run, [str(BIN / "ray"), "start", f"--address={head}",
-                                                 "--node-ip-address=127.0.0.5", "--num-cpus=1", "--disable-usage-stats"],
-                                capture_output=True, text=True, env=wrong, timeout=120)
-        driver = intruders.submit(subprocess.run, [str(BIN / "python"), "-c", f"import ray; ray.init(address='{head}')"],
-                                  capture_output=True, text=True, env=wrong, timeout=120)
+        node = intruders.submit(
+            subprocess.run,
+            [
+                str(BIN / "ray"),
+                "start",
+                f"--address={head}",
+                "--node-ip-address=127.0.0.5",
+                "--num-cpus=1",
+                "--disable-usage-stats",
+            ],
+            capture_output=True,
+            text=True,
+            env=wrong,
+            timeout=120,
+        )
+        driver = intruders.submit(
+            subprocess.run,
+            [str(BIN / "python"), "-c", f"import ray; ray.init(address='{head}')"],
+            capture_output=True,
+            text=True,
+            env=wrong,
+            timeout=120,
+        )
         # … then the second node dies in the middle of a generation.
         done = httpx.get(f"{base}/runs/{run['id']}").json()["generation"]
-        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["generation"] > done, 120, 0.2,
-                   "the next generation")
+        wait_until(
+            lambda: httpx.get(f"{base}/runs/{run['id']}").json()["generation"] > done, 120, 0.2, "the next generation"
+        )
         procs.kill("ray-worker", signal.SIGKILL)
         killed_at = httpx.get(f"{base}/runs/{run['id']}").json()["generation"]
         assert killed_at < 16

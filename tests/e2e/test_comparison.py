@@ -9,8 +9,22 @@ import pytest
 
 from tests.e2e.processes import BIN, Processes, environment, wait_until
 
-ARGS = ["experiment", "paper-comparison", "--preset", "smoke", "--trials", "2", "--fitness", "F2", "--workers", "1",
-        "--report-layouts", "2", "--report-steps", "150"]
+ARGS = [
+    "experiment",
+    "paper-comparison",
+    "--preset",
+    "smoke",
+    "--trials",
+    "2",
+    "--fitness",
+    "F2",
+    "--workers",
+    "1",
+    "--report-layouts",
+    "2",
+    "--report-steps",
+    "150",
+]
 
 
 @pytest.mark.slow
@@ -29,8 +43,13 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
         procs.stop()
     assert "queued" not in procs.log("again")  # nothing submitted twice: the runs were resumed
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["table"]) == {"composite-F2", "single-a-F2", "single-b-F2", "scripted reference",
-                                     "rule allocation over composite-F2's leaves"}
+    assert set(summary["table"]) == {
+        "composite-F2",
+        "single-a-F2",
+        "single-b-F2",
+        "scripted reference",
+        "rule allocation over composite-F2's leaves",
+    }
     assert len(summary["table"]["composite-F2"]["trials"]) == 2
     readme = (out / "README.md").read_text()
     assert "| composite-F2 |" in readme and "hours on 64 workers" in readme
@@ -39,12 +58,16 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
     # composite against each single arm, per metric, over every trial's per-layout results
     tests = {(r["against"], r["metric"]) for r in summary["significance"]}
     assert tests == {(s, m) for s in ("single-a-F2", "single-b-F2") for m in ("collected", "unpacked")}
-    assert all(r["mann_whitney"]["n"] == [4, 4] and 0.0 <= r["mann_whitney"]["p"] <= 1.0 for r in summary["significance"])
+    assert all(
+        r["mann_whitney"]["n"] == [4, 4] and 0.0 <= r["mann_whitney"]["p"] <= 1.0 for r in summary["significance"]
+    )
     assert "## Composite against the single arms" in readme and "## The evolved arbitrators' use" in readme
     # the primary tests are over trials (2 against 2 here: exact p at least 1/3), Holm-corrected
     assert {(r["against"], r["metric"]) for r in summary["trial_tests"]} == tests
-    assert all(r["trials"] == [2, 2] and r["mann_whitney"]["splits"] == 6 and r["p_holm"] >= r["mann_whitney"]["p"]
-               for r in summary["trial_tests"])
+    assert all(
+        r["trials"] == [2, 2] and r["mann_whitney"]["splits"] == 6 and r["p_holm"] >= r["mann_whitney"]["p"]
+        for r in summary["trial_tests"]
+    )
     assert "over trials" in readme and "## Per layout (secondary" in readme
     # every trial's champion is shipped, with its run, seed and held-out fitness
     for arm in ("composite-F2", "single-a-F2", "single-b-F2"):
@@ -56,8 +79,22 @@ def test_interrupted_comparison_resumes_and_reports(tmp_path):
     # every arm's champion is shipped, and a user can simulate it
     assert set(summary["champions"]) == {"composite-F2", "single-a-F2", "single-b-F2"}
     champion = out / summary["champions"]["composite-F2"]["file"]
-    sim = subprocess.run([str(BIN / "swarmevo"), "simulate", "--controller", str(champion), "--seed",
-                          str(summary["report_layouts"][0]), "--steps", "150", "--json"],
-                         capture_output=True, text=True, env=environment(), timeout=300)
+    sim = subprocess.run(
+        [
+            str(BIN / "swarmevo"),
+            "simulate",
+            "--controller",
+            str(champion),
+            "--seed",
+            str(summary["report_layouts"][0]),
+            "--steps",
+            "150",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env=environment(),
+        timeout=300,
+    )
     assert sim.returncode == 0, sim.stderr
     assert json.loads(sim.stdout)["steps"] == 150

@@ -27,12 +27,16 @@ def test_reads_during_writes_are_consistent(tmp_path):
     try:
         procs.start("api", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)])
         wait_until(lambda: api_healthy(base), 60, 0.3, "the api")
-        posted = httpx.post(f"{base}/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
-                                                  "seed": 2, "overrides": OVERRIDES})
+        posted = httpx.post(
+            f"{base}/runs",
+            json={"experiment": "single-a", "fitness": "F2", "preset": "smoke", "seed": 2, "overrides": OVERRIDES},
+        )
         assert posted.status_code == 201, posted.text
         run = posted.json()
-        procs.start("coordinator", [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
-                                    "--exit-when-idle"])
+        procs.start(
+            "coordinator",
+            [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1", "--exit-when-idle"],
+        )
         stop = threading.Event()
 
         def reader(k: int) -> None:
@@ -73,11 +77,11 @@ def test_reads_during_writes_are_consistent(tmp_path):
             for t in threads:
                 t.join()
         assert httpx.post(f"{base}/runs/{run['id']}/cancel", json={}).status_code == 200
-        wait_until(lambda: httpx.get(f"{base}/runs/{run['id']}").json()["status"] == "CANCELLED", 60, 0.5,
-                   "the cancelled run")
+        wait_until(
+            lambda: httpx.get(f"{base}/runs/{run['id']}").json()["status"] == "CANCELLED", 60, 0.5, "the cancelled run"
+        )
     finally:
         procs.stop()
     print(f"{reads[0]} reads during generations {generations[0]}..{generations[1]}")  # shown with pytest -s
     assert not errors, errors[:5]
     assert "locked" not in procs.log("api") + procs.log("coordinator")
-

@@ -24,8 +24,7 @@ from tests.e2e.processes import ROOT, api_healthy, compose_command, free_port, w
 from worker.controllers import artefact as art
 
 WHY = docker_host.available()
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(WHY is not None and not os.environ.get("CI"), reason=WHY or "")]
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(WHY is not None and not os.environ.get("CI"), reason=WHY or "")]
 OVERRIDES = {"generations": 2, "lam": 4, "steps_subtask": 200, "steps_full": 300}
 
 
@@ -78,23 +77,44 @@ def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image,
     port, api_port = free_port("127.0.0.2"), free_port("127.0.0.4")
     head = f"127.0.0.2:{port}"
     token, api_token = secrets.token_hex(32), secrets.token_urlsafe(16)
-    ray_env = {"RAY_AUTH_TOKEN": token, "RAY_USAGE_STATS_ENABLED": "0",
-               "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "1"}  # several nodes on one host, on purpose
+    ray_env = {
+        "RAY_AUTH_TOKEN": token,
+        "RAY_USAGE_STATS_ENABLED": "0",
+        "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "1",
+    }  # several nodes on one host, on purpose
     db = {"SWARMEVO_DATABASE_URL": "sqlite:////data/swarmevo.db", "SWARMEVO_ARTEFACT_DIR": "/data/artefacts"}
     try:
-        _run(head_name, _command("ray-head", **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2",
-                                               "--port=6379": f"--port={port}"}), ray_env)
+        _run(
+            head_name,
+            _command(
+                "ray-head",
+                **{"--node-ip-address=ray-head": "--node-ip-address=127.0.0.2", "--port=6379": f"--port={port}"},
+            ),
+            ray_env,
+        )
         _started(head_name, "the Ray head container")
-        _run(worker_name, [*_command("ray-worker", **{"ray-head:6379": head}), "--node-ip-address=127.0.0.3",
-                           "--num-cpus=1"], ray_env)
+        _run(
+            worker_name,
+            [*_command("ray-worker", **{"ray-head:6379": head}), "--node-ip-address=127.0.0.3", "--num-cpus=1"],
+            ray_env,
+        )
         _started(worker_name, "the Ray worker container")
-        _run(api_name, _command("api", **{"0.0.0.0": "127.0.0.4", "8000": str(api_port)}),
-             {**db, "SWARMEVO_API_TOKEN": api_token}, str(data))
+        _run(
+            api_name,
+            _command("api", **{"0.0.0.0": "127.0.0.4", "8000": str(api_port)}),
+            {**db, "SWARMEVO_API_TOKEN": api_token},
+            str(data),
+        )
         base = f"http://127.0.0.4:{api_port}/api/v1"
         wait_until(lambda base=base: api_healthy(base), 120, 0.5, "the api container")
-        _run(coordinator_name, _command("coordinator", **{
-            "ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}),
-            {**ray_env, **db, "RAY_ADDRESS": head, "SWARMEVO_RAY_NODE_IP": "127.0.0.4"}, str(data))
+        _run(
+            coordinator_name,
+            _command(
+                "coordinator", **{"ray-head:6379": head, "--num-cpus=0": "--num-cpus=0 --node-ip-address=127.0.0.4"}
+            ),
+            {**ray_env, **db, "RAY_ADDRESS": head, "SWARMEVO_RAY_NODE_IP": "127.0.0.4"},
+            str(data),
+        )
 
         auth = {"Authorization": f"Bearer {api_token}"}
         body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 21, "overrides": OVERRIDES}
@@ -124,8 +144,17 @@ def test_the_compose_services_as_containers_run_a_smoke_run_on_both_nodes(image,
 
 @pytest.fixture(scope="module")
 def postgres_image(image):
-    docker_host.docker("build", "--network", "host", "-f", str(ROOT / "Dockerfile.postgres"), "-t",
-                       "swarmevo-postgres:latest", str(ROOT), timeout=1800)
+    docker_host.docker(
+        "build",
+        "--network",
+        "host",
+        "-f",
+        str(ROOT / "Dockerfile.postgres"),
+        "-t",
+        "swarmevo-postgres:latest",
+        str(ROOT),
+        timeout=1800,
+    )
     return "swarmevo-postgres:latest"
 
 
@@ -139,21 +168,42 @@ def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator
     api_ports = {"api": free_port("127.0.0.4"), "api-2": free_port("127.0.0.6")}
     hosts = {"api": "127.0.0.4", "api-2": "127.0.0.6"}
     try:
-        docker_host.docker("run", "-d", "--name", names["postgres"], "--network", "host", "-e",
-                           f"POSTGRES_PASSWORD={password}", "-e", "POSTGRES_LISTEN=127.0.0.5", "-e",
-                           f"POSTGRES_PORT={pg_port}", postgres_image, timeout=120)
+        docker_host.docker(
+            "run",
+            "-d",
+            "--name",
+            names["postgres"],
+            "--network",
+            "host",
+            "-e",
+            f"POSTGRES_PASSWORD={password}",
+            "-e",
+            "POSTGRES_LISTEN=127.0.0.5",
+            "-e",
+            f"POSTGRES_PORT={pg_port}",
+            postgres_image,
+            timeout=120,
+        )
         wait_until(lambda: "ready to accept connections" in _logs(names["postgres"]), 120, 0.5, "PostgreSQL")
         bases = []
         for svc in ("api", "api-2"):
-            _run(names[svc], _command("api", **{"0.0.0.0": hosts[svc], "8000": str(api_ports[svc])}),
-                 {"SWARMEVO_DATABASE_URL": url})
+            _run(
+                names[svc],
+                _command("api", **{"0.0.0.0": hosts[svc], "8000": str(api_ports[svc])}),
+                {"SWARMEVO_DATABASE_URL": url},
+            )
             bases.append(f"http://{hosts[svc]}:{api_ports[svc]}/api/v1")
         for base in bases:
             wait_until(lambda base=base: api_healthy(base), 120, 0.5, "an api replica container")
         assert httpx.get(f"{bases[1]}/health").json()["database"] == "postgresql"
 
-        body = {"experiment": "composite", "fitness": "F2", "preset": "smoke", "seed": 29,
-                "overrides": {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400}}
+        body = {
+            "experiment": "composite",
+            "fitness": "F2",
+            "preset": "smoke",
+            "seed": 29,
+            "overrides": {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400},
+        }
         run = httpx.post(f"{bases[0]}/runs", json=body).json()  # no token: loopback only
         assert httpx.get(f"{bases[1]}/runs/{run['id']}").json()["status"] == "QUEUED"
         coordinator = ["swarmevo", "coordinator", "--workers", "1", "--lease-seconds", "3"]
@@ -166,8 +216,12 @@ def test_the_postgres_profile_as_containers_fails_over_to_the_second_coordinator
         docker_host.docker("kill", names["coordinator"], timeout=60)  # SIGKILL, mid-run
         assert state()["status"] == "RUNNING" and state()["generation"] < state()["generations_total"]
 
-        final = wait_until(lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(
-            state()), 900, 1.0, "the run, taken over")
+        final = wait_until(
+            lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(state()),
+            900,
+            1.0,
+            "the run, taken over",
+        )
         assert final["status"] == "SUCCEEDED", _logs(names["coordinator-2"])[-3000:]
         assert f"run {run['id']} succeeded" in _logs(names["coordinator-2"])
         first = httpx.get(f"{bases[0]}/champions", params={"task": "allocation"}).json()["data"]

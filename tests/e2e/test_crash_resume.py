@@ -21,22 +21,50 @@ from storage.records import SUCCEEDED
 from tests.helpers import sqlite_repository
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
 def _spec(strategy: str) -> ExperimentSpec:
-    return ExperimentSpec.make("composite", "F2", "smoke", 21, {"generations": 6, "lam": 5, "steps_subtask": 300,
-                                                                 "steps_full": 400, "strategy": strategy})
+    return ExperimentSpec.make(
+        "composite",
+        "F2",
+        "smoke",
+        21,
+        {"generations": 6, "lam": 5, "steps_subtask": 300, "steps_full": 400, "strategy": strategy},
+    )
+
+
 TIMING = ("seconds", "evals_per_second")
 
 
 def _coordinator(url: str, log) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "api.cli", "coordinator", "--database-url", url,
-                             "--workers", "1", "--lease-seconds", "1.5", "--exit-when-idle"],
-                            cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "api.cli",
+            "coordinator",
+            "--database-url",
+            url,
+            "--workers",
+            "1",
+            "--lease-seconds",
+            "1.5",
+            "--exit-when-idle",
+        ],
+        cwd=ROOT,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("strategy, backend", [("mu-lambda", "sqlite"), ("cma", "sqlite"),
-                                               pytest.param("mu-lambda", "postgres", marks=pytest.mark.postgres)])
+@pytest.mark.parametrize(
+    "strategy, backend",
+    [("mu-lambda", "sqlite"), ("cma", "sqlite"), pytest.param("mu-lambda", "postgres", marks=pytest.mark.postgres)],
+)
 def test_sigkilled_coordinator_resumes_to_the_uninterrupted_result(tmp_path, strategy, backend, request):
     SPEC = _spec(strategy)
     url = request.getfixturevalue("postgres")() if backend == "postgres" else f"sqlite:///{tmp_path / 'runs.db'}"

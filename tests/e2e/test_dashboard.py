@@ -11,8 +11,16 @@ import pytest
 from tests.e2e.processes import BIN, Processes, api_healthy, free_port, wait_until
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ARGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 @contextmanager
@@ -25,8 +33,20 @@ def dashboard(tmp_path, *flags: str):
     base = f"http://127.0.0.1:{port}"
     procs = Processes(tmp_path)
     try:
-        procs.start("serve", [str(BIN / "swarmevo"), "serve", *flags, "--database-url",
-                              f"sqlite:///{tmp_path / 'd.db'}", "--port", str(port), "--workers", "1"])
+        procs.start(
+            "serve",
+            [
+                str(BIN / "swarmevo"),
+                "serve",
+                *flags,
+                "--database-url",
+                f"sqlite:///{tmp_path / 'd.db'}",
+                "--port",
+                str(port),
+                "--workers",
+                "1",
+            ],
+        )
         wait_until(lambda: api_healthy(base + "/api/v1"), 60, 0.3, "the server")
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
@@ -89,12 +109,15 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
         page.wait_for_timeout(500)
         page.screenshot(path=str(tmp_path / "champions.png"))
         # A run's page names the preset values it overrides.
-        body = {"experiment": "single-a", "fitness": "F1", "seed": 5,
-                "overrides": {"generations": 1, "lam": 2, "mu": 1, "collision_weight": 0.5}}
+        body = {
+            "experiment": "single-a",
+            "fitness": "F1",
+            "seed": 5,
+            "overrides": {"generations": 1, "lam": 2, "mu": 1, "collision_weight": 0.5},
+        }
         run = httpx.post(base + "/api/v1/runs", json=body).json()
         page.goto(base + f"/#/runs/{run['id']}")
         expect(page.locator("#run-title")).to_contain_text("(smoke: collision_weight 0.5, generations 1")
-
 
 
 @pytest.mark.slow
@@ -117,15 +140,25 @@ def test_overrides_in_the_form_and_runs_side_by_side(tmp_path):
         page.click("#submit-run")
         page.wait_for_url("**/#/runs/*")
         expect(page.locator("#run-title")).to_contain_text(
-            "(smoke: f2_bootstrap 0.2, generations 3, lam 3, sigma0 0.25, strategy cma")
+            "(smoke: f2_bootstrap 0.2, generations 3, lam 3, sigma0 0.25, strategy cma"
+        )
         expect(page.locator("#run-summary .status")).to_have_text("SUCCEEDED", timeout=180_000)
         expect(page.locator("#charts figure .u-legend")).to_have_count(1, timeout=30_000)  # uPlot drew it
 
-        body = {"experiment": "single-a", "fitness": "F2", "seed": 2, "name": "over http",
-                "overrides": {"generations": 3, "lam": 3}}
+        body = {
+            "experiment": "single-a",
+            "fitness": "F2",
+            "seed": 2,
+            "name": "over http",
+            "overrides": {"generations": 3, "lam": 3},
+        }
         second = httpx.post(base + "/api/v1/runs", json=body).json()
-        wait_until(lambda: httpx.get(f"{base}/api/v1/runs/{second['id']}").json()["status"] == "SUCCEEDED",
-                   180, 0.5, "the second run")
+        wait_until(
+            lambda: httpx.get(f"{base}/api/v1/runs/{second['id']}").json()["status"] == "SUCCEEDED",
+            180,
+            0.5,
+            "the second run",
+        )
 
         page.goto(base + "/#/runs")
         expect(page.locator("#runs-table input.pick")).to_have_count(2, timeout=10_000)
@@ -165,8 +198,12 @@ def test_strings_from_the_api_are_shown_literally_and_run_no_script(tmp_path):
 
     db = tmp_path / "d.db"
     shipped = ROOT / "docs" / "results" / "small" / "champions" / "composite-F2.json"
-    subprocess.run([str(BIN / "swarmevo"), "champions", "import", str(shipped), "--database-url", f"sqlite:///{db}"],
-                   check=True, env=environment(), capture_output=True)
+    subprocess.run(
+        [str(BIN / "swarmevo"), "champions", "import", str(shipped), "--database-url", f"sqlite:///{db}"],
+        check=True,
+        env=environment(),
+        capture_output=True,
+    )
     conn = sqlite3.connect(db)  # hostile fields, as a database may hold them
     conn.execute("update champions set experiment = ?, final_fitness = ?, stage = ?", (XSS, XSS, XSS))
     spec = json.loads(conn.execute("select spec from runs").fetchone()[0])
@@ -175,8 +212,9 @@ def test_strings_from_the_api_are_shown_literally_and_run_no_script(tmp_path):
     conn.commit()
     conn.close()
     with dashboard(tmp_path) as (base, page, browser, errors):
-        r = httpx.post(f"{base}/api/v1/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke",
-                                                    "name": XSS})
+        r = httpx.post(
+            f"{base}/api/v1/runs", json={"experiment": "single-a", "fitness": "F2", "preset": "smoke", "name": XSS}
+        )
         assert r.status_code == 201, r.text
         run_id = r.json()["id"]
         expect(page.locator("#runs-table tbody tr")).to_have_count(2, timeout=10_000)
@@ -229,8 +267,10 @@ def test_an_analysis_from_the_champions_page_shows_its_cells_and_plots(tmp_path)
         expect(page.locator("#analysis-cells tbody tr")).to_have_count(4)
         expect(page.locator("#analysis-cells tbody tr").first).to_contain_text("(own)")
         expect(page.locator("#analysis-plots img")).to_have_count(2)  # robots and failures
-        page.wait_for_function("() => [...document.querySelectorAll('#analysis-plots img')]"
-                               ".every((i) => i.complete && i.naturalWidth > 500)")
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('#analysis-plots img')]"
+            ".every((i) => i.complete && i.naturalWidth > 500)"
+        )
         page.screenshot(path=str(tmp_path / "analysis-view.png"), full_page=True)
         page.click("#nav-analyses")
         expect(page.locator("#analyses-table tbody tr")).to_have_count(1)

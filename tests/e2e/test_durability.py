@@ -15,8 +15,12 @@ import pytest
 
 from tests.e2e.processes import BIN, ROOT, Processes, api_healthy, environment, free_port, wait_until
 
-RUN = {"experiment": "single-b", "fitness": "F2", "preset": "smoke",
-       "overrides": {"generations": 1, "lam": 2, "mu": 1, "steps_full": 50, "heldout": 1}}
+RUN = {
+    "experiment": "single-b",
+    "fitness": "F2",
+    "preset": "smoke",
+    "overrides": {"generations": 1, "lam": 2, "mu": 1, "steps_full": 50, "heldout": 1},
+}
 SHIPPED = ROOT / "docs" / "results" / "small" / "champions" / "single-a-F2.json"
 READER = """
 import sqlite3, sys
@@ -30,8 +34,13 @@ def _other_processes_open_the_file(path, url) -> None:
     for _ in range(3):
         out = subprocess.run([sys.executable, "-c", READER, str(path)], capture_output=True, text=True, timeout=60)
         assert out.returncode == 0 and out.stdout.split()[1] == "ok", out.stdout + out.stderr
-    imported = subprocess.run([str(BIN / "swarmevo"), "champions", "import", str(SHIPPED), "--database-url", url],
-                              capture_output=True, text=True, env=environment(), timeout=120)
+    imported = subprocess.run(
+        [str(BIN / "swarmevo"), "champions", "import", str(SHIPPED), "--database-url", url],
+        capture_output=True,
+        text=True,
+        env=environment(),
+        timeout=120,
+    )
     assert imported.returncode == 0, imported.stderr
     out = subprocess.run([sys.executable, "-c", READER, str(path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
@@ -58,8 +67,10 @@ def test_every_acknowledged_run_survives_other_processes_and_the_stop(tmp_path, 
         for round_ in range(2):  # the second start opens the file the first one left
             port = free_port()
             base = f"http://127.0.0.1:{port}/api/v1"
-            procs.start(f"serve{round_}", [str(BIN / "swarmevo"), "serve", "--database-url", url, "--port",
-                                           str(port), "--workers", "1"])
+            procs.start(
+                f"serve{round_}",
+                [str(BIN / "swarmevo"), "serve", "--database-url", url, "--port", str(port), "--workers", "1"],
+            )
             wait_until(lambda base=base: api_healthy(base), 90, 0.25, "the service")
             # the api's and the coordinator's engines are open now; others come and go
             _other_processes_open_the_file(path, url)
@@ -72,9 +83,15 @@ def test_every_acknowledged_run_survives_other_processes_and_the_stop(tmp_path, 
             assert r.status_code in (200, 202, 409), r.text
             _other_processes_open_the_file(path, url)
             # the coordinator commits its claims and results in between
-            wait_until(lambda base=base: all(httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"]
-                                   in ("SUCCEEDED", "CANCELLED", "FAILED") for i in acknowledged), 180, 0.5,
-                       "the runs to end")
+            wait_until(
+                lambda base=base: all(
+                    httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"] in ("SUCCEEDED", "CANCELLED", "FAILED")
+                    for i in acknowledged
+                ),
+                180,
+                0.5,
+                "the runs to end",
+            )
             seen = {i: httpx.get(f"{base}/runs/{i}", timeout=10).json()["status"] for i in acknowledged}
             procs.kill(f"serve{round_}", stop)
             stored = _fresh_read(path)

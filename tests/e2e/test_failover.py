@@ -47,8 +47,16 @@ def test_a_second_coordinator_takes_over_from_a_frozen_one_and_both_replicas_agr
         listed = httpx.get(f"{two}/runs").json()  # and the first replica's commit is in its next one
         assert [r["id"] for r in listed["data"]] == [run["id"]] and listed["data"][0]["status"] == "QUEUED"
 
-        coordinator = [str(BIN / "swarmevo"), "coordinator", "--database-url", url, "--workers", "1",
-                       "--lease-seconds", "3"]
+        coordinator = [
+            str(BIN / "swarmevo"),
+            "coordinator",
+            "--database-url",
+            url,
+            "--workers",
+            "1",
+            "--lease-seconds",
+            "3",
+        ]
         procs.start("coordinator-1", coordinator)
         state = lambda: httpx.get(f"{two}/runs/{run['id']}", timeout=5).json()  # noqa: E731
         wait_until(lambda: state()["generation"] >= 2, 300, 0.2, "the first coordinator's generations")
@@ -62,8 +70,12 @@ def test_a_second_coordinator_takes_over_from_a_frozen_one_and_both_replicas_agr
         os.killpg(frozen.pid, signal.SIGCONT)  # thawed while the second one holds the run
         wait_until(lambda: "lease lost" in procs.log("coordinator-1"), 120, 0.3, "the thawed one to give up")
 
-        final = wait_until(lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(
-            state()), 600, 0.5, "the run, taken over")
+        final = wait_until(
+            lambda: (lambda r: r if r["status"] in ("SUCCEEDED", "FAILED", "CANCELLED") else None)(state()),
+            600,
+            0.5,
+            "the run, taken over",
+        )
         assert final["status"] == "SUCCEEDED", procs.log("coordinator-2")[-3000:]
         assert f"run {run['id']} succeeded" in procs.log("coordinator-2")  # the second one finished it
         assert f"run {run['id']} succeeded" not in procs.log("coordinator-1")
@@ -85,8 +97,12 @@ def test_a_second_coordinator_takes_over_from_a_frozen_one_and_both_replicas_agr
         procs.kill("coordinator-1")
         procs.kill("coordinator-2")
         with ThreadPoolExecutor(20) as pool:
-            answers = list(pool.map(lambda i: httpx.post(f"{bases[i % 2]}/runs", json={**body, "seed": 1000 + i},
-                                                         timeout=60), range(200)))
+            answers = list(
+                pool.map(
+                    lambda i: httpx.post(f"{bases[i % 2]}/runs", json={**body, "seed": 1000 + i}, timeout=60),
+                    range(200),
+                )
+            )
         assert [a.status_code for a in answers] == [201] * 200
         made = {a.json()["id"] for a in answers}
         assert len(made) == 200

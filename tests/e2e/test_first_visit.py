@@ -43,8 +43,9 @@ def test_a_newcomer_finds_the_demo_the_reference_champions_a_working_replay_and_
         # 2. the demo run says it is a smoke-sized demo, and what the small preset would take here
         page.click("#start-demo")
         expect(page.locator("#run-note")).to_contain_text("smoke-sized demo run", timeout=30_000)
-        expect(page.locator("#run-note")).to_contain_text(re.compile(r"takes\s+about [0-9.]+ h on this machine"),
-                                                          timeout=60_000)
+        expect(page.locator("#run-note")).to_contain_text(
+            re.compile(r"takes\s+about [0-9.]+ h on this machine"), timeout=60_000
+        )
         page_shot(page, "2-demo-run")
 
         # 3. the reference champions, beside whatever the demo has made so far

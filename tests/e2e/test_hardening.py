@@ -24,8 +24,10 @@ def servers(tmp_path_factory):
     procs = Processes(tmp)
     bases = {}
     try:
-        for name, env in (("open", environment(SWARMEVO_MAX_STREAMS="2")),
-                          ("guarded", environment(SWARMEVO_API_TOKEN=TOKEN))):
+        for name, env in (
+            ("open", environment(SWARMEVO_MAX_STREAMS="2")),
+            ("guarded", environment(SWARMEVO_API_TOKEN=TOKEN)),
+        ):
             port = free_port()
             procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)], env=env)
             bases[name] = f"http://127.0.0.1:{port}/api/v1"
@@ -96,9 +98,11 @@ def test_replays_need_the_token_and_are_bounded(servers):
     base = servers["guarded"]
     r = httpx.post(f"{base}/champions/1/replays", json={"seed": 1, "steps": 100})
     assert r.status_code == 401
-    for body, field in (({"seed": 1, "steps": 12_000, "every": 20}, "steps"),
-                        ({"seed": 1, "steps": 6000, "every": 1}, "every"),
-                        ({"seed": 1, "every": 5}, "every")):
+    for body, field in (
+        ({"seed": 1, "steps": 12_000, "every": 20}, "steps"),
+        ({"seed": 1, "steps": 6000, "every": 1}, "every"),
+        ({"seed": 1, "every": 5}, "every"),
+    ):
         r = httpx.post(f"{base}/champions/1/replays", json=body, headers=AUTH)
         assert r.status_code == 422 and field in r.text, (body, r.text)
 
@@ -112,9 +116,13 @@ def test_a_run_beyond_the_world_step_cap_is_refused_naming_the_setting(servers):
 
 @pytest.mark.parametrize("token", ["", " ", "\t\n"])
 def test_a_blank_token_is_refused_in_one_line(token, tmp_path):
-    out = subprocess.run([str(BIN / "swarmevo"), "api", "--host", "0.0.0.0", "--database-url",
-                          f"sqlite:///{tmp_path / 'b.db'}"], capture_output=True, text=True, timeout=60,
-                         env=environment(SWARMEVO_API_TOKEN=token))
+    out = subprocess.run(
+        [str(BIN / "swarmevo"), "api", "--host", "0.0.0.0", "--database-url", f"sqlite:///{tmp_path / 'b.db'}"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=environment(SWARMEVO_API_TOKEN=token),
+    )
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "SWARMEVO_API_TOKEN" in lines[0] and "blank" in lines[0], out.stderr
@@ -128,9 +136,23 @@ def test_serve_on_a_port_in_use_fails_before_it_queues_anything(tmp_path):
     busy.listen()
     url = f"sqlite:///{tmp_path / 's.db'}"
     try:
-        out = subprocess.run([str(BIN / "swarmevo"), "serve", "--demo", "--workers", "1", "--database-url", url,
-                              "--port", str(busy.getsockname()[1])],
-                             capture_output=True, text=True, timeout=120, env=environment())
+        out = subprocess.run(
+            [
+                str(BIN / "swarmevo"),
+                "serve",
+                "--demo",
+                "--workers",
+                "1",
+                "--database-url",
+                url,
+                "--port",
+                str(busy.getsockname()[1]),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=environment(),
+        )
     finally:
         busy.close()
     assert out.returncode == 2 and "cannot listen on 127.0.0.1" in out.stderr, out.stderr
@@ -188,18 +210,29 @@ def test_4xx_replies_echo_at_most_200_characters_of_the_input(servers):
 def test_status_of_an_unknown_or_odd_run_id_is_one_line(servers):
     base = servers["open"].removesuffix("/api/v1")
     for run_id in ("no-such-run", "../champions", "a/b?c=d#e"):
-        out = subprocess.run([str(BIN / "swarmevo"), "status", run_id, "--server", base], capture_output=True,
-                             text=True, env=environment(), timeout=60)
+        out = subprocess.run(
+            [str(BIN / "swarmevo"), "status", run_id, "--server", base],
+            capture_output=True,
+            text=True,
+            env=environment(),
+            timeout=60,
+        )
         lines = out.stderr.strip().splitlines()
         assert out.returncode == 2 and len(lines) == 1 and "no run" in lines[0], (run_id, out.stderr)
 
 
-@pytest.mark.parametrize("url", ["sqlite:///file:x?mode=memory&uri=true", "sqlite:///:memory:",
-                                 "sqlite:///file::memory:?cache=shared"])
+@pytest.mark.parametrize(
+    "url", ["sqlite:///file:x?mode=memory&uri=true", "sqlite:///:memory:", "sqlite:///file::memory:?cache=shared"]
+)
 def test_in_memory_urls_are_refused_by_the_service_and_by_db_upgrade(url):
     for command in (["db", "upgrade"], ["coordinator", "--exit-when-idle"]):
-        out = subprocess.run([str(BIN / "swarmevo"), *command, "--database-url", url], capture_output=True,
-                             text=True, env=environment(), timeout=60)
+        out = subprocess.run(
+            [str(BIN / "swarmevo"), *command, "--database-url", url],
+            capture_output=True,
+            text=True,
+            env=environment(),
+            timeout=60,
+        )
         assert out.returncode == 2 and "in-memory" in out.stderr, (command, out.stderr)
 
 

@@ -42,8 +42,13 @@ def _hostile(tmp_path, name: str):
 
 
 def _import(url: str, *files) -> subprocess.CompletedProcess:
-    return subprocess.run([str(BIN / "swarmevo"), "champions", "import", *map(str, files), "--database-url", url],
-                          capture_output=True, text=True, env=environment(), timeout=120)
+    return subprocess.run(
+        [str(BIN / "swarmevo"), "champions", "import", *map(str, files), "--database-url", url],
+        capture_output=True,
+        text=True,
+        env=environment(),
+        timeout=120,
+    )
 
 
 @pytest.mark.slow
@@ -69,9 +74,16 @@ def test_no_stored_row_makes_a_route_fail(tmp_path):
     assert _import(url, SHIPPED).returncode == 0
     # what an older swarmevo stored for hostile files: the run's spec and the champion's fields, unchecked
     conn = sqlite3.connect(db)
-    run_id, = conn.execute("select id from runs").fetchone()
-    conn.execute("update runs set spec = ? where id = ?", (json.dumps(
-        {"experiment": 7, "fitness": XSS, "preset": 5, "seed": "7", "overrides": "lam=3", "reference": "x"}), run_id))
+    (run_id,) = conn.execute("select id from runs").fetchone()
+    conn.execute(
+        "update runs set spec = ? where id = ?",
+        (
+            json.dumps(
+                {"experiment": 7, "fitness": XSS, "preset": 5, "seed": "7", "overrides": "lam=3", "reference": "x"}
+            ),
+            run_id,
+        ),
+    )
     conn.execute("update champions set heldout = ?, experiment = ?", (json.dumps("high"), XSS))
     conn.commit()
     conn.close()
@@ -84,9 +96,20 @@ def test_no_stored_row_makes_a_route_fail(tmp_path):
         champion = httpx.get(f"{base}/champions", timeout=10)
         assert champion.status_code == 200, champion.text
         cid = champion.json()["data"][0]["id"]
-        for path in ("/runs", f"/runs/{run_id}", f"/runs/{run_id}/generations", "/champions",
-                     f"/champions/{cid}", f"/champions/{cid}/artefact", "/metrics", "/health", "/names", "/presets",
-                     f"/champions?experiment={XSS}", "/runs?status=SUCCEEDED"):
+        for path in (
+            "/runs",
+            f"/runs/{run_id}",
+            f"/runs/{run_id}/generations",
+            "/champions",
+            f"/champions/{cid}",
+            f"/champions/{cid}/artefact",
+            "/metrics",
+            "/health",
+            "/names",
+            "/presets",
+            f"/champions?experiment={XSS}",
+            "/runs?status=SUCCEEDED",
+        ):
             r = httpx.get(base + path, timeout=10)
             assert r.status_code < 500, (path, r.status_code, r.text[:300])
         assert "Traceback" not in procs.log("api")

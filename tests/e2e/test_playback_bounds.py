@@ -30,22 +30,34 @@ def busy_server(tmp_path_factory):
     bases = {}
     try:
         port = free_port()
-        procs.start("serve", [str(BIN / "swarmevo"), "serve", "--demo", "--database-url", url, "--port", str(port),
-                              "--workers", "1"],
-                    env=environment(SWARMEVO_MAX_PLAYBACKS="1", SWARMEVO_PLAYBACK_WAIT_SECONDS="3"))
+        procs.start(
+            "serve",
+            [str(BIN / "swarmevo"), "serve", "--demo", "--database-url", url, "--port", str(port), "--workers", "1"],
+            env=environment(SWARMEVO_MAX_PLAYBACKS="1", SWARMEVO_PLAYBACK_WAIT_SECONDS="3"),
+        )
         bases["serve"] = f"http://127.0.0.1:{port}/api/v1"
         wait_until(lambda: api_healthy(bases["serve"]), 90, 0.25, "the service")
-        wait_until(lambda: httpx.get(f"{bases['serve']}/runs", timeout=10).json()["data"][0]["status"] == "RUNNING",
-                   60, 0.5, "the demo run to evaluate")
+        wait_until(
+            lambda: httpx.get(f"{bases['serve']}/runs", timeout=10).json()["data"][0]["status"] == "RUNNING",
+            60,
+            0.5,
+            "the demo run to evaluate",
+        )
         port = free_port()
-        procs.start("strict", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
-                    env=environment(SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS="0.05", SWARMEVO_PLAYBACK_WAIT_SECONDS="1"))
+        procs.start(
+            "strict",
+            [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
+            env=environment(SWARMEVO_PLAYBACK_TIME_LIMIT_SECONDS="0.05", SWARMEVO_PLAYBACK_WAIT_SECONDS="1"),
+        )
         # 0.05 s: a 6000-step replay takes more than 0.25 s of stepping alone, on any machine this runs on
         bases["strict"] = f"http://127.0.0.1:{port}/api/v1"
         wait_until(lambda: api_healthy(bases["strict"]), 60, 0.25, "the strict api")
         port = free_port()
-        procs.start("slots", [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
-                    env=environment(SWARMEVO_MAX_PLAYBACKS="1", SWARMEVO_PLAYBACK_WAIT_SECONDS="0"))
+        procs.start(
+            "slots",
+            [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
+            env=environment(SWARMEVO_MAX_PLAYBACKS="1", SWARMEVO_PLAYBACK_WAIT_SECONDS="0"),
+        )
         bases["slots"] = f"http://127.0.0.1:{port}/api/v1"
         wait_until(lambda: api_healthy(bases["slots"]), 60, 0.25, "the api with one slot")
         champions = httpx.get(f"{bases['serve']}/champions", params={"task": "allocation"}, timeout=10).json()["data"]
@@ -65,8 +77,10 @@ def test_a_replay_answers_within_10_s_while_a_run_evaluates_and_repeats_from_the
     done = _poll(base, first)
     total = time.monotonic() - t0
     assert done.status_code == 200, done.text[:300]
-    print(f"replay of 6000 steps beside a running evaluation: answered in {answered:.1f} s "
-          f"({first.status_code}), result after {total:.1f} s")
+    print(
+        f"replay of 6000 steps beside a running evaluation: answered in {answered:.1f} s "
+        f"({first.status_code}), result after {total:.1f} s"
+    )
     t0 = time.monotonic()
     again = httpx.post(f"{base}/champions/{cid}/replays", json=REPLAY, timeout=30)
     assert again.status_code == 200 and again.headers["x-swarmevo-cache"] == "hit"

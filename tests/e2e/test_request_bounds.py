@@ -15,8 +15,12 @@ import pytest
 from tests.e2e.processes import BIN, Processes, api_healthy, environment, free_port, wait_until
 
 TOKEN = "bounds-token"
-LIMITS = {"SWARMEVO_HEADER_TIMEOUT_SECONDS": "2", "SWARMEVO_BODY_TIMEOUT_SECONDS": "2",
-          "SWARMEVO_MAX_CONNECTIONS": "40", "SWARMEVO_MAX_STREAMS": "2"}
+LIMITS = {
+    "SWARMEVO_HEADER_TIMEOUT_SECONDS": "2",
+    "SWARMEVO_BODY_TIMEOUT_SECONDS": "2",
+    "SWARMEVO_MAX_CONNECTIONS": "40",
+    "SWARMEVO_MAX_STREAMS": "2",
+}
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +33,11 @@ def servers(tmp_path_factory):
     try:
         for name, extra in (("open", {}), ("guarded", {"SWARMEVO_API_TOKEN": TOKEN})):
             port = free_port()
-            proc = procs.start(name, [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
-                               env=environment(**LIMITS, **extra))
+            proc = procs.start(
+                name,
+                [str(BIN / "swarmevo"), "api", "--database-url", url, "--port", str(port)],
+                env=environment(**LIMITS, **extra),
+            )
             out[name] = (port, proc.pid)
         for port, _ in out.values():
             wait_until(lambda port=port: api_healthy(f"http://127.0.0.1:{port}/api/v1"), 60, 0.25, "the api")
@@ -46,8 +53,10 @@ def _connect(port: int) -> socket.socket:
 
 
 def _head(path: str, *lines: str) -> bytes:
-    return ("\r\n".join([f"POST /api/v1{path} HTTP/1.1", "Host: 127.0.0.1", "Content-Type: application/json",
-                         *lines]) + "\r\n\r\n").encode()
+    return (
+        "\r\n".join([f"POST /api/v1{path} HTTP/1.1", "Host: 127.0.0.1", "Content-Type: application/json", *lines])
+        + "\r\n\r\n"
+    ).encode()
 
 
 def _reply(s: socket.socket, timeout: float = 10) -> bytes:
@@ -184,16 +193,19 @@ def test_a_head_beyond_64_kib_gets_431_and_the_server_stays_responsive(servers):
     port, _ = servers["open"]
     s = _connect(port)
     try:  # 100 headers of 1 KiB, the head never ended: the server answers and closes before it is all sent
-        s.sendall(b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
-                  b"".join(f"X-Filler-{i}: {'a' * 1024}\r\n".encode() for i in range(100)))
+        s.sendall(
+            b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+            + b"".join(f"X-Filler-{i}: {'a' * 1024}\r\n".encode() for i in range(100))
+        )
     except (BrokenPipeError, ConnectionResetError):
         pass
     reply = _reply(s, timeout=5)
     s.close()
     assert _status(reply) == 431 and b"larger than 65536 bytes" in reply, reply[:200]
     for head in (  # whole in one read, and one header that never ends (which the parser keeps to itself)
-            b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"c" * 70_000 + b"\r\n\r\n",
-            b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Endless: " + b"d" * 400_000):
+        b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"c" * 70_000 + b"\r\n\r\n",
+        b"GET /api/v1/names HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Endless: " + b"d" * 400_000,
+    ):
         s = _connect(port)
         try:
             s.sendall(head)

@@ -27,10 +27,26 @@ SPEC = ExperimentSpec.make("single-b", "F2", "smoke", 31, {"generations": 8, "la
 
 
 def _coordinator(url: str, log) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "api.cli", "coordinator", "--database-url", url, "--workers", "1",
-                             "--lease-seconds", "1.5", "--exit-when-idle"], cwd=ROOT,
-                            env=dict(os.environ, PYTHONPATH=str(ROOT)), stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "api.cli",
+            "coordinator",
+            "--database-url",
+            url,
+            "--workers",
+            "1",
+            "--lease-seconds",
+            "1.5",
+            "--exit-when-idle",
+        ],
+        cwd=ROOT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
 
 
 @pytest.mark.slow

@@ -54,8 +54,9 @@ def _uninterrupted_champion():
 def _serve(procs: Processes, url: str, name: str) -> str:
     port = free_port()
     env = environment(SWARMEVO_BUSY_TIMEOUT_SECONDS="1", SWARMEVO_LEASE_SECONDS="3")
-    procs.start(name, [str(BIN / "swarmevo"), "serve", "--database-url", url, "--port", str(port), "--workers", "1"],
-                env=env)
+    procs.start(
+        name, [str(BIN / "swarmevo"), "serve", "--database-url", url, "--port", str(port), "--workers", "1"], env=env
+    )
     base = f"http://127.0.0.1:{port}/api/v1"
     wait_until(lambda: api_healthy(base), 90, 0.25, "the service")
     return base
@@ -73,8 +74,9 @@ def _finish_and_compare(base: str, run_id: str, path: Path, before: dict, procs,
     t0 = time.monotonic()
     wait_until(lambda: api_healthy(base), 120, 0.25, "the service to be healthy again")
     recovery = time.monotonic() - t0
-    wait_until(lambda: httpx.get(f"{base}/runs/{run_id}", timeout=10).json()["status"] != "RUNNING", 300, 0.5,
-               "the run to end")
+    wait_until(
+        lambda: httpx.get(f"{base}/runs/{run_id}", timeout=10).json()["status"] != "RUNNING", 300, 0.5, "the run to end"
+    )
     run = httpx.get(f"{base}/runs/{run_id}", timeout=10).json()
     assert run["status"] == "SUCCEEDED", (run, procs.log(name)[-3000:])
     after = _stored(path)
@@ -95,8 +97,12 @@ def _submit_and_wait_for_progress(base: str, path: Path) -> tuple[str, dict]:
     r = httpx.post(f"{base}/runs", json=RUN, timeout=30)
     assert r.status_code == 201, r.text
     run_id = r.json()["id"]
-    wait_until(lambda: httpx.get(f"{base}/runs/{run_id}", timeout=10).json()["generation"] >= 2, 180, 0.2,
-               "two committed generations")
+    wait_until(
+        lambda: httpx.get(f"{base}/runs/{run_id}", timeout=10).json()["generation"] >= 2,
+        180,
+        0.2,
+        "two committed generations",
+    )
     return run_id, _stored(path)
 
 
@@ -127,8 +133,12 @@ def test_a_lock_held_past_the_busy_timeout_pauses_the_run_and_it_goes_on(tmp_pat
 
 def _mount_tmpfs(folder: Path, size: str) -> bool:
     folder.mkdir()
-    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
-                          capture_output=True).returncode == 0
+    return (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)], capture_output=True
+        ).returncode
+        == 0
+    )
 
 
 @pytest.mark.slow

@@ -48,14 +48,17 @@ def test_a_grid_is_the_cross_product_with_each_champions_own_condition_first():
     assert scaled.cell_steps(scaled.cells[1]) == 2 * 60 * 2  # a step of 60 robots counts as two of 30
 
 
-@pytest.mark.parametrize("grid, field, message", [
-    ({"robots": (0,)}, "robots", "integers in 1..1000"),
-    ({"failures": ()}, "failures", "one or more"),
-    ({"sensor_noise": (-0.1,)}, "sensor_noise", "σ in [0, 10.0]"),
-    ({"robots": (10, 10)}, "robots", "names a value twice"),
-    ({"arena": "huge"}, "arena", "must be one of"),
-    ({"robots": tuple(range(1, 101)), "failures": tuple(range(11))}, "grid", "more than an analysis may"),
-])
+@pytest.mark.parametrize(
+    "grid, field, message",
+    [
+        ({"robots": (0,)}, "robots", "integers in 1..1000"),
+        ({"failures": ()}, "failures", "one or more"),
+        ({"sensor_noise": (-0.1,)}, "sensor_noise", "σ in [0, 10.0]"),
+        ({"robots": (10, 10)}, "robots", "names a value twice"),
+        ({"arena": "huge"}, "arena", "must be one of"),
+        ({"robots": tuple(range(1, 101)), "failures": tuple(range(11))}, "grid", "more than an analysis may"),
+    ],
+)
 def test_a_bad_grid_is_refused_naming_its_field(grid, field, message):
     with pytest.raises(ConfigError) as err:
         Grid(**grid)
@@ -122,18 +125,30 @@ def test_a_cancel_ends_an_analysis_and_the_folder_refuses_another_grid(tmp_path)
     repo.request_analysis_cancel(a.id)
     assert run_analysis(repo, a.id, "one", LocalEvaluator()).status == CANCELLED
 
-    summary = analyze_in_folder(AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 30)), 2, steps=40),
-                                tmp_path, LocalEvaluator, log=lambda m: None)
+    summary = analyze_in_folder(
+        AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 30)), 2, steps=40),
+        tmp_path,
+        LocalEvaluator,
+        log=lambda m: None,
+    )
     assert [r["condition"]["robots"] for r in summary["rows"]] == [30, 10]
     for name in ("analysis.json", "README.md", "robots.png"):
         assert (tmp_path / name).is_file()
     assert "| composite-F2 (own) | 30 |" in (tmp_path / "README.md").read_text()
     with pytest.raises(ConfigError, match="holds another analysis"):
-        analyze_in_folder(AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 20)), 2, steps=40),
-                          tmp_path, LocalEvaluator, log=lambda m: None)
+        analyze_in_folder(
+            AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 20)), 2, steps=40),
+            tmp_path,
+            LocalEvaluator,
+            log=lambda m: None,
+        )
     # the same command again rewrites the report from the database, evaluating nothing
-    again = analyze_in_folder(AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 30)), 2, steps=40),
-                              tmp_path, _never, log=lambda m: None)
+    again = analyze_in_folder(
+        AnalysisSpec(_champions("composite-F2"), Grid(robots=(10, 30)), 2, steps=40),
+        tmp_path,
+        _never,
+        log=lambda m: None,
+    )
     assert _rows(again) == _rows(summary)
 
 
@@ -186,5 +201,8 @@ def test_the_first_champion_is_set_against_the_others_on_the_same_layouts():
     rows = {(r["champion"], r["key"]): r for r in summary["rows"]}
     for v in versus:
         mine, theirs = rows[("composite-F2", v["key"])], rows[("single-a-F2", v["key"])]
-        diff = [x - y for x, y in zip(mine["resources_collected"]["per_layout"], theirs["resources_collected"]["per_layout"])]
+        diff = [
+            x - y
+            for x, y in zip(mine["resources_collected"]["per_layout"], theirs["resources_collected"]["per_layout"])
+        ]
         assert v["resources_collected"]["mean"] == pytest.approx(sum(diff) / len(diff))

@@ -17,5 +17,8 @@ def test_bench_evolve_reports_rates_and_efficiency():
     alloc = report["allocation"]
     assert "allocation: 10 candidates × 2 episodes × 200 steps" in alloc["generation"]
     assert 0 < alloc["dispatch_efficiency"] <= 1.05
-    assert alloc["dispatch_efficiency"] + alloc["lost_idle_at_generation_end"] + alloc["lost_dispatch_and_transfer"] \
-        == pytest.approx(1.0, abs=0.02) or alloc["lost_dispatch_and_transfer"] == 0.0
+    assert (
+        alloc["dispatch_efficiency"] + alloc["lost_idle_at_generation_end"] + alloc["lost_dispatch_and_transfer"]
+        == pytest.approx(1.0, abs=0.02)
+        or alloc["lost_dispatch_and_transfer"] == 0.0
+    )

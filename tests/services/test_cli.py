@@ -24,8 +24,16 @@ def test_simulate_scripted_prints_the_metrics_as_json():
     metrics = json.loads(out.stdout)
     assert metrics["steps"] == 1500
     assert metrics["resources_collected"] > 0
-    assert set(metrics) >= {"packages_unpacked", "coverage", "collisions", "sum_d_ir", "sum_d_rp",
-                            "r_decomposition", "r_transportation", "steps_exploration"}
+    assert set(metrics) >= {
+        "packages_unpacked",
+        "coverage",
+        "collisions",
+        "sum_d_ir",
+        "sum_d_rp",
+        "r_decomposition",
+        "r_transportation",
+        "steps_exploration",
+    }
     assert metrics["seed"] == 4 and metrics["controller"] == "scripted"
     f = metrics["fitness"]  # each of the paper's fitness functions of this episode (worker/fitness.py)
     assert set(f) == {"F_ex", "F_de", "F_tr", "F1", "F2"}
@@ -43,13 +51,16 @@ def test_simulate_runs_an_artefact(tmp_path):
     assert json.loads(out.stdout)["steps"] == 200
 
 
-@pytest.mark.parametrize("content, needle", [
-    ("not json", "JSON"),
-    ('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "flying"}', "task"),
-    # an artefact of SPEC v1 (no sensors field) is refused, with the reason, not reinterpreted
-    ('{"format": "swarmevo.controller/1", "kind": "elman", "task": "exploration"}', "SPEC v1"),
-    ('{"format": "other"}', "format"),
-])
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        ("not json", "JSON"),
+        ('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "flying"}', "task"),
+        # an artefact of SPEC v1 (no sensors field) is refused, with the reason, not reinterpreted
+        ('{"format": "swarmevo.controller/1", "kind": "elman", "task": "exploration"}', "SPEC v1"),
+        ('{"format": "other"}', "format"),
+    ],
+)
 def test_malformed_controller_file_gives_one_line_and_exit_2(tmp_path, content, needle):
     path = tmp_path / "bad.json"
     path.write_text(content)
@@ -103,8 +114,9 @@ def test_bench_sim_runs_other_swarm_sizes():
 
 
 def test_bench_sim_scales_the_arena_with_the_swarm():
-    out = swarmevo("bench", "sim", "--json", "--repetitions", "1", "--steps", "30", "--robots", "90",
-                   "--arena", "scaled")
+    out = swarmevo(
+        "bench", "sim", "--json", "--repetitions", "1", "--steps", "30", "--robots", "90", "--arena", "scaled"
+    )
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["arena"] == "scaled: 60 × 120 m, 30 resources, 15 packages"
     bad = swarmevo("bench", "sim", "--arena", "wide")
@@ -130,16 +142,25 @@ def test_bench_scaling_interleaves_the_sizes_and_reports_their_growth():
     assert swarmevo("bench", "scaling", "--robots", "30").returncode == 2
 
 
-@pytest.mark.parametrize("make, needle", [
-    (lambda p: p.write_text("[" * 5000 + "]" * 5000), "nested too deeply"),
-    (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", '
-                            '"inputs": [], "hidden": 10, "outputs": 2, "genome": [1' + "0" * 400 + '], "sigma": 0.05}'),
-     "inputs"),
-    (lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": ["x"]}'),
-     "task"),
-    (lambda p: os.mkfifo(p), "not a regular file"),
-    (lambda p: p.mkdir(), "not a regular file"),
-])
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda p: p.write_text("[" * 5000 + "]" * 5000), "nested too deeply"),
+        (
+            lambda p: p.write_text(
+                '{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", '
+                '"inputs": [], "hidden": 10, "outputs": 2, "genome": [1' + "0" * 400 + '], "sigma": 0.05}'
+            ),
+            "inputs",
+        ),
+        (
+            lambda p: p.write_text('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": ["x"]}'),
+            "task",
+        ),
+        (lambda p: os.mkfifo(p), "not a regular file"),
+        (lambda p: p.mkdir(), "not a regular file"),
+    ],
+)
 def test_hostile_controller_files_give_one_line_and_exit_2(tmp_path, make, needle):
     path = tmp_path / "bad.json"
     make(path)
@@ -156,20 +177,28 @@ def test_device_files_and_huge_integers_are_refused(tmp_path):
     from worker.errors import ArtefactError
 
     spec_genes = 232
-    doc = ('{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", "inputs": '
-           '["ir0","ir1","ir2","ir3","ir4","ir5","ir6","ir7","robot_dist","robot_bearing"], "hidden": 10, '
-           '"outputs": 2, "genome": [' + ",".join(["0.1"] * (spec_genes - 1) + ["1" + "0" * 400]) + '], "sigma": 0.05}')
+    doc = (
+        '{"format": "swarmevo.controller/1", "sensors": 2, "kind": "elman", "task": "exploration", "inputs": '
+        '["ir0","ir1","ir2","ir3","ir4","ir5","ir6","ir7","robot_dist","robot_bearing"], "hidden": 10, '
+        '"outputs": 2, "genome": [' + ",".join(["0.1"] * (spec_genes - 1) + ["1" + "0" * 400]) + '], "sigma": 0.05}'
+    )
     with pytest.raises(ArtefactError, match="too large"):
         art.loads(doc)
 
 
-@pytest.mark.parametrize("args, needle", [
-    (("replay", "--scripted", "--seed", "1", "--out", "/nonexistent/dir/x.png"), "does not exist"),
-    (("status", "abc", "--server", "notaurl"), "--server"),
-    (("status", "abc", "--server", "http://[::1"), "not a URL"),
-    (("db", "upgrade", "--database-url", "sqlite:////proc/swarmevo.db"), "cannot upgrade sqlite:////proc/swarmevo.db"),
-    (("simulate", "--scripted", "--seed", "1", "--steps", "99999999999"), "at most 1000000"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (("replay", "--scripted", "--seed", "1", "--out", "/nonexistent/dir/x.png"), "does not exist"),
+        (("status", "abc", "--server", "notaurl"), "--server"),
+        (("status", "abc", "--server", "http://[::1"), "not a URL"),
+        (
+            ("db", "upgrade", "--database-url", "sqlite:////proc/swarmevo.db"),
+            "cannot upgrade sqlite:////proc/swarmevo.db",
+        ),
+        (("simulate", "--scripted", "--seed", "1", "--steps", "99999999999"), "at most 1000000"),
+    ],
+)
 def test_bad_cli_input_is_an_error_line_and_exit_2_never_a_traceback(args, needle):
     out = swarmevo(*args)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
@@ -226,8 +255,25 @@ def test_evolve_and_replay_refuse_to_overwrite_a_result_unless_forced(tmp_path, 
     from services.cli import main
 
     out = tmp_path / "run"
-    args = ["evolve", "--experiment", "single-a", "--fitness", "F2", "--preset", "smoke", "--seed", "1",
-            "--out", str(out), "--workers", "1", "--set", "generations=1", "--set", "lam=2"]
+    args = [
+        "evolve",
+        "--experiment",
+        "single-a",
+        "--fitness",
+        "F2",
+        "--preset",
+        "smoke",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--set",
+        "generations=1",
+        "--set",
+        "lam=2",
+    ]
     assert main(args) == 0
     before = (out / "summary.json").read_text()
     capsys.readouterr()

@@ -16,9 +16,20 @@ TINY = {"generations": 1, "lam": 3, "mu": 1, "steps_subtask": 80, "heldout": 1}
 
 
 def _result(coverage=30.0, collisions=60):
-    return EpisodeResult(steps=100, resources_collected=0, packages_unpacked=0, coverage=coverage,
-                         collisions=collisions, sum_d_ir=0.0, sum_d_rp=0.0, r_decomposition=0, r_transportation=0,
-                         steps_exploration=0, steps_decomposition=0, steps_transportation=0)
+    return EpisodeResult(
+        steps=100,
+        resources_collected=0,
+        packages_unpacked=0,
+        coverage=coverage,
+        collisions=collisions,
+        sum_d_ir=0.0,
+        sum_d_rp=0.0,
+        r_decomposition=0,
+        r_transportation=0,
+        steps_exploration=0,
+        steps_decomposition=0,
+        steps_transportation=0,
+    )
 
 
 def test_the_weight_scales_c_in_f_ex_and_the_default_counts_collisions_per_robot():
@@ -33,8 +44,19 @@ def test_the_weight_scales_c_in_f_ex_and_the_default_counts_collisions_per_robot
             fitness_function("F_ex", bad)
 
 
-@pytest.mark.parametrize("value, ok", [(0.5, True), (0, True), (100, True), (-0.1, False), (101.0, False),
-                                       (True, False), ("0.5", False), (float("nan"), False)])
+@pytest.mark.parametrize(
+    "value, ok",
+    [
+        (0.5, True),
+        (0, True),
+        (100, True),
+        (-0.1, False),
+        (101.0, False),
+        (True, False),
+        ("0.5", False),
+        (float("nan"), False),
+    ],
+)
 def test_the_override_is_validated_and_named(value, ok):
     if ok:
         spec = ExperimentSpec.make("composite", "F2", "smoke", 1, {"collision_weight": value})

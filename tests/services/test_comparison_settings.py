@@ -12,13 +12,30 @@ from storage.repository import SqlRepository
 from tests.helpers import sqlite_repository
 from worker.errors import ConfigError
 
-TINY = {"generations": 1, "lam": 2, "mu": 1, "steps_subtask": 40, "steps_full": 40, "heldout": 1,
-        "collision_weight": 0.5}
+TINY = {
+    "generations": 1,
+    "lam": 2,
+    "mu": 1,
+    "steps_subtask": 40,
+    "steps_full": 40,
+    "heldout": 1,
+    "collision_weight": 0.5,
+}
 
 
 def _run(out, **kw):
-    args = dict(preset="smoke", trials=1, out=out, workers=1, fitness=("F2",), log=lambda m: None,
-                report_layouts=1, report_steps=40, arms=("composite-F2",), overrides=TINY)
+    args = dict(
+        preset="smoke",
+        trials=1,
+        out=out,
+        workers=1,
+        fitness=("F2",),
+        log=lambda m: None,
+        report_layouts=1,
+        report_steps=40,
+        arms=("composite-F2",),
+        overrides=TINY,
+    )
     args.update(kw)
     return run_comparison(**args)
 
@@ -106,25 +123,46 @@ def _settings(folder, **arms):
 
 
 def test_each_arm_runs_its_settings_file_and_composite_f1_takes_f2s_leaves_from_the_cache(tmp_path):
-    settings = _settings(tmp_path / "settings", **{"composite-F1": ("A", {**TINY, "allocation_lam": 3}),
-                                                   "composite-F2": ("A", {**TINY, "allocation_lam": 3}),
-                                                   "single-a-F2": ("P", {**TINY, "lam": 3})})
+    settings = _settings(
+        tmp_path / "settings",
+        **{
+            "composite-F1": ("A", {**TINY, "allocation_lam": 3}),
+            "composite-F2": ("A", {**TINY, "allocation_lam": 3}),
+            "single-a-F2": ("P", {**TINY, "lam": 3}),
+        },
+    )
     out = tmp_path / "out"
-    summary = _run(out, fitness=("F1", "F2"), arms=("composite-F1", "composite-F2", "single-a-F2"), overrides={},
-                   settings=settings, trials=2, arm_trials={"composite-F1": 1})
+    summary = _run(
+        out,
+        fitness=("F1", "F2"),
+        arms=("composite-F1", "composite-F2", "single-a-F2"),
+        overrides={},
+        settings=settings,
+        trials=2,
+        arm_trials={"composite-F1": 1},
+    )
     repo = SqlRepository(make_engine(f"sqlite:///{out / 'comparison.db'}"))
     runs = {r.name: r for r in repo.list_runs()[0]}
-    assert sorted(runs) == ["composite-F1-trial0", "composite-F2-trial0", "composite-F2-trial1",
-                            "single-a-F2-trial0", "single-a-F2-trial1"]
+    assert sorted(runs) == [
+        "composite-F1-trial0",
+        "composite-F2-trial0",
+        "composite-F2-trial1",
+        "single-a-F2-trial0",
+        "single-a-F2-trial1",
+    ]
     assert runs["single-a-F2-trial1"].spec["overrides"] == {**TINY, "lam": 3}
     assert runs["composite-F2-trial0"].spec["overrides"] == {**TINY, "allocation_lam": 3}
     # composite-F1 ran first (the arms' order), so composite-F2's trial of the same seed took its leaves
     trial0 = summary["table"]["composite-F2"]["trials"][0]
-    assert trial0["cached_stages"] == {s: "composite-F1-trial0" for s in ("decomposition", "exploration",
-                                                                          "transportation")}
+    assert trial0["cached_stages"] == {
+        s: "composite-F1-trial0" for s in ("decomposition", "exploration", "transportation")
+    }
     assert summary["table"]["composite-F2"]["trials"][1]["cached_stages"] == {}  # seed 1001 has no F1 trial
-    assert summary["arm_settings"]["arms"]["composite-F1"] == {"setting": "A", "trials": 1,
-                                                               "overrides": {**TINY, "allocation_lam": 3}}
+    assert summary["arm_settings"]["arms"]["composite-F1"] == {
+        "setting": "A",
+        "trials": 1,
+        "overrides": {**TINY, "allocation_lam": 3},
+    }
     index = json.loads((out / "champions" / "composite-F2" / "index.json").read_text())
     assert set(index["trial-0"]["cached_stages"]) == {"exploration", "decomposition", "transportation"}
     assert json.loads((out / "champions" / "index.json").read_text())["single-a-F2"]["overrides"] == {**TINY, "lam": 3}
@@ -155,16 +193,23 @@ def test_bad_settings_files_and_arm_trials_are_named_and_nothing_is_written(tmp_
 def test_an_ablations_variants_run_beside_their_arm_take_its_leaves_and_are_described_not_tested(tmp_path):
     variants = tmp_path / "variants"
     variants.mkdir()
-    (variants / "composite-F2+allocation_lam=3.json").write_text(json.dumps(
-        {"arm": "composite-F2", "variant": "allocation_lam=3", "overrides": {**TINY, "allocation_lam": 3}}))
+    (variants / "composite-F2+allocation_lam=3.json").write_text(
+        json.dumps({"arm": "composite-F2", "variant": "allocation_lam=3", "overrides": {**TINY, "allocation_lam": 3}})
+    )
     out = tmp_path / "out"
-    summary = _run(out, arms=("composite-F2", "single-a-F2"), trials=2, variants=variants,
-                   arm_trials={"composite-F2+allocation_lam=3": 1})
+    summary = _run(
+        out,
+        arms=("composite-F2", "single-a-F2"),
+        trials=2,
+        variants=variants,
+        arm_trials={"composite-F2+allocation_lam=3": 1},
+    )
     name = "composite-F2+allocation_lam=3"
     assert summary["arms"] == ["composite-F2", "single-a-F2", name]
     trial = summary["table"][name]["trials"][0]
     assert trial["trial"] == 0 and trial["cached_stages"] == {
-        s: "composite-F2-trial0" for s in ("exploration", "decomposition", "transportation")}
+        s: "composite-F2-trial0" for s in ("exploration", "decomposition", "transportation")
+    }
     assert "rule_collected" in trial and f"rule allocation over {name}'s leaves" in summary["table"]
     assert {(r["arm"], r["against"]) for r in summary["trial_tests"]} == {("composite-F2", "single-a-F2")}
     assert {r["arm"] for r in summary["significance"]} == {"composite-F2"}
@@ -190,8 +235,10 @@ def test_badly_named_variant_files_are_refused(tmp_path):
 def test_arm_trials_parse_names_that_hold_an_equals_sign():
     from services.cli.experiments import parse_arm_trials
 
-    assert parse_arm_trials(["composite-F1=5", "composite-F2+allocation_lam=100=3"]) == \
-        {"composite-F1": 5, "composite-F2+allocation_lam=100": 3}
+    assert parse_arm_trials(["composite-F1=5", "composite-F2+allocation_lam=100=3"]) == {
+        "composite-F1": 5,
+        "composite-F2+allocation_lam=100": 3,
+    }
     for bad in ("composite-F1", "composite-F1=0", "=3", "composite-F1=x"):
         with pytest.raises(ConfigError, match="--arm-trials"):
             parse_arm_trials([bad])
@@ -208,20 +255,29 @@ def _doc(name):
 
 def test_documents_are_compared_like_the_papers_arms_sharing_their_stages_through_the_cache(tmp_path):
     documents = {"composite-F2": _doc("paper/composite-F2.yaml"), "depth-2": _doc("examples/depth-2.yaml")}
-    summary = _run(tmp_path, arms=None, documents=documents, document_files=["A.yaml", "B.yaml"],
-                   overrides={**TINY, "allocation_lam": 2})
+    summary = _run(
+        tmp_path,
+        arms=None,
+        documents=documents,
+        document_files=["A.yaml", "B.yaml"],
+        overrides={**TINY, "allocation_lam": 2},
+    )
     assert summary["arms"] == ["composite-F2", "depth-2"] and summary["documents"] == ["A.yaml", "B.yaml"]
     assert summary["arm_kinds"]["depth-2"] == {"experiment": "composite", "fitness": "F2", "top": "allocation"}
     trial = summary["table"]["depth-2"]["trials"][0]
     # the depth-2 tree's leaves are the paper's: taken from composite-F2's run of the same seed
-    assert trial["cached_stages"] == {s: "composite-F2-trial0" for s in ("exploration", "decomposition",
-                                                                          "transportation")}
+    assert trial["cached_stages"] == {
+        s: "composite-F2-trial0" for s in ("exploration", "decomposition", "transportation")
+    }
     assert rule_row("composite-F2") in summary["table"] and rule_row("depth-2") not in summary["table"]
     readme = (tmp_path / "README.md").read_text()
     assert "Regenerate: `swarmevo experiment compare A.yaml B.yaml --preset smoke --trials 1 " in readme
     with pytest.raises(ConfigError, match="different worlds"):
-        _run(tmp_path / "worlds", arms=None, documents={"a": _doc("paper/composite-F2.yaml"),
-                                                        "b": _doc("examples/swarm-60.yaml")})
+        _run(
+            tmp_path / "worlds",
+            arms=None,
+            documents={"a": _doc("paper/composite-F2.yaml"), "b": _doc("examples/swarm-60.yaml")},
+        )
     assert not (tmp_path / "worlds").exists()
 
 

@@ -19,10 +19,21 @@ from worker.errors import ConfigError
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "experiments" / "paper"
 ARMS = [(e, f) for e in ("composite", "single-a", "single-b") for f in ("F1", "F2")]
-OVERRIDES = [{}, {"lam": 40, "mu": 8, "heldout": 3},
-             {"allocation_lam": 100, "allocation_episodes": 1, "generations": 30, "allocation_generations": 17,
-              "collision_weight": 0.5, "steps_subtask": 700, "steps_full": 900, "strategy": "cma",
-              "common_layouts": False}]
+OVERRIDES = [
+    {},
+    {"lam": 40, "mu": 8, "heldout": 3},
+    {
+        "allocation_lam": 100,
+        "allocation_episodes": 1,
+        "generations": 30,
+        "allocation_generations": 17,
+        "collision_weight": 0.5,
+        "steps_subtask": 700,
+        "steps_full": 900,
+        "strategy": "cma",
+        "common_layouts": False,
+    },
+]
 TINY = {"steps_subtask": 60, "steps_full": 80}
 
 
@@ -67,8 +78,13 @@ def test_the_60_robot_example_evolves_in_its_own_world():
 
 def test_a_document_trains_under_the_conditions_of_its_world():
     source = _composite()
-    source["world"] = {"failures": 3, "failure_step": 10, "failures_first": True, "sensor_noise": 0.05,
-                       "actuator_noise": 0.1}
+    source["world"] = {
+        "failures": 3,
+        "failure_step": 10,
+        "failures_first": True,
+        "sensor_noise": 0.05,
+        "actuator_noise": 0.1,
+    }
     spec = DocumentSpec.make(source, "smoke", 3, TINY)
     w = spec.world
     assert (w.failures, w.failure_step, w.failures_first, w.sensor_noise, w.actuator_noise) == (3, 10, True, 0.05, 0.1)
@@ -93,6 +109,7 @@ def _set(path, value):
         for key in path[:-1]:
             at = at[key]
         at[path[-1]] = value
+
     return change
 
 
@@ -102,6 +119,7 @@ def _delete(path):
         for key in path[:-1]:
             at = at[key]
         del at[path[-1]]
+
     return change
 
 
@@ -112,38 +130,70 @@ def _cycle(doc):
 
 def _deeper(doc):
     leaves = doc["tree"]["children"]
-    doc["tree"]["children"] = [leaves[0], {"name": "handling", "kind": "arbitrator", "fitness": "F2",
-                                           "children": leaves[1:]}]
+    doc["tree"]["children"] = [
+        leaves[0],
+        {"name": "handling", "kind": "arbitrator", "fitness": "F2", "children": leaves[1:]},
+    ]
 
 
 BAD = [
     (_set(["tree", "children", 0, "netwrk"], {}), "tree.children[0].netwrk", "unknown field; known: name, kind"),
-    (_set(["tree", "children", 1, "fitness"], "F_xy"), "tree.children[1].fitness",
-     "unknown term 'F_xy'; known: F_ex, F_de, F_tr, F1, F2"),
+    (
+        _set(["tree", "children", 1, "fitness"], "F_xy"),
+        "tree.children[1].fitness",
+        "unknown term 'F_xy'; known: F_ex, F_de, F_tr, F1, F2",
+    ),
     (_delete(["tree", "children", 2, "fitness"]), "tree.children[2].fitness", "is missing"),
-    (_set(["tree", "children", 0, "network", "inputs", 1], "ir9"), "tree.children[0].network.inputs[1]",
-     "unknown input 'ir9'; known: ir0"),
+    (
+        _set(["tree", "children", 0, "network", "inputs", 1], "ir9"),
+        "tree.children[0].network.inputs[1]",
+        "unknown input 'ir9'; known: ir0",
+    ),
     (_cycle, "tree.children[1].training.otherwise", "a cycle: decomposition → transportation → decomposition"),
-    (_set(["tree", "children", 1, "training", "otherwise"], "allocation"), "tree.children[1].training.otherwise",
-     "a cycle: decomposition → allocation → decomposition"),
-    (_set(["tree", "children", 1, "training", "otherwise"], "pushing"), "tree.children[1].training.otherwise",
-     "'pushing' is not another node of this tree"),
-    (_set(["tree", "training"], {"drives": "package_in_view", "otherwise": "exploration"}), "tree.training",
-     "the root drives always"),
+    (
+        _set(["tree", "children", 1, "training", "otherwise"], "allocation"),
+        "tree.children[1].training.otherwise",
+        "a cycle: decomposition → allocation → decomposition",
+    ),
+    (
+        _set(["tree", "children", 1, "training", "otherwise"], "pushing"),
+        "tree.children[1].training.otherwise",
+        "'pushing' is not another node of this tree",
+    ),
+    (
+        _set(["tree", "training"], {"drives": "package_in_view", "otherwise": "exploration"}),
+        "tree.training",
+        "the root drives always",
+    ),
     (_set(["world"], {"n_packages": 200}), "world.n_packages", "the objects cannot be placed"),
     (_set(["world"], {"n_robots": 900}), "world.n_robots", "cannot be placed without overlap"),
     (_set(["world"], {"arena_widht": 90.0}), "world.arena_widht", "unknown field"),
     (_set(["world"], {"decomp_center": [50.0]}), "world.decomp_center", "must be a list of 2 numbers"),
-    (_set(["tree", "network"], {"hidden": 10, "outputs": 2}), "tree.network.outputs",
-     "one output per child (3), got 2"),
-    (_set(["tree", "children", 2, "network", "outputs"], 3), "tree.children[2].network.outputs",
-     "whose gripper is 'always' has 2 outputs"),
-    (_set(["tree", "children", 1, "name"], "exploration"), "tree.children[1].name",
-     "'exploration' is already the name of tree.children[0]"),
-    (_set(["tree", "children", 0, "evolution"], {"lam": 0}), "tree.children[0].evolution.lam",
-     "must be an integer in 1..1000"),
-    (_set(["tree", "children", 0, "evolution"], {"mu": 9, "lam": 4}), "tree.children[0].evolution.lam",
-     "must be at least mu (9)"),
+    (
+        _set(["tree", "network"], {"hidden": 10, "outputs": 2}),
+        "tree.network.outputs",
+        "one output per child (3), got 2",
+    ),
+    (
+        _set(["tree", "children", 2, "network", "outputs"], 3),
+        "tree.children[2].network.outputs",
+        "whose gripper is 'always' has 2 outputs",
+    ),
+    (
+        _set(["tree", "children", 1, "name"], "exploration"),
+        "tree.children[1].name",
+        "'exploration' is already the name of tree.children[0]",
+    ),
+    (
+        _set(["tree", "children", 0, "evolution"], {"lam": 0}),
+        "tree.children[0].evolution.lam",
+        "must be an integer in 1..1000",
+    ),
+    (
+        _set(["tree", "children", 0, "evolution"], {"mu": 9, "lam": 4}),
+        "tree.children[0].evolution.lam",
+        "must be at least mu (9)",
+    ),
     (_set(["preset"], []), "preset", "must be one of"),
     (_set(["tree", "children", 1, "fitness"], {"term": []}), "tree.children[1].fitness.term", "unknown term"),
     (_set(["tree", "children", 1, "gripper"], []), "tree.children[1].gripper", "must be one of"),
@@ -154,15 +204,24 @@ BAD = [
     (_set(["world"], {"failures": 40}), "world.failures", "40 robots cannot fail in a swarm of 30"),
     (_set(["world"], {"sensor_noise": 20}), "world.sensor_noise", "must be a σ in [0, 10.0]"),
     (_set(["name"], "../escape"), "name", "must be 1 to 64 letters"),
-    (_set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
-     "tree.children[1].fitness.collision_weight", "applies to F_ex only"),
+    (
+        _set(["tree", "children", 1, "fitness"], {"term": "F_de", "collision_weight": 1.0}),
+        "tree.children[1].fitness.collision_weight",
+        "applies to F_ex only",
+    ),
     (_set(["format"], "swarmevo.experiment/9"), "format", "must be 'swarmevo.experiment/1'"),
-    (_set(["tree", "fitness"], {"sum": {"sum_d_ir": 1.0, "happiness": 2.0}}), "tree.fitness.sum.happiness",
-     "unknown field; known: resources_collected"),
+    (
+        _set(["tree", "fitness"], {"sum": {"sum_d_ir": 1.0, "happiness": 2.0}}),
+        "tree.fitness.sum.happiness",
+        "unknown field; known: resources_collected",
+    ),
     (_set(["tree", "fitness"], {"sum": {}}), "tree.fitness.sum", "needs at least one term"),
     (_set(["tree", "fitness"], {"sum": {"sum_d_ir": "a lot"}}), "tree.fitness.sum.sum_d_ir", "must be a finite number"),
-    (_set(["tree", "children", 0, "gripper"], "output"), "tree.children[0].network.outputs",
-     "whose gripper is 'output' has 3 outputs"),
+    (
+        _set(["tree", "children", 0, "gripper"], "output"),
+        "tree.children[0].network.outputs",
+        "whose gripper is 'output' has 3 outputs",
+    ),
     (_set(["tree", "children", 0, "name"], "scout"), "tree.children[0].task", "is missing: a leaf not named"),
     (_set(["tree", "children", 0, "task"], "flying"), "tree.children[0].task", "must be one of"),
     (_set(["tree", "task"], "exploration"), "tree.task", "belongs to a leaf"),
@@ -190,9 +249,15 @@ def test_text_that_is_not_a_document_is_refused_in_one_line():
     doc = _composite()
     deep = doc["tree"]
     for level in range(8):  # nine levels of arbitrators: one more than a tree may have
-        deep["children"][1] = {"name": f"a{level}", "kind": "arbitrator", "fitness": "F2",
-                               "children": [copy.deepcopy(doc["tree"]["children"][0]) | {"name": f"e{level}", "task": "exploration"},
-                                            deep["children"][1]]}
+        deep["children"][1] = {
+            "name": f"a{level}",
+            "kind": "arbitrator",
+            "fitness": "F2",
+            "children": [
+                copy.deepcopy(doc["tree"]["children"][0]) | {"name": f"e{level}", "task": "exploration"},
+                deep["children"][1],
+            ],
+        }
         deep = deep["children"][1]
     with pytest.raises(ConfigError, match="deeper than a tree may be"):
         from_dict(doc)
@@ -208,13 +273,28 @@ def test_evolve_takes_a_document_and_refuses_a_bad_one_in_one_line(tmp_path):
     from services.cli.local import spec_from_args
 
     with pytest.raises(ConfigError, match="not both"):
-        spec_from_args(build_parser().parse_args(["evolve", str(PAPER / "single-a-F2.yaml"), "--experiment",
-                                                  "single-a", "--out", "o"]))
+        spec_from_args(
+            build_parser().parse_args(
+                ["evolve", str(PAPER / "single-a-F2.yaml"), "--experiment", "single-a", "--out", "o"]
+            )
+        )
     with pytest.raises(ConfigError, match="missing: --experiment, --fitness, --preset, --seed"):
         spec_from_args(build_parser().parse_args(["evolve", "--out", "o"]))
 
-    good = swarmevo("evolve", str(PAPER / "single-a-F2.yaml"), "--preset", "smoke", "--seed", "4", "--workers", "1",
-                    "--set", "steps_full=60", "--out", str(tmp_path / "run"))
+    good = swarmevo(
+        "evolve",
+        str(PAPER / "single-a-F2.yaml"),
+        "--preset",
+        "smoke",
+        "--seed",
+        "4",
+        "--workers",
+        "1",
+        "--set",
+        "steps_full=60",
+        "--out",
+        str(tmp_path / "run"),
+    )
     assert good.returncode == 0, good.stderr
     kept = load_source(tmp_path / "run" / "experiment.json")
     assert kept == load_source(PAPER / "single-a-F2.yaml")
@@ -227,8 +307,9 @@ def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_docum
 
     from services.run.documents.schema import experiment_schema, schema_text
 
-    assert (ROOT / "experiments" / "schema.json").read_text() == schema_text(), \
+    assert (ROOT / "experiments" / "schema.json").read_text() == schema_text(), (
         "regenerate: python -m services.run.documents.schema > experiments/schema.json"
+    )
     validator = jsonschema.Draft202012Validator(experiment_schema())
     for path in sorted((ROOT / "experiments").rglob("*.yaml")):
         validator.validate(load_source(path))
@@ -236,10 +317,23 @@ def test_the_checked_in_schema_is_the_served_one_and_accepts_every_shipped_docum
         doc = _bad(change)
         if not validator.is_valid(doc):  # what the schema can say, it says; parse.py says the rest
             continue
-        assert field.endswith(("otherwise", "lam", "name", "tree", "training", "network", "task", "world.n_packages",
-                               "world.arena_width",
-                               "world.n_robots", "world.failures", "world.sensor_noise",
-                               "outputs")), field
+        assert field.endswith(
+            (
+                "otherwise",
+                "lam",
+                "name",
+                "tree",
+                "training",
+                "network",
+                "task",
+                "world.n_packages",
+                "world.arena_width",
+                "world.n_robots",
+                "world.failures",
+                "world.sensor_noise",
+                "outputs",
+            )
+        ), field
     assert json.loads(schema_text())["properties"]["format"] == {"const": "swarmevo.experiment/1"}
 
 
@@ -275,8 +369,16 @@ def test_the_depth_2_example_evolves_an_arbitrator_over_an_arbitrator_that_plays
 
 
 def test_experiment_compare_refuses_documents_it_cannot_compare_in_one_line(tmp_path):
-    twice = swarmevo("experiment", "compare", str(PAPER / "composite-F2.yaml"), str(PAPER / "composite-F2.yaml"),
-                     "--preset", "smoke", "--out", str(tmp_path / "out"))
+    twice = swarmevo(
+        "experiment",
+        "compare",
+        str(PAPER / "composite-F2.yaml"),
+        str(PAPER / "composite-F2.yaml"),
+        "--preset",
+        "smoke",
+        "--out",
+        str(tmp_path / "out"),
+    )
     assert twice.returncode == 2 and "two documents are named 'composite-F2'" in twice.stderr
 
 
@@ -287,8 +389,12 @@ def test_a_champion_carries_its_world_and_plays_back_in_it(tmp_path):
 
     source = load_source(ROOT / "experiments" / "examples" / "swarm-60.yaml")
     spec = DocumentSpec.make(source, "smoke", 3, {**TINY, "generations": 1})
-    single = DocumentSpec.make({**paper_document("single-a", "F2", preset="smoke"), "world": source["world"]},
-                               "smoke", 3, {**TINY, "generations": 1})
+    single = DocumentSpec.make(
+        {**paper_document("single-a", "F2", preset="smoke"), "world": source["world"]},
+        "smoke",
+        3,
+        {**TINY, "generations": 1},
+    )
     champion = run_experiment(single, LocalEvaluator())["single-a"].champion
     assert champion.provenance["world"]["n_robots"] == 60 and champion.provenance["world"] == spec.document.world
     path = tmp_path / "single-a-60.json"
@@ -298,8 +404,9 @@ def test_a_champion_carries_its_world_and_plays_back_in_it(tmp_path):
     assert art.evolved_world(art.load(path)).n_robots == 60
     steps, metrics, frames = replay(path.read_text(), 9, 50, 25)
     assert len(frames["frames"][0]["robots"]) == 60  # the replay rebuilt the 60-robot world
-    paper = run_experiment(ExperimentSpec.make("single-a", "F2", "smoke", 3, {**TINY, "generations": 1}),
-                           LocalEvaluator())["single-a"].champion
+    paper = run_experiment(
+        ExperimentSpec.make("single-a", "F2", "smoke", 3, {**TINY, "generations": 1}), LocalEvaluator()
+    )["single-a"].champion
     assert paper.provenance["world"] == {} and art.evolved_world(paper).n_robots == 30
 
 
@@ -325,8 +432,14 @@ def test_a_leaf_of_its_own_reads_the_inputs_it_names(tmp_path):
     from worker.sim.world import World
 
     doc = _composite()
-    scout = {"name": "scout", "kind": "leaf", "task": "exploration", "fitness": "F_ex", "gripper": "never",
-             "network": {"inputs": [f"ir{k}" for k in range(8)], "hidden": 4}}
+    scout = {
+        "name": "scout",
+        "kind": "leaf",
+        "task": "exploration",
+        "fitness": "F_ex",
+        "gripper": "never",
+        "network": {"inputs": [f"ir{k}" for k in range(8)], "hidden": 4},
+    }
     doc["tree"]["children"][0] = scout
     for leaf in doc["tree"]["children"][1:]:
         leaf["training"]["otherwise"] = "scout"
@@ -367,8 +480,13 @@ def test_values_no_document_can_carry_are_one_line():
     doc["world"] = {"arena_height": 1e9}
     with pytest.raises(ConfigError, match="world.arena_height: must be a number of at most 1000"):
         DocumentSpec.make(doc)
-    doc["world"] = {"bollard_spacing": 0.004, "bollard_radius": 0.001, "resource_radius": 0.001,
-                    "robot_radius": 0.001, "package_side": 0.01}
+    doc["world"] = {
+        "bollard_spacing": 0.004,
+        "bollard_radius": 0.001,
+        "resource_radius": 0.001,
+        "robot_radius": 0.001,
+        "package_side": 0.01,
+    }
     with pytest.raises(ConfigError, match="world.bollard_spacing"):
         DocumentSpec.make(doc)
     dated = yaml.safe_load("2024-01-01: x")

@@ -56,8 +56,10 @@ def test_each_robots_reward_is_the_way_home_of_the_resource_it_carries():
     for _ in range(1500):
         wheels, gripper, _ = policy.act(np.stack([obs[a] for a in env.possible_agents]))
         holding, before = env.world.holding.copy(), _e(env.world)
-        actions = {a: np.array([wheels[i, 0], wheels[i, 1], 1.0 if gripper[i] else -1.0])
-                   for i, a in enumerate(env.possible_agents)}
+        actions = {
+            a: np.array([wheels[i, 0], wheels[i, 1], 1.0 if gripper[i] else -1.0])
+            for i, a in enumerate(env.possible_agents)
+        }
         obs, rewards, _, _, _ = env.step(actions)
         after = _e(env.world)
         expected = np.where(holding >= 0, before[holding] - after[holding], 0.0)
@@ -81,8 +83,10 @@ def test_an_evolved_network_drives_the_env_as_it_drives_the_world():
     ctl.reset()
     while env.agents:
         wheels, gripper, _ = ctl.act(np.stack([obs[a] for a in env.possible_agents]))
-        actions = {a: np.array([wheels[i, 0], wheels[i, 1], 1.0 if gripper[i] else -1.0])
-                   for i, a in enumerate(env.possible_agents)}
+        actions = {
+            a: np.array([wheels[i, 0], wheels[i, 1], 1.0 if gripper[i] else -1.0])
+            for i, a in enumerate(env.possible_agents)
+        }
         obs, *_ = env.step(actions)
     reference = run_episode(World(WorldConfig()), controller_from_artefact(artefact, 30), 6, 300)
     assert env.world.result().resources_collected == reference.resources_collected

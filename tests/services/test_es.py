@@ -85,14 +85,16 @@ def test_selection_reduces_a_sphere_tenfold():
 
 def test_resume_from_a_state_draws_what_an_uninterrupted_run_draws():
     params = es.ESParams(3, 8, 5)
+
     def run(split):
         state = es.init(params, _gen(0))
         for g in range(6):
             if g == split:
                 state = es.ESState(**{f: getattr(state, f) for f in state.__dataclass_fields__})
             off = es.ask(state, params, _gen(100 + g))
-            state = es.tell(state, params, off, -np.sum(off.genomes ** 2, axis=1))
+            state = es.tell(state, params, off, -np.sum(off.genomes**2, axis=1))
         return state
+
     assert run(-1) == run(3)
 
 
@@ -115,8 +117,9 @@ def test_ask_from_draws_made_ahead_equals_ask_from_the_generator_and_the_referen
     # the formula as first written (parent + σ·z, then clipped), from the same generator
     rng = _gen(4)
     parent = rng.integers(0, params.mu, size=params.lam)
-    sigma = np.clip(state.sigmas[parent] * np.exp(params.tau * rng.standard_normal(params.lam)),
-                    params.sigma_min, params.sigma_max)
+    sigma = np.clip(
+        state.sigmas[parent] * np.exp(params.tau * rng.standard_normal(params.lam)), params.sigma_min, params.sigma_max
+    )
     genes = np.clip(state.parents[parent] + sigma[:, None] * rng.standard_normal((params.lam, params.n)), -1, 1)
     for off in (direct, ahead):
         assert np.array_equal(off.genomes, genes) and np.array_equal(off.sigmas, sigma)

@@ -47,19 +47,21 @@ def test_the_efficiency_table_compares_the_chosen_cut_with_one_task_per_candidat
     assert rows[0]["one_task_per_candidate"] == pytest.approx(100 / 128, abs=0.01)
 
 
-@pytest.mark.parametrize("lam, episodes, workers, seconds", [(50, 2, 2, 0.72), (128, 5, 64, 0.3), (120, 2, 2, 0.01),
-                                                             (100, 5, 64, 0.3), (7, 3, 4, 1.0)])
+@pytest.mark.parametrize(
+    "lam, episodes, workers, seconds",
+    [(50, 2, 2, 0.72), (128, 5, 64, 0.3), (120, 2, 2, 0.01), (100, 5, 64, 0.3), (7, 3, 4, 1.0)],
+)
 def test_the_units_cover_every_episode_once_and_the_last_wave_is_finer(lam, episodes, workers, seconds):
     plan = plan_tasks(lam, episodes, workers, seconds)
     units = task_units(plan, lam, episodes)
     assert len(units) == plan.tasks
     covered = np.zeros((lam, episodes), int)
     for s, n, f, u in units:
-        covered[s:s + n, f:f + u] += 1
+        covered[s : s + n, f : f + u] += 1
     assert (covered == 1).all()
     bulk = plan.candidates_per_task * plan.episodes_per_task
     if plan.tail_units:
-        assert all(n * u < bulk for _, n, _, u in units[-plan.tail_units:])
+        assert all(n * u < bulk for _, n, _, u in units[-plan.tail_units :])
         assert plan.tail_episodes * seconds >= 0.125 or plan.tail_episodes == plan.episodes_per_task
     else:
         assert plan.candidates_per_task == 1 and plan.episodes_per_task == 1 or plan.tail_episodes == 0

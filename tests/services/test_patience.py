@@ -56,8 +56,9 @@ def test_the_loop_survives_an_error_and_goes_on():
     repo.claim_run = claim
     coordinator = Coordinator(repo, LocalEvaluator(), poll_seconds=0.05)
     problems = []
-    loop = threading.Thread(target=coordinator.serve, kwargs={"on_idle": lambda: problems.append(
-        coordinator.health.problem())}, daemon=True)
+    loop = threading.Thread(
+        target=coordinator.serve, kwargs={"on_idle": lambda: problems.append(coordinator.health.problem())}, daemon=True
+    )
     loop.start()
     deadline = time.monotonic() + 10
     while len(problems) < 2 and time.monotonic() < deadline:

@@ -23,7 +23,9 @@ def test_smoke_arm(experiment, fitness):
     spec = ExperimentSpec.make(experiment, fitness, "smoke", 9)
     records = []
     outcomes = run_experiment(spec, LocalEvaluator(), on_generation=records.append)
-    expected = ["exploration", "decomposition", "transportation", "allocation"] if experiment == "composite" else [experiment]
+    expected = (
+        ["exploration", "decomposition", "transportation", "allocation"] if experiment == "composite" else [experiment]
+    )
     assert sorted(outcomes) == sorted(expected)
     assert len(records) == 2 * len(expected)  # two generations per stage
     top = outcomes[expected[-1]]
@@ -43,13 +45,16 @@ def test_champion_artefact_reproduces_its_heldout_metrics():
     loaded = art.loads(champion.to_json())
     heldout = loaded.provenance["heldout"]
     world = World()
-    results = [run_episode(world, controller_from_artefact(loaded, 30), s, loaded.provenance["steps"])
-               for s in heldout["seeds"]]
+    results = [
+        run_episode(world, controller_from_artefact(loaded, 30), s, loaded.provenance["steps"])
+        for s in heldout["seeds"]
+    ]
     assert np.mean([r.resources_collected for r in results]) == heldout["resources_collected"]
     assert np.mean([r.sum_d_ir for r in results]) == heldout["sum_d_ir"]
     # and every episode on its own, as the artefact (and the api's champion) carries it
-    assert [{k: v for k, v in e.items() if k not in ("seed", "fitness")} for e in heldout["episodes"]] == \
-        [r.as_dict() for r in results]
+    assert [{k: v for k, v in e.items() if k not in ("seed", "fitness")} for e in heldout["episodes"]] == [
+        r.as_dict() for r in results
+    ]
     assert [e["seed"] for e in heldout["episodes"]] == heldout["seeds"]
     assert [e["fitness"] for e in heldout["episodes"]] == heldout["episode_fitness"]
 
@@ -67,8 +72,23 @@ def test_same_seed_same_run():
 
 
 def test_evolve_command_leaves_history_champions_and_plots(tmp_path):
-    out = swarmevo("evolve", "--experiment", "composite", "--fitness", "F2", "--preset", "smoke", "--seed", "1",
-                   "--out", str(tmp_path), "--workers", "1", "--set", "lam=5")
+    out = swarmevo(
+        "evolve",
+        "--experiment",
+        "composite",
+        "--fitness",
+        "F2",
+        "--preset",
+        "smoke",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "1",
+        "--set",
+        "lam=5",
+    )
     assert out.returncode == 0, out.stderr
     assert "world steps" in out.stderr and "ETA" in out.stderr
     rows = [json.loads(line) for line in (tmp_path / "history.jsonl").read_text().splitlines()]
@@ -82,11 +102,41 @@ def test_evolve_command_leaves_history_champions_and_plots(tmp_path):
 
 
 def test_evolve_rejects_bad_overrides(tmp_path):
-    out = swarmevo("evolve", "--experiment", "composite", "--fitness", "F2", "--preset", "smoke", "--seed", "1",
-                   "--out", str(tmp_path), "--workers", "1", "--set", "lamda=5")
+    out = swarmevo(
+        "evolve",
+        "--experiment",
+        "composite",
+        "--fitness",
+        "F2",
+        "--preset",
+        "smoke",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "1",
+        "--set",
+        "lamda=5",
+    )
     assert out.returncode == 2 and "overrides.lamda" in out.stderr
-    out = swarmevo("evolve", "--experiment", "composite", "--fitness", "F2", "--preset", "smoke", "--seed", "1",
-                   "--out", str(tmp_path), "--workers", "1", "--set", "mu=9")
+    out = swarmevo(
+        "evolve",
+        "--experiment",
+        "composite",
+        "--fitness",
+        "F2",
+        "--preset",
+        "smoke",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "1",
+        "--set",
+        "mu=9",
+    )
     assert out.returncode == 2 and "lam" in out.stderr
 
 

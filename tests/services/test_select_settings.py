@@ -9,16 +9,23 @@ from services.experiments.paper_comparison.select import choose, write_settings
 from services.experiments.paper_comparison.settings_files import load_arm_settings
 from worker.errors import ConfigError
 
-OVERRIDES = {"P": {}, "A": {"allocation_lam": 100, "allocation_episodes": 1},
-             "LA": {"generations": 30, "allocation_generations": 17, "allocation_lam": 100, "allocation_episodes": 1},
-             "G40": {"mu": 10, "lam": 60, "generations": 40}, "E1": {"episodes": 1, "generations": 40}}
+OVERRIDES = {
+    "P": {},
+    "A": {"allocation_lam": 100, "allocation_episodes": 1},
+    "LA": {"generations": 30, "allocation_generations": 17, "allocation_lam": 100, "allocation_episodes": 1},
+    "G40": {"mu": 10, "lam": 60, "generations": 40},
+    "E1": {"episodes": 1, "generations": 40},
+}
 
 
 def _folder(tuning, arm, setting, trials):
     folder = tuning / f"{arm}-{setting}"
     folder.mkdir(parents=True)
-    summary = {"preset": "small", "overrides": OVERRIDES[setting],
-               "table": {arm: {"trials": [{"collected": c, "unpacked": u} for c, u in trials]}}}
+    summary = {
+        "preset": "small",
+        "overrides": OVERRIDES[setting],
+        "table": {arm: {"trials": [{"collected": c, "unpacked": u} for c, u in trials]}},
+    }
     (folder / "summary.json").write_text(json.dumps(summary))
 
 
@@ -36,8 +43,11 @@ def test_the_rule_picks_by_collected_then_unpacked_then_cost_then_the_preset(tmp
     _folder(tuning, "single-b-F2", "E1", [(9.0, 0.0), (9.0, 0.0)])
     _folder(tuning, "single-b-F2", "G40", [(8.0, 0.0), (9.0, 0.0)])
     chosen = choose(tuning)
-    assert {arm: best.setting for arm, (best, _) in chosen.items()} == \
-        {"composite-F2": "A", "single-a-F2": "G40", "single-b-F2": "P"}
+    assert {arm: best.setting for arm, (best, _) in chosen.items()} == {
+        "composite-F2": "A",
+        "single-a-F2": "G40",
+        "single-b-F2": "P",
+    }
 
     settings = tmp_path / "settings"
     write_settings(chosen, settings, "PROTOCOL.md")
@@ -60,8 +70,10 @@ def test_the_ablation_takes_the_frozen_setting_apart_one_change_at_a_time():
     from services.experiments.paper_comparison.select import ablation_variants
 
     assert ablation_variants({}, "small") == {}
-    assert ablation_variants(OVERRIDES["A"], "small") == {"allocation_episodes=1": {"allocation_episodes": 1},
-                                                          "allocation_lam=100": {"allocation_lam": 100}}
+    assert ablation_variants(OVERRIDES["A"], "small") == {
+        "allocation_episodes=1": {"allocation_episodes": 1},
+        "allocation_lam=100": {"allocation_lam": 100},
+    }
     la = ablation_variants(OVERRIDES["LA"], "small")
     # in LA, generations=30 changed the leaves only (the arbitrator's stage had its own 17): alone, it keeps
     # the arbitrator's stage at the preset's 20
@@ -73,8 +85,11 @@ def test_the_ablation_takes_the_frozen_setting_apart_one_change_at_a_time():
 
 def test_a_setting_with_a_cancelled_trial_is_not_done(tmp_path):
     tuning = tmp_path / "tuning"
-    for arm, settings in (("composite-F2", ("P", "A", "LA")), ("single-a-F2", ("P", "G40", "E1")),
-                          ("single-b-F2", ("P", "G40", "E1"))):
+    for arm, settings in (
+        ("composite-F2", ("P", "A", "LA")),
+        ("single-a-F2", ("P", "G40", "E1")),
+        ("single-b-F2", ("P", "G40", "E1")),
+    ):
         for s in settings:
             _folder(tuning, arm, s, [(9.0, 0.0), (9.0, 0.0)])
     path = tuning / "single-b-F2-E1" / "summary.json"

@@ -11,9 +11,13 @@ from worker.errors import ConfigError
 def test_artefacts_go_beside_the_database_unless_a_folder_is_named(tmp_path):
     assert Settings(database_url=f"sqlite:///{tmp_path}/lab/runs.db").artefacts_folder == tmp_path / "lab" / "artefacts"
     assert Settings().artefacts_folder == Path("var/artefacts")  # beside the default var/swarmevo.db
-    assert Settings(database_url=f"sqlite:///{tmp_path}/runs.db", artefact_dir=tmp_path / "elsewhere"
-                    ).artefacts_folder == tmp_path / "elsewhere"
-    assert Settings(database_url="postgresql+psycopg://lab@db.example/swarmevo").artefacts_folder == Path("var/artefacts")
+    assert (
+        Settings(database_url=f"sqlite:///{tmp_path}/runs.db", artefact_dir=tmp_path / "elsewhere").artefacts_folder
+        == tmp_path / "elsewhere"
+    )
+    assert Settings(database_url="postgresql+psycopg://lab@db.example/swarmevo").artefacts_folder == Path(
+        "var/artefacts"
+    )
 
 
 def test_a_database_url_is_sqlite_or_postgres_and_its_password_is_never_echoed():

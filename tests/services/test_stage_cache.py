@@ -113,21 +113,25 @@ def test_a_run_that_took_cached_leaves_and_died_resumes_to_the_uninterrupted_res
 
 def test_the_key_is_what_fixes_the_outcome_and_not_where_a_champion_came_from():
     plans = {p.stage: p for p in _spec("F2").stages()}
-    leaf = elman_artefact("exploration", np.linspace(-0.5, 0.5, _genes("exploration")), 0.05,
-                          provenance={"run_id": "one"})
+    leaf = elman_artefact(
+        "exploration", np.linspace(-0.5, 0.5, _genes("exploration")), 0.05, provenance={"run_id": "one"}
+    )
     frozen = {"exploration": leaf}
     world, sw = WorldConfig(), software()
     key = stage_key(21, plans["decomposition"], frozen, world, sw)
-    assert key == stage_key(21, plans["decomposition"], {"exploration": replace(leaf, provenance={"run_id": "two"})},
-                            world, sw)
+    assert key == stage_key(
+        21, plans["decomposition"], {"exploration": replace(leaf, provenance={"run_id": "two"})}, world, sw
+    )
     changed = replace(leaf, genome=leaf.genome.copy())
     changed.genome[0] = 0.25
-    others = [stage_key(22, plans["decomposition"], frozen, world, sw),
-              stage_key(21, replace(plans["decomposition"], steps=61), frozen, world, sw),
-              stage_key(21, plans["decomposition"], {"exploration": changed}, world, sw),
-              stage_key(21, plans["decomposition"], frozen, replace(world, n_robots=31), sw),
-              stage_key(21, plans["decomposition"], frozen, world, {**sw, "numpy": "0.0"}),
-              stage_key(21, plans["transportation"], frozen, world, sw)]
+    others = [
+        stage_key(22, plans["decomposition"], frozen, world, sw),
+        stage_key(21, replace(plans["decomposition"], steps=61), frozen, world, sw),
+        stage_key(21, plans["decomposition"], {"exploration": changed}, world, sw),
+        stage_key(21, plans["decomposition"], frozen, replace(world, n_robots=31), sw),
+        stage_key(21, plans["decomposition"], frozen, world, {**sw, "numpy": "0.0"}),
+        stage_key(21, plans["transportation"], frozen, world, sw),
+    ]
     assert len({key, *others}) == 1 + len(others)
 
 

@@ -10,10 +10,15 @@ from worker.seeding import generator
 
 
 def _same(a: es.ESState, b: es.ESState) -> bool:
-    return (a.generation == b.generation and a.best_generation == b.best_generation
-            and np.array_equal(a.parents, b.parents) and np.array_equal(a.sigmas, b.sigmas)
-            and np.array_equal(a.best_genome, b.best_genome) and a.best_sigma == b.best_sigma
-            and (a.best_fitness == b.best_fitness or (math.isinf(a.best_fitness) and math.isinf(b.best_fitness))))
+    return (
+        a.generation == b.generation
+        and a.best_generation == b.best_generation
+        and np.array_equal(a.parents, b.parents)
+        and np.array_equal(a.sigmas, b.sigmas)
+        and np.array_equal(a.best_genome, b.best_genome)
+        and a.best_sigma == b.best_sigma
+        and (a.best_fitness == b.best_fitness or (math.isinf(a.best_fitness) and math.isinf(b.best_fitness)))
+    )
 
 
 def test_a_fresh_state_with_no_finite_best_round_trips():

@@ -18,8 +18,7 @@ from storage.records import SUCCEEDED
 from storage.repository import SqlRepository, utcnow
 from tests.helpers import CrashAfter, sqlite_repository
 
-SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 13, {"generations": 4, "lam": 5, "steps_full": 80,
-                                                             "heldout": 1})
+SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 13, {"generations": 4, "lam": 5, "steps_full": 80, "heldout": 1})
 
 
 def _generation_columns(engine) -> set[str]:

@@ -74,7 +74,11 @@ def test_a12_and_holm():
     # Holm: sorted 0.01, 0.02, 0.04 → 0.03, 0.04, 0.04 (monotone), back in the given order
     assert holm([0.04, 0.01, 0.02]) == pytest.approx([0.04, 0.03, 0.04])
     assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])
-    rows = trial_tests({("c", "a", "collected"): (list(range(10, 18)), list(range(8))),
-                        ("c", "b", "collected"): ([1, 2, 3, 4, 5, 6, 7, 8], [1, 2, 3, 4, 5, 6, 7, 8])})
+    rows = trial_tests(
+        {
+            ("c", "a", "collected"): (list(range(10, 18)), list(range(8))),
+            ("c", "b", "collected"): ([1, 2, 3, 4, 5, 6, 7, 8], [1, 2, 3, 4, 5, 6, 7, 8]),
+        }
+    )
     assert rows[0]["holds"] and not rows[1]["holds"]
     assert rows[0]["p_holm"] == pytest.approx(2 * 2 / 12870) and rows[1]["p_holm"] == 1.0

@@ -21,7 +21,9 @@ TINY = {"generations": 3, "lam": 6, "steps_full": 60, "heldout": 1}
 def test_the_override_chooses_the_strategy_and_refuses_unknown_names():
     assert resolve("smoke").strategy == "mu-lambda"  # the paper's ES stays the default
     assert resolve("smoke", {"strategy": "cma"}).strategy == "cma"
-    assert {p.strategy for p in ExperimentSpec.make("composite", "F2", "smoke", 1, {"strategy": "cma"}).stages()} == {"cma"}
+    assert {p.strategy for p in ExperimentSpec.make("composite", "F2", "smoke", 1, {"strategy": "cma"}).stages()} == {
+        "cma"
+    }
     with pytest.raises(ConfigError, match="overrides.strategy: must be one of"):
         resolve("smoke", {"strategy": "nelder-mead"})
 

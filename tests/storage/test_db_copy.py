@@ -25,8 +25,7 @@ from storage.repository import utcnow
 from tests.helpers import ROOT, CrashAfter, sqlite_repository, swarmevo
 
 COMMITTED = ROOT / "docs/results/small/runs-f2/comparison.db"
-SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 17, {"generations": 4, "lam": 5, "steps_full": 80,
-                                                             "heldout": 1})
+SPEC = ExperimentSpec.make("single-a", "F2", "smoke", 17, {"generations": 4, "lam": 5, "steps_full": 80, "heldout": 1})
 
 
 def _hashes(url: str):
@@ -145,8 +144,9 @@ def test_a_copy_that_reads_back_otherwise_is_rolled_back_whole(tmp_path):
     dst = tmp_path / "tampered.db"
     assert swarmevo("db", "upgrade", "--database-url", f"sqlite:///{dst}").returncode == 0
     with sqlite3.connect(dst) as db:  # the destination changes what it is given: the check must see it
-        db.execute("CREATE TRIGGER tamper AFTER INSERT ON runs BEGIN "
-                   "UPDATE runs SET name = name || '!' WHERE id = NEW.id; END")
+        db.execute(
+            "CREATE TRIGGER tamper AFTER INSERT ON runs BEGIN UPDATE runs SET name = name || '!' WHERE id = NEW.id; END"
+        )
     refused = swarmevo("db", "copy", source.removeprefix("sqlite:///"), str(dst))
     assert refused.returncode == 2 and "the copy of runs differs from its source" in refused.stderr
     assert "nothing was committed" in refused.stderr
@@ -159,8 +159,10 @@ def test_sql_null_and_json_null_stay_what_they_were(tmp_path):
     with sqlite3.connect(path) as db:
         run = db.execute("SELECT id FROM runs LIMIT 1").fetchone()[0]
         for index, episodes in ((0, None), (1, "null"), (2, '[{"fitness": 1.5}]')):
-            db.execute("INSERT INTO candidates VALUES (?, 'single-a', 99, ?, x'00', 0.1, NULL, ?, 0, NULL)",
-                       (run, index, episodes))
+            db.execute(
+                "INSERT INTO candidates VALUES (?, 'single-a', 99, ?, x'00', 0.1, NULL, ?, 0, NULL)",
+                (run, index, episodes),
+            )
     assert swarmevo("db", "copy", path, str(tmp_path / "b.db")).returncode == 0
     query = 'SELECT "index", episodes IS NULL, episodes FROM candidates ORDER BY "index"'
     with sqlite3.connect(path) as a, sqlite3.connect(tmp_path / "b.db") as b:

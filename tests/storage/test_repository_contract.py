@@ -84,8 +84,9 @@ def test_candidates_results_and_generations_are_idempotent(repo):
     assert repo.get_run(run.id).generations_done == 2
     # the progress view's rows: the same generations, metrics and times, without the ES state
     light = repo.generation_metrics(run.id, after=-1)
-    assert [(x.stage, x.index, x.seq, x.metrics, x.committed_at) for x in light] == \
-        [(g.stage, g.index, g.seq, g.metrics, g.committed_at) for g in repo.generations(run.id)]
+    assert [(x.stage, x.index, x.seq, x.metrics, x.committed_at) for x in light] == [
+        (g.stage, g.index, g.seq, g.metrics, g.committed_at) for g in repo.generations(run.id)
+    ]
     assert not hasattr(light[0], "state") and [x.seq for x in repo.generation_metrics(run.id, after=0)] == [1]
 
 
@@ -93,15 +94,33 @@ def test_champions_are_committed_with_their_generation_and_queried(repo):
     run = repo.create_run("a", SPEC, 8, 1000)
     repo.claim_run("c", 30)
     for stage, score in (("exploration", 5.0), ("allocation", 9.0)):
-        champ = NewChampion(stage, "composite", "F_ex" if stage == "exploration" else "F2", "F2", score,
-                            {"seeds": [1], "resources_collected": 1.0}, f"{stage:0<64}"[:64], '{"doc": 1}')
+        champ = NewChampion(
+            stage,
+            "composite",
+            "F_ex" if stage == "exploration" else "F2",
+            "F2",
+            score,
+            {"seeds": [1], "resources_collected": 1.0},
+            f"{stage:0<64}"[:64],
+            '{"doc": 1}',
+        )
         repo.commit_generation(run.id, "c", stage, 0, STATE, {}, {}, champion=champ)
     rows, count = repo.champions(experiment="composite")
     assert count == 2 and [c.stage for c in rows] == ["allocation", "exploration"]  # by held-out fitness
     assert repo.champions(stage="exploration")[0][0].heldout_fitness == 5.0
     weighted = "sum:coverage=0.1,sum_d_ir=1.0,sum_d_rp=0.1"  # a document's fitness: longer than F2 (0006)
-    repo.commit_generation(run.id, "c", "transportation", 0, STATE, {}, {}, champion=NewChampion(
-        "transportation", "composite", weighted, weighted, 1.0, {"seeds": [1]}, "t" * 64, '{"doc": 2}'))
+    repo.commit_generation(
+        run.id,
+        "c",
+        "transportation",
+        0,
+        STATE,
+        {},
+        {},
+        champion=NewChampion(
+            "transportation", "composite", weighted, weighted, 1.0, {"seeds": [1]}, "t" * 64, '{"doc": 2}'
+        ),
+    )
     assert repo.champion_of(run.id, "transportation").fitness_function == weighted
     top = repo.champion_of(run.id, "allocation")
     assert repo.get_champion(top.id) == top and repo.artefact(top.artefact_sha256) == '{"doc": 1}'
@@ -110,8 +129,9 @@ def test_champions_are_committed_with_their_generation_and_queried(repo):
 
 
 def test_an_imported_champion_is_a_finished_run_with_its_reference_once(repo):
-    champ = NewChampion("allocation", "composite", "F2", "F2", 275.3, {"seeds": [1], "resources_collected": 9.4},
-                        "c" * 64, '{"doc": 2}')
+    champ = NewChampion(
+        "allocation", "composite", "F2", "F2", 275.3, {"seeds": [1], "resources_collected": 9.4}, "c" * 64, '{"doc": 2}'
+    )
     spec = {**SPEC, "preset": "small", "reference": {"source": "composite-F2.json", "trials": 3}}
     first, created = repo.import_champion("ref-1", "reference composite-F2", spec, champ)
     assert created and first.reference == {"source": "composite-F2.json", "trials": 3}
@@ -164,11 +184,30 @@ def _evolve_stage(repo, run_id, owner, stage, key, generations=2, score=5.0):
     """A stage evolved under ``key``: marked, its generations committed, the last with its champion."""
     repo.mark_stage(run_id, owner, stage, key)
     for g in range(generations):
-        champ = (NewChampion(stage, "composite", "F_ex", "F1", score, {"seeds": [1], "fitness": score},
-                             f"{run_id[:8]}{stage}".ljust(64, "0")[:64], '{"leaf": 1}')
-                 if g == generations - 1 else None)
-        repo.commit_generation(run_id, owner, stage, g, STATE, {"best": float(g), "mean": 0.5, "evaluations": 4},
-                               {"generations_done": g + 1, "world_steps_done": 100 * (g + 1)}, champion=champ)
+        champ = (
+            NewChampion(
+                stage,
+                "composite",
+                "F_ex",
+                "F1",
+                score,
+                {"seeds": [1], "fitness": score},
+                f"{run_id[:8]}{stage}".ljust(64, "0")[:64],
+                '{"leaf": 1}',
+            )
+            if g == generations - 1
+            else None
+        )
+        repo.commit_generation(
+            run_id,
+            owner,
+            stage,
+            g,
+            STATE,
+            {"best": float(g), "mean": 0.5, "evaluations": 4},
+            {"generations_done": g + 1, "world_steps_done": 100 * (g + 1)},
+            champion=champ,
+        )
 
 
 def test_a_finished_stage_is_found_by_its_key_and_copied_into_another_run_once(repo):
@@ -191,11 +230,15 @@ def test_a_finished_stage_is_found_by_its_key_and_copied_into_another_run_once(r
     assert not repo.adopt_stage(run.id, "c2", "exploration", key, source.id, 300)  # once
     assert repo.stage_sources(run.id) == {"exploration": source.id} and repo.stage_sources(source.id) == {}
     copied, original = repo.generations(run.id), repo.generations(source.id)
-    assert [(g.stage, g.index, g.state, g.metrics) for g in copied] == \
-        [(g.stage, g.index, g.state, g.metrics) for g in original]
+    assert [(g.stage, g.index, g.state, g.metrics) for g in copied] == [
+        (g.stage, g.index, g.state, g.metrics) for g in original
+    ]
     mine, theirs = repo.champion_of(run.id, "exploration"), repo.champion_of(source.id, "exploration")
-    assert (mine.artefact_sha256, mine.heldout, mine.heldout_fitness) == \
-        (theirs.artefact_sha256, theirs.heldout, theirs.heldout_fitness)
+    assert (mine.artefact_sha256, mine.heldout, mine.heldout_fitness) == (
+        theirs.artefact_sha256,
+        theirs.heldout,
+        theirs.heldout_fitness,
+    )
     assert mine.final_fitness == "F2" and theirs.final_fitness == "F1"  # each run's own arm
     after = repo.get_run(run.id)
     # the generations count as progress; the world steps were the source's, so they leave the total
@@ -232,13 +275,29 @@ def test_a_stage_begun_under_one_key_and_resumed_under_another_is_never_handed_o
     repo.mark_stage(run.id, "c", "exploration", "1" * 64)
     repo.commit_generation(run.id, "c", "exploration", 0, STATE, {}, {})
     repo.mark_stage(run.id, "c", "exploration", "2" * 64)  # resumed by other code
-    repo.commit_generation(run.id, "c", "exploration", 1, STATE, {}, {}, champion=NewChampion(
-        "exploration", "composite", "F_ex", "F2", 1.0, {}, "e" * 64, "{}"))
+    repo.commit_generation(
+        run.id,
+        "c",
+        "exploration",
+        1,
+        STATE,
+        {},
+        {},
+        champion=NewChampion("exploration", "composite", "F_ex", "F2", 1.0, {}, "e" * 64, "{}"),
+    )
     assert repo.cached_stage("1" * 64, exclude_run="x") is None and repo.cached_stage("2" * 64, exclude_run="x") is None
     repo.mark_stage(run.id, "c", "decomposition", "3" * 64)
     repo.mark_stage(run.id, "c", "decomposition", "3" * 64)  # the same key again changes nothing
-    repo.commit_generation(run.id, "c", "decomposition", 0, STATE, {}, {}, champion=NewChampion(
-        "decomposition", "composite", "F_de", "F2", 1.0, {}, "d" * 64, "{}"))
+    repo.commit_generation(
+        run.id,
+        "c",
+        "decomposition",
+        0,
+        STATE,
+        {},
+        {},
+        champion=NewChampion("decomposition", "composite", "F_de", "F2", 1.0, {}, "d" * 64, "{}"),
+    )
     assert repo.cached_stage("3" * 64, exclude_run="x") == run.id
 
 
@@ -323,6 +382,7 @@ def test_the_change_token_moves_with_every_commit_of_any_connection(repo):
     if isinstance(repo, MemoryRepository):
         assert repo.change_token() is None and asyncio.run(repo.change_token_async()) is None
         return
+
     async def on_a_loop(between=None):  # the loop's own token, before and after ``between``
         before = await repo.change_token_async()
         if between is not None:

@@ -14,9 +14,20 @@ from worker.sim.metrics import EpisodeResult
 
 
 def _result(**kw):
-    base = dict(steps=100, resources_collected=2, packages_unpacked=1, coverage=30.0, collisions=4, sum_d_ir=12.5,
-                sum_d_rp=6.0, r_decomposition=40, r_transportation=10, steps_exploration=0,
-                steps_decomposition=0, steps_transportation=0)
+    base = dict(
+        steps=100,
+        resources_collected=2,
+        packages_unpacked=1,
+        coverage=30.0,
+        collisions=4,
+        sum_d_ir=12.5,
+        sum_d_rp=6.0,
+        r_decomposition=40,
+        r_transportation=10,
+        steps_exploration=0,
+        steps_decomposition=0,
+        steps_transportation=0,
+    )
     base.update(kw)
     return EpisodeResult(**base)
 

@@ -29,8 +29,10 @@ def test_the_golden_episodes_exercise_the_events():
     assert sum(m["resources_collected"] for m in scripted) > 0 and sum(m["packages_unpacked"] for m in scripted) > 0
     composite = [e["metrics"] for e in GOLDEN["composite"]]
     # the random arbitrator hands robots to more than one leaf, so the tree's switching is covered
-    assert sum(min(m["steps_exploration"], m["steps_decomposition"] + m["steps_transportation"]) > 0
-               for m in composite) > 0
+    assert (
+        sum(min(m["steps_exploration"], m["steps_decomposition"] + m["steps_transportation"]) > 0 for m in composite)
+        > 0
+    )
     assert sum(m["collisions"] for m in composite) > 0
 
 

@@ -64,16 +64,17 @@ def test_the_portable_module_runs_without_swarmevo(tmp_path):
     rng = generator(3, 1)
     (tmp_path / "portable_controller.py").write_text(PORTABLE.read_text())
     (tmp_path / "champion.json").write_text(_composite(rng).to_json())
-    script = ("import json, sys, numpy as np\n"
-              "sys.path.insert(0, '.')\n"
-              "for name in ('worker', 'services', 'storage', 'api', 'numba', 'pymunk'):\n"
-              "    sys.modules[name] = None  # importing any of them now fails\n"
-              "from portable_controller import Controller\n"
-              "ctl = Controller(json.load(open('champion.json')), 30)\n"
-              "w, g, s = ctl.act(np.zeros((30, 20)))\n"
-              "print(w.shape, g.dtype, sorted(set(s.tolist())))\n")
-    out = subprocess.run([sys.executable, "-I", "-c", script], cwd=tmp_path, capture_output=True, text=True,
-                         timeout=60)
+    script = (
+        "import json, sys, numpy as np\n"
+        "sys.path.insert(0, '.')\n"
+        "for name in ('worker', 'services', 'storage', 'api', 'numba', 'pymunk'):\n"
+        "    sys.modules[name] = None  # importing any of them now fails\n"
+        "from portable_controller import Controller\n"
+        "ctl = Controller(json.load(open('champion.json')), 30)\n"
+        "w, g, s = ctl.act(np.zeros((30, 20)))\n"
+        "print(w.shape, g.dtype, sorted(set(s.tolist())))\n"
+    )
+    out = subprocess.run([sys.executable, "-I", "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("(30, 2) bool")
 

@@ -75,25 +75,49 @@ class Artefact:
     __hash__ = None  # type: ignore[assignment]
 
 
-def elman_artefact(task: str, genome: np.ndarray, sigma: float, provenance: dict | None = None,
-                   hidden: int | None = None, inputs: tuple[str, ...] | None = None) -> Artefact:
+def elman_artefact(
+    task: str,
+    genome: np.ndarray,
+    sigma: float,
+    provenance: dict | None = None,
+    hidden: int | None = None,
+    inputs: tuple[str, ...] | None = None,
+) -> Artefact:
     spec = TASKS[task]
-    return from_dict({
-        "format": FORMAT, "sensors": SENSORS, "kind": "elman", "task": task,
-        "inputs": list(inputs if inputs is not None else spec.inputs),
-        "hidden": hidden if hidden is not None else spec.hidden, "outputs": spec.outputs,
-        "genome": [float(g) for g in genome], "sigma": float(sigma), "provenance": provenance or {},
-    })
+    return from_dict(
+        {
+            "format": FORMAT,
+            "sensors": SENSORS,
+            "kind": "elman",
+            "task": task,
+            "inputs": list(inputs if inputs is not None else spec.inputs),
+            "hidden": hidden if hidden is not None else spec.hidden,
+            "outputs": spec.outputs,
+            "genome": [float(g) for g in genome],
+            "sigma": float(sigma),
+            "provenance": provenance or {},
+        }
+    )
 
 
-def composite_artefact(genome: np.ndarray, sigma: float, children: list[Artefact],
-                       provenance: dict | None = None, hidden: int = 10) -> Artefact:
-    return from_dict({
-        "format": FORMAT, "sensors": SENSORS, "kind": Experiment.COMPOSITE, "task": Stage.ALLOCATION,
-        "inputs": list(allocation_inputs(len(children))), "hidden": hidden, "outputs": len(children),
-        "genome": [float(g) for g in genome], "sigma": float(sigma),
-        "children": [c.to_dict() for c in children], "provenance": provenance or {},
-    })
+def composite_artefact(
+    genome: np.ndarray, sigma: float, children: list[Artefact], provenance: dict | None = None, hidden: int = 10
+) -> Artefact:
+    return from_dict(
+        {
+            "format": FORMAT,
+            "sensors": SENSORS,
+            "kind": Experiment.COMPOSITE,
+            "task": Stage.ALLOCATION,
+            "inputs": list(allocation_inputs(len(children))),
+            "hidden": hidden,
+            "outputs": len(children),
+            "genome": [float(g) for g in genome],
+            "sigma": float(sigma),
+            "children": [c.to_dict() for c in children],
+            "provenance": provenance or {},
+        }
+    )
 
 
 def _reject_constant(name: str) -> None:
@@ -120,8 +144,9 @@ def load(path: str | Path) -> Artefact:
     p = Path(path)
     try:
         if not p.is_file():  # a FIFO would block, /dev/zero never ends, a directory is not a file
-            raise ArtefactError("file", f"{p} is not a regular file" if p.exists() else f"cannot read {p}: "
-                                "No such file or directory")
+            raise ArtefactError(
+                "file", f"{p} is not a regular file" if p.exists() else f"cannot read {p}: No such file or directory"
+            )
         with p.open("rb") as f:
             raw = f.read(MAX_BYTES + 1)
     except OSError as exc:
@@ -151,10 +176,13 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     if doc.get("format") != FORMAT:
         raise err("format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
     if "sensors" not in doc:
-        raise SensorVersionError(f"{where}sensors", "this controller was evolved under SPEC v1 sensors (the held "
-                                 "resource not counted, counts as min(n, 10)/10); under v2 it would read other "
-                                 "inputs than it was evolved on, so its behaviour and stored metrics do not carry "
-                                 "over. Evolve it again with this version")
+        raise SensorVersionError(
+            f"{where}sensors",
+            "this controller was evolved under SPEC v1 sensors (the held "
+            "resource not counted, counts as min(n, 10)/10); under v2 it would read other "
+            "inputs than it was evolved on, so its behaviour and stored metrics do not carry "
+            "over. Evolve it again with this version",
+        )
     if doc["sensors"] != SENSORS:
         raise err("sensors", f"must be {SENSORS} (the SPEC version of the observation), got {doc['sensors']!r}")
     kind = doc.get("kind")
@@ -181,8 +209,10 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
         if not isinstance(raw_children, list) or len(raw_children) < 2:
             raise err("children", "a composite needs a list of at least two children")
         if outputs != len(raw_children):
-            raise err("outputs", f"an arbitrator over {len(raw_children)} children has {len(raw_children)} "
-                      f"outputs, not {outputs}")
+            raise err(
+                "outputs",
+                f"an arbitrator over {len(raw_children)} children has {len(raw_children)} outputs, not {outputs}",
+            )
         children = tuple(from_dict(c, f"{where}children[{i}].", depth + 1) for i, c in enumerate(raw_children))
         for i, child in enumerate(children):
             if child.kind == "elman" and child.task not in PRIMITIVES:
@@ -205,8 +235,9 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
             raise err("inputs", f"must be a non-empty list of observation names, got {inputs!r}")
         for i, name in enumerate(inputs):
             if name not in OBSERVATION_NAMES:
-                raise err("inputs", f"input {i} is {name!r}, not one of the observation's names "
-                          f"{list(OBSERVATION_NAMES)}")
+                raise err(
+                    "inputs", f"input {i} is {name!r}, not one of the observation's names {list(OBSERVATION_NAMES)}"
+                )
             if inputs.index(name) != i:
                 raise err("inputs", f"{name!r} is read twice")
 
@@ -215,8 +246,7 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     if not isinstance(genome, list):
         raise err("genome", "must be a list of numbers")
     if len(genome) != shape.n_genes:
-        raise err("genome", f"has {len(genome)} genes; a {len(inputs)}-{hidden}-{outputs} network has "
-                  f"{shape.n_genes}")
+        raise err("genome", f"has {len(genome)} genes; a {len(inputs)}-{hidden}-{outputs} network has {shape.n_genes}")
     if not all(isinstance(g, (int, float)) and not isinstance(g, bool) for g in genome):
         raise err("genome", "must contain numbers only")
     try:
@@ -230,8 +260,13 @@ def from_dict(doc: Any, where: str = "", depth: int = 0) -> Artefact:
     values.setflags(write=False)
 
     sigma = doc.get("sigma")
-    if (isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or abs(sigma) > 1e300
-            or not math.isfinite(sigma) or sigma <= 0):
+    if (
+        isinstance(sigma, bool)
+        or not isinstance(sigma, (int, float))
+        or abs(sigma) > 1e300
+        or not math.isfinite(sigma)
+        or sigma <= 0
+    ):
         raise err("sigma", f"must be a positive finite number, got {sigma!r}")
     provenance = doc.get("provenance", {})
     if not isinstance(provenance, dict):

@@ -111,6 +111,14 @@ class SwarmElman:
 
     def forward(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """Outputs (n_robots × O); rows of inactive robots keep their last values."""
-        elman_forward(obs, self.cols, *self._w, self.hidden_t, self._all if active is None else active,
-                      self.out, self._x_t, self._acc)
+        elman_forward(
+            obs,
+            self.cols,
+            *self._w,
+            self.hidden_t,
+            self._all if active is None else active,
+            self.out,
+            self._x_t,
+            self._acc,
+        )
         return self.out

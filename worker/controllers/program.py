@@ -47,8 +47,9 @@ RULE_PACKAGE_IN_VIEW, RULE_RESOURCE_AT_HAND, RULE_ALLOCATION, RULE_OBJECT_IN_VIE
 decomposition and transportation leaves is trained where either holds)."""
 
 # Columns of the node table.
-(T_KIND, T_INPUTS, T_HIDDEN, T_OUTPUTS, T_WEIGHTS, T_STATE, T_COLS, T_PARENT, T_INDEX, T_LABEL, T_GRIP,
- T_RULE) = range(12)
+(T_KIND, T_INPUTS, T_HIDDEN, T_OUTPUTS, T_WEIGHTS, T_STATE, T_COLS, T_PARENT, T_INDEX, T_LABEL, T_GRIP, T_RULE) = range(
+    12
+)
 N_TABLE = 12
 
 
@@ -117,8 +118,19 @@ class Program:
         self.wheels = np.zeros((n_robots, 2))
         self.gripper = np.zeros(n_robots, dtype=np.bool_)
         self.subtask = np.zeros(n_robots, dtype=np.int64)
-        self.arrays = new_program_arrays(self.table, self.weights, self.cols, self.state, self.inputs, self.acc,
-                                          self.active, self.choice, self.wheels, self.gripper, self.subtask)
+        self.arrays = new_program_arrays(
+            self.table,
+            self.weights,
+            self.cols,
+            self.state,
+            self.inputs,
+            self.acc,
+            self.active,
+            self.choice,
+            self.wheels,
+            self.gripper,
+            self.subtask,
+        )
         """The same arrays as one struct, for a compiled loop that runs the program and the world together;
         it borrows them (``worker.sim.borrowed``), so the Program must outlive it."""
 
@@ -128,13 +140,13 @@ class Program:
     def hidden(self, q: int) -> np.ndarray:
         """Node q's hidden state, one column per robot (a view)."""
         t = self.table[q]
-        return self.state[t[T_STATE]:t[T_STATE] + t[T_HIDDEN] * self.pad].reshape(t[T_HIDDEN], self.pad)[:, :self.n]
+        return self.state[t[T_STATE] : t[T_STATE] + t[T_HIDDEN] * self.pad].reshape(t[T_HIDDEN], self.pad)[:, : self.n]
 
     def outputs(self, q: int) -> np.ndarray:
         """Node q's last outputs, one row per robot (a view)."""
         t = self.table[q]
         o = t[T_STATE] + t[T_HIDDEN] * self.pad
-        return self.state[o:o + t[T_OUTPUTS] * self.pad].reshape(t[T_OUTPUTS], self.pad)[:, :self.n].T
+        return self.state[o : o + t[T_OUTPUTS] * self.pad].reshape(t[T_OUTPUTS], self.pad)[:, : self.n].T
 
     def run(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One step for the observation matrix ``obs``: (wheels, gripper, subtask), arrays of the program's own."""
@@ -147,7 +159,7 @@ def _aligned_zeros(shape: tuple[int, ...]) -> np.ndarray:
     flat = int(np.prod(shape))
     raw = np.zeros(flat + 8)
     skip = (-raw.ctypes.data % 64) // 8
-    return raw[skip:skip + flat].reshape(shape)
+    return raw[skip : skip + flat].reshape(shape)
 
 
 _I2 = types.int64[:, ::1]
@@ -163,11 +175,21 @@ class ProgramArrays(structref.StructRefProxy):
     """A program's arrays as one struct (``Program.arrays``); read only by kernels."""
 
 
-PROGRAM_ARRAYS = ProgramArraysType((
-    ("table", _I2), ("weights", types.float64[::1]), ("cols", types.int64[::1]), ("state", types.float64[::1]),
-    ("inputs", _F2), ("acc", _F2), ("active", types.boolean[:, ::1]), ("choice", _I2),
-    ("wheels", _F2), ("gripper", types.boolean[::1]), ("subtask", types.int64[::1]),
-))
+PROGRAM_ARRAYS = ProgramArraysType(
+    (
+        ("table", _I2),
+        ("weights", types.float64[::1]),
+        ("cols", types.int64[::1]),
+        ("state", types.float64[::1]),
+        ("inputs", _F2),
+        ("acc", _F2),
+        ("active", types.boolean[:, ::1]),
+        ("choice", _I2),
+        ("wheels", _F2),
+        ("gripper", types.boolean[::1]),
+        ("subtask", types.int64[::1]),
+    )
+)
 
 
 @kernel
@@ -194,11 +216,35 @@ structref.define_boxing(ProgramArraysType, ProgramArrays)
 def run_arrays(p, obs):
     """``run_program`` on a program's struct (``run_program_wide`` from ``WIDE_FROM`` robots on)."""
     if obs.shape[0] >= WIDE_FROM:
-        run_program_wide(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
-                         p.gripper, p.subtask)
+        run_program_wide(
+            obs,
+            p.table,
+            p.weights,
+            p.cols,
+            p.state,
+            p.inputs,
+            p.acc,
+            p.active,
+            p.choice,
+            p.wheels,
+            p.gripper,
+            p.subtask,
+        )
     else:
-        run_program(obs, p.table, p.weights, p.cols, p.state, p.inputs, p.acc, p.active, p.choice, p.wheels,
-                    p.gripper, p.subtask)
+        run_program(
+            obs,
+            p.table,
+            p.weights,
+            p.cols,
+            p.state,
+            p.inputs,
+            p.acc,
+            p.active,
+            p.choice,
+            p.wheels,
+            p.gripper,
+            p.subtask,
+        )
 
 
 @kernel(inline=True)
@@ -285,8 +331,9 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
                 elif rule == RULE_RESOURCE_AT_HAND:
                     pick[r] = 0 if (obs[r, ob.HOLDING] > 0 or obs[r, ob.N_RESOURCES] > 0) else 1
                 elif rule == RULE_OBJECT_IN_VIEW:
-                    pick[r] = 0 if (obs[r, ob.N_PACKAGES] > 0 or obs[r, ob.HOLDING] > 0
-                                    or obs[r, ob.N_RESOURCES] > 0) else 1
+                    pick[r] = (
+                        0 if (obs[r, ob.N_PACKAGES] > 0 or obs[r, ob.HOLDING] > 0 or obs[r, ob.N_RESOURCES] > 0) else 1
+                    )
                 else:  # the allocation rule from the counts: transportation, decomposition, exploration
                     if obs[r, ob.N_RESOURCES] > 0:
                         pick[r] = 2
@@ -308,8 +355,8 @@ def _run_program(obs, table, weights, cols, state, inputs, acc, active, choice, 
         w0 = table[q, T_WEIGHTS]
         s0 = table[q, T_STATE]
         c0 = table[q, T_COLS]
-        hid = state[s0:s0 + n_h * pad].reshape((n_h, pad))
-        out = state[s0 + n_h * pad:s0 + (n_h + n_o) * pad].reshape((n_o, pad))
+        hid = state[s0 : s0 + n_h * pad].reshape((n_h, pad))
+        out = state[s0 + n_h * pad : s0 + (n_h + n_o) * pad].reshape((n_o, pad))
         # inputs: the observation columns (an arbitrator's own last outputs past N_OBS). h_{t−1} is read in
         # place, not copied beside them (every row is summed before the first is squashed into it): at 300
         # robots that is 49 KB less written each step, which the physics after it has in cache instead

@@ -37,8 +37,13 @@ def input_columns(names: tuple[str, ...], extra: tuple[str, ...] = ()) -> np.nda
     return np.array([index[name] for name in names], dtype=np.int64)
 
 
-def network_node(artefact: Artefact, kind: int = LEAF, grip: int | None = None, label: int | None = None,
-                 children: tuple[Node, ...] = ()) -> Node:
+def network_node(
+    artefact: Artefact,
+    kind: int = LEAF,
+    grip: int | None = None,
+    label: int | None = None,
+    children: tuple[Node, ...] = (),
+) -> Node:
     extra = tuple(f"prev_out{i}" for i in range(artefact.outputs)) if kind == ARBITRATOR else ()
     if label is None:
         label = PRIMITIVES.index(artefact.task) if artefact.task in PRIMITIVES else 0
@@ -91,5 +96,7 @@ def controller_from_artefact(artefact: Artefact, n: int) -> SwarmController:
         return TreeController(artefact, n)
     if artefact.task in (Stage.SINGLE_A, Stage.SINGLE_B, Stage.EXPLORATION):
         return SingleController(artefact, n)
-    raise ValueError(f"a {artefact.task} network drives robots only inside its training protocol or a "
-                     "composite controller; simulate a composite artefact instead")
+    raise ValueError(
+        f"a {artefact.task} network drives robots only inside its training protocol or a "
+        "composite controller; simulate a composite artefact instead"
+    )

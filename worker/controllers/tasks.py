@@ -24,8 +24,12 @@ TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in (
         TaskSpec(Stage.EXPLORATION, IR + ("robot_dist", "robot_bearing"), 10, 2),
-        TaskSpec(Stage.DECOMPOSITION, IR + ("decomp_bearing", "package_dist", "package_bearing", "robot_dist",
-                                        "robot_bearing"), 10, 2),
+        TaskSpec(
+            Stage.DECOMPOSITION,
+            IR + ("decomp_bearing", "package_dist", "package_bearing", "robot_dist", "robot_bearing"),
+            10,
+            2,
+        ),
         TaskSpec(Stage.TRANSPORTATION, IR + ("nest_bearing", "resource_dist", "resource_bearing", "holding"), 10, 2),
         TaskSpec(Stage.ALLOCATION, ("n_resources", "n_packages", "n_robots") + PREVIOUS_OUTPUTS, 10, 3),
         TaskSpec(Experiment.SINGLE_A, OBSERVATION_NAMES, 20, 2),

@@ -33,13 +33,25 @@ def with_robots(config: WorldConfig, n_robots: int, arena: str = SAME_ARENA) -> 
 
     try:
         return replace_config(
-            config, n_robots=n_robots, arena_width=config.arena_width * s, arena_height=config.arena_height * s,
-            nest_width=config.nest_width * s, nest_center=scaled(config.nest_center),
-            decomp_center=scaled(config.decomp_center), decomp_radius=config.decomp_radius * s,
-            resource_x=scaled(config.resource_x), resource_y=scaled(config.resource_y),
-            package_x=scaled(config.package_x), package_y=scaled(config.package_y),
-            n_resources=round(config.n_resources * area), n_packages=round(config.n_packages * area))
+            config,
+            n_robots=n_robots,
+            arena_width=config.arena_width * s,
+            arena_height=config.arena_height * s,
+            nest_width=config.nest_width * s,
+            nest_center=scaled(config.nest_center),
+            decomp_center=scaled(config.decomp_center),
+            decomp_radius=config.decomp_radius * s,
+            resource_x=scaled(config.resource_x),
+            resource_y=scaled(config.resource_y),
+            package_x=scaled(config.package_x),
+            package_y=scaled(config.package_y),
+            n_resources=round(config.n_resources * area),
+            n_packages=round(config.n_packages * area),
+        )
     except ConfigError as exc:
-        raise ConfigError("n_robots", f"{n_robots} robots at the density of {config.n_robots} make an arena "
-                          f"{config.arena_width * s:.2f} × {config.arena_height * s:.2f} m in which "
-                          f"{exc.field} {exc.message}") from None
+        raise ConfigError(
+            "n_robots",
+            f"{n_robots} robots at the density of {config.n_robots} make an arena "
+            f"{config.arena_width * s:.2f} × {config.arena_height * s:.2f} m in which "
+            f"{exc.field} {exc.message}",
+        ) from None

@@ -180,22 +180,66 @@ def _validate(c: WorldConfig) -> None:
         value = getattr(c, f.name)
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f.name, f"must be finite, got {value!r}")
-    for name in ("n_robots", "n_resources", "n_packages", "resources_per_package", "failures", "failure_step",
-                 "coverage_samples", "placement_attempts", "solver_iterations", "ir_count"):
+    for name in (
+        "n_robots",
+        "n_resources",
+        "n_packages",
+        "resources_per_package",
+        "failures",
+        "failure_step",
+        "coverage_samples",
+        "placement_attempts",
+        "solver_iterations",
+        "ir_count",
+    ):
         non_negative_int(name)
-    for name in ("dt", "arena_width", "arena_height", "wall_thickness", "nest_width", "bollard_radius",
-                 "bollard_spacing", "decomp_radius", "robot_radius", "robot_mass", "wheel_base",
-                 "max_wheel_speed", "drive_force", "drive_torque", "ir_range", "camera_range", "robot_count_scale",
-                 "grip_distance", "grip_half_angle", "resource_radius", "resource_mass",
-                 "resource_ground_force", "resource_ground_torque", "package_side", "package_mass",
-                 "package_ground_force", "package_ground_torque", "collision_slop"):
+    for name in (
+        "dt",
+        "arena_width",
+        "arena_height",
+        "wall_thickness",
+        "nest_width",
+        "bollard_radius",
+        "bollard_spacing",
+        "decomp_radius",
+        "robot_radius",
+        "robot_mass",
+        "wheel_base",
+        "max_wheel_speed",
+        "drive_force",
+        "drive_torque",
+        "ir_range",
+        "camera_range",
+        "robot_count_scale",
+        "grip_distance",
+        "grip_half_angle",
+        "resource_radius",
+        "resource_mass",
+        "resource_ground_force",
+        "resource_ground_torque",
+        "package_side",
+        "package_mass",
+        "package_ground_force",
+        "package_ground_torque",
+        "collision_slop",
+    ):
         positive(name)
     for name in ("n_robots", "ir_count", "solver_iterations", "placement_attempts"):
         if getattr(c, name) < 1:
             raise ConfigError(name, f"must be at least 1, got {getattr(c, name)}")
-    for name in ("robot_friction", "resource_friction", "package_friction", "wall_friction",
-                 "bollard_friction", "object_gap", "package_gap", "robot_gap", "package_area_clearance",
-                 "unpack_ring_radius", "hold_offset"):
+    for name in (
+        "robot_friction",
+        "resource_friction",
+        "package_friction",
+        "wall_friction",
+        "bollard_friction",
+        "object_gap",
+        "package_gap",
+        "robot_gap",
+        "package_area_clearance",
+        "unpack_ring_radius",
+        "hold_offset",
+    ):
         value = getattr(c, name)
         if not (isinstance(value, (int, float)) and value >= 0):
             raise ConfigError(name, f"must be a non-negative number, got {value!r}")
@@ -210,32 +254,45 @@ def _validate(c: WorldConfig) -> None:
         raise ConfigError("failures", f"{c.failures} robots cannot fail in a swarm of {c.n_robots}")
 
     if c.ir_count != ob.N_IR:
-        raise ConfigError("ir_count", f"the observation and the controllers' inputs have {ob.N_IR} IR rays (SPEC §3), "
-                          f"got {c.ir_count}")
+        raise ConfigError(
+            "ir_count",
+            f"the observation and the controllers' inputs have {ob.N_IR} IR rays (SPEC §3), got {c.ir_count}",
+        )
     if c.nest_width >= c.arena_width:
-        raise ConfigError("nest_width", f"{c.nest_width} leaves no resource field in an arena "
-                          f"{c.arena_width} wide")
+        raise ConfigError("nest_width", f"{c.nest_width} leaves no resource field in an arena {c.arena_width} wide")
     gap = c.gap_between_bollards
     if gap <= 2 * c.resource_radius or gap <= 2 * c.robot_radius:
-        raise ConfigError("bollard_spacing", f"the gap between bollards ({gap:.3f} m) must let a robot "
-                          f"(⌀ {2 * c.robot_radius}) and a resource (⌀ {2 * c.resource_radius}) through")
+        raise ConfigError(
+            "bollard_spacing",
+            f"the gap between bollards ({gap:.3f} m) must let a robot "
+            f"(⌀ {2 * c.robot_radius}) and a resource (⌀ {2 * c.resource_radius}) through",
+        )
     if gap >= c.package_side:
-        raise ConfigError("package_side", f"a package of side {c.package_side} fits through the nest "
-                          f"entrance gap of {gap:.3f} m")
+        raise ConfigError(
+            "package_side", f"a package of side {c.package_side} fits through the nest entrance gap of {gap:.3f} m"
+        )
     if c.hold_offset <= c.robot_radius:
         raise ConfigError("hold_offset", "a held resource must ride outside the robot's body")
     if c.drive_force >= c.package_ground_force:
-        raise ConfigError("drive_force", f"{c.drive_force} N lets one robot move a package whose "
-                          f"friction is {c.package_ground_force} N; cooperation would not be required")
+        raise ConfigError(
+            "drive_force",
+            f"{c.drive_force} N lets one robot move a package whose "
+            f"friction is {c.package_ground_force} N; cooperation would not be required",
+        )
     if 2 * c.drive_force <= c.package_ground_force:
-        raise ConfigError("package_ground_force", f"{c.package_ground_force} N cannot be overcome by two "
-                          f"robots of {c.drive_force} N each")
+        raise ConfigError(
+            "package_ground_force",
+            f"{c.package_ground_force} N cannot be overcome by two robots of {c.drive_force} N each",
+        )
 
     cx, cy = c.decomp_center
-    if not (c.nest_width + c.decomp_radius <= cx <= c.arena_width - c.decomp_radius
-            and c.decomp_radius <= cy <= c.arena_height - c.decomp_radius):
-        raise ConfigError("decomp_center", f"{c.decomp_center} with radius {c.decomp_radius} does not lie "
-                          "inside the resource field")
+    if not (
+        c.nest_width + c.decomp_radius <= cx <= c.arena_width - c.decomp_radius
+        and c.decomp_radius <= cy <= c.arena_height - c.decomp_radius
+    ):
+        raise ConfigError(
+            "decomp_center", f"{c.decomp_center} with radius {c.decomp_radius} does not lie inside the resource field"
+        )
     nx, ny = c.nest_center
     if not (0 < nx < c.nest_width and 0 < ny < c.arena_height):
         raise ConfigError("nest_center", f"{c.nest_center} is not inside the nest")
@@ -248,14 +305,18 @@ def _validate(c: WorldConfig) -> None:
     ):
         lo, hi = getattr(c, name)
         if not (lo_bound + margin <= lo < hi <= hi_bound - margin):
-            raise ConfigError(name, f"range {lo}–{hi} must lie inside {lo_bound + margin:.3f}–"
-                              f"{hi_bound - margin:.3f} so the object stays in the field")
+            raise ConfigError(
+                name,
+                f"range {lo}–{hi} must lie inside {lo_bound + margin:.3f}–"
+                f"{hi_bound - margin:.3f} so the object stays in the field",
+            )
 
     nest_area = (c.nest_width - 2 * c.robot_radius) * (c.arena_height - 2 * c.robot_radius)
     robot_footprint = math.pi * (c.robot_radius + c.robot_gap / 2) ** 2
     if c.n_robots * robot_footprint > 0.5 * nest_area:
-        raise ConfigError("n_robots", f"{c.n_robots} robots cannot be placed without overlap in a nest of "
-                          f"{nest_area:.0f} m²")
+        raise ConfigError(
+            "n_robots", f"{c.n_robots} robots cannot be placed without overlap in a nest of {nest_area:.0f} m²"
+        )
 
 
 def replace_config(config: WorldConfig, **changes: object) -> WorldConfig:

@@ -57,9 +57,21 @@ N_EVENTS = 5
 
 # The inputs SPEC §10's sensor noise reaches, and each one's lower bound (all reach up to 1): the IR rays,
 # the camera's distances (0) and bearings/π (−1), and its counts; not the global bearings or the gripper.
-NOISY_COLUMNS = np.array([*range(ob.IR0, ob.IR0 + ob.N_IR), ob.ROBOT_DIST, ob.ROBOT_BEARING, ob.PACKAGE_DIST,
-                          ob.PACKAGE_BEARING, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, ob.N_RESOURCES,
-                          ob.N_PACKAGES, ob.N_ROBOTS], dtype=np.int64)
+NOISY_COLUMNS = np.array(
+    [
+        *range(ob.IR0, ob.IR0 + ob.N_IR),
+        ob.ROBOT_DIST,
+        ob.ROBOT_BEARING,
+        ob.PACKAGE_DIST,
+        ob.PACKAGE_BEARING,
+        ob.RESOURCE_DIST,
+        ob.RESOURCE_BEARING,
+        ob.N_RESOURCES,
+        ob.N_PACKAGES,
+        ob.N_ROBOTS,
+    ],
+    dtype=np.int64,
+)
 _BEARINGS = (ob.ROBOT_BEARING, ob.PACKAGE_BEARING, ob.RESOURCE_BEARING)
 NOISY_LOW = np.array([-1.0 if c in _BEARINGS else 0.0 for c in NOISY_COLUMNS])
 
@@ -166,9 +178,24 @@ def drive(st, wheels, gripper, row):
     """Gripper and drive (``before_step``), with the wheel noise of the step's ``row``; returns how many
     resources were taken or dropped."""
     e = st.events
-    e[E_TAKEN], e[E_DROPPED] = before_step(st.robot_pos, st.robot_angle, st.holding, gripper, wheels,
-                                           st.res_pos, st.res_state, st.k, st.vel, st.taken, st.dropped,
-                                           st.geo, st.scratch, st.failed, st.wheel_noise, row)
+    e[E_TAKEN], e[E_DROPPED] = before_step(
+        st.robot_pos,
+        st.robot_angle,
+        st.holding,
+        gripper,
+        wheels,
+        st.res_pos,
+        st.res_state,
+        st.k,
+        st.vel,
+        st.taken,
+        st.dropped,
+        st.geo,
+        st.scratch,
+        st.failed,
+        st.wheel_noise,
+        row,
+    )
     return e[E_TAKEN] + e[E_DROPPED]
 
 
@@ -178,9 +205,28 @@ def account(st, subtask, samples, row, collisions, count):
     read; adds to the totals."""
     e = st.events
     e[E_HELD], e[E_FREE], e[E_UNPACKED], covered = after_step(
-        st.robot_pos, st.robot_angle, st.holding, st.res_pos, st.res_state, st.res_e0,
-        st.pkg_pos, st.pkg_angle, st.pkg_alive, subtask, st.subtask_steps, st.k, st.collected, st.unpacked,
-        samples[row], st.bollard_y, st.geo, st.obs, st.robot_bodies, st.native[N_GET_ROTATION], st.scratch)
+        st.robot_pos,
+        st.robot_angle,
+        st.holding,
+        st.res_pos,
+        st.res_state,
+        st.res_e0,
+        st.pkg_pos,
+        st.pkg_angle,
+        st.pkg_alive,
+        subtask,
+        st.subtask_steps,
+        st.k,
+        st.collected,
+        st.unpacked,
+        samples[row],
+        st.bollard_y,
+        st.geo,
+        st.obs,
+        st.robot_bodies,
+        st.native[N_GET_ROTATION],
+        st.scratch,
+    )
     noise = st.obs_noise
     if noise.shape[0] > 0:
         add_sensor_noise(st.obs, noise, row)
@@ -270,8 +316,24 @@ def _grip_test(s, px, py, th, res_pos, res_state, half, best, best_s):
 
 
 @kernel
-def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_state, k,
-                vel, taken, dropped, geo, sc, failed, wheel_noise, row):
+def before_step(
+    robot_pos,
+    robot_angle,
+    holding,
+    gripper,
+    wheels,
+    res_pos,
+    res_state,
+    k,
+    vel,
+    taken,
+    dropped,
+    geo,
+    sc,
+    failed,
+    wheel_noise,
+    row,
+):
     """Gripper commands, robots in index order, then the drive velocities of the control bodies.
 
     The headings' cosines and sines are the ones the last ``after_step`` computed (``sc``, the step's
@@ -361,9 +423,29 @@ def before_step(robot_pos, robot_angle, holding, gripper, wheels, res_pos, res_s
 
 
 @kernel
-def after_step(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
-               subtask, subtask_steps, k, collected_free, unpacked, samples, bollard_y, geo, obs, robot_bodies,
-               get_rotation, sc):
+def after_step(
+    robot_pos,
+    robot_angle,
+    holding,
+    res_pos,
+    res_state,
+    res_e0,
+    pkg_pos,
+    pkg_angle,
+    pkg_alive,
+    subtask,
+    subtask_steps,
+    k,
+    collected_free,
+    unpacked,
+    samples,
+    bollard_y,
+    geo,
+    obs,
+    robot_bodies,
+    get_rotation,
+    sc,
+):
     """Everything between one physics step (and ``read_poses``) and the next controller call.
 
     1. the headings' cosines and sines;

@@ -36,8 +36,11 @@ def sample_layout(config: WorldConfig, rng: np.random.Generator) -> Layout:
         while True:
             attempts += 1
             if attempts > c.placement_attempts:
-                raise PlacementError("n_packages", f"could not place {c.n_packages} packages "
-                                     f"{c.package_gap} m apart in {c.placement_attempts} attempts")
+                raise PlacementError(
+                    "n_packages",
+                    f"could not place {c.n_packages} packages "
+                    f"{c.package_gap} m apart in {c.placement_attempts} attempts",
+                )
             x = rng.uniform(*c.package_x)
             y = rng.uniform(*c.package_y)
             if math.hypot(x - dcx, y - dcy) < c.decomp_radius + c.package_area_clearance + c.package_bound:
@@ -55,8 +58,11 @@ def sample_layout(config: WorldConfig, rng: np.random.Generator) -> Layout:
         while True:
             attempts += 1
             if attempts > c.placement_attempts:
-                raise PlacementError("n_resources", f"could not place {c.n_resources} resources "
-                                     f"{c.object_gap} m apart in {c.placement_attempts} attempts")
+                raise PlacementError(
+                    "n_resources",
+                    f"could not place {c.n_resources} resources "
+                    f"{c.object_gap} m apart in {c.placement_attempts} attempts",
+                )
             x = rng.uniform(*c.resource_x)
             y = rng.uniform(*c.resource_y)
             if math.hypot(x - dcx, y - dcy) < c.decomp_radius + c.resource_radius:
@@ -75,11 +81,16 @@ def sample_layout(config: WorldConfig, rng: np.random.Generator) -> Layout:
         while True:
             attempts += 1
             if attempts > c.placement_attempts:
-                raise PlacementError("n_robots", f"could not place {c.n_robots} robots in the nest "
-                                     f"in {c.placement_attempts} attempts")
+                raise PlacementError(
+                    "n_robots", f"could not place {c.n_robots} robots in the nest in {c.placement_attempts} attempts"
+                )
             x = rng.uniform(margin, x_hi)
             y = rng.uniform(margin, c.arena_height - margin)
-            if j and np.min(portable_math.hypot(robot_pos[:j, 0] - x, robot_pos[:j, 1] - y)) < 2 * c.robot_radius + c.robot_gap:
+            if (
+                j
+                and np.min(portable_math.hypot(robot_pos[:j, 0] - x, robot_pos[:j, 1] - y))
+                < 2 * c.robot_radius + c.robot_gap
+            ):
                 continue
             break
         robot_pos[j] = x, y

@@ -79,11 +79,17 @@ def shape_filter_words(f) -> tuple[int, int]:
     """A pymunk ``ShapeFilter`` as the two 64-bit words of Chipmunk's cpShapeFilter (for ``call_ptr_filter``),
     each as the int64 with its bits: the group, then categories in the low half and mask in the high half."""
     ffi = pb.ffi
-    layout = (ffi.sizeof("cpShapeFilter"), ffi.offsetof("cpShapeFilter", "group"),
-              ffi.offsetof("cpShapeFilter", "categories"), ffi.offsetof("cpShapeFilter", "mask"))
+    layout = (
+        ffi.sizeof("cpShapeFilter"),
+        ffi.offsetof("cpShapeFilter", "group"),
+        ffi.offsetof("cpShapeFilter", "categories"),
+        ffi.offsetof("cpShapeFilter", "mask"),
+    )
     if layout != (16, 0, 8, 12) or sys.byteorder != "little":
-        raise RuntimeError(f"cpShapeFilter is laid out as {layout} ({sys.byteorder}-endian); "
-                           "the world's kernels pass it as two little-endian words (16, 0, 8, 12)")
+        raise RuntimeError(
+            f"cpShapeFilter is laid out as {layout} ({sys.byteorder}-endian); "
+            "the world's kernels pass it as two little-endian words (16, 0, 8, 12)"
+        )
     return _signed(int(f.group)), _signed(int(f.categories) | int(f.mask) << 32)
 
 
@@ -138,8 +144,9 @@ def call_ptr_get_vect(typingctx, fn, ptr):
         vect = ir.LiteralStructType([ir.DoubleType(), ir.DoubleType()])
         fnty = ir.FunctionType(vect, [_VOID_P])
         v = builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(p, _VOID_P)])
-        return context.make_tuple(builder, signature.return_type,
-                                  [builder.extract_value(v, 0), builder.extract_value(v, 1)])
+        return context.make_tuple(
+            builder, signature.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)]
+        )
 
     return sig, codegen
 
@@ -153,8 +160,10 @@ def call_space_visit(typingctx, fn, space, visitor, data):
         f, p, v, d = args
         visitor_ty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P]).as_pointer()
         fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, visitor_ty, _VOID_P])
-        builder.call(builder.inttoptr(f, fnty.as_pointer()),
-                     [builder.inttoptr(p, _VOID_P), builder.inttoptr(v, visitor_ty), builder.inttoptr(d, _VOID_P)])
+        builder.call(
+            builder.inttoptr(f, fnty.as_pointer()),
+            [builder.inttoptr(p, _VOID_P), builder.inttoptr(v, visitor_ty), builder.inttoptr(d, _VOID_P)],
+        )
         return context.get_dummy_value()
 
     return sig, codegen

@@ -8,13 +8,26 @@ from __future__ import annotations
 from worker.names import Stage
 
 OBSERVATION_NAMES: tuple[str, ...] = (
-    "ir0", "ir1", "ir2", "ir3", "ir4", "ir5", "ir6", "ir7",
-    "robot_dist", "robot_bearing",
-    "package_dist", "package_bearing",
-    "resource_dist", "resource_bearing",
-    "nest_bearing", "decomp_bearing",
+    "ir0",
+    "ir1",
+    "ir2",
+    "ir3",
+    "ir4",
+    "ir5",
+    "ir6",
+    "ir7",
+    "robot_dist",
+    "robot_bearing",
+    "package_dist",
+    "package_bearing",
+    "resource_dist",
+    "resource_bearing",
+    "nest_bearing",
+    "decomp_bearing",
     "holding",
-    "n_resources", "n_packages", "n_robots",
+    "n_resources",
+    "n_packages",
+    "n_robots",
 )
 OBS_INDEX: dict[str, int] = {name: i for i, name in enumerate(OBSERVATION_NAMES)}
 

@@ -89,21 +89,40 @@ class StepScratch(structref.StructRefProxy):
     """What the step kernels compute and keep between calls, which nothing outside them reads (``new_step_scratch``)."""
 
 
-STEP_SCRATCH = StepScratchType((
-    ("ray_cos", _F1), ("ray_sin", _F1),  # each IR ray's direction relative to the heading
-    ("robot_cos", _F1), ("robot_sin", _F1),  # of each robot's heading, from the last read until the next
-    ("rays", types.float64[:, :, ::1]), ("ir", types.float64[:, ::1]),  # sense: each ray (R_*), its first hit so far
-    ("xs", _F1), ("ys", _F1), ("d2", _F1),  # sense: robot positions, one object's squared distances
-    ("near", types.int64[:, ::1]), ("n_near", _I1),  # sense: objects within IR reach, per robot
-    ("count", _I1), ("best", _F1), ("best_j", _I1),  # sense: the camera's count and nearest, per robot
-    ("tanh_count", _F1), ("tanh_robots", _F1),  # tanh(k) and tanh(k / robot scale): counts are integers
-    ("cell_of", _I1), ("cell_start", _I1), ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
-    ("cand", _I1),  # sense: the robots in the nine cells around one object
-    ("cell_x", _F1), ("cell_y", _F1),  # sense: the robots' positions in the grid's order
-    ("cand_x", _F1), ("cand_y", _F1), ("cand_q", _I1),  # sense: the robots of the nine cells around one cell
-    ("cand_bits", _I1),  # sense: their squared distances from one robot, as the floats' bits
-    ("res_cell_of", _I1), ("res_start", _I1), ("res_items", _I1), ("res_cand", _I1),  # the gripper's grid
-))
+STEP_SCRATCH = StepScratchType(
+    (
+        ("ray_cos", _F1),
+        ("ray_sin", _F1),  # each IR ray's direction relative to the heading
+        ("robot_cos", _F1),
+        ("robot_sin", _F1),  # of each robot's heading, from the last read until the next
+        ("rays", types.float64[:, :, ::1]),
+        ("ir", types.float64[:, ::1]),  # sense: each ray (R_*), its first hit so far
+        ("xs", _F1),
+        ("ys", _F1),
+        ("d2", _F1),  # sense: robot positions, one object's squared distances
+        ("near", types.int64[:, ::1]),
+        ("n_near", _I1),  # sense: objects within IR reach, per robot
+        ("count", _I1),
+        ("best", _F1),
+        ("best_j", _I1),  # sense: the camera's count and nearest, per robot
+        ("tanh_count", _F1),
+        ("tanh_robots", _F1),  # tanh(k) and tanh(k / robot scale): counts are integers
+        ("cell_of", _I1),
+        ("cell_start", _I1),
+        ("cell_items", _I1),  # sense: the robots' grid (``worker.sim.grid``)
+        ("cand", _I1),  # sense: the robots in the nine cells around one object
+        ("cell_x", _F1),
+        ("cell_y", _F1),  # sense: the robots' positions in the grid's order
+        ("cand_x", _F1),
+        ("cand_y", _F1),
+        ("cand_q", _I1),  # sense: the robots of the nine cells around one cell
+        ("cand_bits", _I1),  # sense: their squared distances from one robot, as the floats' bits
+        ("res_cell_of", _I1),
+        ("res_start", _I1),
+        ("res_items", _I1),
+        ("res_cand", _I1),  # the gripper's grid
+    )
+)
 
 
 @kernel(inline=True)
@@ -194,9 +213,38 @@ def new_step_scratch(n, n_res, n_ir, max_count, robot_scale, g, near_width):
     sc.res_start = borrowed(res_start)
     sc.res_items = borrowed(res_items)
     sc.res_cand = borrowed(res_cand)
-    owners = (ray_cos, ray_sin, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j,
-              tanh_count, tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y,
-              cand_bits, cand_q, res_cell_of, res_start, res_items, res_cand)
+    owners = (
+        ray_cos,
+        ray_sin,
+        robot_cos,
+        robot_sin,
+        rays,
+        ir,
+        xs,
+        ys,
+        d2,
+        near,
+        n_near,
+        count,
+        best,
+        best_j,
+        tanh_count,
+        tanh_robots,
+        cell_of,
+        cell_start,
+        cell_items,
+        cand,
+        cell_x,
+        cell_y,
+        cand_x,
+        cand_y,
+        cand_bits,
+        cand_q,
+        res_cell_of,
+        res_start,
+        res_items,
+        res_cand,
+    )
     return sc, owners
 
 
@@ -206,8 +254,15 @@ structref.define_boxing(StepScratchType, StepScratch)
 def step_scratch(config: WorldConfig, near_width: int = NEAR_WIDTH) -> StepScratch:
     # a camera counts at most every other robot, every resource slot and the held one, or every package
     most = max(config.max_resources + 1, config.n_packages, config.n_robots)
-    sc, owners = new_step_scratch(config.n_robots, config.max_resources, config.ir_count, most,
-                                  config.robot_count_scale, geometry_vector(config), near_width)
+    sc, owners = new_step_scratch(
+        config.n_robots,
+        config.max_resources,
+        config.ir_count,
+        most,
+        config.robot_count_scale,
+        geometry_vector(config),
+        near_width,
+    )
     sc.owners = owners  # the struct's arrays are borrowed: these keep their memory for as long as it lives
     return sc
 
@@ -348,8 +403,31 @@ _INF_BITS = 0x7FF0000000000000
 
 
 @kernel(inline=True)
-def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2, lim, count, best, best_j,
-                    near, ir, rays, rr, reach, cand_x, cand_y, cand_bits, cand_q):
+def _robots_by_grid(
+    xs,
+    ys,
+    cell_of,
+    gw,
+    gh,
+    start,
+    items,
+    cell_x,
+    cell_y,
+    cam2,
+    lim,
+    count,
+    best,
+    best_j,
+    near,
+    ir,
+    rays,
+    rr,
+    reach,
+    cand_x,
+    cand_y,
+    cand_bits,
+    cand_q,
+):
     """The robots' camera and rays over the grid, robot by robot: robot j scans the robots of the nine cells
     around it for its count and nearest, and tests its rays against those within IR reach (``near``, a
     scratch row). The same bits as the all-pairs pass: the nearest is the lowest index among the closest,
@@ -382,9 +460,9 @@ def _robots_by_grid(xs, ys, cell_of, gw, gh, start, items, cell_x, cell_y, cam2,
                 run_x = cell_x[lo:hi]  # views that start at 0: the loops then need no negative-index wrap
                 run_y = cell_y[lo:hi]
                 run_q = items[lo:hi]
-                out_x = cand_x[m:m + hi - lo]
-                out_y = cand_y[m:m + hi - lo]
-                out_q = cand_q[m:m + hi - lo]
+                out_x = cand_x[m : m + hi - lo]
+                out_y = cand_y[m : m + hi - lo]
+                out_q = cand_q[m : m + hi - lo]
                 for t in range(hi - lo):
                     out_x[t] = run_x[t]
                     out_y[t] = run_y[t]
@@ -443,23 +521,92 @@ def _may_reach(dx, dy, ux, uy, bound, start, reach):
 
 
 @kernel
-def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive,
-          bollard_y, g, obs, sc):
+def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs, sc):
     """Fill ``obs`` (n_robots × N_OBS) from the current state; ``sc``: the step's scratch, whose robot_cos
     and robot_sin hold the headings' cosines and sines. Returns nothing."""
-    _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
-           sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir, sc.xs, sc.ys, sc.d2, sc.near,
-           sc.n_near, sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots, sc.cell_of, sc.cell_start,
-           sc.cell_items, sc.cand, sc.cell_x, sc.cell_y, sc.cand_x, sc.cand_y, sc.cand_bits, sc.cand_q)
+    _sense(
+        robot_pos,
+        robot_angle,
+        holding,
+        res_pos,
+        res_state,
+        pkg_pos,
+        pkg_angle,
+        pkg_alive,
+        bollard_y,
+        g,
+        obs,
+        sc.ray_cos,
+        sc.ray_sin,
+        sc.robot_cos,
+        sc.robot_sin,
+        sc.rays,
+        sc.ir,
+        sc.xs,
+        sc.ys,
+        sc.d2,
+        sc.near,
+        sc.n_near,
+        sc.count,
+        sc.best,
+        sc.best_j,
+        sc.tanh_count,
+        sc.tanh_robots,
+        sc.cell_of,
+        sc.cell_start,
+        sc.cell_items,
+        sc.cand,
+        sc.cell_x,
+        sc.cell_y,
+        sc.cand_x,
+        sc.cand_y,
+        sc.cand_bits,
+        sc.cand_q,
+    )
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
 # helpers' array arguments otherwise cost an atomic increment and decrement each (about 4 µs a step at 30 robots).
 @kernel(nrt=False)
-def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y, g, obs,
-           ray_c, ray_s, robot_cos, robot_sin, rays, ir, xs, ys, d2, near, n_near, count, best, best_j, tanh_count,
-           tanh_robots, cell_of, cell_start, cell_items, cand, cell_x, cell_y, cand_x, cand_y, cand_bits,
-           cand_q):
+def _sense(
+    robot_pos,
+    robot_angle,
+    holding,
+    res_pos,
+    res_state,
+    pkg_pos,
+    pkg_angle,
+    pkg_alive,
+    bollard_y,
+    g,
+    obs,
+    ray_c,
+    ray_s,
+    robot_cos,
+    robot_sin,
+    rays,
+    ir,
+    xs,
+    ys,
+    d2,
+    near,
+    n_near,
+    count,
+    best,
+    best_j,
+    tanh_count,
+    tanh_robots,
+    cell_of,
+    cell_start,
+    cell_items,
+    cand,
+    cell_x,
+    cell_y,
+    cand_x,
+    cand_y,
+    cand_bits,
+    cand_q,
+):
     n = robot_pos.shape[0]
     n_res = res_pos.shape[0]
     n_pkg = pkg_pos.shape[0]
@@ -538,8 +685,31 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             cell_y[t] = ys[cell_items[t]]
         by_grid = g[G_GRID_CROWD] * grid.pairs_around(cell_of, gw, gh, cell_start, cell_items) < n * n
     if by_grid:
-        _robots_by_grid(xs, ys, cell_of, gw, gh, cell_start, cell_items, cell_x, cell_y, cam2, lim, count, best,
-                        best_j, cand, ir, rays, rr, reach, cand_x, cand_y, cand_bits, cand_q)
+        _robots_by_grid(
+            xs,
+            ys,
+            cell_of,
+            gw,
+            gh,
+            cell_start,
+            cell_items,
+            cell_x,
+            cell_y,
+            cam2,
+            lim,
+            count,
+            best,
+            best_j,
+            cand,
+            ir,
+            rays,
+            rr,
+            reach,
+            cand_x,
+            cand_y,
+            cand_bits,
+            cand_q,
+        )
     else:
         for q in range(n):  # robot q as the object every other robot j sees
             _squared_distances(xs[q], ys[q], xs, ys, d2)
@@ -564,8 +734,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             for c in range(0 if by_grid else n_near[j]):  # the grid's pass has tested its rays already
                 q = near[j, c]
                 _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
-        _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys,
-                        robot_angle[j], cam)
+        _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys, robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
 
     count[:] = 0
@@ -577,8 +746,24 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         if res_state[q] != ob.FREE:
             continue
         if by_grid:
-            m = _see_around(res_pos[q, 0], res_pos[q, 1], q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2,
-                            cam2, count, best, best_j)
+            m = _see_around(
+                res_pos[q, 0],
+                res_pos[q, 1],
+                q,
+                xs,
+                ys,
+                inv,
+                gw,
+                gh,
+                cell_start,
+                cell_items,
+                cand,
+                d2,
+                cam2,
+                count,
+                best,
+                best_j,
+            )
         else:
             m = n
             _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
@@ -598,8 +783,9 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
             for c in range(n_near[j]):
                 q = near[j, c]
                 _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, res_pos[q, 0], res_pos[q, 1], res_r, False)
-        _nearest_to_obs(obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys,
-                        robot_angle[j], cam)
+        _nearest_to_obs(
+            obs, j, ob.RESOURCE_DIST, ob.RESOURCE_BEARING, best, best_j, res_pos, xs, ys, robot_angle[j], cam
+        )
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
         obs[j, ob.N_RESOURCES] = tanh_count[count[j] + (1 if holding[j] >= 0 else 0)]
 
@@ -612,8 +798,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
         qx = pkg_pos[q, 0]
         qy = pkg_pos[q, 1]
         if by_grid:
-            m = _see_around(qx, qy, q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2, cam2, count, best,
-                            best_j)
+            m = _see_around(qx, qy, q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2, cam2, count, best, best_j)
         else:
             m = n
             _squared_distances(qx, qy, xs, ys, d2)
@@ -634,8 +819,7 @@ def _sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_ang
                     if tt < ir[j, k]:
                         ir[j, k] = tt
     for j in range(n):
-        _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys,
-                        robot_angle[j], cam)
+        _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys, robot_angle[j], cam)
         obs[j, ob.N_PACKAGES] = tanh_count[count[j]]
 
     for i in range(n):

@@ -133,15 +133,19 @@ def build(config: WorldConfig, layout: Layout) -> tuple[pymunk.Space, list[Robot
     space = new_space(config)
     add_walls(space, config)
     add_bollards(space, config)
-    robots = [make_robot(space, config, i, x, y, a)
-              for i, ((x, y), a) in enumerate(zip(layout.robot_pos.tolist(), layout.robot_angle.tolist()))]
+    robots = [
+        make_robot(space, config, i, x, y, a)
+        for i, ((x, y), a) in enumerate(zip(layout.robot_pos.tolist(), layout.robot_angle.tolist()))
+    ]
     for robot in robots:
         space.add(robot.control, *robot.parts())
     resources = [make_resource(space, config, x, y) for x, y in layout.resource_pos.tolist()]
     for res in resources:
         space.add(*res.parts())
-    packages = [make_package(space, config, x, y, a)
-                for (x, y), a in zip(layout.package_pos.tolist(), layout.package_angle.tolist())]
+    packages = [
+        make_package(space, config, x, y, a)
+        for (x, y), a in zip(layout.package_pos.tolist(), layout.package_angle.tolist())
+    ]
     for pkg in packages:
         space.add(*pkg.parts())
     return space, robots, resources, packages

@@ -63,8 +63,9 @@ class World:
         self._geo = geometry_vector(c)
         self._k = _scalars(c)
         self._bollard_y = np.array(c.bollard_ys, dtype=np.float64)
-        self._grip_filters = np.array(shape_filter_words(space_builder.GHOST) + shape_filter_words(space_builder.SOLID),
-                                      dtype=np.int64)
+        self._grip_filters = np.array(
+            shape_filter_words(space_builder.GHOST) + shape_filter_words(space_builder.SOLID), dtype=np.int64
+        )
         self.obs = np.zeros((n, ob.N_OBS))
         self.robot_pos = np.zeros((n, 2))
         self.robot_angle = np.zeros(n)
@@ -171,10 +172,16 @@ class World:
         gripper on above 0 (the env's action); ``rewards`` (n,) receives each robot's part of ΣD_ir over the
         step: how much nearer to the nest the resource it held at the start came."""
         n = self.config.n_robots
-        if (actions.shape != (n, 3) or actions.dtype != np.float64 or not actions.flags.c_contiguous
-                or rewards.shape != (n,)):  # compiled code checks no bounds
-            raise ValueError(f"actions must be a C-ordered float64 ({n}, 3) matrix and rewards ({n},), "
-                             f"got {actions.dtype} {actions.shape} and {rewards.shape}")
+        if (
+            actions.shape != (n, 3)
+            or actions.dtype != np.float64
+            or not actions.flags.c_contiguous
+            or rewards.shape != (n,)
+        ):  # compiled code checks no bounds
+            raise ValueError(
+                f"actions must be a C-ordered float64 ({n}, 3) matrix and rewards ({n},), "
+                f"got {actions.dtype} {actions.shape} and {rewards.shape}"
+            )
         wheels, gripper, carried = self._action_buffers
         if not self.fused:
             kernels.read_actions(self._arrays, actions, wheels, gripper, carried, rewards)
@@ -183,8 +190,9 @@ class World:
             return self.obs
         row = self._next_row()
         st = self._arrays
-        what = kernels.step_actions(st, actions, wheels, gripper, subtask, self._samples, row, self.config.dt,
-                                    carried, rewards)
+        what = kernels.step_actions(
+            st, actions, wheels, gripper, subtask, self._samples, row, self.config.dt, carried, rewards
+        )
         return self._end_step(what)
 
     def _end_step(self, what: int) -> np.ndarray:
@@ -287,8 +295,10 @@ class World:
         u[..., 1] *= c.arena_height
         self._samples_start = self.step_count + 1 if self._samples_end >= 0 else 0
         self._samples_end = self._samples_start + _SAMPLE_CHUNK - 1
-        for rng, rows, sigma in ((self._sensor_rng, self._obs_noise, c.sensor_noise),
-                                 (self._actuator_rng, self._wheel_noise, c.actuator_noise)):
+        for rng, rows, sigma in (
+            (self._sensor_rng, self._obs_noise, c.sensor_noise),
+            (self._actuator_rng, self._wheel_noise, c.actuator_noise),
+        ):
             if len(rows):
                 rng.standard_normal(out=rows)
                 rows *= sigma
@@ -302,23 +312,58 @@ class World:
         self._pkg_bodies = self._addresses(self._packages)
         self._io = io = BodyIO(self.space, [robot.control for robot in self._robots])
         self._arrays = new_world_arrays(
-            self.robot_pos, self.robot_angle, self.holding, self.res_pos, self.res_state, self._res_e0,
-            self.pkg_pos, self.pkg_angle, self.pkg_alive, self._subtask_steps, self.obs, self._k, self._geo,
-            self._bollard_y, self._robot_ids, self._taken, self._dropped, self._collected, self._unpacked,
-            self._totals, self._events, io.velocities, io.control_addresses,
-            self._robot_bodies, self._res_bodies, self._res_shapes, self._pkg_bodies, self._grip_filters,
-            io.native, io.arbiter_header, io.arbiter_words, self._failed, self._obs_noise, self._wheel_noise,
-            self._scratch)
+            self.robot_pos,
+            self.robot_angle,
+            self.holding,
+            self.res_pos,
+            self.res_state,
+            self._res_e0,
+            self.pkg_pos,
+            self.pkg_angle,
+            self.pkg_alive,
+            self._subtask_steps,
+            self.obs,
+            self._k,
+            self._geo,
+            self._bollard_y,
+            self._robot_ids,
+            self._taken,
+            self._dropped,
+            self._collected,
+            self._unpacked,
+            self._totals,
+            self._events,
+            io.velocities,
+            io.control_addresses,
+            self._robot_bodies,
+            self._res_bodies,
+            self._res_shapes,
+            self._pkg_bodies,
+            self._grip_filters,
+            io.native,
+            io.arbiter_header,
+            io.arbiter_words,
+            self._failed,
+            self._obs_noise,
+            self._wheel_noise,
+            self._scratch,
+        )
 
     def _addresses(self, movables: list, shapes: bool = False) -> np.ndarray:
         """The address of each slot's body (or shape) while it is in the space, else 0."""
-        return np.array([address(m.shape._shape if shapes else m.body._body)
-                         if m is not None and m.body.id in self._slot_of_body else 0
-                         for m in movables], dtype=np.int64)
+        return np.array(
+            [
+                address(m.shape._shape if shapes else m.body._body)
+                if m is not None and m.body.id in self._slot_of_body
+                else 0
+                for m in movables
+            ],
+            dtype=np.int64,
+        )
 
     def _apply_events(self) -> None:
         c = self.config
-        n_held, n_free, n_unpack = (int(v) for v in self._events[kernels.E_HELD:kernels.E_UNPACKED + 1])
+        n_held, n_free, n_unpack = (int(v) for v in self._events[kernels.E_HELD : kernels.E_UNPACKED + 1])
         n = c.n_robots
         for s in self._collected[:n_free].tolist():
             res = self._resources[s]

@@ -25,26 +25,50 @@ _F3 = types.float64[:, :, ::1]
 
 FIELDS = (
     # the world's state (World's own arrays)
-    ("robot_pos", _F2), ("robot_angle", _F1), ("holding", _I1),
-    ("res_pos", _F2), ("res_state", types.int8[::1]), ("res_e0", _F1),
-    ("pkg_pos", _F2), ("pkg_angle", _F1), ("pkg_alive", types.boolean[::1]),
-    ("subtask_steps", _I1), ("obs", _F2),
+    ("robot_pos", _F2),
+    ("robot_angle", _F1),
+    ("holding", _I1),
+    ("res_pos", _F2),
+    ("res_state", types.int8[::1]),
+    ("res_e0", _F1),
+    ("pkg_pos", _F2),
+    ("pkg_angle", _F1),
+    ("pkg_alive", types.boolean[::1]),
+    ("subtask_steps", _I1),
+    ("obs", _F2),
     # constants: the world's scalars (kernels.K_*), the sensors' geometry, the bollards, the robots' body ids
-    ("k", _F1), ("geo", _F1), ("bollard_y", _F1), ("robot_ids", _I1),
+    ("k", _F1),
+    ("geo", _F1),
+    ("bollard_y", _F1),
+    ("robot_ids", _I1),
     # what a step hands back: slots whose shapes change, running totals (kernels.T_*), event counts (E_*)
-    ("taken", _I1), ("dropped", _I1), ("collected", _I1), ("unpacked", _I1), ("totals", _I1), ("events", _I1),
+    ("taken", _I1),
+    ("dropped", _I1),
+    ("collected", _I1),
+    ("unpacked", _I1),
+    ("totals", _I1),
+    ("events", _I1),
     # body I/O (batch_io.BodyIO): the control bodies' velocities to write (a row per robot) and their
     # addresses; then World's addresses of the robots' bodies, of each resource slot's body and shape and of
     # each package's body (0: none in the space), and the shape filters a grip sets (ghost, then solid, each
     # as native.shape_filter_words)
-    ("vel", _F2), ("control_bodies", _I1), ("robot_bodies", _I1), ("res_bodies", _I1), ("res_shapes", _I1),
-    ("pkg_bodies", _I1), ("grip_filters", _I1),
+    ("vel", _F2),
+    ("control_bodies", _I1),
+    ("robot_bodies", _I1),
+    ("res_bodies", _I1),
+    ("res_shapes", _I1),
+    ("pkg_bodies", _I1),
+    ("grip_filters", _I1),
     # Chipmunk's addresses (batch_io.N_*), and views of the batch arrays' headers (num, max)
-    ("native", _I1), ("arbiter_header", _I4), ("arbiter_words", _I1),
+    ("native", _I1),
+    ("arbiter_header", _I4),
+    ("arbiter_words", _I1),
     # the conditions of SPEC §10: which robots have failed, and the noise of the current chunk of steps,
     # a row per step (as the coverage samples), each σ-scaled: on the sensed inputs (kernels.NOISY_COLUMNS)
     # and on the wheels; no rows when that noise is off
-    ("failed", types.boolean[::1]), ("obs_noise", _F3), ("wheel_noise", _F3),
+    ("failed", types.boolean[::1]),
+    ("obs_noise", _F3),
+    ("wheel_noise", _F3),
     # what the kernels compute and keep between calls (sensors.StepScratch)
     ("scratch", STEP_SCRATCH),
 )
@@ -63,10 +87,43 @@ WORLD_ARRAYS = WorldArraysType(FIELDS)
 
 
 @kernel
-def new_world_arrays(robot_pos, robot_angle, holding, res_pos, res_state, res_e0, pkg_pos, pkg_angle, pkg_alive,
-                     subtask_steps, obs, k, geo, bollard_y, robot_ids, taken, dropped, collected, unpacked, totals,
-                     events, vel, control_bodies, robot_bodies, res_bodies, res_shapes, pkg_bodies, grip_filters,
-                     native, arbiter_header, arbiter_words, failed, obs_noise, wheel_noise, scratch):
+def new_world_arrays(
+    robot_pos,
+    robot_angle,
+    holding,
+    res_pos,
+    res_state,
+    res_e0,
+    pkg_pos,
+    pkg_angle,
+    pkg_alive,
+    subtask_steps,
+    obs,
+    k,
+    geo,
+    bollard_y,
+    robot_ids,
+    taken,
+    dropped,
+    collected,
+    unpacked,
+    totals,
+    events,
+    vel,
+    control_bodies,
+    robot_bodies,
+    res_bodies,
+    res_shapes,
+    pkg_bodies,
+    grip_filters,
+    native,
+    arbiter_header,
+    arbiter_words,
+    failed,
+    obs_noise,
+    wheel_noise,
+    scratch,
+):
     # Written out field by field: a generated constructor could not be cached on disk.
     st = structref.new(WORLD_ARRAYS)
     st.robot_pos = borrowed(robot_pos)

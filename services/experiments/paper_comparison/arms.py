@@ -7,10 +7,18 @@ from dataclasses import dataclass
 from worker.errors import ConfigError
 from worker.names import Experiment, FinalFitness, Stage
 
-ARMS = ((Experiment.COMPOSITE, FinalFitness.F1), (Experiment.COMPOSITE, FinalFitness.F2), (Experiment.SINGLE_A, FinalFitness.F1), (Experiment.SINGLE_A, FinalFitness.F2),
-        (Experiment.SINGLE_B, FinalFitness.F1), (Experiment.SINGLE_B, FinalFitness.F2))
+ARMS = (
+    (Experiment.COMPOSITE, FinalFitness.F1),
+    (Experiment.COMPOSITE, FinalFitness.F2),
+    (Experiment.SINGLE_A, FinalFitness.F1),
+    (Experiment.SINGLE_A, FinalFitness.F2),
+    (Experiment.SINGLE_B, FinalFitness.F1),
+    (Experiment.SINGLE_B, FinalFitness.F2),
+)
 PAPER = {(Experiment.COMPOSITE, FinalFitness.F1): (22.96, 2.32), (Experiment.COMPOSITE, FinalFitness.F2): (25.64, 2.62)}
 """Fig. 5: resources collected and packages unpacked; every single network collected about 10, unpacked 0."""
+
+
 @dataclass(frozen=True)
 class Arm:
     experiment: str
@@ -52,5 +60,3 @@ def arms_for(fitness: tuple[str, ...], names: tuple[str, ...] | None = None) -> 
     if unknown:
         raise ConfigError("arms", f"{unknown} are not among the arms of fitness {list(fitness)}: {sorted(known)}")
     return [a for a in arms if a.name in names]
-
-

@@ -26,9 +26,12 @@ def load_baseline(folder: Path, seeds: list[int], steps: int) -> dict:
     if not isinstance(summary, dict) or not isinstance(summary.get("table"), dict):
         raise ConfigError("baseline", f"{path} is not a comparison summary (no table)")
     if summary.get("report_layouts") != list(seeds) or summary.get("report_steps") != steps:
-        raise ConfigError("baseline", f"{path} was reported on other layouts or steps "
-                                      f"({len(summary.get('report_layouts') or [])} layouts, "
-                                      f"{summary.get('report_steps')} steps; here {len(seeds)}, {steps})")
+        raise ConfigError(
+            "baseline",
+            f"{path} was reported on other layouts or steps "
+            f"({len(summary.get('report_layouts') or [])} layouts, "
+            f"{summary.get('report_steps')} steps; here {len(seeds)}, {steps})",
+        )
     return summary
 
 

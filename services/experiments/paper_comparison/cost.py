@@ -40,8 +40,11 @@ def run_step_seconds(repo, run_id: str, workers: int) -> dict[str, float]:
     ends = [g.committed_at for g in rows if g.stage in pair]
     if len(pair) == len(SIDE_BY_SIDE) and before and ends:
         window = (max(ends) - max(before)).total_seconds()
-        steps = sum(sum(1 for g in rows if g.stage == s) * plans[s].generation_steps()
-                    + (plans[s].heldout_steps() if repo.champion_of(run_id, s) is not None else 0) for s in pair)
+        steps = sum(
+            sum(1 for g in rows if g.stage == s) * plans[s].generation_steps()
+            + (plans[s].heldout_steps() if repo.champion_of(run_id, s) is not None else 0)
+            for s in pair
+        )
         if window > 0 and steps:
             for s in pair:
                 out[s] = window * workers / steps
@@ -54,8 +57,11 @@ def step_seconds(repo, run_ids, workers: int) -> dict[str, dict]:
     for rid in run_ids:
         for stage, value in run_step_seconds(repo, rid, workers).items():
             per_stage.setdefault(stage, []).append(value)
-    return {stage: {"median": statistics.median(per_stage[stage]), "runs": [round(x, 9) for x in per_stage[stage]]}
-            for stage in STAGES if stage in per_stage}
+    return {
+        stage: {"median": statistics.median(per_stage[stage]), "runs": [round(x, 9) for x in per_stage[stage]]}
+        for stage in STAGES
+        if stage in per_stage
+    }
 
 
 def paper_cost(measured: dict[str, dict], fallback_seconds: float, clusters=CLUSTERS) -> list[dict]:
@@ -82,9 +88,15 @@ def paper_cost(measured: dict[str, dict], fallback_seconds: float, clusters=CLUS
                 eff = plan_tasks(plan.budget.lam, plan.budget.episodes, w, plan.steps * s).predicted_efficiency
                 efficiency[w].append(round(eff, 3))
                 hours[w] += stage_steps * s / (w * eff) / 3600
-        rows.append({"arm": f"{experiment}-{fitness}", "world_steps": steps, "core_hours": core_seconds / 3600,
-                     "timed_by": sources,
-                     **{f"hours_on_{w}": hours[w] for w in clusters},
-                     **{f"efficiency_{w}": efficiency[w] for w in clusters},
-                     "hours_on_cores": core_seconds / 3600 / clusters[0]})
+        rows.append(
+            {
+                "arm": f"{experiment}-{fitness}",
+                "world_steps": steps,
+                "core_hours": core_seconds / 3600,
+                "timed_by": sources,
+                **{f"hours_on_{w}": hours[w] for w in clusters},
+                **{f"efficiency_{w}": efficiency[w] for w in clusters},
+                "hours_on_cores": core_seconds / 3600 / clusters[0],
+            }
+        )
     return rows

@@ -43,10 +43,13 @@ DEFAULT_LEAVES = RESULTS / "champions" / "composite-F2.json"
 def inputs_by_hash(path: Path, composite) -> dict:
     """What a probe ran on, by content: the file's SHA-256 and each leaf's (its document without provenance,
     services/run/stage_cache.py), so the record stays meaningful when the file moves or is replaced."""
-    return {"file_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-            "leaves_sha256": {c.task: hashlib.sha256(json.dumps(behaviour(c), sort_keys=True,
-                                                                separators=(",", ":")).encode()).hexdigest()
-                              for c in composite.children}}
+    return {
+        "file_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "leaves_sha256": {
+            c.task: hashlib.sha256(json.dumps(behaviour(c), sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+            for c in composite.children
+        },
+    }
 
 
 def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, log=print) -> dict:
@@ -71,15 +74,27 @@ def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, 
     episodes, windows = allocation_over_time(outcome.champion, seeds, 6000)
     collected, unpacked = collected_and_unpacked(episodes)
     rule = collected_and_unpacked(evaluate_on_layouts(outcome.champion, seeds, 6000, rule_allocation=True))
-    result = {"leaves": str(leaves), "inputs": inputs_by_hash(leaves, composite), "overrides": overrides, "seed": seed,
-              "allocation_world_steps": plan.world_steps(), "seconds": round(time.perf_counter() - t0),
-              "heldout": outcome.heldout, "report": {"collected": collected, "unpacked": unpacked},
-              "subtask_shares": subtask_shares(episodes), "shares_by_window": windows,
-              "rule_allocation": {"collected": rule[0], "unpacked": rule[1]}, "history": history}
+    result = {
+        "leaves": str(leaves),
+        "inputs": inputs_by_hash(leaves, composite),
+        "overrides": overrides,
+        "seed": seed,
+        "allocation_world_steps": plan.world_steps(),
+        "seconds": round(time.perf_counter() - t0),
+        "heldout": outcome.heldout,
+        "report": {"collected": collected, "unpacked": unpacked},
+        "subtask_shares": subtask_shares(episodes),
+        "shares_by_window": windows,
+        "rule_allocation": {"collected": rule[0], "unpacked": rule[1]},
+        "history": history,
+    }
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
-    log(json.dumps({k: result[k] for k in ("overrides", "seed", "seconds", "report", "subtask_shares",
-                                           "rule_allocation")}))
+    log(
+        json.dumps(
+            {k: result[k] for k in ("overrides", "seed", "seconds", "report", "subtask_shares", "rule_allocation")}
+        )
+    )
     return result
 
 

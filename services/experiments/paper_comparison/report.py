@@ -87,12 +87,20 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     names = arms + ["scripted reference"]
-    for ax, key, paper_idx, label in ((axes[0], "collected", 0, "resources collected"),
-                                      (axes[1], "unpacked", 1, "packages unpacked")):
+    for ax, key, paper_idx, label in (
+        (axes[0], "collected", 0, "resources collected"),
+        (axes[1], "unpacked", 1, "packages unpacked"),
+    ):
         means = [table[a][key][0] for a in names]
         sds = [table[a][key][1] for a in names]
-        ax.bar(range(len(names)), means, yerr=sds, color=["#7a3fb0" if _composite(summary, a) else
-                                                          "#888" if _single(summary, a) else "#1b7a33" for a in names])
+        ax.bar(
+            range(len(names)),
+            means,
+            yerr=sds,
+            color=[
+                "#7a3fb0" if _composite(summary, a) else "#888" if _single(summary, a) else "#1b7a33" for a in names
+            ],
+        )
 
         for i, a in enumerate(names):
             exp, _, fit = a.rpartition("-")
@@ -110,11 +118,20 @@ def render_report(summary, histories, best_composite, out: Path, log=print) -> N
     snapshot = None
     if best_composite is not None:
         _, artefact, arm, trial = best_composite
-        world = World(replace_config(WorldConfig(), **{k: tuple(v) if isinstance(v, list) else v
-                                                       for k, v in (summary.get("world") or {}).items()}))
+        world = World(
+            replace_config(
+                WorldConfig(),
+                **{k: tuple(v) if isinstance(v, list) else v for k, v in (summary.get("world") or {}).items()},
+            )
+        )
         traj = Trajectory(world.config, 50)
-        run_episode(world, controller_from_artefact(artefact, world.config.n_robots), summary["report_layouts"][0],
-                    summary["report_steps"], traj)
+        run_episode(
+            world,
+            controller_from_artefact(artefact, world.config.n_robots),
+            summary["report_layouts"][0],
+            summary["report_steps"],
+            traj,
+        )
         snapshot_sheet(traj).save(out / "snapshots.png")
         snapshot = f"{arm}, trial {trial}"
 
@@ -160,9 +177,12 @@ def _cache_note(summary) -> str:
                 lines.append(f"* {arm} trial {t}: {', '.join(stages)} from {source}")
     if not lines:
         return ""
-    return ("\nStages taken from the stage cache (the same plan, seed, frozen champions, world and software as a "
-            "stage another run here evolved, so the same bits; `services/run/stage_cache.py`):\n\n"
-            + "\n".join(lines) + "\n")
+    return (
+        "\nStages taken from the stage cache (the same plan, seed, frozen champions, world and software as a "
+        "stage another run here evolved, so the same bits; `services/run/stage_cache.py`):\n\n"
+        + "\n".join(lines)
+        + "\n"
+    )
 
 
 def _ablation_section(summary) -> str:
@@ -181,49 +201,78 @@ def _ablation_section(summary) -> str:
     for v in variants:
         base = v.split("+", 1)[0]
         shared = sorted(k for k in values(v, "collected") if k in values(base, "collected"))
-        change = ", ".join(f"`{k} = {json.dumps(x)}`" for k, x in sorted((per_arm.get(v, {}).get("overrides") or {}).items()))
+        change = ", ".join(
+            f"`{k} = {json.dumps(x)}`" for k, x in sorted((per_arm.get(v, {}).get("overrides") or {}).items())
+        )
         for key, label in (("collected", "collected"), ("unpacked", "unpacked")):
             mine, theirs = values(v, key), values(base, key)
             rule = values(v, f"rule_{key}")
-            lines.append(f"| {v} | {change or 'the preset'} | {label} | "
-                         + ", ".join(f"{mine[k]:.2f}" for k in sorted(mine)) + f" | {_fmt(t[v][key])} | "
-                         + ", ".join(f"{theirs[k]:.2f}" for k in shared) + " | "
-                         + ", ".join(f"{rule[k]:.2f}" for k in sorted(rule)) + " |")
-    return ("## Ablation\n\nEach variant runs its setting against the preset on the first trials' seeds; beside it, "
-            "its arm's values on the same trials, and the variant's own leaves under the rule allocation. Three "
-            "trials describe, they do not test.\n\n"
-            "| variant | setting | metric | per trial | mean ± sd | its arm, same trials | rule allocation, per trial |\n"
-            "| --- | --- | --- | --- | --- | --- | --- |\n" + "\n".join(lines) + "\n\n")
+            lines.append(
+                f"| {v} | {change or 'the preset'} | {label} | "
+                + ", ".join(f"{mine[k]:.2f}" for k in sorted(mine))
+                + f" | {_fmt(t[v][key])} | "
+                + ", ".join(f"{theirs[k]:.2f}" for k in shared)
+                + " | "
+                + ", ".join(f"{rule[k]:.2f}" for k in sorted(rule))
+                + " |"
+            )
+    return (
+        "## Ablation\n\nEach variant runs its setting against the preset on the first trials' seeds; beside it, "
+        "its arm's values on the same trials, and the variant's own leaves under the rule allocation. Three "
+        "trials describe, they do not test.\n\n"
+        "| variant | setting | metric | per trial | mean ± sd | its arm, same trials | rule allocation, per trial |\n"
+        "| --- | --- | --- | --- | --- | --- | --- |\n" + "\n".join(lines) + "\n\n"
+    )
 
 
 def _cost_section(summary) -> str:
     """The paper preset's cost from this comparison's own step times, with the cluster efficiencies."""
     cost = summary["paper_cost"]
     own = cost.get("stage_step_seconds") or {}
-    bench = ("`swarmevo bench sim`, measured on this machine during the report" if cost.get("measured", True)
-             else "given with `--step-us`")
-    timed = "\n".join(f"| {stage} | {v['median'] * 1e6:.0f} | {len(v['runs'])} | "
-                       f"{min(v['runs']) * 1e6:.0f}–{max(v['runs']) * 1e6:.0f} |" for stage, v in own.items())
-    clusters = sorted(int(k.rsplit("_", 1)[1]) for k in (cost["arms"][0] if cost["arms"] else {})
-                      if k.startswith("hours_on_") and k != "hours_on_cores")
+    bench = (
+        "`swarmevo bench sim`, measured on this machine during the report"
+        if cost.get("measured", True)
+        else "given with `--step-us`"
+    )
+    timed = "\n".join(
+        f"| {stage} | {v['median'] * 1e6:.0f} | {len(v['runs'])} | "
+        f"{min(v['runs']) * 1e6:.0f}–{max(v['runs']) * 1e6:.0f} |"
+        for stage, v in own.items()
+    )
+    clusters = sorted(
+        int(k.rsplit("_", 1)[1])
+        for k in (cost["arms"][0] if cost["arms"] else {})
+        if k.startswith("hours_on_") and k != "hours_on_cores"
+    )
     head = " | ".join(f"hours on {w} workers (efficiency by stage)" for w in clusters)
     rows = "\n".join(
         f"| {r['arm']} | {r['world_steps']:.3g} | {r['core_hours']:,.0f} | "
-        + " | ".join(f"{r[f'hours_on_{w}']:,.1f} ({', '.join(f'{e:.2f}' for e in r[f'efficiency_{w}'])})"
-                     for w in clusters) + " |" for r in cost["arms"])
+        + " | ".join(
+            f"{r[f'hours_on_{w}']:,.1f} ({', '.join(f'{e:.2f}' for e in r[f'efficiency_{w}'])})" for w in clusters
+        )
+        + " |"
+        for r in cost["arms"]
+    )
     untimed = sorted({s.split(" ")[0] for r in cost["arms"] for s in r.get("timed_by", []) if "bench sim" in s})
-    fallback = (f"\nStages not run here ({', '.join(untimed)}) take {cost['us_per_step']:.0f} µs per world step "
-                f"({bench}).\n" if untimed else "")
-    table = ("Core-µs per world step of each stage in this comparison's own runs (generation seconds × workers "
-             "over world steps, with the controllers being evolved; the two middle composite stages share "
-             "the workers and are timed together; median over runs):\n\n"
-             "| stage | core-µs per step | runs | range |\n| --- | --- | --- | --- |\n" + timed + "\n"
-             if own else "No stage was timed here.\n")
-    return (table + fallback + "\nTen trials per arm as in the paper; wall hours on a cluster are each stage's core "
-            "time over workers × the granularity model's predicted efficiency (`services/run/granularity.py`) "
-            "for its λ, episodes and episode time, the stages one after another:\n\n"
-            f"| arm | world steps | core-hours | {head} |\n| --- | --- | --- |{' --- |' * len(clusters)}\n"
-            + rows + "\n")
+    fallback = (
+        f"\nStages not run here ({', '.join(untimed)}) take {cost['us_per_step']:.0f} µs per world step ({bench}).\n"
+        if untimed
+        else ""
+    )
+    table = (
+        "Core-µs per world step of each stage in this comparison's own runs (generation seconds × workers "
+        "over world steps, with the controllers being evolved; the two middle composite stages share "
+        "the workers and are timed together; median over runs):\n\n"
+        "| stage | core-µs per step | runs | range |\n| --- | --- | --- | --- |\n" + timed + "\n"
+        if own
+        else "No stage was timed here.\n"
+    )
+    return (
+        table + fallback + "\nTen trials per arm as in the paper; wall hours on a cluster are each stage's core "
+        "time over workers × the granularity model's predicted efficiency (`services/run/granularity.py`) "
+        "for its λ, episodes and episode time, the stages one after another:\n\n"
+        f"| arm | world steps | core-hours | {head} |\n| --- | --- | --- |{' --- |' * len(clusters)}\n" + rows + "\n"
+    )
 
 
 def _fmt(ms):
@@ -252,49 +301,86 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         for a in composite:
             c, u = t[a]["collected"][0], t[a]["unpacked"][0]
             holds = c > best_single_c and u > best_single_u
-            facts.append(f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
-                         f"(best single arm {best_single_u:.2f}): the expectation "
-                         f"{'holds' if holds else 'does not hold'} at this scale.")
-    sections = _trial_section(summary) + _ablation_section(summary) + _significance_section(summary) + _allocation_section(summary) + _champions_section(summary)
+            facts.append(
+                f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
+                f"(best single arm {best_single_u:.2f}): the expectation "
+                f"{'holds' if holds else 'does not hold'} at this scale."
+            )
+    sections = (
+        _trial_section(summary)
+        + _ablation_section(summary)
+        + _significance_section(summary)
+        + _allocation_section(summary)
+        + _champions_section(summary)
+    )
     overrides = summary.get("overrides") or {}
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     base = summary.get("baseline")
-    arms_flags = ((f" --arms {','.join(a for a in summary['arms'] if '+' not in a)}" if summary.get("arms_subset") else "")
-                  + (f" --baseline {base['folder']}" if base else "")
-                  + "".join(f" --{k.replace('_', '-')} {summary[k]}" for k in ("first_seed", "layout_seed")
-                            if summary.get(k) is not None)
-                  + _regenerate_flags(summary))
+    arms_flags = (
+        (f" --arms {','.join(a for a in summary['arms'] if '+' not in a)}" if summary.get("arms_subset") else "")
+        + (f" --baseline {base['folder']}" if base else "")
+        + "".join(
+            f" --{k.replace('_', '-')} {summary[k]}"
+            for k in ("first_seed", "layout_seed")
+            if summary.get(k) is not None
+        )
+        + _regenerate_flags(summary)
+    )
     documents = summary.get("documents")
-    command = (f"swarmevo experiment compare {' '.join(documents)}" if documents
-               else "swarmevo experiment paper-comparison")
+    command = (
+        f"swarmevo experiment compare {' '.join(documents)}" if documents else "swarmevo experiment paper-comparison"
+    )
     fitness_flag = "" if documents else f" --fitness {summary.get('fitness', 'both')}"
-    settings = (f"Preset `{summary['preset']}` with overrides: "
-                + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items())) + ".\n\n") if overrides else ""
+    settings = (
+        (
+            f"Preset `{summary['preset']}` with overrides: "
+            + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in sorted(overrides.items()))
+            + ".\n\n"
+        )
+        if overrides
+        else ""
+    )
     per_arm = (summary.get("arm_settings") or {}).get("arms") or {}
     if (summary.get("arm_settings") or {}).get("folder"):
-        settings = "Each arm's setting (its settings file):\n\n" + "\n".join(
-            f"* {arm}: {v.get('setting') or 'unnamed'}, "
-            + (", ".join(f"`{k} = {json.dumps(x)}`" for k, x in sorted(v["overrides"].items())) or "the preset")
-            + f"; {v['trials']} trials" for arm, v in per_arm.items()) + "\n\n"
-    base_note = (f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "
-                 "same report layouts and steps, run there with that folder's own settings, not this one's.\n"
-                 if base and base["arms"] else "")
-    left_out = (f"\nLeft out, cancelled before they finished: {', '.join(summary['left_out'])}.\n"
-                if summary.get("left_out") else "")
-    rule_note = ("\nA row *rule allocation over …'s leaves* runs that arm's three evolved leaves under a hand-written "
-                 "arbitrator (a resource at hand → transportation, else a package in view → decomposition, else "
-                 "exploration; `worker/protocols.py::RuleAllocation`). It is not the paper's method but a "
-                 "yardstick: it tells how good the leaves are apart from how well the evolved arbitrator "
-                 "allocates them.\n" if any(a.startswith("rule allocation") for a in t) else "")
-    text = f"""# The paper's comparison at preset `{summary['preset']}`
+        settings = (
+            "Each arm's setting (its settings file):\n\n"
+            + "\n".join(
+                f"* {arm}: {v.get('setting') or 'unnamed'}, "
+                + (", ".join(f"`{k} = {json.dumps(x)}`" for k, x in sorted(v["overrides"].items())) or "the preset")
+                + f"; {v['trials']} trials"
+                for arm, v in per_arm.items()
+            )
+            + "\n\n"
+        )
+    base_note = (
+        f"\nRows marked *(baseline)* are {', '.join(base['arms'])} as reported in `{base['folder']}` on the "
+        "same report layouts and steps, run there with that folder's own settings, not this one's.\n"
+        if base and base["arms"]
+        else ""
+    )
+    left_out = (
+        f"\nLeft out, cancelled before they finished: {', '.join(summary['left_out'])}.\n"
+        if summary.get("left_out")
+        else ""
+    )
+    rule_note = (
+        "\nA row *rule allocation over …'s leaves* runs that arm's three evolved leaves under a hand-written "
+        "arbitrator (a resource at hand → transportation, else a package in view → decomposition, else "
+        "exploration; `worker/protocols.py::RuleAllocation`). It is not the paper's method but a "
+        "yardstick: it tells how good the leaves are apart from how well the evolved arbitrator "
+        "allocates them.\n"
+        if any(a.startswith("rule allocation") for a in t)
+        else ""
+    )
+    text = f"""# The paper's comparison at preset `{summary["preset"]}`
 
 Regenerate: `{command} --preset {summary["preset"]} --trials {summary["trials"]}{fitness_flag}{arms_flags}{flags} --out DIR`
 (then copy DIR's README and PNGs here).
 
 {settings}
 Each arm's champion (the arbitrator for composite arms, the network for single arms) was evaluated on
-{len(summary['report_layouts'])} report layouts that no run saw in training or selection, for
-{summary['report_steps']} steps (the paper's episode length is 6000); mean ± sd over an arm's trials
+{len(summary["report_layouts"])} report layouts that no run saw in training or selection, for
+{summary["report_steps"]} steps (the paper's episode length is 6000); mean ± sd over an arm's trials
 of the per-trial mean over those layouts. The scripted reference policy ran on the same layouts (sd over layouts).
 
 | arm | trials | resources collected | packages unpacked | paper: collected | paper: unpacked |
@@ -315,9 +401,9 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 {sections}## Compute
 
-* world steps: {summary['world_steps']:,} (training and held-out selection; the report's evaluation adds
-  {summary['report_world_steps']:,})
-* wall time: {summary['wall_seconds']:.0f} s on a machine of {summary['cores']} core(s): the runs' own time, from
+* world steps: {summary["world_steps"]:,} (training and held-out selection; the report's evaluation adds
+  {summary["report_world_steps"]:,})
+* wall time: {summary["wall_seconds"]:.0f} s on a machine of {summary["cores"]} core(s): the runs' own time, from
   each run's first claim to its last commit, summed over the invocations that ran them
 
 ## What the paper preset would cost
@@ -334,10 +420,13 @@ def _trial_section(summary) -> str:
     rows = summary.get("trial_tests") or []
     if not rows:
         return ""
-    lines = [f"| {r['arm']} − {r['against']} | {r['metric']} | {r['trials'][0]} / {r['trials'][1]} | "
-             f"{r['bootstrap']['difference']:+.2f} [{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | "
-             f"{r['mann_whitney']['u']:.1f} | {r['mann_whitney']['p']:.3g} | {r['p_holm']:.3g} | {r['a12']:.2f} | "
-             f"{'yes' if r['holds'] else 'no'} |" for r in rows]
+    lines = [
+        f"| {r['arm']} − {r['against']} | {r['metric']} | {r['trials'][0]} / {r['trials'][1]} | "
+        f"{r['bootstrap']['difference']:+.2f} [{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | "
+        f"{r['mann_whitney']['u']:.1f} | {r['mann_whitney']['p']:.3g} | {r['p_holm']:.3g} | {r['a12']:.2f} | "
+        f"{'yes' if r['holds'] else 'no'} |"
+        for r in rows
+    ]
     return f"""## Composite against the single arms, over trials
 
 The unit is the trial: each trial's value is its champion's mean over the report layouts. Exact two-sided
@@ -358,9 +447,12 @@ def _significance_section(summary) -> str:
     if not rows:
         return ""
     n = len(summary["report_layouts"])
-    lines = [f"| {r['arm']} − {r['against']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
-             f"[{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | {r['mann_whitney']['u']:.0f} | "
-             f"{r['mann_whitney']['p']:.3g} |" for r in rows]
+    lines = [
+        f"| {r['arm']} − {r['against']} | {r['metric']} | {r['bootstrap']['difference']:+.2f} "
+        f"[{r['bootstrap']['low']:+.2f}, {r['bootstrap']['high']:+.2f}] | {r['mann_whitney']['u']:.0f} | "
+        f"{r['mann_whitney']['p']:.3g} |"
+        for r in rows
+    ]
     return f"""## Per layout (secondary, conditional on these champions)
 
 Every trial's per-layout results pooled ({n} layouts × the arm's trials per group): the difference of the means
@@ -392,8 +484,9 @@ def _allocation_section(summary) -> str:
             windows = trial["shares_by_window"]
             size = summary["report_steps"] // max(len(windows), 1)
             early, late = windows[0], windows[-1]
-            rows.append(f"| {arm} trial {t} | {_percent(trial['subtask_shares'])} | {_percent(early)} | "
-                        f"{_percent(late)} |")
+            rows.append(
+                f"| {arm} trial {t} | {_percent(trial['subtask_shares'])} | {_percent(early)} | {_percent(late)} |"
+            )
     if not rows:
         return ""
     return f"""## The evolved arbitrators' use of their leaves
@@ -413,14 +506,16 @@ def _champions_section(summary) -> str:
     shipped = summary.get("champions") or {}
     if not shipped:
         return ""
-    rows = [f"| {arm} | {c['trial']} | {c['heldout_fitness']:.1f} | [{c['file']}]({c['file']}) |"
-            for arm, c in shipped.items()]
+    rows = [
+        f"| {arm} | {c['trial']} | {c['heldout_fitness']:.1f} | [{c['file']}]({c['file']}) |"
+        for arm, c in shipped.items()
+    ]
     first = summary["report_layouts"][0]
     return f"""## Champions
 
 The best trial's champion of every arm, chosen on its held-out fitness (never on the report layouts). Check
 a row on a report layout: `swarmevo simulate --controller champions/ARM.json --seed {first} --steps
-{summary['report_steps']}` (the layouts are listed in `summary.json`).
+{summary["report_steps"]}` (the layouts are listed in `summary.json`).
 
 | arm | trial | held-out fitness | artefact |
 | --- | --- | --- | --- |

@@ -46,7 +46,9 @@ REPORT_SEED = 2_718_281
 """The layouts of the v1 and v2 reports (and of the probes that tuned v2's composite setting)."""
 FIRST_TRIAL_SEED = 1000
 ARM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,63}")
-PAPER_DOCUMENTS = Path(__file__).resolve().parents[3] / "experiments" / PresetName.PAPER  # experiments/paper/ (the paper's arms; the same word as its preset)
+PAPER_DOCUMENTS = (
+    Path(__file__).resolve().parents[3] / "experiments" / PresetName.PAPER
+)  # experiments/paper/ (the paper's arms; the same word as its preset)
 
 
 def report_seeds(n: int = REPORT_LAYOUTS, layout_seed: int = REPORT_SEED) -> list[int]:
@@ -82,8 +84,11 @@ def paper_source(arm) -> dict:
 
 def document_arm(name: str, source: dict) -> Arm:
     if not ARM_NAME.fullmatch(name) or name.lower() == "index" or name.lower().endswith(".json"):
-        raise ConfigError("documents", f"{name!r} cannot name an arm: it names its files in the folder "
-                          "(letters, digits, '.', '_', '+', '=', '-'; not 'index', not ending in '.json')")
+        raise ConfigError(
+            "documents",
+            f"{name!r} cannot name an arm: it names its files in the folder "
+            "(letters, digits, '.', '_', '+', '=', '-'; not 'index', not ending in '.json')",
+        )
     spec = DocumentSpec.make(source)
     return Arm(spec.experiment, spec.fitness, named=name, root=spec.document.tree.name)
 
@@ -94,8 +99,11 @@ def _queue(repo, specs: dict[tuple[str, int], DocumentSpec], log) -> dict[tuple[
     names = {key: f"{key[0]}-trial{key[1]}" for key in specs}
     for key, name in names.items():  # all checked before anything is submitted
         if name in existing and not same_run(existing[name], specs[key]):
-            raise ConfigError("out", f"{name} in this folder was run as {_described(existing[name].spec)}, not "
-                              f"as {_described(specs[key].as_dict())}; give another --out for other settings")
+            raise ConfigError(
+                "out",
+                f"{name} in this folder was run as {_described(existing[name].spec)}, not "
+                f"as {_described(specs[key].as_dict())}; give another --out for other settings",
+            )
     for key, name in names.items():
         if name not in existing:
             existing[name] = submit(repo, specs[key], name)
@@ -103,14 +111,28 @@ def _queue(repo, specs: dict[tuple[str, int], DocumentSpec], log) -> dict[tuple[
     return {key: existing[name].id for key, name in names.items()}
 
 
-def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: tuple[str, ...] = (FinalFitness.F1, FinalFitness.F2),
-                   log=print, report_layouts: int = REPORT_LAYOUTS, report_steps: int = REPORT_STEPS,
-                   arms: tuple[str, ...] | None = None, overrides: dict | None = None,
-                   step_us: float | None = None, baseline: Path | None = None, first_seed: int = FIRST_TRIAL_SEED,
-                   layout_seed: int = REPORT_SEED, settings: Path | None = None,
-                   arm_trials: dict[str, int] | None = None, stage_cache: bool = True,
-                   variants: Path | None = None, documents: dict[str, dict] | None = None,
-                   document_files: list[str] | None = None) -> dict:
+def run_comparison(
+    preset: str,
+    trials: int,
+    out: Path,
+    workers: int,
+    fitness: tuple[str, ...] = (FinalFitness.F1, FinalFitness.F2),
+    log=print,
+    report_layouts: int = REPORT_LAYOUTS,
+    report_steps: int = REPORT_STEPS,
+    arms: tuple[str, ...] | None = None,
+    overrides: dict | None = None,
+    step_us: float | None = None,
+    baseline: Path | None = None,
+    first_seed: int = FIRST_TRIAL_SEED,
+    layout_seed: int = REPORT_SEED,
+    settings: Path | None = None,
+    arm_trials: dict[str, int] | None = None,
+    stage_cache: bool = True,
+    variants: Path | None = None,
+    documents: dict[str, dict] | None = None,
+    document_files: list[str] | None = None,
+) -> dict:
     """``first_seed``: trial t's run seed is first_seed + t; ``layout_seed``: which layouts the report uses;
     ``settings``: a folder of each arm's frozen setting (settings_files.py), on top of ``overrides``;
     ``arm_trials``: arms that run another number of trials than ``trials``; ``stage_cache``: take a stage
@@ -133,27 +155,36 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     if unknown:
         raise ConfigError("arm-trials", f"{unknown} are not among the arms run: {[a.name for a in chosen]}")
     count = {a.name: arm_trials.get(a.name, trials) for a in chosen}
-    frozen = (load_arm_settings(settings, [a.name for a in chosen if not a.variant], preset)
-              if settings is not None else {})
+    frozen = (
+        load_arm_settings(settings, [a.name for a in chosen if not a.variant], preset) if settings is not None else {}
+    )
     frozen.update({a.name: v for a, v in ablation.items()})
     setting_of = {a.name: {**overrides, **(frozen[a.name].overrides if a.name in frozen else {})} for a in chosen}
     seeds = report_seeds(report_layouts, layout_seed)
     base = load_baseline(baseline, seeds, report_steps) if baseline is not None else None
     # Built (and so validated) before anything is written: bad settings leave no folder behind. Trial by
     # trial, so that an interrupted comparison has whole trials of every arm, not every trial of some arms.
-    specs = {(arm.name, t): DocumentSpec.make(sources[arm.name], preset, first_seed + t, setting_of[arm.name])
-             for t in range(max(count.values())) for arm in chosen if t < count[arm.name]}
+    specs = {
+        (arm.name, t): DocumentSpec.make(sources[arm.name], preset, first_seed + t, setting_of[arm.name])
+        for t in range(max(count.values()))
+        for arm in chosen
+        if t < count[arm.name]
+    }
     trials = max(count.values())
     worlds = {spec.world for spec in specs.values()}
     if len(worlds) > 1:
-        raise ConfigError("documents", "the arms are set in different worlds, so their report layouts would "
-                          "not be the same; compare documents of one world")
+        raise ConfigError(
+            "documents",
+            "the arms are set in different worlds, so their report layouts would "
+            "not be the same; compare documents of one world",
+        )
     world = worlds.pop()
     out.mkdir(parents=True, exist_ok=True)
     # The folder's own database; one made by an earlier swarmevo is brought up to date, as resuming it needs.
     # Its busy timeout stays below half the coordinator's 10 s lease, as the service's.
-    repo = open_repository(f"sqlite:///{out.resolve() / 'comparison.db'}", busy_timeout_ms=3000, upgrade_old=True,
-                           log=log)
+    repo = open_repository(
+        f"sqlite:///{out.resolve() / 'comparison.db'}", busy_timeout_ms=3000, upgrade_old=True, log=log
+    )
     runs = _queue(repo, specs, log)
     evaluator = evaluator_for(workers)
     # A short lease: after an interrupted invocation, the next one takes the runs over quickly.
@@ -165,21 +196,40 @@ def run_comparison(preset: str, trials: int, out: Path, workers: int, fitness: t
     if failed:
         raise RuntimeError(f"runs did not succeed: {failed}")
     finished = {key for key, st in status.items() if st == SUCCEEDED}
-    return write_report(repo, chosen, trials, runs, finished, preset, out, workers, log, seeds,
-                        report_steps, overrides, arms_subset=arms is not None, step_us=step_us,
-                        baseline=(baseline, base) if base is not None else None,
-                        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed}, world=world,
-                        documents=list(document_files or sorted(documents)) if documents else None,
-                        arm_settings={"folder": str(settings) if settings is not None else None,
-                                      "arms": {a: {"setting": frozen[a].setting if a in frozen else "",
-                                                   "overrides": setting_of[a], "trials": count[a]}
-                                               for a in count},
-                                      "stage_cache": stage_cache,
-                                      "variants": str(variants) if variants is not None else None})
+    return write_report(
+        repo,
+        chosen,
+        trials,
+        runs,
+        finished,
+        preset,
+        out,
+        workers,
+        log,
+        seeds,
+        report_steps,
+        overrides,
+        arms_subset=arms is not None,
+        step_us=step_us,
+        baseline=(baseline, base) if base is not None else None,
+        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed},
+        world=world,
+        documents=list(document_files or sorted(documents)) if documents else None,
+        arm_settings={
+            "folder": str(settings) if settings is not None else None,
+            "arms": {
+                a: {"setting": frozen[a].setting if a in frozen else "", "overrides": setting_of[a], "trials": count[a]}
+                for a in count
+            },
+            "stage_cache": stage_cache,
+            "variants": str(variants) if variants is not None else None,
+        },
+    )
 
 
-def evaluate_on_layouts(artefact, seeds, steps, rule_allocation: bool = False,
-                        config: WorldConfig | None = None) -> list[dict]:
+def evaluate_on_layouts(
+    artefact, seeds, steps, rule_allocation: bool = False, config: WorldConfig | None = None
+) -> list[dict]:
     """Episode metrics of a champion on ``seeds`` in the world ``config`` (default: the paper's); a composite
     under the rule allocation if asked."""
     world = World(config or WorldConfig())
@@ -200,13 +250,14 @@ class _SubtaskWindows:
 
     def act(self, obs):
         wheels, gripper, subtask = self.inner.act(obs)
-        self.counts[self.t // self.window] += np.bincount(subtask, minlength=len(SUBTASKS) + 1)[:len(SUBTASKS)]
+        self.counts[self.t // self.window] += np.bincount(subtask, minlength=len(SUBTASKS) + 1)[: len(SUBTASKS)]
         self.t += 1
         return wheels, gripper, subtask
 
 
-def allocation_over_time(artefact, seeds, steps, window: int = 1000,
-                         config: WorldConfig | None = None) -> tuple[list[dict], list[list[float]]]:
+def allocation_over_time(
+    artefact, seeds, steps, window: int = 1000, config: WorldConfig | None = None
+) -> tuple[list[dict], list[list[float]]]:
     """Episode metrics of a composite champion on ``seeds``, and its robot-steps' shares of exploration,
     decomposition and transportation in each ``window`` of steps, over all the episodes (the same
     episodes as ``evaluate_on_layouts``, a step at a time to see the subtasks)."""
@@ -230,13 +281,21 @@ def significance(table: dict, arms) -> list[dict]:
     rows = []
     arms = [a for a in arms if not a.variant]  # an ablation's variants are described, not tested
     for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
-        for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
-                       and a.name in table):
+        for single in (
+            a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness and a.name in table
+        ):
             for key in ("collected", "unpacked"):
                 x = [v for t in table[comp.name]["trials"] for v in t["layouts"][key]]
                 y = [v for t in table[single.name]["trials"] for v in t["layouts"][key]]
-                rows.append({"arm": comp.name, "against": single.name, "metric": key,
-                             "mann_whitney": mann_whitney_u(x, y), "bootstrap": bootstrap_difference(x, y)})
+                rows.append(
+                    {
+                        "arm": comp.name,
+                        "against": single.name,
+                        "metric": key,
+                        "mann_whitney": mann_whitney_u(x, y),
+                        "bootstrap": bootstrap_difference(x, y),
+                    }
+                )
     return rows
 
 
@@ -246,8 +305,9 @@ def trial_significance(table: dict, arms) -> list[dict]:
     groups = {}
     arms = [a for a in arms if not a.variant]  # an ablation's variants are described, not tested
     for comp in (a for a in arms if a.experiment == Experiment.COMPOSITE and a.name in table):
-        for single in (a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness
-                       and a.name in table):
+        for single in (
+            a for a in arms if a.experiment != Experiment.COMPOSITE and a.fitness == comp.fitness and a.name in table
+        ):
             for key in ("collected", "unpacked"):
                 x = [t[key] for t in table[comp.name]["trials"]]
                 y = [t[key] for t in table[single.name]["trials"]]
@@ -272,11 +332,16 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
             folder = out / "champions" / arm.name
             folder.mkdir(parents=True, exist_ok=True)
             (folder / f"trial-{t}.json").write_text(repo.artefact(champ.artefact_sha256))
-            per_trial[f"trial-{t}"] = {"trial": t, "run_id": run.id, "seed": run.spec["seed"],
-                                       "overrides": run.spec.get("overrides") or {},
-                                       "heldout_fitness": champ.heldout_fitness,
-                                       "artefact_sha256": champ.artefact_sha256, "file": f"trial-{t}.json",
-                                       "cached_stages": repo.stage_sources(run.id)}
+            per_trial[f"trial-{t}"] = {
+                "trial": t,
+                "run_id": run.id,
+                "seed": run.spec["seed"],
+                "overrides": run.spec.get("overrides") or {},
+                "heldout_fitness": champ.heldout_fitness,
+                "artefact_sha256": champ.artefact_sha256,
+                "file": f"trial-{t}.json",
+                "cached_stages": repo.stage_sources(run.id),
+            }
             if best is None or champ.heldout_fitness > best[1].heldout_fitness:
                 best = (t, champ)
         if per_trial:
@@ -287,13 +352,19 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
         path = out / "champions" / f"{arm.name}.json"
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(repo.artefact(champ.artefact_sha256))
-        shipped[arm.name] = {"arm": arm.name, "trial": t, "trials": trials, "heldout_fitness": champ.heldout_fitness,
-                             "overrides": dict((arm_overrides or {}).get(arm.name) or {}),
-                             "file": f"champions/{arm.name}.json",
-                             "report": "README.md"}
+        shipped[arm.name] = {
+            "arm": arm.name,
+            "trial": t,
+            "trials": trials,
+            "heldout_fitness": champ.heldout_fitness,
+            "overrides": dict((arm_overrides or {}).get(arm.name) or {}),
+            "file": f"champions/{arm.name}.json",
+            "report": "README.md",
+        }
     if shipped:  # what `swarmevo champions import` records of each file's origin (services/run/references.py)
-        (out / "champions" / "index.json").write_text(json.dumps(
-            {a: {**v, "file": f"{a}.json", "report": "../README.md"} for a, v in shipped.items()}, indent=2))
+        (out / "champions" / "index.json").write_text(
+            json.dumps({a: {**v, "file": f"{a}.json", "report": "../README.md"} for a, v in shipped.items()}, indent=2)
+        )
     return shipped
 
 
@@ -307,8 +378,10 @@ def rule_row(arm: str) -> str:
 
 
 def collected_and_unpacked(episodes: list[dict]) -> tuple[float, float]:
-    return (float(np.mean([e["resources_collected"] for e in episodes])),
-            float(np.mean([e["packages_unpacked"] for e in episodes])))
+    return (
+        float(np.mean([e["resources_collected"] for e in episodes])),
+        float(np.mean([e["packages_unpacked"] for e in episodes])),
+    )
 
 
 def _mean_sd(values: list[float]) -> tuple[float, float]:
@@ -325,10 +398,27 @@ def _run_seconds(repo, run_ids) -> float:
     return total
 
 
-def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, seeds, steps, overrides=None,
-                 arms_subset=False, step_us: float | None = None, baseline: tuple[Path, dict] | None = None,
-                 seeds_of_trials: dict | None = None, arm_settings: dict | None = None,
-                 world: WorldConfig | None = None, documents: list[str] | None = None) -> dict:
+def write_report(
+    repo,
+    arms,
+    trials,
+    runs,
+    finished,
+    preset,
+    out,
+    workers,
+    log,
+    seeds,
+    steps,
+    overrides=None,
+    arms_subset=False,
+    step_us: float | None = None,
+    baseline: tuple[Path, dict] | None = None,
+    seeds_of_trials: dict | None = None,
+    arm_settings: dict | None = None,
+    world: WorldConfig | None = None,
+    documents: list[str] | None = None,
+) -> dict:
     """The report over the ``finished`` (arm, trial) runs on the layout ``seeds``; the other runs were
     cancelled by their user. ``baseline``: (folder, its summary), whose rows stand in for the arms not run
     here; ``arm_settings``: each arm's setting, overrides and trials (run_comparison)."""
@@ -337,8 +427,9 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     table = {}
     histories = {}
     best_composite = None
-    arm_overrides = {a.name: ((arm_settings or {}).get("arms", {}).get(a.name) or {}).get("overrides", overrides or {})
-                     for a in arms}
+    arm_overrides = {
+        a.name: ((arm_settings or {}).get("arms", {}).get(a.name) or {}).get("overrides", overrides or {}) for a in arms
+    }
     names = {rid: f"{a}-trial{t}" for (a, t), rid in runs.items()}
     # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
     left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
@@ -356,14 +447,25 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             collected, unpacked = collected_and_unpacked(episodes)
             sources = repo.stage_sources(rid)
             cached = {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources}
-            per_trial.append({"trial": t, "run_id": rid, "collected": collected, "unpacked": unpacked, "cached_stages": cached,
-                              "layouts": {"collected": [e["resources_collected"] for e in episodes],
-                                          "unpacked": [e["packages_unpacked"] for e in episodes]}})
+            per_trial.append(
+                {
+                    "trial": t,
+                    "run_id": rid,
+                    "collected": collected,
+                    "unpacked": unpacked,
+                    "cached_stages": cached,
+                    "layouts": {
+                        "collected": [e["resources_collected"] for e in episodes],
+                        "unpacked": [e["packages_unpacked"] for e in episodes],
+                    },
+                }
+            )
             if arm.experiment == Experiment.COMPOSITE:
                 per_trial[-1].update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
                 if has_paper_leaves(artefact):  # the rule allocation picks among the paper's three leaves
-                    c, u = collected_and_unpacked(evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True,
-                                                                      config=world))
+                    c, u = collected_and_unpacked(
+                        evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True, config=world)
+                    )
                     per_trial[-1].update(rule_collected=c, rule_unpacked=u)
                 if not arm.variant and (best_composite is None or collected > best_composite[0]):
                     best_composite = (collected, artefact, arm.name, t)
@@ -371,13 +473,17 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
             log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")
         if not per_trial:
             continue
-        table[arm.name] = {"trials": per_trial,
-                           "collected": _mean_sd([x["collected"] for x in per_trial]),
-                           "unpacked": _mean_sd([x["unpacked"] for x in per_trial])}
+        table[arm.name] = {
+            "trials": per_trial,
+            "collected": _mean_sd([x["collected"] for x in per_trial]),
+            "unpacked": _mean_sd([x["unpacked"] for x in per_trial]),
+        }
         if arm.experiment == Experiment.COMPOSITE and all("rule_collected" in x for x in per_trial):
-            table[rule_row(arm.name)] = {"trials": per_trial,
-                                         "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
-                                         "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial])}
+            table[rule_row(arm.name)] = {
+                "trials": per_trial,
+                "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
+                "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial]),
+            }
     fitness = sorted({a.fitness for a in arms})
     pulled = []
     if baseline is not None:
@@ -388,7 +494,8 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     scripted = [run_scripted(World(world or WorldConfig()), s, steps).as_dict() for s in seeds]
     table["scripted reference"] = {
         "collected": _mean_sd([e["resources_collected"] for e in scripted]),
-        "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted])}
+        "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted]),
+    }
     world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
     # the evaluations run here: a baseline's rows were evaluated in their own folder
     evaluated_rows = sum(len(v.get("trials", [None])) for v in table.values() if not v.get("baseline"))
@@ -400,22 +507,38 @@ def write_report(repo, arms, trials, runs, finished, preset, out, workers, log, 
     else:
         us, measured = step_us, False
     own = step_seconds(repo, [runs[k] for k in sorted(finished)], workers)
-    summary = {"preset": preset, "trials": trials, "fitness": fitness[0] if len(fitness) == 1 else "both",
-               "arms": [a.name for a in arms], "arms_subset": arms_subset, "overrides": dict(overrides or {}),
-               "left_out": left_out,
-               **(seeds_of_trials or {}), "report_layouts": seeds, "report_steps": steps, "table": table, "world_steps": world_steps,
-               "report_world_steps": report_steps,
-               "wall_seconds": round(_run_seconds(repo, runs.values()), 1), "workers": workers,
-               "cores": os.cpu_count(), "paper_cost": {"us_per_step": us, "measured": measured,
-                                                      "stage_step_seconds": own,
-                                                      "arms": paper_cost(own, us * 1e-6)},
-               "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
-               "trial_tests": trial_significance(table, [*arms, *pulled]),
-               "significance": significance(table, [*arms, *pulled]),
-               "arm_settings": arm_settings, "documents": documents,
-               "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in arms},
-               "world": {k: v for k, v in asdict(world).items() if getattr(WorldConfig(), k) != v} if world else {},
-               "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides)}
+    summary = {
+        "preset": preset,
+        "trials": trials,
+        "fitness": fitness[0] if len(fitness) == 1 else "both",
+        "arms": [a.name for a in arms],
+        "arms_subset": arms_subset,
+        "overrides": dict(overrides or {}),
+        "left_out": left_out,
+        **(seeds_of_trials or {}),
+        "report_layouts": seeds,
+        "report_steps": steps,
+        "table": table,
+        "world_steps": world_steps,
+        "report_world_steps": report_steps,
+        "wall_seconds": round(_run_seconds(repo, runs.values()), 1),
+        "workers": workers,
+        "cores": os.cpu_count(),
+        "paper_cost": {
+            "us_per_step": us,
+            "measured": measured,
+            "stage_step_seconds": own,
+            "arms": paper_cost(own, us * 1e-6),
+        },
+        "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
+        "trial_tests": trial_significance(table, [*arms, *pulled]),
+        "significance": significance(table, [*arms, *pulled]),
+        "arm_settings": arm_settings,
+        "documents": documents,
+        "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in arms},
+        "world": {k: v for k, v in asdict(world).items() if getattr(WorldConfig(), k) != v} if world else {},
+        "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides),
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, out, log)
     return summary

@@ -52,14 +52,24 @@ class Tried:
     def rank(self) -> tuple:
         """Larger is better: collected, then unpacked (each rounded to two decimals: equal there is a tie),
         then cheaper, then P."""
-        return (round(self.mean_collected, 2), round(self.mean_unpacked, 2), -self.world_steps,
-                self.setting == PRESET_SETTING)
+        return (
+            round(self.mean_collected, 2),
+            round(self.mean_unpacked, 2),
+            -self.world_steps,
+            self.setting == PRESET_SETTING,
+        )
 
     def record(self) -> dict:
-        return {"setting": self.setting, "overrides": self.overrides, "collected": list(self.collected),
-                "unpacked": list(self.unpacked), "mean_collected": round(self.mean_collected, 4),
-                "mean_unpacked": round(self.mean_unpacked, 4), "world_steps_per_trial": self.world_steps,
-                "folder": self.folder}
+        return {
+            "setting": self.setting,
+            "overrides": self.overrides,
+            "collected": list(self.collected),
+            "unpacked": list(self.unpacked),
+            "mean_collected": round(self.mean_collected, 4),
+            "mean_unpacked": round(self.mean_unpacked, 4),
+            "world_steps_per_trial": self.world_steps,
+            "folder": self.folder,
+        }
 
 
 def _arm(name: str):
@@ -79,8 +89,14 @@ def tried(tuning: Path, arm: str, setting: str) -> Tried | None:
         return None  # a setting is done when every one of its tuning trials is
     a = _arm(arm)
     spec = ExperimentSpec.make(a.experiment, a.fitness, summary["preset"], 0, summary.get("overrides") or {})
-    return Tried(setting, dict(summary.get("overrides") or {}), tuple(t["collected"] for t in trials),
-                 tuple(t["unpacked"] for t in trials), spec.world_steps(), str(folder))
+    return Tried(
+        setting,
+        dict(summary.get("overrides") or {}),
+        tuple(t["collected"] for t in trials),
+        tuple(t["unpacked"] for t in trials),
+        spec.world_steps(),
+        str(folder),
+    )
 
 
 def choose(tuning: Path, settings: dict[str, tuple[str, ...]] = SETTINGS) -> dict[str, tuple[Tried, list[Tried]]]:
@@ -98,10 +114,14 @@ def write_settings(chosen: dict[str, tuple[Tried, list[Tried]]], out: Path, prot
     files = {arm: arm for arm in chosen} | {arm: source for arm, source in SHARES.items() if source in chosen}
     for arm, source in files.items():
         best, everything = chosen[source]
-        doc = {"arm": arm, "setting": best.setting, "overrides": best.overrides,
-               "chosen_by": f"the selection rule of {protocol}",
-               **({"shares_the_setting_of": source} if source != arm else {}),
-               "tuning": [t.record() for t in everything]}
+        doc = {
+            "arm": arm,
+            "setting": best.setting,
+            "overrides": best.overrides,
+            "chosen_by": f"the selection rule of {protocol}",
+            **({"shares_the_setting_of": source} if source != arm else {}),
+            "tuning": [t.record() for t in everything],
+        }
         path = out / f"{arm}.json"
         path.write_text(json.dumps(doc, indent=2) + "\n")
         written.append(path)
@@ -131,8 +151,18 @@ def write_ablation(chosen: dict[str, tuple[Tried, list[Tried]]], out: Path, pres
     written = []
     for name, overrides in variants.items():
         path = out / f"{ABLATED}+{name}.json"
-        path.write_text(json.dumps({"arm": ABLATED, "variant": name, "overrides": overrides,
-                                    "ablates": {"setting": best.setting, "overrides": best.overrides}}, indent=2) + "\n")
+        path.write_text(
+            json.dumps(
+                {
+                    "arm": ABLATED,
+                    "variant": name,
+                    "overrides": overrides,
+                    "ablates": {"setting": best.setting, "overrides": best.overrides},
+                },
+                indent=2,
+            )
+            + "\n"
+        )
         written.append(path)
     return written
 

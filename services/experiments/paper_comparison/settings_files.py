@@ -48,8 +48,11 @@ def load_variants(folder: Path, preset: str, fitness: tuple[str, ...]) -> dict[A
     for path in sorted(folder.glob("*.json")):
         base, plus, variant = path.stem.partition("+")
         if not plus or base not in known or not VARIANT_NAME.fullmatch(variant):
-            raise ConfigError(f"variants {path}", f"must be named <arm>+<variant>.json with an arm of "
-                              f"{sorted(known)} and a variant of letters, digits, '_', '=' or '.'")
+            raise ConfigError(
+                f"variants {path}",
+                f"must be named <arm>+<variant>.json with an arm of "
+                f"{sorted(known)} and a variant of letters, digits, '_', '=' or '.'",
+            )
         setting = _load(path, base, preset)
         doc = json.loads(path.read_text())
         if doc.get("variant", variant) != variant:
@@ -64,7 +67,7 @@ def _load(path: Path, arm: str, preset: str) -> ArmSetting:
     where = f"settings {path}"
     if not path.is_file():
         raise ConfigError(where, f"missing: every arm run with --settings needs its file ({arm}.json)")
-    raw = path.read_bytes()[:MAX_BYTES + 1]
+    raw = path.read_bytes()[: MAX_BYTES + 1]
     if len(raw) > MAX_BYTES:
         raise ConfigError(where, f"is larger than a settings file may be ({MAX_BYTES} bytes)")
     try:

@@ -27,8 +27,10 @@ from pathlib import Path
 SNAPSHOT = "comparison.snapshot.db"
 
 
-LAST_STATES = ('UPDATE generations SET state = x\'\' WHERE (run_id, stage, "index") NOT IN '
-               '(SELECT run_id, stage, MAX("index") FROM generations GROUP BY run_id, stage)')
+LAST_STATES = (
+    "UPDATE generations SET state = x'' WHERE (run_id, stage, \"index\") NOT IN "
+    '(SELECT run_id, stage, MAX("index") FROM generations GROUP BY run_id, stage)'
+)
 
 
 def snapshot(folder: Path, lean: bool = False, in_place: bool = False) -> Path:

@@ -30,9 +30,9 @@ def mann_whitney_u(a: list[float], b: list[float]) -> dict:
         j = i
         while j + 1 < len(values) and sorted_values[j + 1] == sorted_values[i]:
             j += 1
-        ranks[order[i:j + 1]] = (i + j) / 2 + 1
+        ranks[order[i : j + 1]] = (i + j) / 2 + 1
         t = j - i + 1
-        ties += t ** 3 - t
+        ties += t**3 - t
         i = j + 1
     u = float(ranks[:n1].sum() - n1 * (n1 + 1) / 2)
     n = n1 + n2
@@ -45,8 +45,9 @@ def mann_whitney_u(a: list[float], b: list[float]) -> dict:
     return {"u": u, "z": z, "p": math.erfc(abs(z) / math.sqrt(2)), "n": [n1, n2]}
 
 
-def bootstrap_difference(a: list[float], b: list[float], seed: int = 0, resamples: int = 10_000,
-                         level: float = 0.95) -> dict:
+def bootstrap_difference(
+    a: list[float], b: list[float], seed: int = 0, resamples: int = 10_000, level: float = 0.95
+) -> dict:
     """mean(a) − mean(b) and its percentile bootstrap interval (each group resampled on its own)."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if len(x) == 0 or len(y) == 0:
@@ -60,6 +61,7 @@ def bootstrap_difference(a: list[float], b: list[float], seed: int = 0, resample
 
 # --- at the level of trials (docs/results/small/PROTOCOL.md): a trial's value is its champion's mean over the
 # report layouts, and the trial is the unit of replication.
+
 
 def exact_mann_whitney(a: list[float], b: list[float]) -> dict:
     """U of ``a`` against ``b`` and its exact two-sided p: the share of all C(n1+n2, n1) ways to split the
@@ -93,7 +95,7 @@ def _mid_ranks(values: list[float]) -> list[float]:
         j = i
         while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
             j += 1
-        for k in order[i:j + 1]:
+        for k in order[i : j + 1]:
             ranks[k] = (i + j) / 2 + 1
         i = j + 1
     return ranks
@@ -119,16 +121,25 @@ def holm(pvalues: list[float]) -> list[float]:
     return adjusted
 
 
-def trial_tests(groups: dict[tuple[str, str, str], tuple[list[float], list[float]]], alpha: float = 0.05,
-                seed: int = 0) -> list[dict]:
+def trial_tests(
+    groups: dict[tuple[str, str, str], tuple[list[float], list[float]]], alpha: float = 0.05, seed: int = 0
+) -> list[dict]:
     """Each (arm, against, metric) with its two lists of per-trial values: the exact U test, A₁₂, a bootstrap
     interval of the difference of the means that resamples whole trials, and Holm's correction over all of
     them. ``holds``: adjusted p < alpha and A₁₂ > 0.5 (the protocol's rule for a claim)."""
     rows = []
     for (arm, against, metric), (x, y) in groups.items():
-        rows.append({"arm": arm, "against": against, "metric": metric, "trials": [len(x), len(y)],
-                     "mann_whitney": exact_mann_whitney(x, y), "a12": vargha_delaney_a12(x, y),
-                     "bootstrap": bootstrap_difference(x, y, seed=seed)})
+        rows.append(
+            {
+                "arm": arm,
+                "against": against,
+                "metric": metric,
+                "trials": [len(x), len(y)],
+                "mann_whitney": exact_mann_whitney(x, y),
+                "a12": vargha_delaney_a12(x, y),
+                "bootstrap": bootstrap_difference(x, y, seed=seed),
+            }
+        )
     for row, adjusted in zip(rows, holm([r["mann_whitney"]["p"] for r in rows])):
         row["p_holm"] = adjusted
         row["holds"] = adjusted < alpha and row["a12"] > 0.5

@@ -25,8 +25,11 @@ from worker.sim.config import WorldConfig
 
 BUDGET_KEYS = ("mu", "lam", "generations", "episodes", "heldout")
 # The trees today's worker runs (worker/protocols.py): the paper's composite and its two single networks.
-PAPER_LEAVES = {Stage.EXPLORATION: ("never", "always", None), Stage.DECOMPOSITION: ("never", "package_in_view",
-                Stage.EXPLORATION), Stage.TRANSPORTATION: ("always", "resource_at_hand", Stage.EXPLORATION)}
+PAPER_LEAVES = {
+    Stage.EXPLORATION: ("never", "always", None),
+    Stage.DECOMPOSITION: ("never", "package_in_view", Stage.EXPLORATION),
+    Stage.TRANSPORTATION: ("always", "resource_at_hand", Stage.EXPLORATION),
+}
 """Leaf → (gripper, when its candidate drives, which champion drives otherwise), as SPEC §4 trains them."""
 PAPER_SINGLES = {Experiment.SINGLE_A: "always", Experiment.SINGLE_B: "output"}
 
@@ -45,14 +48,18 @@ class DocumentSpec:
     def __post_init__(self) -> None:
         resolve(self.preset, dict(self.overrides))  # names a bad override
         if "f2_bootstrap" in dict(self.overrides):
-            raise ConfigError("overrides.f2_bootstrap", "a document names each node's fitness itself: write F2 "
-                              "with other weights as a sum (sum_d_ir, coverage, sum_d_rp)")
+            raise ConfigError(
+                "overrides.f2_bootstrap",
+                "a document names each node's fitness itself: write F2 "
+                "with other weights as a sum (sum_d_ir, coverage, sum_d_rp)",
+            )
         trainable(self.document.tree)
         self.stages()  # validates each node's resolved budget
 
     @staticmethod
-    def make(source: dict, preset: str | None = None, seed: int | None = None,
-             overrides: dict | None = None) -> DocumentSpec:
+    def make(
+        source: dict, preset: str | None = None, seed: int | None = None, overrides: dict | None = None
+    ) -> DocumentSpec:
         doc = from_dict(source)
         try:
             size = len(json.dumps(source))
@@ -60,8 +67,13 @@ class DocumentSpec:
             raise ConfigError("document", f"holds a value JSON cannot carry: {str(exc)[:200]}") from None
         if size > MAX_BYTES:
             raise ConfigError("document", f"is larger than an experiment document may be ({MAX_BYTES} bytes)")
-        return DocumentSpec(doc, source, preset or doc.preset, doc.seed if seed is None else seed,
-                            tuple(sorted((overrides or {}).items())))
+        return DocumentSpec(
+            doc,
+            source,
+            preset or doc.preset,
+            doc.seed if seed is None else seed,
+            tuple(sorted((overrides or {}).items())),
+        )
 
     @property
     def experiment(self) -> str:
@@ -95,25 +107,31 @@ class DocumentSpec:
             other = node.training.otherwise
             return is_paper_leaf(node) and (other is None or as_paper(nodes[other]))
 
-        return [self._plan(node, tree, None if paper or as_paper(node) else trained_node(node))
-                for node in tree.walk()]
+        return [self._plan(node, tree, None if paper or as_paper(node) else trained_node(node)) for node in tree.walk()]
 
     def _plan(self, node: Node, tree: Node, trained: TrainedNode | None) -> StagePlan:
         p, over = PRESETS[self.preset], dict(self.overrides)
         role = "single" if node is tree and node.kind == LEAF else node.kind
-        base, steps = {"single": (p.single, p.steps_full), LEAF: (p.composite, p.steps_subtask),
-                       ARBITRATOR: (p.allocation, p.steps_full)}[role]
+        base, steps = {
+            "single": (p.single, p.steps_full),
+            LEAF: (p.composite, p.steps_subtask),
+            ARBITRATOR: (p.allocation, p.steps_full),
+        }[role]
         e = node.evolution
         budget = replace(base, **{k: getattr(e, k) for k in BUDGET_KEYS if getattr(e, k) is not None})
         budget = replace(budget, **{k: over[k] for k in BUDGET_KEYS if k in over})
         if role == ARBITRATOR:
-            budget = replace(budget, **{k: over[f"{ALLOCATION_PREFIX}{k}"] for k in BUDGET_KEYS
-                                        if f"{ALLOCATION_PREFIX}{k}" in over})
+            budget = replace(
+                budget, **{k: over[f"{ALLOCATION_PREFIX}{k}"] for k in BUDGET_KEYS if f"{ALLOCATION_PREFIX}{k}" in over}
+            )
         steps = e.steps or steps
         steps = over.get("steps_subtask" if role == LEAF else "steps_full", steps)
         if budget.lam < budget.mu:
-            raise ConfigError(f"{self._path(node)}.evolution.lam", f"lam ({budget.lam}) must be at least mu "
-                              f"({budget.mu}) for this node, with preset {self.preset!r} and the overrides")
+            raise ConfigError(
+                f"{self._path(node)}.evolution.lam",
+                f"lam ({budget.lam}) must be at least mu "
+                f"({budget.mu}) for this node, with preset {self.preset!r} and the overrides",
+            )
         weight = None
         if node.fitness.term == "F_ex":
             weight = node.fitness.collision_weight
@@ -124,8 +142,9 @@ class DocumentSpec:
         needs = tuple(c.name for c in node.children) + ((node.training.otherwise,) if node.training.otherwise else ())
         sigma0 = float(over["sigma0"]) if "sigma0" in over else None
         check_sigma0(sigma0, strategy)  # this node's own strategy
-        return StagePlan(node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained,
-                         sigma0=sigma0)
+        return StagePlan(
+            node.name, node.fitness.term, budget, steps, needs, common, weight, strategy, trained, sigma0=sigma0
+        )
 
     def _path(self, node: Node) -> str:
         return node_paths(self.document.tree, "tree")[node.name]  # names are unique within a tree
@@ -140,9 +159,15 @@ class DocumentSpec:
     def provenance(self) -> dict:
         """What a champion records of its run: the document by name and SHA-256, not in full (a composite
         holds its children's provenance too)."""
-        return {"experiment": self.experiment, "fitness": self.fitness, "preset": self.preset, "seed": self.seed,
-                "overrides": dict(self.overrides), "document_name": self.document.name,
-                "document_sha256": self.sha256}
+        return {
+            "experiment": self.experiment,
+            "fitness": self.fitness,
+            "preset": self.preset,
+            "seed": self.seed,
+            "overrides": dict(self.overrides),
+            "document_name": self.document.name,
+            "document_sha256": self.sha256,
+        }
 
 
 def document_sha256(source: dict) -> str:
@@ -171,8 +196,11 @@ def paper_tree(tree: Node) -> None:
         return
     names = [c.name for c in tree.children]
     if tree.name != Stage.ALLOCATION or names != list(NEEDS[Stage.ALLOCATION]):
-        _unsupported("tree", f"an arbitrator named {Stage.ALLOCATION!r} over the leaves "
-                     f"{list(NEEDS[Stage.ALLOCATION])}, got {tree.name!r} over {names}")
+        _unsupported(
+            "tree",
+            f"an arbitrator named {Stage.ALLOCATION!r} over the leaves "
+            f"{list(NEEDS[Stage.ALLOCATION])}, got {tree.name!r} over {names}",
+        )
     _paper_network(tree, "tree")
     for i, leaf in enumerate(tree.children):
         where = f"tree.children[{i}]"
@@ -183,8 +211,11 @@ def paper_tree(tree: Node) -> None:
         if leaf.grip != {"never": "off", "always": "on"}[grip]:
             _unsupported(f"{where}.gripper", f"{leaf.name}'s gripper is {grip!r}")
         if (leaf.training.drives, leaf.training.otherwise) != (drives, otherwise):
-            _unsupported(f"{where}.training", f"{leaf.name} trained as SPEC §4 says: drives {drives!r}"
-                         + (f", otherwise {otherwise!r}" if otherwise else ""))
+            _unsupported(
+                f"{where}.training",
+                f"{leaf.name} trained as SPEC §4 says: drives {drives!r}"
+                + (f", otherwise {otherwise!r}" if otherwise else ""),
+            )
 
 
 def is_paper_leaf(node: Node) -> bool:
@@ -192,10 +223,12 @@ def is_paper_leaf(node: Node) -> bool:
     if node.kind != LEAF or node.name not in PAPER_LEAVES:
         return False
     task, (grip, drives, otherwise) = TASKS[node.name], PAPER_LEAVES[node.name]
-    return (node.task == node.name
-            and (node.network.inputs, node.network.hidden, node.network.outputs) == (task.inputs, task.hidden, task.outputs)
-            and node.grip == {"never": "off", "always": "on"}[grip]
-            and (node.training.drives, node.training.otherwise) == (drives, otherwise))
+    return (
+        node.task == node.name
+        and (node.network.inputs, node.network.hidden, node.network.outputs) == (task.inputs, task.hidden, task.outputs)
+        and node.grip == {"never": "off", "always": "on"}[grip]
+        and (node.training.drives, node.training.otherwise) == (drives, otherwise)
+    )
 
 
 def trainable(tree: Node) -> None:
@@ -221,10 +254,17 @@ def trainable(tree: Node) -> None:
 
 def trained_node(node: Node) -> TrainedNode:
     if node.kind == LEAF:
-        return TrainedNode(LEAF, node.task, node.network.hidden, (), node.training.drives, node.training.otherwise,
-                           node.network.inputs)
-    return TrainedNode(ARBITRATOR, str(Stage.ALLOCATION), node.network.hidden, tuple(c.name for c in node.children),
-                       node.training.drives, node.training.otherwise)
+        return TrainedNode(
+            LEAF, node.task, node.network.hidden, (), node.training.drives, node.training.otherwise, node.network.inputs
+        )
+    return TrainedNode(
+        ARBITRATOR,
+        str(Stage.ALLOCATION),
+        node.network.hidden,
+        tuple(c.name for c in node.children),
+        node.training.drives,
+        node.training.otherwise,
+    )
 
 
 def _paper_network(node: Node, where: str) -> None:
@@ -232,8 +272,11 @@ def _paper_network(node: Node, where: str) -> None:
     want = (task.inputs if node.kind == LEAF else node.network.inputs, task.hidden, task.outputs)
     got = (node.network.inputs, node.network.hidden, node.network.outputs)
     if got != want:
-        _unsupported(f"{where}.network", f"{node.name}'s SPEC §3 network: inputs {list(want[0])}, hidden "
-                     f"{want[1]}, outputs {want[2]}; got inputs {list(got[0])}, hidden {got[1]}, outputs {got[2]}")
+        _unsupported(
+            f"{where}.network",
+            f"{node.name}'s SPEC §3 network: inputs {list(want[0])}, hidden "
+            f"{want[1]}, outputs {want[2]}; got inputs {list(got[0])}, hidden {got[1]}, outputs {got[2]}",
+        )
 
 
 def _unsupported(where: str, what: str) -> None:
@@ -243,23 +286,46 @@ def _unsupported(where: str, what: str) -> None:
 def paper_document(experiment: str, fitness: str, preset: str = PresetName.SMALL, seed: int = 1000) -> dict:
     """The document of a built-in arm (the short forms ``composite``/``single-a``/``single-b`` × F1/F2)."""
     if experiment not in (Experiment.COMPOSITE, *PAPER_SINGLES):
-        raise ConfigError("experiment", f"must be one of {(Experiment.COMPOSITE, *PAPER_SINGLES)}, got {shown(experiment)}")
+        raise ConfigError(
+            "experiment", f"must be one of {(Experiment.COMPOSITE, *PAPER_SINGLES)}, got {shown(experiment)}"
+        )
 
     def network(name: str) -> dict:
         t = TASKS[name]
         return {"inputs": list(t.inputs), "hidden": t.hidden, "outputs": t.outputs}
 
     if experiment != Experiment.COMPOSITE:
-        tree = {"name": str(experiment), "kind": LEAF, "network": network(experiment), "fitness": str(fitness),
-                "gripper": PAPER_SINGLES[experiment]}
+        tree = {
+            "name": str(experiment),
+            "kind": LEAF,
+            "network": network(experiment),
+            "fitness": str(fitness),
+            "gripper": PAPER_SINGLES[experiment],
+        }
     else:
         leaves = []
         for name, (grip, drives, otherwise) in PAPER_LEAVES.items():
-            leaf = {"name": str(name), "kind": LEAF, "network": network(name),
-                    "fitness": {Stage.EXPLORATION: "F_ex", Stage.DECOMPOSITION: "F_de", Stage.TRANSPORTATION: "F_tr"}[name],
-                    "gripper": grip, "training": {"drives": drives, **({"otherwise": str(otherwise)} if otherwise else {})}}
+            leaf = {
+                "name": str(name),
+                "kind": LEAF,
+                "network": network(name),
+                "fitness": {Stage.EXPLORATION: "F_ex", Stage.DECOMPOSITION: "F_de", Stage.TRANSPORTATION: "F_tr"}[name],
+                "gripper": grip,
+                "training": {"drives": drives, **({"otherwise": str(otherwise)} if otherwise else {})},
+            }
             leaves.append(leaf)
-        tree = {"name": str(Stage.ALLOCATION), "kind": ARBITRATOR, "network": {"hidden": TASKS[Stage.ALLOCATION].hidden},
-                "fitness": str(fitness), "children": leaves}
-    return {"format": FORMAT, "name": f"{experiment}-{fitness}", "seed": seed, "preset": str(preset),
-            "world": {}, "tree": tree}
+        tree = {
+            "name": str(Stage.ALLOCATION),
+            "kind": ARBITRATOR,
+            "network": {"hidden": TASKS[Stage.ALLOCATION].hidden},
+            "fitness": str(fitness),
+            "children": leaves,
+        }
+    return {
+        "format": FORMAT,
+        "name": f"{experiment}-{fitness}",
+        "seed": seed,
+        "preset": str(preset),
+        "world": {},
+        "tree": tree,
+    }

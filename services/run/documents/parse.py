@@ -42,9 +42,16 @@ COUNTS = ("n_resources", "n_packages", "n_robots")
 """What an arbitrator reads (SPEC §3), besides its own previous outputs."""
 MAX_HIDDEN = 256
 DOCUMENT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,63}")
-WORLD_INT_MAX = {"n_robots": 1000, "n_resources": 2000, "n_packages": 500, "resources_per_package": 50,
-                 "placement_attempts": 100_000, "coverage_samples": 10_000, "solver_iterations": 100,
-                 "failures": 1000}
+WORLD_INT_MAX = {
+    "n_robots": 1000,
+    "n_resources": 2000,
+    "n_packages": 500,
+    "resources_per_package": 50,
+    "placement_attempts": 100_000,
+    "coverage_samples": 10_000,
+    "solver_iterations": 100,
+    "failures": 1000,
+}
 WORLD_FLOAT_MAX = {"arena_width": 1000.0, "arena_height": 1000.0, "wall_thickness": 100.0}
 MAX_BOLLARDS = 10_000
 """Bounds on a document's counts and sizes, so that reading one (it places its objects once) stays quick; 300 robots is
@@ -63,8 +70,9 @@ class _NoAliases(yaml.SafeLoader):
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
-            raise ConfigError("document", f"line {event.start_mark.line + 1}: YAML aliases are not allowed "
-                              "in an experiment document")
+            raise ConfigError(
+                "document", f"line {event.start_mark.line + 1}: YAML aliases are not allowed in an experiment document"
+            )
         return super().compose_node(parent, index)
 
 
@@ -101,8 +109,9 @@ def source_of(raw: bytes | str, source: str = "document"):
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError("document", f"{source} is not valid YAML or JSON{where}: "
-                          f"{getattr(exc, 'problem', None) or exc}") from None
+        raise ConfigError(
+            "document", f"{source} is not valid YAML or JSON{where}: {getattr(exc, 'problem', None) or exc}"
+        ) from None
     return data
 
 
@@ -112,8 +121,11 @@ def from_dict(data) -> Document:
         raise ConfigError("format", f"must be {FORMAT!r}, got {shown(data['format'])}")
     name = data.get("name", "experiment")
     if not isinstance(name, str) or not DOCUMENT_NAME.fullmatch(name):
-        raise ConfigError("name", "must be 1 to 64 letters, digits, '.', '_', '+', '=' or '-', starting with a "
-                          f"letter or digit (it names the runs and, in a comparison, files), got {shown(name)}")
+        raise ConfigError(
+            "name",
+            "must be 1 to 64 letters, digits, '.', '_', '+', '=' or '-', starting with a "
+            f"letter or digit (it names the runs and, in a comparison, files), got {shown(name)}",
+        )
     description = data.get("description", "")
     if not isinstance(description, str) or len(description) > 10_000:
         raise ConfigError("description", "must be a text of at most 10000 characters")
@@ -134,6 +146,7 @@ def from_dict(data) -> Document:
 
 
 # --- the world ---------------------------------------------------------------------------------------
+
 
 def world_of(data) -> dict:
     """The world's fields as given, checked: each a WorldConfig field of the right type, the whole a world
@@ -163,8 +176,10 @@ def world_of(data) -> dict:
             values[key] = float(value)
     config = world_config(values)
     if len(config.bollard_ys) > MAX_BOLLARDS:
-        raise ConfigError("world.bollard_spacing", f"makes {len(config.bollard_ys)} bollards along the nest, more "
-                          f"than a world may have ({MAX_BOLLARDS})")
+        raise ConfigError(
+            "world.bollard_spacing",
+            f"makes {len(config.bollard_ys)} bollards along the nest, more than a world may have ({MAX_BOLLARDS})",
+        )
     try:
         sample_layout(config, np.random.default_rng(0))
     except PlacementError as exc:
@@ -181,14 +196,16 @@ def world_config(values: dict) -> WorldConfig:
 
 # --- the tree ----------------------------------------------------------------------------------------
 
+
 def _node(data, where: str, depth: int) -> Node:
     if depth >= MAX_DEPTH:
         raise ConfigError(where, f"is deeper than a tree may be ({MAX_DEPTH} levels)")
     _object(data, where, NODE, required=("name", "kind", "fitness"))
     name = data["name"]
     if not isinstance(name, str) or not NAME.fullmatch(name):
-        raise ConfigError(f"{where}.name", f"must be a lower-case name (letters, digits, '-', '_'; at most 32), "
-                          f"got {shown(name)}")
+        raise ConfigError(
+            f"{where}.name", f"must be a lower-case name (letters, digits, '-', '_'; at most 32), got {shown(name)}"
+        )
     kind = data["kind"]
     if kind not in (LEAF, ARBITRATOR):
         raise ConfigError(f"{where}.kind", f"must be {LEAF!r} or {ARBITRATOR!r}, got {shown(kind)}")
@@ -200,9 +217,12 @@ def _node(data, where: str, depth: int) -> Node:
         tasks = SINGLE_TASKS if depth == 0 else LEAF_TASKS  # a tree of one leaf is a single network
         task = data.get("task", name if name in tasks else None)
         if not isinstance(task, str) or task not in tasks:
-            raise ConfigError(f"{where}.task", f"must be one of {tasks} (what the leaf does: its gripper, "
-                              f"outputs and subtask), got {shown(task)}" if "task" in data else
-                              f"is missing: a leaf not named after its task says which of {tasks} it is")
+            raise ConfigError(
+                f"{where}.task",
+                f"must be one of {tasks} (what the leaf does: its gripper, outputs and subtask), got {shown(task)}"
+                if "task" in data
+                else f"is missing: a leaf not named after its task says which of {tasks} it is",
+            )
         gripper = data.get("gripper", "never")
         if not isinstance(gripper, str) or gripper not in GRIPPER:
             raise ConfigError(f"{where}.gripper", f"must be one of {tuple(GRIPPER)}, got {shown(gripper)}")
@@ -214,7 +234,9 @@ def _node(data, where: str, depth: int) -> Node:
             raise ConfigError(f"{where}.{key}", "belongs to a leaf: an arbitrator only picks among its children")
     children = data.get("children")
     if not isinstance(children, list) or len(children) < 2:
-        raise ConfigError(f"{where}.children", f"an arbitrator needs a list of at least 2 children, got {shown(children)}")
+        raise ConfigError(
+            f"{where}.children", f"an arbitrator needs a list of at least 2 children, got {shown(children)}"
+        )
     nodes = tuple(_node(c, f"{where}.children[{i}]", depth + 1) for i, c in enumerate(children))
     network = _arbitrator_network(_given(data, "network"), f"{where}.network", len(nodes))
     training = _training(_given(data, "training"), f"{where}.training")
@@ -228,16 +250,20 @@ def _leaf_network(data, where: str, grip: str) -> Network:
         raise ConfigError(f"{where}.inputs", f"must be a non-empty list of input names, got {shown(inputs)}")
     for i, name in enumerate(inputs):
         if name not in OBSERVATION_NAMES:
-            raise ConfigError(f"{where}.inputs[{i}]", f"unknown input {shown(name)}; known: "
-                              + ", ".join(OBSERVATION_NAMES))
+            raise ConfigError(
+                f"{where}.inputs[{i}]", f"unknown input {shown(name)}; known: " + ", ".join(OBSERVATION_NAMES)
+            )
         if inputs.index(name) != i:
             raise ConfigError(f"{where}.inputs[{i}]", f"{name!r} is already input {inputs.index(name)}")
     hidden = _int(data["hidden"], f"{where}.hidden", 1, MAX_HIDDEN)
     wanted = 3 if grip == "output" else 2
     outputs = _int(data.get("outputs", wanted), f"{where}.outputs", 1, 3)
     if outputs != wanted:
-        raise ConfigError(f"{where}.outputs", f"a leaf whose gripper is {_gripper_name(grip)!r} has {wanted} outputs "
-                          f"(two wheels{', and the gripper' if wanted == 3 else ''}), got {outputs}")
+        raise ConfigError(
+            f"{where}.outputs",
+            f"a leaf whose gripper is {_gripper_name(grip)!r} has {wanted} outputs "
+            f"(two wheels{', and the gripper' if wanted == 3 else ''}), got {outputs}",
+        )
     return Network(tuple(inputs), hidden, outputs)
 
 
@@ -250,8 +276,11 @@ def _arbitrator_network(data, where: str, children: int) -> Network:
     expected = list(COUNTS) + [f"prev_out{k}" for k in range(children)]
     inputs = data.get("inputs", expected)
     if inputs != expected:
-        raise ConfigError(f"{where}.inputs", f"an arbitrator over {children} children reads {expected} "
-                          f"(the counts and its own previous outputs), got {shown(inputs)}")
+        raise ConfigError(
+            f"{where}.inputs",
+            f"an arbitrator over {children} children reads {expected} "
+            f"(the counts and its own previous outputs), got {shown(inputs)}",
+        )
     hidden = _int(data.get("hidden", 10), f"{where}.hidden", 1, MAX_HIDDEN)
     outputs = _int(data.get("outputs", children), f"{where}.outputs", 1, MAX_NODES)
     if outputs != children:
@@ -276,9 +305,11 @@ def _fitness(data, where: str) -> Fitness:
     _object(data, where, ("term", "collision_weight"), required=("term",))
     term = data["term"]
     if not isinstance(term, str) or term not in FITNESS:
-        raise ConfigError(where if short else f"{where}.term",
-                          f"unknown term {shown(term)}; known: {', '.join(FITNESS)} (or a weighted sum, "
-                          f"{{sum: {{term: weight, …}}}})")
+        raise ConfigError(
+            where if short else f"{where}.term",
+            f"unknown term {shown(term)}; known: {', '.join(FITNESS)} (or a weighted sum, "
+            f"{{sum: {{term: weight, …}}}})",
+        )
     w = data.get("collision_weight")
     if w is not None:
         if term != "F_ex":
@@ -290,9 +321,14 @@ def _fitness(data, where: str) -> Fitness:
     return Fitness(term, w)
 
 
-EVOLUTION_BOUNDS = {"mu": OVERRIDES["mu"], "lam": OVERRIDES["lam"], "generations": OVERRIDES["generations"],
-                    "episodes": OVERRIDES["episodes"], "heldout": OVERRIDES["heldout"],
-                    "steps": OVERRIDES["steps_full"]}
+EVOLUTION_BOUNDS = {
+    "mu": OVERRIDES["mu"],
+    "lam": OVERRIDES["lam"],
+    "generations": OVERRIDES["generations"],
+    "episodes": OVERRIDES["episodes"],
+    "heldout": OVERRIDES["heldout"],
+    "steps": OVERRIDES["steps_full"],
+}
 
 
 def _evolution(data, where: str) -> Evolution:
@@ -340,8 +376,10 @@ def _check_training(tree: Node) -> None:
     for node in nodes.values():
         other = node.training.otherwise
         if other is not None and (other not in nodes or other == node.name):
-            raise ConfigError(f"{paths[node.name]}.training.otherwise",
-                              f"{shown(other)} is not another node of this tree; its nodes: {sorted(nodes)}")
+            raise ConfigError(
+                f"{paths[node.name]}.training.otherwise",
+                f"{shown(other)} is not another node of this tree; its nodes: {sorted(nodes)}",
+            )
 
     def needs(n: Node) -> list[str]:
         return [c.name for c in n.children] + ([n.training.otherwise] if n.training.otherwise else [])
@@ -354,8 +392,10 @@ def _check_training(tree: Node) -> None:
         if state.get(name) == 1:
             start = chain.index(name)
             first = chain[start]
-            raise ConfigError(f"{paths[first]}.training.otherwise", "a cycle: " + " → ".join([*chain[start:], name])
-                              + "; every node's champions must be evolved before it")
+            raise ConfigError(
+                f"{paths[first]}.training.otherwise",
+                "a cycle: " + " → ".join([*chain[start:], name]) + "; every node's champions must be evolved before it",
+            )
         state[name] = 1
         for dep in needs(nodes[name]):
             visit(dep, [*chain, name])
@@ -375,13 +415,16 @@ def node_paths(node: Node, where: str) -> dict[str, str]:
 
 # --- small checks ------------------------------------------------------------------------------------
 
+
 def _object(data, where: str, known: tuple[str, ...], required: tuple[str, ...] = ()) -> None:
     if not isinstance(data, dict):
         raise ConfigError(where, f"must be a mapping, got {type(data).__name__}")
     for key in data:
         if key not in known:
-            raise ConfigError(f"{where}.{clipped(str(key))}" if where != "document" else clipped(str(key)),
-                              f"unknown field; known: {', '.join(known)}")
+            raise ConfigError(
+                f"{where}.{clipped(str(key))}" if where != "document" else clipped(str(key)),
+                f"unknown field; known: {', '.join(known)}",
+            )
     for key in required:
         if key not in data:
             raise ConfigError(f"{where}.{key}" if where != "document" else key, "is missing")

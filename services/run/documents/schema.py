@@ -41,41 +41,84 @@ def _world() -> dict:
     for f in fields(WorldConfig):
         value = getattr(default, f.name)
         if isinstance(value, tuple):
-            props[f.name] = {"type": "array", "items": {"type": "number"}, "minItems": len(value),
-                             "maxItems": len(value), "default": list(value)}
+            props[f.name] = {
+                "type": "array",
+                "items": {"type": "number"},
+                "minItems": len(value),
+                "maxItems": len(value),
+                "default": list(value),
+            }
         elif isinstance(value, bool):
             props[f.name] = {"type": "boolean", "default": value}
         elif isinstance(value, int):
-            props[f.name] = {"type": "integer", "minimum": 0, "maximum": WORLD_INT_MAX.get(f.name, 1_000_000),
-                             "default": value}
+            props[f.name] = {
+                "type": "integer",
+                "minimum": 0,
+                "maximum": WORLD_INT_MAX.get(f.name, 1_000_000),
+                "default": value,
+            }
         else:
             props[f.name] = {"type": "number", "default": value}
     assert set(props) == set(WORLD_FIELDS)
-    return {"type": "object", "description": "WorldConfig fields that differ from the defaults "
-            "(worker/sim/config.py)", "properties": props, "additionalProperties": False}
+    return {
+        "type": "object",
+        "description": "WorldConfig fields that differ from the defaults (worker/sim/config.py)",
+        "properties": props,
+        "additionalProperties": False,
+    }
 
 
 def _evolution() -> dict:
     props = {k: {"type": "integer", "minimum": lo, "maximum": hi} for k, (lo, hi) in EVOLUTION_BOUNDS.items()}
     props["strategy"] = {"enum": list(STRATEGY_NAMES)}
     props["common_layouts"] = {"type": "boolean"}
-    return {"type": "object", "description": "this node's budget; what is left out is the preset's for its role",
-            "properties": props, "additionalProperties": False}
+    return {
+        "type": "object",
+        "description": "this node's budget; what is left out is the preset's for its role",
+        "properties": props,
+        "additionalProperties": False,
+    }
 
 
 def _fitness() -> dict:
     terms = {"enum": list(FITNESS)}
     lo, hi = OVERRIDES["collision_weight"]
-    weighted = {"type": "object", "required": ["sum"], "additionalProperties": False,
-                "properties": {"sum": {"type": "object", "minProperties": 1, "additionalProperties": False,
-                                       "description": "Σ weight·term over what the world counts",
-                                       "properties": {t: {"type": "number"} for t in ACCOUNTING}}}}
-    return {"oneOf": [terms, weighted, {"type": "object", "required": ["term"], "additionalProperties": False,
-                              "properties": {"term": terms,
-                                             "collision_weight": {"type": "number", "minimum": lo, "maximum": hi,
-                                                                  "description": "w of F_ex only"}},
-                              "if": {"properties": {"term": {"not": {"const": "F_ex"}}}},
-                              "then": {"not": {"required": ["collision_weight"]}}}]}
+    weighted = {
+        "type": "object",
+        "required": ["sum"],
+        "additionalProperties": False,
+        "properties": {
+            "sum": {
+                "type": "object",
+                "minProperties": 1,
+                "additionalProperties": False,
+                "description": "Σ weight·term over what the world counts",
+                "properties": {t: {"type": "number"} for t in ACCOUNTING},
+            }
+        },
+    }
+    return {
+        "oneOf": [
+            terms,
+            weighted,
+            {
+                "type": "object",
+                "required": ["term"],
+                "additionalProperties": False,
+                "properties": {
+                    "term": terms,
+                    "collision_weight": {
+                        "type": "number",
+                        "minimum": lo,
+                        "maximum": hi,
+                        "description": "w of F_ex only",
+                    },
+                },
+                "if": {"properties": {"term": {"not": {"const": "F_ex"}}}},
+                "then": {"not": {"required": ["collision_weight"]}},
+            },
+        ]
+    }
 
 
 def experiment_schema() -> dict:
@@ -85,41 +128,75 @@ def experiment_schema() -> dict:
         "evolution": {"$ref": "#/$defs/evolution"},
     }
     leaf = {
-        "type": "object", "required": ["name", "kind", "fitness", "network"], "additionalProperties": False,
+        "type": "object",
+        "required": ["name", "kind", "fitness", "network"],
+        "additionalProperties": False,
         "properties": {
-            **node_common, "kind": {"const": LEAF},
-            "task": {"enum": [*LEAF_TASKS, *SINGLE_TASKS], "description": "what the leaf does (its outputs, "
-                     "gripper and subtask; single-a or single-b for a tree of one leaf); default: its name"},
-            "network": {"type": "object", "required": ["inputs", "hidden"], "additionalProperties": False,
-                        "properties": {"inputs": {"type": "array", "minItems": 1, "uniqueItems": True,
-                                                  "items": {"enum": list(OBSERVATION_NAMES)}},
-                                       "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
-                                       "outputs": {"enum": [2, 3]}}},
+            **node_common,
+            "kind": {"const": LEAF},
+            "task": {
+                "enum": [*LEAF_TASKS, *SINGLE_TASKS],
+                "description": "what the leaf does (its outputs, "
+                "gripper and subtask; single-a or single-b for a tree of one leaf); default: its name",
+            },
+            "network": {
+                "type": "object",
+                "required": ["inputs", "hidden"],
+                "additionalProperties": False,
+                "properties": {
+                    "inputs": {
+                        "type": "array",
+                        "minItems": 1,
+                        "uniqueItems": True,
+                        "items": {"enum": list(OBSERVATION_NAMES)},
+                    },
+                    "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
+                    "outputs": {"enum": [2, 3]},
+                },
+            },
             "gripper": {"enum": list(GRIPPER)},
             "training": {"$ref": "#/$defs/training"},
         },
     }
     arbitrator = {
-        "type": "object", "required": ["name", "kind", "fitness", "children"], "additionalProperties": False,
+        "type": "object",
+        "required": ["name", "kind", "fitness", "children"],
+        "additionalProperties": False,
         "properties": {
-            **node_common, "kind": {"const": ARBITRATOR},
-            "network": {"type": "object", "additionalProperties": False,
-                        "properties": {"inputs": {"type": "array", "items": {"type": "string"},
-                                                  "description": f"{list(COUNTS)} and prev_out0 … one per child"},
-                                       "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
-                                       "outputs": {"type": "integer", "minimum": 2}}},
+            **node_common,
+            "kind": {"const": ARBITRATOR},
+            "network": {
+                "type": "object",
+                "additionalProperties": False,
+                "properties": {
+                    "inputs": {
+                        "type": "array",
+                        "items": {"type": "string"},
+                        "description": f"{list(COUNTS)} and prev_out0 … one per child",
+                    },
+                    "hidden": {"type": "integer", "minimum": 1, "maximum": MAX_HIDDEN},
+                    "outputs": {"type": "integer", "minimum": 2},
+                },
+            },
             "children": {"type": "array", "minItems": 2, "items": {"$ref": "#/$defs/node"}},
             "training": {"$ref": "#/$defs/training"},
         },
     }
-    training = {"type": "object", "additionalProperties": False,
-                "description": "when the candidate drives while it is trained; elsewhere the champion of "
-                               "``otherwise`` drives",
-                "properties": {"drives": {"enum": list(DRIVES)},
-                               "otherwise": {"type": "string", "pattern": f"^{NAME.pattern}$"}}}
+    training = {
+        "type": "object",
+        "additionalProperties": False,
+        "description": "when the candidate drives while it is trained; elsewhere the champion of ``otherwise`` drives",
+        "properties": {
+            "drives": {"enum": list(DRIVES)},
+            "otherwise": {"type": "string", "pattern": f"^{NAME.pattern}$"},
+        },
+    }
     return {
-        "$schema": "https://json-schema.org/draft/2020-12/schema", "$id": ID,
-        "title": "swarmevo experiment document", "type": "object", "required": ["format", "tree"],
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": ID,
+        "title": "swarmevo experiment document",
+        "type": "object",
+        "required": ["format", "tree"],
         "additionalProperties": False,
         "description": f"An experiment as one document; trees nest at most {MAX_DEPTH} levels deep.",
         "properties": {
@@ -131,9 +208,15 @@ def experiment_schema() -> dict:
             "world": {"$ref": "#/$defs/world"},
             "tree": {"$ref": "#/$defs/node"},
         },
-        "$defs": {"node": {"oneOf": [{"$ref": "#/$defs/leaf"}, {"$ref": "#/$defs/arbitrator"}]},
-                  "leaf": leaf, "arbitrator": arbitrator, "training": training, "fitness": _fitness(), "evolution": _evolution(),
-                  "world": _world()},
+        "$defs": {
+            "node": {"oneOf": [{"$ref": "#/$defs/leaf"}, {"$ref": "#/$defs/arbitrator"}]},
+            "leaf": leaf,
+            "arbitrator": arbitrator,
+            "training": training,
+            "fitness": _fitness(),
+            "evolution": _evolution(),
+            "world": _world(),
+        },
     }
 
 

@@ -9,26 +9,27 @@ Revision ID: 0006
 Revises: 0005
 Create Date: 2026-12-22 05:00:00
 """
+
 import sqlalchemy as sa
 from alembic import op
 
-revision = '0006'
-down_revision = '0005'
+revision = "0006"
+down_revision = "0005"
 branch_labels = None
 depends_on = None
 
-COLUMNS = ('fitness_function', 'final_fitness')
+COLUMNS = ("fitness_function", "final_fitness")
 
 
 def upgrade() -> None:
-    if op.get_bind().dialect.name != 'postgresql':
+    if op.get_bind().dialect.name != "postgresql":
         return
     for column in COLUMNS:
-        op.alter_column('champions', column, existing_type=sa.String(8), type_=sa.String(400), existing_nullable=False)
+        op.alter_column("champions", column, existing_type=sa.String(8), type_=sa.String(400), existing_nullable=False)
 
 
 def downgrade() -> None:
-    if op.get_bind().dialect.name != 'postgresql':
+    if op.get_bind().dialect.name != "postgresql":
         return
     for column in COLUMNS:
-        op.alter_column('champions', column, existing_type=sa.String(400), type_=sa.String(8), existing_nullable=False)
+        op.alter_column("champions", column, existing_type=sa.String(400), type_=sa.String(8), existing_nullable=False)

@@ -24,8 +24,11 @@ def run_case(name: str) -> dict:
     for stage in sorted(outcomes):
         o = outcomes[stage]
         history = [[r.generation, r.best, r.mean, r.worst, r.sigma_mean] for r in o.history]
-        out[stage] = {"genome_sha256": hashlib.sha256(o.champion.genome.tobytes()).hexdigest(),
-                      "fitness": o.champion.provenance["fitness"], "history": history}
+        out[stage] = {
+            "genome_sha256": hashlib.sha256(o.champion.genome.tobytes()).hexdigest(),
+            "fitness": o.champion.provenance["fitness"],
+            "history": history,
+        }
     return out
 
 

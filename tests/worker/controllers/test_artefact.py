@@ -14,9 +14,18 @@ def _doc(base="exploration", **changes):
     task = base
     spec = TASKS[task]
     n = art.ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes
-    doc = {"format": art.FORMAT, "sensors": art.SENSORS, "kind": "elman", "task": task, "inputs": list(spec.inputs),
-           "hidden": spec.hidden, "outputs": spec.outputs, "genome": [0.1] * n, "sigma": 0.05,
-           "provenance": {"run_id": "r1"}}
+    doc = {
+        "format": art.FORMAT,
+        "sensors": art.SENSORS,
+        "kind": "elman",
+        "task": task,
+        "inputs": list(spec.inputs),
+        "hidden": spec.hidden,
+        "outputs": spec.outputs,
+        "genome": [0.1] * n,
+        "sigma": 0.05,
+        "provenance": {"run_id": "r1"},
+    }
     doc.update(changes)
     return doc
 
@@ -24,29 +33,41 @@ def _doc(base="exploration", **changes):
 def _composite():
     children = [_doc(base=t) for t in ("exploration", "decomposition", "transportation")]
     n = art.ElmanShape(6, 10, 3).n_genes
-    return {"format": art.FORMAT, "sensors": art.SENSORS, "kind": "composite", "task": "allocation",
-            "inputs": ["n_resources", "n_packages", "n_robots", "prev_out0", "prev_out1", "prev_out2"],
-            "hidden": 10, "outputs": 3, "genome": [0.0] * n, "sigma": 0.05, "children": children,
-            "provenance": {}}
+    return {
+        "format": art.FORMAT,
+        "sensors": art.SENSORS,
+        "kind": "composite",
+        "task": "allocation",
+        "inputs": ["n_resources", "n_packages", "n_robots", "prev_out0", "prev_out1", "prev_out2"],
+        "hidden": 10,
+        "outputs": 3,
+        "genome": [0.0] * n,
+        "sigma": 0.05,
+        "children": children,
+        "provenance": {},
+    }
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"format": "swarmevo.controller/2"}, "format"),
-    ({"sensors": 1}, "sensors"),
-    ({"kind": "lstm"}, "kind"),
-    ({"task": "flying"}, "task"),
-    ({"genome": [0.1] * 231}, "genome"),
-    ({"genome": [0.1] * 231 + [1.5]}, "genome"),
-    ({"genome": [0.1] * 231 + ["x"]}, "genome"),
-    ({"inputs": ["ir0", "warp"]}, "inputs"),
-    ({"inputs": ["ir0", "ir0"]}, "inputs"),
-    ({"inputs": []}, "inputs"),
-    ({"inputs": ["ir0"]}, "genome"),  # any observations by name; the genome must fit them
-    ({"outputs": 3}, "outputs"),
-    ({"hidden": 0}, "hidden"),
-    ({"sigma": -1.0}, "sigma"),
-    ({"provenance": []}, "provenance"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"format": "swarmevo.controller/2"}, "format"),
+        ({"sensors": 1}, "sensors"),
+        ({"kind": "lstm"}, "kind"),
+        ({"task": "flying"}, "task"),
+        ({"genome": [0.1] * 231}, "genome"),
+        ({"genome": [0.1] * 231 + [1.5]}, "genome"),
+        ({"genome": [0.1] * 231 + ["x"]}, "genome"),
+        ({"inputs": ["ir0", "warp"]}, "inputs"),
+        ({"inputs": ["ir0", "ir0"]}, "inputs"),
+        ({"inputs": []}, "inputs"),
+        ({"inputs": ["ir0"]}, "genome"),  # any observations by name; the genome must fit them
+        ({"outputs": 3}, "outputs"),
+        ({"hidden": 0}, "hidden"),
+        ({"sigma": -1.0}, "sigma"),
+        ({"provenance": []}, "provenance"),
+    ],
+)
 def test_malformed_artefacts_name_the_field(changes, field):
     with pytest.raises(ArtefactError) as info:
         art.from_dict(_doc(**changes))
@@ -98,8 +119,11 @@ _genes = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, width=64)
 
 
 @settings(max_examples=40, deadline=None)
-@given(task=st.sampled_from(["exploration", "decomposition", "transportation", "single-a", "single-b"]),
-       data=st.data(), sigma=st.floats(min_value=1e-4, max_value=0.2))
+@given(
+    task=st.sampled_from(["exploration", "decomposition", "transportation", "single-a", "single-b"]),
+    data=st.data(),
+    sigma=st.floats(min_value=1e-4, max_value=0.2),
+)
 def test_round_trip_is_exact(task, data, sigma):
     spec = TASKS[task]
     n = art.ElmanShape(len(spec.inputs), spec.hidden, spec.outputs).n_genes

@@ -29,7 +29,9 @@ def test_tanh_is_accurate_odd_and_bounded():
 
 @pytest.mark.parametrize("shape", [ElmanShape(10, 10, 2), ElmanShape(20, 20, 3), ElmanShape(6, 10, 3)])
 def test_gene_counts_follow_the_spec(shape):
-    assert {(10, 10, 2): 232, (20, 20, 3): 883, (6, 10, 3): 203}[(shape.n_inputs, shape.n_hidden, shape.n_outputs)] == shape.n_genes
+    assert {(10, 10, 2): 232, (20, 20, 3): 883, (6, 10, 3): 203}[
+        (shape.n_inputs, shape.n_hidden, shape.n_outputs)
+    ] == shape.n_genes
 
 
 def _reference(genome, shape, xs):

@@ -45,8 +45,12 @@ CASES = {
     "scripted": (3000, lambda w, s: ScriptedController(w, s)),
     "composite": (1000, lambda w, s: TreeController(_composite(), w.config.n_robots)),
     "single-b": (1000, lambda w, s: SingleController(_net("single-b", 5), w.config.n_robots)),
-    "transportation-protocol": (1000, lambda w, s: RuleProtocol(
-        "transportation", _net("transportation", 3), _net("exploration", 1), w.config.n_robots)),
+    "transportation-protocol": (
+        1000,
+        lambda w, s: RuleProtocol(
+            "transportation", _net("transportation", 3), _net("exploration", 1), w.config.n_robots
+        ),
+    ),
     "rule-allocation": (1000, lambda w, s: RuleAllocation(_composite(), w.config.n_robots)),
 }
 

@@ -21,8 +21,9 @@ def layout(robots, resources=(), packages=()) -> Layout:
 
 def small_world(robots, resources=(), packages=(), seed=0, **config) -> tuple[World, np.ndarray]:
     lay = layout(robots, resources, packages)
-    c = WorldConfig(n_robots=len(lay.robot_pos), n_resources=len(lay.resource_pos),
-                    n_packages=len(lay.package_pos), **config)
+    c = WorldConfig(
+        n_robots=len(lay.robot_pos), n_resources=len(lay.resource_pos), n_packages=len(lay.package_pos), **config
+    )
     w = World(c)
     obs = w.reset(seed, layout=lay)
     return w, obs

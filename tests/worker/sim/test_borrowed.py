@@ -15,12 +15,18 @@ def _write_through(a, value):
     return b.shape == a.shape
 
 
-@pytest.mark.parametrize("owner, value", [
-    (np.zeros(5), 2.5), (np.zeros((3, 4)), -1.0), (np.zeros((2, 3, 6)), 7.0),
-    (np.zeros(4, np.int64), 9), (np.zeros(3, np.int32), 4), (np.zeros(6, np.int8), 3),
-    (np.zeros(3, np.bool_), True),
-])
+@pytest.mark.parametrize(
+    "owner, value",
+    [
+        (np.zeros(5), 2.5),
+        (np.zeros((3, 4)), -1.0),
+        (np.zeros((2, 3, 6)), 7.0),
+        (np.zeros(4, np.int64), 9),
+        (np.zeros(3, np.int32), 4),
+        (np.zeros(6, np.int8), 3),
+        (np.zeros(3, np.bool_), True),
+    ],
+)
 def test_a_borrowed_array_is_its_owners_memory(owner, value):
     assert _write_through(owner, value)
     assert owner.ravel()[-1] == value and not owner.ravel()[:-1].any()
-

@@ -83,7 +83,7 @@ def test_failed_robots_stop_for_good_at_their_step_and_the_others_do_not_notice_
     failed, _, w = _roll(config, steps=t + 150)
     plain, _, _ = _roll(WorldConfig(), steps=t + 150)
     # up to the failure step, the episode is the plain one, bit for bit
-    assert [x.tobytes() for x in failed[:t + 1]] == [y.tobytes() for y in plain[:t + 1]]
+    assert [x.tobytes() for x in failed[: t + 1]] == [y.tobytes() for y in plain[: t + 1]]
     # step t is the first with the robots stopped: Chipmunk moves bodies before it solves the step's new
     # velocities, so a command changes positions from the next step on, as any command does
     assert failed[t + 1].tobytes() == plain[t + 1].tobytes() and failed[t + 2].tobytes() != plain[t + 2].tobytes()
@@ -106,7 +106,7 @@ def test_failed_robots_stop_for_good_at_their_step_and_the_others_do_not_notice_
         again.reset(5)
         assert again._failing.tolist() == dead.tolist()  # the same seed draws the same robots
     obs_width = n * ob.N_OBS
-    pos = np.array([failed[s][obs_width:obs_width + 2 * n].reshape(n, 2) for s in range(t + 1, len(failed))])
+    pos = np.array([failed[s][obs_width : obs_width + 2 * n].reshape(n, 2) for s in range(t + 1, len(failed))])
     speed = np.hypot(*(pos[1:] - pos[:-1]).transpose(2, 0, 1))  # (steps, robots), m per step
     # a failed robot brakes to a stop within a few steps (its drive's force cap) and then moves only when
     # something pushes it; the others go on driving
@@ -119,8 +119,13 @@ def test_failed_robots_stop_for_good_at_their_step_and_the_others_do_not_notice_
 def test_a_failed_robot_drops_what_it_holds():
     from tests.worker.sim.helpers import small_world
 
-    w, _ = small_world([(20.0, 20.0, 0.0), (30.0, 10.0, 0.0)], resources=[(20.35, 20.0)],
-                       failures=1, failure_step=3, failures_first=True)
+    w, _ = small_world(
+        [(20.0, 20.0, 0.0), (30.0, 10.0, 0.0)],
+        resources=[(20.35, 20.0)],
+        failures=1,
+        failure_step=3,
+        failures_first=True,
+    )
     hold = (np.zeros((2, 2)), np.ones(2, dtype=bool), np.zeros(2, dtype=np.int64))
     for _ in range(3):  # steps 0, 1, 2: it takes the resource and holds it
         w.step(*hold)
@@ -158,10 +163,15 @@ def test_actuator_noise_scales_each_commanded_wheel_speed():
 
 
 def test_conditions_are_checked():
-    for bad, field in (({"failures": 31}, "failures"), ({"failures": -1}, "failures"),
-                       ({"sensor_noise": -0.1}, "sensor_noise"), ({"actuator_noise": math.nan}, "actuator_noise"),
-                       ({"sensor_noise": 11.0}, "sensor_noise"), ({"failures_first": 1}, "failures_first"),
-                       ({"failure_step": -5}, "failure_step")):
+    for bad, field in (
+        ({"failures": 31}, "failures"),
+        ({"failures": -1}, "failures"),
+        ({"sensor_noise": -0.1}, "sensor_noise"),
+        ({"actuator_noise": math.nan}, "actuator_noise"),
+        ({"sensor_noise": 11.0}, "sensor_noise"),
+        ({"failures_first": 1}, "failures_first"),
+        ({"failure_step": -5}, "failure_step"),
+    ):
         with pytest.raises(ConfigError) as err:
             replace_config(WorldConfig(), **bad)
         assert err.value.field == field

@@ -14,17 +14,24 @@ def test_defaults_follow_the_spec():
     assert c.gap_between_bollards == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("n_robots", -1), ("n_resources", -3), ("n_packages", 2.5), ("dt", 0.0), ("robot_radius", float("nan")),
-    ("package_side", 0.5),          # a package that fits through the entrance
-    ("bollard_spacing", 0.6),       # a robot cannot pass
-    ("drive_force", 40.0),          # one robot could move a package
-    ("package_ground_force", 45.0), # two robots could not
-    ("decomp_center", (58.0, 20.0)),
-    ("resource_x", (5.0, 30.0)),
-    ("n_robots", 2000),
-    ("ir_count", 4),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("n_robots", -1),
+        ("n_resources", -3),
+        ("n_packages", 2.5),
+        ("dt", 0.0),
+        ("robot_radius", float("nan")),
+        ("package_side", 0.5),  # a package that fits through the entrance
+        ("bollard_spacing", 0.6),  # a robot cannot pass
+        ("drive_force", 40.0),  # one robot could move a package
+        ("package_ground_force", 45.0),  # two robots could not
+        ("decomp_center", (58.0, 20.0)),
+        ("resource_x", (5.0, 30.0)),
+        ("n_robots", 2000),
+        ("ir_count", 4),
+    ],
+)
 def test_impossible_config_names_the_field(field, value):
     with pytest.raises(ConfigError) as info:
         WorldConfig(**{field: value})

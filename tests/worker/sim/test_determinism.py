@@ -63,8 +63,7 @@ def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
     w = World()
     w.reset(0)
     n = w.config.n_robots
-    for bad in (np.zeros((n - 1, 3)), np.zeros((n, 2)), np.zeros((n, 3), dtype=np.float32),
-                np.zeros((3, n)).T):
+    for bad in (np.zeros((n - 1, 3)), np.zeros((n, 2)), np.zeros((n, 3), dtype=np.float32), np.zeros((3, n)).T):
         with pytest.raises(ValueError, match="actions must be"):
             w.step_actions(bad, np.full(n, -1), np.zeros(n))
 

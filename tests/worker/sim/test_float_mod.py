@@ -25,7 +25,7 @@ def test_python_modulo_to_the_bit_on_unwrapped_headings_and_near_multiples():
     rng = np.random.default_rng(4)
     two_pi = 2.0 * math.pi
     headings = rng.uniform(-1e4, 1e4, 200_000)
-    k = rng.integers(-10**6, 10**6, 50_000).astype(np.float64)
+    k = rng.integers(-(10**6), 10**6, 50_000).astype(np.float64)
     near_multiples = np.concatenate([k * two_pi, np.nextafter(k * two_pi, np.inf), np.nextafter(k * two_pi, -np.inf)])
     tiny = np.array([0.0, -0.0, 5e-324, -5e-324, 1e-300, -1e-300, two_pi, -two_pi, math.pi, -math.pi])
     for xs in (headings, near_multiples, tiny, rng.uniform(-1e16, 1e16, 1000)):

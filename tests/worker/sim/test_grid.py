@@ -24,8 +24,9 @@ from worker.sim.scripted import ScriptedPolicy
 from worker.sim.world import World
 
 
-def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted: bool,
-             near_width: int = sensors.NEAR_WIDTH):
+def _episode(
+    config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted: bool, near_width: int = sensors.NEAR_WIDTH
+):
     w = World(config)
     w._geo[sensors.G_GRID_MIN] = 1 if grid_on else 10**9
     w._geo[sensors.G_GRID_CROWD] = 0.0
@@ -48,11 +49,14 @@ def _episode(config: WorldConfig, grid_on: bool, seed: int, steps: int, scripted
     return digest.hexdigest(), w.result(), grips
 
 
-@pytest.mark.parametrize("robots, arena, scripted, steps", [
-    (30, "same", True, 1500),  # the paper world: grips, collections
-    (90, "scaled", True, 1200),  # a swarm spread over a tall arena: most cells empty
-    (150, "same", False, 400),  # a crowd in the nest: every cell full
-])
+@pytest.mark.parametrize(
+    "robots, arena, scripted, steps",
+    [
+        (30, "same", True, 1500),  # the paper world: grips, collections
+        (90, "scaled", True, 1200),  # a swarm spread over a tall arena: most cells empty
+        (150, "same", False, 400),  # a crowd in the nest: every cell full
+    ],
+)
 def test_the_grid_gives_the_all_pairs_bits(robots, arena, scripted, steps):
     config = bench_world(robots, arena)
     on = _episode(config, True, 4, steps, scripted)
@@ -72,12 +76,14 @@ def _sorted(points, side, width, height):
     return inv, gw, gh, cell_of, start, items
 
 
-@pytest.mark.parametrize("robots, scripted, steps, width", [
-    (30, True, 1500, 1),  # the paper world: a robot often has two robots or two resources within reach
-    (150, False, 400, 2),  # a crowd in the nest: 17 to 31 robots within reach of each
-])
-def test_a_full_list_of_objects_within_reach_gives_way_to_a_scan_with_the_same_bits(robots, scripted, steps,
-                                                                                       width):
+@pytest.mark.parametrize(
+    "robots, scripted, steps, width",
+    [
+        (30, True, 1500, 1),  # the paper world: a robot often has two robots or two resources within reach
+        (150, False, 400, 2),  # a crowd in the nest: 17 to 31 robots within reach of each
+    ],
+)
+def test_a_full_list_of_objects_within_reach_gives_way_to_a_scan_with_the_same_bits(robots, scripted, steps, width):
     """Each robot's list of what lies within IR reach holds ``NEAR_WIDTH`` objects, not n; a robot with more
     is tested against every object. Lists of one or two, which overflow all the time, give the bits of
     lists as long as the swarm."""
@@ -96,20 +102,24 @@ def test_every_point_within_a_cell_side_is_in_the_nine_cells_around():
     inv, gw, gh, cell_of, start, items = _sorted(points, side, width, height)
     assert sorted(items) == list(range(len(points)))
     for c in range(gw * gh):  # each cell in index order
-        assert list(items[start[c]:start[c + 1]]) == sorted(items[start[c]:start[c + 1]])
+        assert list(items[start[c] : start[c + 1]]) == sorted(items[start[c] : start[c + 1]])
     out = np.empty(len(points), np.int64)
     for x, y in rng.uniform([-2, -2], [width + 2, height + 2], (200, 2)):
-        found = set(out[:grid.around(x, y, inv, gw, gh, start, items, out)])
+        found = set(out[: grid.around(x, y, inv, gw, gh, start, items, out)])
         near = {j for j, (px, py) in enumerate(points) if (px - x) ** 2 + (py - y) ** 2 <= (side - 1e-6) ** 2}
         assert near <= found
     # the work a grid pass would do: the objects around each object's own cell
     assert grid.pairs_around(cell_of, gw, gh, start, items) == sum(
-        grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points)
+        grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points
+    )
     left_out = cell_of.copy()
     left_out[::3] = -1  # not binned: neither counted nor around anything
     grid.sort_into_cells(left_out, start, items)
-    assert grid.pairs_around(left_out, gw, gh, start, items) == sum(
-        grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points[left_out >= 0]) > 0
+    assert (
+        grid.pairs_around(left_out, gw, gh, start, items)
+        == sum(grid.around(x, y, inv, gw, gh, start, items, out) for x, y in points[left_out >= 0])
+        > 0
+    )
 
 
 def test_the_scaled_bench_arena_of_30_robots_is_the_paper_world():
@@ -142,8 +152,20 @@ def _lattice_observation(grid_on: bool) -> tuple[np.ndarray, np.ndarray]:
     w.res_state[:20] = ob.FREE
     w.res_pos[:20] = w.robot_pos[:20] + [2.5, 0.0]
     w.pkg_alive[:] = False
-    sensors.sense(w.robot_pos, w.robot_angle, w.holding, w.res_pos, w.res_state, w.pkg_pos, w.pkg_angle,
-                  w.pkg_alive, w._bollard_y, w._geo, w.obs, sc)
+    sensors.sense(
+        w.robot_pos,
+        w.robot_angle,
+        w.holding,
+        w.res_pos,
+        w.res_state,
+        w.pkg_pos,
+        w.pkg_angle,
+        w.pkg_alive,
+        w._bollard_y,
+        w._geo,
+        w.obs,
+        sc,
+    )
     return w.obs.copy(), w.robot_pos.copy()
 
 

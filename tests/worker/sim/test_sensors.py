@@ -51,15 +51,21 @@ def test_ir_matches_segment_query_first_on_thousands_of_rays():
     for world, obs in _snapshots():
         for i in range(world.config.n_robots):
             expected, hit_kinds = _oracle_ir(world, i)
-            got = obs[i, ob.IR0:ob.IR0 + 8] * world.config.ir_range
+            got = obs[i, ob.IR0 : ob.IR0 + 8] * world.config.ir_range
             worst = max(worst, float(np.max(np.abs(got - np.array(expected)))))
             rays += 8
             kinds.update(hit_kinds)
     assert rays >= 1000
     assert worst < 1e-6, worst
     # every kind of obstacle was seen, so each code path was checked against the oracle
-    for kind in (space_builder.ROBOT, space_builder.RESOURCE, space_builder.PACKAGE, space_builder.WALL,
-                 space_builder.BOLLARD, 0):
+    for kind in (
+        space_builder.ROBOT,
+        space_builder.RESOURCE,
+        space_builder.PACKAGE,
+        space_builder.WALL,
+        space_builder.BOLLARD,
+        0,
+    ):
         assert kinds[kind] > 0, (kind, kinds)
 
 
@@ -110,11 +116,21 @@ def test_camera_and_global_cues_match_brute_force():
 def test_the_observation_indices_match_their_names():
     from worker.sim import observation as ob
 
-    named = {"IR0": "ir0", "ROBOT_DIST": "robot_dist", "ROBOT_BEARING": "robot_bearing",
-             "PACKAGE_DIST": "package_dist", "PACKAGE_BEARING": "package_bearing",
-             "RESOURCE_DIST": "resource_dist", "RESOURCE_BEARING": "resource_bearing",
-             "NEST_BEARING": "nest_bearing", "DECOMP_BEARING": "decomp_bearing", "HOLDING": "holding",
-             "N_RESOURCES": "n_resources", "N_PACKAGES": "n_packages", "N_ROBOTS": "n_robots"}
+    named = {
+        "IR0": "ir0",
+        "ROBOT_DIST": "robot_dist",
+        "ROBOT_BEARING": "robot_bearing",
+        "PACKAGE_DIST": "package_dist",
+        "PACKAGE_BEARING": "package_bearing",
+        "RESOURCE_DIST": "resource_dist",
+        "RESOURCE_BEARING": "resource_bearing",
+        "NEST_BEARING": "nest_bearing",
+        "DECOMP_BEARING": "decomp_bearing",
+        "HOLDING": "holding",
+        "N_RESOURCES": "n_resources",
+        "N_PACKAGES": "n_packages",
+        "N_ROBOTS": "n_robots",
+    }
     for constant, name in named.items():
         assert getattr(ob, constant) == ob.OBS_INDEX[name], constant
     assert [ob.OBS_INDEX[f"ir{k}"] for k in range(8)] == list(range(ob.IR0, ob.IR0 + 8))
