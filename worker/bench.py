@@ -81,8 +81,8 @@ def _instrumented(world: World, controller: SingleController, timers: _Timers):
 class _Stream:
     """A world's episodes as a stream of slices, so that two runs can take turns: a slice continues the
     episode where the last one stopped (``episode_loop.run_program`` continues it bit for bit), and the
-    next episode, with the next seed, begins when one ends. Only the steps are timed, not the resets. With ``timers`` the
-    steps are taken part by part, each part's time added to them."""
+    next episode, with the next seed, begins when one ends. Only the steps are timed, not the resets. With
+    ``timers`` the steps are taken part by part, each part's time added to them."""
 
     def __init__(
         self, world: World, controller: SingleController, steps: int, seed: int, timers: _Timers | None = None

@@ -113,7 +113,9 @@ def bench_evolve(
     allocation = dispatch_efficiency(workers, Stage.ALLOCATION, lam=allocation_lam, steps=allocation_steps)
     return {
         "benchmark": "evolve",
-        "generation": f"small preset, exploration: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps",
+        "generation": (
+            f"small preset, exploration: {len(genomes)} candidates × {len(seeds)} episodes × {spec.steps} steps"
+        ),
         "local_evals_per_second": round(local_candidates / local_wall, 3),
         "ray_workers": workers,
         "ray_evals_per_second": round(len(genomes) / ray_wall, 3),

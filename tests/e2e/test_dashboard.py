@@ -88,7 +88,8 @@ def test_submit_watch_and_replay_in_the_browser(tmp_path):
         expect(page.locator("#replay-status")).to_contain_text("t =", timeout=60_000)
         # Not blank: many pixels differ from the background, and the robots' colours are there.
         stats = page.evaluate("""() => {
-            const c = document.querySelector('#arena'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            const c = document.querySelector('#arena');
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
             let drawn = 0; const colours = new Set();
             for (let i = 0; i < d.length; i += 4) {
                 if (!(d[i] === 250 && d[i+1] === 250 && d[i+2] === 247)) drawn++;

@@ -372,9 +372,11 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         if any(a.startswith("rule allocation") for a in t)
         else ""
     )
+    regenerate = f"{command} --preset {summary['preset']} --trials {summary['trials']}{fitness_flag}{arms_flags}{flags}"
+    no_subtasks = "No composite arm was run: no subtask stages."
     text = f"""# The paper's comparison at preset `{summary["preset"]}`
 
-Regenerate: `{command} --preset {summary["preset"]} --trials {summary["trials"]}{fitness_flag}{arms_flags}{flags} --out DIR`
+Regenerate: `{regenerate} --out DIR`
 (then copy DIR's README and PNGs here).
 
 {settings}
@@ -393,7 +395,7 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 ![fitness of the top-level stage per arm, cf. Fig. 5 left](fitness.png)
 
-{"![fitness of the subtasks in the composite arms, cf. Fig. 6](subtasks.png)" if snapshot else "No composite arm was run: no subtask stages."}
+{"![fitness of the subtasks in the composite arms, cf. Fig. 6](subtasks.png)" if snapshot else no_subtasks}
 
 ## Snapshots of the best composite controller
 

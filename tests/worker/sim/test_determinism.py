@@ -70,7 +70,8 @@ def test_a_step_from_action_rows_refuses_a_matrix_of_another_shape():
 
 def test_a_compiled_run_in_slices_is_the_run_in_one_go():
     """``episode_loop.run_program`` continues an episode where the last call stopped (``bench scaling``
-    takes turns between swarm sizes this way): slices of uneven length give the bits of one call, and of a step at a time."""
+    takes turns between swarm sizes this way): slices of uneven length give the bits of one call, and of a
+    step at a time."""
     genome = generator(11).uniform(-1, 1, 883)
     ends = []
     for slices in ((400,), (1, 99, 150, 150), None):
