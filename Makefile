@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-stamp
 export RAY_USAGE_STATS_ENABLED := 0
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: run test test-fast bench clean browser compose docker image postgres
+.PHONY: run test test-fast lint bench clean browser compose docker image postgres
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -51,7 +51,15 @@ docker:
 image: $(STAMP) docker
 	$(BIN)/python -m tests.e2e.docker_host image
 
-test: $(STAMP) browser compose docker postgres
+# ruff's rules and format (pyproject.toml [tool.ruff]), the import contracts, and mypy on storage/,
+# services/es/ and api/ ([tool.mypy]).
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
+	$(BIN)/mypy
+
+test: lint browser compose docker postgres
 	$(BIN)/python -m pytest
 
 # The inner loop: everything but the tests marked slow (end-to-end servers, clusters, containers, browsers).

@@ -88,10 +88,10 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         headers = dict(exc.headers or {})
         if exc.status_code == status.HTTP_405_METHOD_NOT_ALLOWED:
             # Starlette names only the first route that matched the path; list every method it has.
-            methods = set()
+            methods: set[str] = set()
             for route in app.routes:
                 if isinstance(route, APIRoute) and route.path_regex.match(request.url.path):
-                    methods |= route.methods
+                    methods |= route.methods or set()
             headers["Allow"] = ", ".join(sorted(methods))
         return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=headers)
 

@@ -9,6 +9,7 @@ themselves, and capped a bare route at about 1,250 answers a second here against
 
 from __future__ import annotations
 
+import asyncio
 import json
 
 import httptools
@@ -44,6 +45,7 @@ def bounded_protocol(settings: Settings) -> type[HttpToolsProtocol]:
     read and its answer sent) to the next head's end."""
 
     class BoundedProtocol(HttpToolsProtocol):
+        _head_timer: asyncio.TimerHandle | None
         head_timeout = settings.header_timeout_seconds
         max_connections = settings.max_connections
 
@@ -66,8 +68,9 @@ def bounded_protocol(settings: Settings) -> type[HttpToolsProtocol]:
             self._head_timer = self.loop.call_later(self.head_timeout, self._head_too_slow)
 
         def _cancel_head_timer(self) -> None:
-            if getattr(self, "_head_timer", None) is not None:
-                self._head_timer.cancel()
+            timer = getattr(self, "_head_timer", None)
+            if timer is not None:
+                timer.cancel()
                 self._head_timer = None
 
         def _head_too_slow(self) -> None:

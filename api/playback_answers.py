@@ -10,13 +10,13 @@ import time
 from fastapi import HTTPException, Request, Response, status
 from fastapi.responses import JSONResponse
 
-from api.schemas import ReplayPublic
+from api.schemas import ReplayPublic, Responses
 from services.playback.jobs import Busy, Job, PlaybackKey, PlaybackTimeout
 from worker.errors import SwarmEvoError
 
 RETRY_S = 2
-PENDING = {202: {"description": "Still being made: poll the URL in Location (and in the body)"}}
-BUSY = {503: {"description": "Every replay slot is taken: retry after Retry-After seconds"}}
+PENDING: Responses = {202: {"description": "Still being made: poll the URL in Location (and in the body)"}}
+BUSY: Responses = {503: {"description": "Every replay slot is taken: retry after Retry-After seconds"}}
 
 
 def result_response(key: PlaybackKey, champion_id: int, result, cache: str) -> Response:

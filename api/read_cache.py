@@ -16,7 +16,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from fastapi import Response
 from fastapi.concurrency import run_in_threadpool
@@ -45,7 +45,8 @@ class ReadCache:
         answer may depend on the time (a run's ETA, its heartbeat's age). Kept records cost no worker thread;
         a fresh read runs in the threadpool, as a plain route would."""
         token = await self._repo.change_token_async()  # first: a commit from here on changes the next token
-        records, found = None, False
+        records: Any = None
+        found = False
         if token is not None:
             with self._lock:
                 kept = self._entries.get(key)

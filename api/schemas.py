@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
@@ -13,6 +13,7 @@ from services.analysis.spec import DEFAULT_LAYOUTS, DEFAULT_STEPS, MAX_CHAMPIONS
 # Limits on what one replay may ask the api to compute (a run's are services.run.presets.OVERRIDES).
 from services.playback.jobs import MAX_REPLAY_STEPS, frames_error  # one bound for api and CLI
 from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
+from storage.door import DatabaseKind
 from worker.names import Experiment, FinalFitness, PresetName
 
 
@@ -23,22 +24,28 @@ class _OverridesBase(BaseModel):
         return {k: v for k, v in self.model_dump().items() if v is not None}
 
 
-def _override_field(name: str, bounds) -> tuple:
+def _override_field(name: str, bounds) -> tuple[Any, Any]:
     help_ = OVERRIDE_HELP.get(name)
     if bounds is None:
         return bool | None, Field(default=None, description=help_)
     if is_choice(bounds):
-        return Literal[bounds] | None, Field(default=None, description=help_)  # type: ignore[valid-type]
+        return Literal[bounds] | None, Field(default=None, description=help_)
     low, high = bounds
     if isinstance(low, float):
         return float | None, Field(default=None, ge=low, le=high, allow_inf_nan=False, description=help_)
     return int | None, Field(default=None, ge=low, le=high, description=help_)
 
 
-# The preset overrides of services.run.presets, with their bounds, as a request body.
-Overrides = create_model(
-    "Overrides", __base__=_OverridesBase, **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()}
-)
+# The preset overrides of services.run.presets, with their bounds, as a request body: a model made from
+# the table, which a type checker cannot read, so it sees the base class.
+if TYPE_CHECKING:
+    Overrides = _OverridesBase
+else:
+    Overrides = create_model(
+        "Overrides",
+        __base__=_OverridesBase,
+        **{name: _override_field(name, bounds) for name, bounds in OVERRIDES.items()},
+    )
 
 
 class RunCreate(BaseModel):
@@ -219,7 +226,7 @@ class Names(BaseModel):
 
 class Health(BaseModel):
     status: Literal["ok"]
-    database: Literal["sqlite", "postgresql", "memory"]
+    database: DatabaseKind
     """The kind of database; never its path."""
     schema_revision: str
 
@@ -228,21 +235,24 @@ class Problem(BaseModel):
     detail: str
 
 
-UNAUTHORIZED = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
-NOT_FOUND = {404: {"model": Problem, "description": "No such run or champion"}}
-UNAVAILABLE = {503: {"model": Problem, "description": "The database is unavailable"}}
-STREAMS_FULL = {
+Responses = dict[int | str, dict[str, Any]]
+"""A route's documented answers besides its own (FastAPI's ``responses``)."""
+
+UNAUTHORIZED: Responses = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
+NOT_FOUND: Responses = {404: {"model": Problem, "description": "No such run or champion"}}
+UNAVAILABLE: Responses = {503: {"model": Problem, "description": "The database is unavailable"}}
+STREAMS_FULL: Responses = {
     503: {"model": Problem, "description": "As many event streams are open as the server keeps; see Retry-After"}
 }
-CONFLICT = {
+CONFLICT: Responses = {
     409: {
         "model": Problem,
         "description": "The stored champion cannot be replayed: evolved under "
         "SPEC v1, a malformed artefact, or its exploration champion missing",
     }
 }
-BAD_BODY = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
-GUARDED = {
+BAD_BODY: Responses = {400: {"model": Problem, "description": "The body is not readable JSON (e.g. not UTF-8)"}}
+GUARDED: Responses = {
     400: {
         "model": Problem,
         "description": "An unreadable body, or a Host that is not loopback on a server without a token",
@@ -254,7 +264,9 @@ GUARDED = {
     },
 }
 """What api/guards.py may answer to any request, before a route sees it."""
-NOT_JSON = {415: {"model": Problem, "description": "A mutating request without Content-Type: application/json"}}
+NOT_JSON: Responses = {
+    415: {"model": Problem, "description": "A mutating request without Content-Type: application/json"}
+}
 
 
 class GridCreate(BaseModel):

@@ -56,7 +56,7 @@ class ClosingStream(StreamingResponse):
         try:
             await super().__call__(scope, receive, send)
         finally:
-            await self.body_iterator.aclose()
+            await self.body_iterator.aclose()  # type: ignore[attr-defined]  # event_stream's is a generator
 
 
 def event_stream(body) -> ClosingStream:

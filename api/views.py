@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
+from typing import overload
 
 from api.schemas import AnalysisPublic, ChampionPublic, GenerationPublic, RunPublic
 from services.analysis.summary import varied
@@ -11,6 +12,10 @@ from storage.records import AnalysisRecord, ChampionRecord, GenerationMetrics, R
 from storage.repository import utcnow
 
 
+@overload
+def _utc(t: datetime) -> datetime: ...
+@overload
+def _utc(t: None) -> None: ...
 def _utc(t: datetime | None) -> datetime | None:
     """Stored times are naive UTC; the api says so (RFC 3339 with an offset)."""
     return t.replace(tzinfo=UTC) if t is not None else None

@@ -9,11 +9,12 @@ it over. A cell recorded twice (a retried commit) is kept as first written.
 from __future__ import annotations
 
 import uuid
+from collections.abc import Callable
 from dataclasses import fields
-from datetime import timedelta
+from datetime import datetime, timedelta
 from typing import Protocol
 
-from sqlalchemy import func, or_, select, update
+from sqlalchemy import Engine, func, or_, select, update
 
 from storage import models as m
 from storage.engine import read_session, write_session
@@ -79,6 +80,9 @@ def _cell(c: m.AnalysisCell) -> AnalysisCell:
 
 class SqlAnalyses:
     """The analyses of SqlRepository (its ``engine`` and ``_now``)."""
+
+    engine: Engine
+    _now: Callable[[], datetime]
 
     def create_analysis(self, name, spec, artefacts, cells_total, world_steps_total):
         now = self._now()

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Literal
 
 from alembic.util import CommandError
 from sqlalchemy.exc import SQLAlchemyError
@@ -24,7 +25,7 @@ from storage.engine import (
     upgrade,
 )
 from storage.records import StorageError
-from storage.repository import SqlRepository, utcnow
+from storage.repository import Repository, SqlRepository, utcnow
 
 
 @contextmanager
@@ -68,15 +69,24 @@ def upgrade_database(url: str) -> str:
         return upgrade(url)
 
 
-def schema_revision(repo: SqlRepository) -> str | None:
+DatabaseKind = Literal["sqlite", "postgresql", "memory"]
+
+
+def schema_revision(repo: Repository) -> str | None:
+    """The schema's revision (None before the first migration), "memory" for a repository without one."""
+    engine = getattr(repo, "engine", None)
+    if engine is None:
+        return "memory"
     with _as_storage_error("cannot read the schema revision"):
-        return current_revision(repo.engine)
+        return current_revision(engine)
 
 
-def backend(repo) -> str:
+def backend(repo: Repository) -> DatabaseKind:
     """What a repository keeps its data in, for /health: sqlite, postgresql or memory."""
     engine = getattr(repo, "engine", None)
-    return engine.dialect.name if engine is not None else "memory"
+    if engine is None:
+        return "memory"
+    return "postgresql" if engine.dialect.name == "postgresql" else "sqlite"  # the two backends of engine.py
 
 
 def database_url(where: str) -> str:

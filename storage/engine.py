@@ -12,10 +12,12 @@ SQLite's dialect leaves out (its writers are serialised whole).
 
 from __future__ import annotations
 
+import asyncio
 import os
 import threading
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from alembic import command
 from alembic.config import Config
@@ -268,7 +270,9 @@ def alembic_config(url: str) -> Config:
 
 
 def head_revision() -> str:
-    return ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
+    head = ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
+    assert head is not None, "the migrations have a head"
+    return head
 
 
 def current_revision(engine: Engine) -> str | None:
@@ -321,11 +325,11 @@ class ChangeProbe:
     def __init__(self, engine: Engine) -> None:
         self._engine = engine
         self._lock = threading.Lock()
-        self._conn = None
+        self._conn: Any = None  # sqlite3's connection, or a pool connection (psycopg's under it)
         self._epoch = self._async_epoch = 0
         """How many connections this probe has opened for ``token`` and for ``token_async``: the token's
         first part (a thread's and a loop's tokens are never compared)."""
-        self._async = None
+        self._async: tuple[asyncio.AbstractEventLoop, asyncio.Lock, Any] | None = None
         """(event loop, asyncio.Lock, psycopg.AsyncConnection or None) on PostgreSQL, once asked."""
         self.nonblocking = engine.dialect.name == "sqlite"
 
@@ -351,8 +355,10 @@ class ChangeProbe:
             import sqlite3
 
             # SQLite's own connection to the file (never a raw descriptor: storage/engine.py check_database)
-            return sqlite3.connect(self._engine.url.database, timeout=0, isolation_level=None, check_same_thread=False)
-        conn = self._engine.raw_connection()  # held for good: one pool connection less
+            return sqlite3.connect(
+                str(self._engine.url.database), timeout=0, isolation_level=None, check_same_thread=False
+            )
+        conn: Any = self._engine.raw_connection()  # held for good: one pool connection less
         conn.driver_connection.autocommit = True  # no transaction left open on it
         return conn
 
@@ -363,13 +369,13 @@ class ChangeProbe:
         psycopg queues the coroutines that share it."""
         if self.nonblocking:
             return self.token()
-        import asyncio
 
         loop = asyncio.get_running_loop()
         if self._async is None or self._async[0] is not loop:
             if self._async is not None and self._async[2] is not None:
                 self._async[2].pgconn.finish()  # another loop's (a test client's): closed without it
             self._async = (loop, asyncio.Lock(), None)
+        conn: Any  # psycopg's AsyncConnection, or None before the first
         _, lock, conn = self._async
         try:
             async with lock:
@@ -382,7 +388,8 @@ class ChangeProbe:
             cursor = await asyncio.wait_for(conn.execute("SELECT pg_current_snapshot()::text"), PROBE_TIMEOUT_S)
             return f"a{epoch}:{(await cursor.fetchone())[0]}"
         except Exception as exc:  # gone, or no answer in time: the next call reconnects
-            if conn is not None and self._async is not None and self._async[2] is conn:
+            ours = self._async is not None and self._async[2] is conn
+            if conn is not None and ours:
                 self._async = (loop, lock, None)
                 try:
                     await conn.close()

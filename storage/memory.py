@@ -99,7 +99,9 @@ class MemoryRepository(MemoryAnalyses):
         with self._lock:
             for run_id in sorted(self._order, key=lambda i: (self._runs[i].created_at, i)):
                 r = self._runs[run_id]
-                if r.status == QUEUED or (r.status == RUNNING and r.lease_expires_at < now):
+                if r.status == QUEUED or (
+                    r.status == RUNNING and r.lease_expires_at is not None and r.lease_expires_at < now
+                ):
                     return self._set(
                         run_id,
                         status=RUNNING,

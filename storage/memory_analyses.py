@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import copy
+import threading
 import uuid
+from collections.abc import Callable
 from dataclasses import replace
-from datetime import timedelta
+from datetime import datetime, timedelta
 
 from storage.records import CANCELLED, FAILED, FINAL, QUEUED, RUNNING, AnalysisCell, AnalysisRecord, LeaseLost, NotFound
 
 
 class MemoryAnalyses:
     """Uses MemoryRepository's ``_lock``, ``_now`` and ``_artefacts``."""
+
+    _lock: threading.RLock
+    _now: Callable[[], datetime]
+    _artefacts: dict[str, str]
 
     def _init_analyses(self) -> None:
         self._analyses: dict[str, AnalysisRecord] = {}
@@ -57,7 +63,9 @@ class MemoryAnalyses:
             for a in sorted(self._analyses.values(), key=lambda a: (a.created_at, a.id)):
                 if analysis_id is not None and a.id != analysis_id:
                     continue
-                if a.status == QUEUED or (a.status == RUNNING and a.lease_expires_at < now):
+                if a.status == QUEUED or (
+                    a.status == RUNNING and a.lease_expires_at is not None and a.lease_expires_at < now
+                ):
                     return self._set_analysis(
                         a.id,
                         status=RUNNING,

@@ -29,7 +29,7 @@ async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
         )
 
     def read() -> str:
-        return (schema_revision(repo) if getattr(repo, "engine", None) is not None else "memory") or "none"
+        return schema_revision(repo) or "none"
 
     try:  # the change token is a query too: a database that answers it is up (api/read_cache.py)
         return await cache.answer(

@@ -42,6 +42,7 @@ router = APIRouter(prefix="/runs", tags=["runs"])
 def spec_of_body(body: RunCreate):
     if body.document is not None:
         return DocumentSpec.make(body.document, body.preset, body.seed, body.overrides.given())
+    assert body.experiment is not None and body.fitness is not None  # RunCreate._one_form
     return ExperimentSpec.make(
         body.experiment,
         body.fitness,

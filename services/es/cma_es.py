@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,7 @@ class CMAES:
         return rng  # pycma draws inside ask, from this generator
 
     def ask(self, state: ESState, params: ESParams, draws: np.random.Generator) -> Offspring:
-        inner = copy.deepcopy(state.inner)  # the given state stays as it was
+        inner: Any = copy.deepcopy(state.inner)  # pycma's CMAEvolutionStrategy; the given state stays as it was
         inner.swarmevo_normals.rng = draws
         try:
             genomes = np.array(inner.ask(), dtype=np.float64)
@@ -114,7 +115,7 @@ class CMAES:
         finite = cost[np.isfinite(cost)]
         worst = (finite.max() + 1.0 + abs(finite.max())) if finite.size else 1e300
         cost = np.where(np.isfinite(cost), cost, worst)
-        inner = copy.deepcopy(offspring.inner)
+        inner: Any = copy.deepcopy(offspring.inner)
         inner.tell([np.array(g) for g in offspring.genomes], cost.tolist())
         _drop_last_population(inner)
         # the μ best of this generation stand for the champion's choice, at the step size pycma now holds

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 import zipfile
+from typing import Any
 
 import numpy as np
 
@@ -26,8 +27,7 @@ class StateDocumentError(SwarmEvoError):
 
 def encode(strategy: str, state: ESState, extra: dict[str, np.ndarray] | None = None) -> bytes:
     buf = io.BytesIO()
-    np.savez(
-        buf,
+    arrays: dict[str, Any] = dict(
         format=np.array(FORMAT),
         strategy=np.array(strategy),
         parents=state.parents,
@@ -39,6 +39,7 @@ def encode(strategy: str, state: ESState, extra: dict[str, np.ndarray] | None = 
         best_generation=np.array(state.best_generation, dtype=np.int64),
         **(extra or {}),
     )
+    np.savez(buf, **arrays)
     return buf.getvalue()
 
 

@@ -73,7 +73,7 @@ def ask(state: ESState, params: ESParams, rng: np.random.Generator | Draws) -> O
     ``rng`` may be the generator, or what ``draw`` took from it (the same offspring either way).
     """
     given = isinstance(rng, Draws)
-    d = rng if given else draw(params, rng)
+    d = rng if isinstance(rng, Draws) else draw(params, rng)
     parent = d.parent
     sigma = state.sigmas[parent] * portable_math.exp(params.tau * d.z_sigma)
     sigma = np.clip(sigma, params.sigma_min, params.sigma_max)

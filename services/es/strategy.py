@@ -7,7 +7,7 @@ The pipeline, the checkpoint and the storage need nothing else: the state travel
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -19,11 +19,11 @@ class Strategy(Protocol):
 
     def init(self, params: ESParams, rng: np.random.Generator) -> ESState: ...
 
-    def draw(self, params: ESParams, rng: np.random.Generator) -> object:
+    def draw(self, params: ESParams, rng: np.random.Generator) -> Any:
         """The randomness of one ``ask``, taken from ``rng`` (which is keyed by generation); it may be drawn
         in another thread while the previous generation is evaluated."""
 
-    def ask(self, state: ESState, params: ESParams, draws: object) -> Offspring: ...
+    def ask(self, state: ESState, params: ESParams, draws: Any) -> Offspring: ...  # what ``draw`` gave
 
     def tell(self, state: ESState, params: ESParams, offspring: Offspring, fitness) -> ESState:
         """The next state; NaN fitness (a failed evaluation) ranks below everything."""

@@ -15,6 +15,7 @@ MIGRATION_LOCK = 7_270_411  # any constant: the key of the advisory lock the mig
 
 config = context.config
 url = config.get_main_option("sqlalchemy.url")
+assert url, "storage/engine.py alembic_config sets sqlalchemy.url"
 postgres = url.startswith("postgresql")
 connectable = create_engine(url, connect_args={"connect_timeout": 10} if postgres else {})
 with connectable.connect() as connection:

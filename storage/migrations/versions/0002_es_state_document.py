@@ -90,7 +90,7 @@ def downgrade() -> None:
         blob = conn.execute(
             sa.text('SELECT state FROM generations WHERE run_id = :r AND stage = :s AND "index" = :i'),
             {"r": run_id, "s": stage, "i": index},
-        ).scalar()
+        ).scalar_one()
         with np.load(io.BytesIO(blob), allow_pickle=False) as z:
             best = float(z["best_fitness"])
             values = {
