@@ -55,6 +55,12 @@ class _Reports(StaticFiles):
         return response
 
 
+def _no_default_operation_id(route: APIRoute) -> str:
+    """Every route names its own short operation id (``runs-create``), which generated clients turn into
+    their functions' names; FastAPI's default (``create_run_api_v1_runs_post``) would change with the path."""
+    raise RuntimeError(f"the route {route.path} {sorted(route.methods or ())} has no operation_id")
+
+
 def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     if repo is None:
         from services.run.runtime import open_repository
@@ -67,6 +73,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         docs_url=f"{PREFIX}/docs",
         redoc_url=None,
         responses=GUARDED,
+        generate_unique_id_function=_no_default_operation_id,
         # FastAPI's OpenTelemetry hooks asked the environment for providers on every request (a
         # tenth of /names' time); the service reports through /metrics instead
         telemetry={"tracing": False, "metrics": False, "logs": False, "operation_spans": False},

@@ -238,6 +238,18 @@ class Problem(BaseModel):
 Responses = dict[int | str, dict[str, Any]]
 """A route's documented answers besides its own (FastAPI's ``responses``)."""
 
+
+def binary(*media_types: str) -> dict[str, Any]:
+    """An answer's ``content`` in bytes (an image, a video): OpenAPI's binary string, so that generated
+    clients hand back the bytes instead of dropping the body."""
+    return {t: {"schema": {"type": "string", "format": "binary"}} for t in media_types}
+
+
+def text(*media_types: str) -> dict[str, Any]:
+    """An answer's ``content`` as text (CSV, Python source, Prometheus, Server-Sent Events)."""
+    return {t: {"schema": {"type": "string"}} for t in media_types}
+
+
 UNAUTHORIZED: Responses = {401: {"model": Problem, "description": "Missing or wrong bearer token"}}
 NOT_FOUND: Responses = {404: {"model": Problem, "description": "No such run or champion"}}
 UNAVAILABLE: Responses = {503: {"model": Problem, "description": "The database is unavailable"}}

@@ -23,6 +23,8 @@ from api.schemas import (
     AnalysesPublic,
     AnalysisCreate,
     AnalysisPublic,
+    binary,
+    text,
 )
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
 from api.views import analysis_public
@@ -37,6 +39,7 @@ PREFIX = "/api/v1"
 
 @router.post(
     "",
+    operation_id="analyses-create",
     status_code=status.HTTP_201_CREATED,
     response_model=AnalysisPublic,
     dependencies=[Authorized, JsonBody, Serving],
@@ -61,7 +64,7 @@ def create_analysis(body: AnalysisCreate, repo: RepoDep, settings: SettingsDep) 
         ) from None
 
 
-@router.get("", response_model=AnalysesPublic)
+@router.get("", operation_id="analyses-list", response_model=AnalysesPublic)
 def list_analyses(
     repo: RepoDep,
     status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
@@ -72,13 +75,14 @@ def list_analyses(
     return AnalysesPublic(data=[analysis_public(a, PREFIX, with_summary=False) for a in rows], count=count)
 
 
-@router.get("/{analysis_id}", response_model=AnalysisPublic, responses=NOT_FOUND)
+@router.get("/{analysis_id}", operation_id="analyses-get", response_model=AnalysisPublic, responses=NOT_FOUND)
 def get_analysis(analysis_id: str, repo: RepoDep) -> AnalysisPublic:
     return analysis_public(repo.get_analysis(analysis_id), PREFIX)
 
 
 @router.post(
     "/{analysis_id}/cancel",
+    operation_id="analyses-cancel",
     response_model=AnalysisPublic,
     dependencies=[Authorized, JsonBody],
     responses={**UNAUTHORIZED, **NOT_FOUND, **NOT_JSON},
@@ -89,8 +93,9 @@ def cancel_analysis(analysis_id: str, repo: RepoDep) -> AnalysisPublic:
 
 @router.get(
     "/{analysis_id}/plots/{dimension}.png",
+    operation_id="analyses-plot",
     response_class=Response,
-    responses={200: {"content": {"image/png": {}}}, **NOT_FOUND},
+    responses={200: {"content": binary("image/png")}, **NOT_FOUND},
 )
 def analysis_plot(analysis_id: str, dimension: Literal[tuple(DIMENSIONS)], repo: RepoDep) -> Response:  # type: ignore[valid-type]
     a = repo.get_analysis(analysis_id)
@@ -106,9 +111,10 @@ def analysis_plot(analysis_id: str, dimension: Literal[tuple(DIMENSIONS)], repo:
 
 @router.get(
     "/{analysis_id}/events",
+    operation_id="analyses-events",
     response_class=StreamingResponse,
     responses={
-        200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"},
+        200: {"content": text("text/event-stream"), "description": "Server-Sent Events"},
         400: {"description": "Last-Event-ID is not an integer"},
         **NOT_FOUND,
         **STREAMS_FULL,

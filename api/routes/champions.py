@@ -21,6 +21,8 @@ from api.schemas import (
     ChampionsPublic,
     ReplayCreate,
     ReplayPublic,
+    binary,
+    text,
 )
 from api.views import champion_public
 from services.playback.jobs import PlaybackKey
@@ -36,7 +38,7 @@ Task = Literal[
 ]
 
 
-@router.get("", response_model=ChampionsPublic)
+@router.get("", operation_id="champions-list", response_model=ChampionsPublic)
 async def list_champions(
     repo: RepoDep,
     cache: CacheDep,
@@ -61,8 +63,9 @@ async def list_champions(
 
 @router.get(
     "/controller.py",
+    operation_id="champions-portable-controller",
     response_class=Response,
-    responses={200: {"content": {"text/x-python": {}}, "description": "worker/portable_controller.py"}},
+    responses={200: {"content": text("text/x-python"), "description": "worker/portable_controller.py"}},
 )
 def portable_controller() -> Response:
     """A numpy-only Python module that runs any artefact downloaded here, without swarmevo installed."""
@@ -73,7 +76,7 @@ def portable_controller() -> Response:
     )
 
 
-@router.get("/{champion_id}", response_model=ChampionPublic, responses=NOT_FOUND)
+@router.get("/{champion_id}", operation_id="champions-get", response_model=ChampionPublic, responses=NOT_FOUND)
 async def get_champion(
     champion_id: Annotated[int, PathParam(ge=1, lt=2**63)], repo: RepoDep, cache: CacheDep
 ) -> Response:
@@ -82,6 +85,7 @@ async def get_champion(
 
 @router.get(
     "/{champion_id}/artefact",
+    operation_id="champions-artefact",
     responses={200: {"content": {"application/json": {}}}, 304: {"description": "Not modified (ETag)"}, **NOT_FOUND},
 )
 def artefact(
@@ -106,6 +110,7 @@ def artefact(
 
 @router.post(
     "/{champion_id}/replays",
+    operation_id="champions-replay",
     response_model=ReplayPublic,
     dependencies=[Authorized, JsonBody],
     responses={**NOT_FOUND, **BAD_BODY, **UNAUTHORIZED, **NOT_JSON, **CONFLICT, **PENDING, **BUSY},
@@ -121,10 +126,11 @@ async def create_replay(
 
 @router.post(
     "/{champion_id}/videos",
+    operation_id="champions-video",
     response_class=Response,
     dependencies=[Authorized, JsonBody],
     responses={
-        200: {"content": {"video/mp4": {}}, "description": "The replay as an MP4 video"},
+        200: {"content": binary("video/mp4"), "description": "The replay as an MP4 video"},
         **NOT_FOUND,
         **BAD_BODY,
         **UNAUTHORIZED,

@@ -7,7 +7,7 @@ import logging
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
 from api.deps import RETRY_AFTER_S, CacheDep, RepoDep, service_problem
-from api.schemas import UNAVAILABLE, Health, Names, PresetCost
+from api.schemas import UNAVAILABLE, Health, Names, PresetCost, text
 from services.es.strategy import STRATEGY_NAMES
 from storage.records import STATUSES, RunStatus, StorageError
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
@@ -16,7 +16,7 @@ router = APIRouter(tags=["operations"])
 log = logging.getLogger("swarmevo.api")
 
 
-@router.get("/health", response_model=Health, responses=UNAVAILABLE)
+@router.get("/health", operation_id="health", response_model=Health, responses=UNAVAILABLE)
 async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
     """Whether the database answers and the coordinator can write, and the schema revision: 503 naming the
     cause when not (a busy or full database, a stopped coordinator). No path or URL: the reply is public."""
@@ -42,7 +42,7 @@ async def health(repo: RepoDep, cache: CacheDep, request: Request) -> Response:
         ) from None
 
 
-@router.get("/names", response_model=Names)
+@router.get("/names", operation_id="names", response_model=Names)
 async def names() -> Names:
     """Every name a request may use, from the enums the service itself uses (the dashboard's choices)."""
     return Names(
@@ -55,7 +55,7 @@ async def names() -> Names:
     )
 
 
-@router.get("/presets", response_model=list[PresetCost])
+@router.get("/presets", operation_id="presets", response_model=list[PresetCost])
 def presets() -> list[PresetCost]:
     """Every number of each preset (services/run/preset_table.py) and what one trial of each experiment
     costs there, in world steps (the dashboard's estimates)."""
@@ -64,7 +64,9 @@ def presets() -> list[PresetCost]:
     return [PresetCost(**describe(p)) for p in PRESET_NAMES]
 
 
-@router.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
+@router.get(
+    "/metrics", operation_id="metrics", response_class=Response, responses={200: {"content": text("text/plain")}}
+)
 def metrics(repo: RepoDep) -> Response:
     """Prometheus text format: runs by status, evaluations per second of running runs, queue depth."""
     lines = ["# HELP swarmevo_runs Runs by status.", "# TYPE swarmevo_runs gauge"]
@@ -85,7 +87,11 @@ def metrics(repo: RepoDep) -> Response:
     return Response("\n".join(lines) + "\n", media_type="text/plain; version=0.0.4")
 
 
-@router.get("/schemas/experiment", responses={200: {"content": {"application/schema+json": {}}}})
+@router.get(
+    "/schemas/experiment",
+    operation_id="experiment-schema",
+    responses={200: {"content": {"application/schema+json": {}}}},
+)
 def experiment_schema() -> Response:
     """The JSON Schema of an experiment document (format swarmevo.experiment/1; experiments/schema.json)."""
     from services.run.documents.schema import schema_text

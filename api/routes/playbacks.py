@@ -7,13 +7,15 @@ from fastapi import APIRouter, HTTPException, Request, Response, status
 from fastapi import Path as PathParam
 
 from api.playback_answers import PENDING, finished_response, pending_response
-from api.schemas import NOT_FOUND
+from api.schemas import NOT_FOUND, binary
 
 router = APIRouter(prefix="/playbacks", tags=["champions"])
 
 
 @router.get(
-    "/{job_id}", responses={200: {"content": {"application/json": {}, "video/mp4": {}}}, **PENDING, **NOT_FOUND}
+    "/{job_id}",
+    operation_id="playbacks-get",
+    responses={200: {"content": {"application/json": {}, **binary("video/mp4")}}, **PENDING, **NOT_FOUND},
 )
 async def playback_result(request: Request, job_id: str = PathParam(pattern=r"^[0-9a-f]{32}$")) -> Response:
     """A replay's JSON or a video's MP4 once made; 202 while it is being made; 504 if it ran past its bound."""

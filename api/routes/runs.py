@@ -25,6 +25,7 @@ from api.schemas import (
     RunCreate,
     RunPublic,
     RunsPublic,
+    text,
 )
 from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
 from api.views import generation_public, run_public
@@ -63,6 +64,7 @@ def field_path(field: str) -> list:
 
 @router.post(
     "",
+    operation_id="runs-create",
     status_code=status.HTTP_201_CREATED,
     response_model=RunPublic,
     dependencies=[Authorized, JsonBody, Serving],
@@ -95,7 +97,7 @@ def create_run(body: RunCreate, repo: RepoDep, settings: SettingsDep) -> RunPubl
     return run_public(submit(repo, spec, body.name))
 
 
-@router.get("", response_model=RunsPublic)
+@router.get("", operation_id="runs-list", response_model=RunsPublic)
 async def list_runs(
     repo: RepoDep,
     cache: CacheDep,
@@ -113,7 +115,7 @@ async def list_runs(
     )
 
 
-@router.get("/{run_id}", response_model=RunPublic, responses=NOT_FOUND)
+@router.get("/{run_id}", operation_id="runs-get", response_model=RunPublic, responses=NOT_FOUND)
 async def get_run(run_id: str, repo: RepoDep, cache: CacheDep) -> Response:
     return await cache.answer(
         f"run/{run_id}", lambda: (repo.get_run(run_id), repo.stage_sources(run_id)), lambda read: run_public(*read)
@@ -122,6 +124,7 @@ async def get_run(run_id: str, repo: RepoDep, cache: CacheDep) -> Response:
 
 @router.post(
     "/{run_id}/cancel",
+    operation_id="runs-cancel",
     response_model=RunPublic,
     dependencies=[Authorized, JsonBody],
     responses={**UNAUTHORIZED, **NOT_FOUND, **NOT_JSON},
@@ -130,7 +133,9 @@ def cancel_run(run_id: str, repo: RepoDep) -> RunPublic:
     return run_public(repo.request_cancel(run_id))
 
 
-@router.get("/{run_id}/generations", response_model=GenerationsPublic, responses=NOT_FOUND)
+@router.get(
+    "/{run_id}/generations", operation_id="runs-generations", response_model=GenerationsPublic, responses=NOT_FOUND
+)
 def generations(
     run_id: str,
     repo: RepoDep,
@@ -144,9 +149,10 @@ def generations(
 
 @router.get(
     "/{run_id}/generations.csv",
+    operation_id="runs-generations-csv",
     response_class=Response,
     responses={
-        200: {"content": {"text/csv": {}}, "description": "every committed generation, one row each"},
+        200: {"content": text("text/csv"), "description": "every committed generation, one row each"},
         **NOT_FOUND,
     },
 )
@@ -171,9 +177,10 @@ def generations_csv(run_id: str, repo: RepoDep) -> Response:
 
 @router.get(
     "/{run_id}/events",
+    operation_id="runs-events",
     response_class=StreamingResponse,
     responses={
-        200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"},
+        200: {"content": text("text/event-stream"), "description": "Server-Sent Events"},
         400: {"description": "Last-Event-ID is not an integer"},
         **NOT_FOUND,
         **STREAMS_FULL,
