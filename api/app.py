@@ -23,6 +23,7 @@ from services.settings import Settings
 from storage.records import NotFound, StorageError, StorageUnavailable
 from storage.repository import Repository
 from worker.errors import SwarmEvoError, clipped
+from worker.version import SWARMEVO_VERSION
 
 STATIC = Path(__file__).resolve().parent / "static"
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
@@ -68,7 +69,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
         repo = open_repository(settings, BUSY_TIMEOUT_MS)
     app = FastAPI(
         title="swarmevo",
-        version="0.1.0",
+        version=SWARMEVO_VERSION,
         openapi_url=f"{PREFIX}/openapi.json",
         docs_url=f"{PREFIX}/docs",
         redoc_url=None,

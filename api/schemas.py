@@ -16,6 +16,10 @@ from services.run.presets import OVERRIDE_HELP, OVERRIDES, is_choice
 from storage.door import DatabaseKind
 from worker.names import Experiment, FinalFitness, PresetName
 
+ExperimentLiteral = Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B]
+"""The built-in arms, as a request names them (a body's ``experiment``, a query's filter)."""
+FitnessLiteral = Literal[FinalFitness.F1, FinalFitness.F2]
+
 
 class _OverridesBase(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
@@ -54,8 +58,8 @@ class RunCreate(BaseModel):
     ``{"document": …}``. ``preset`` and ``seed`` default to the document's, or to smoke and 0."""
 
     model_config = ConfigDict(extra="forbid", strict=True)  # no 0 for false, no "3" for 3
-    experiment: Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None = None
-    fitness: Literal[FinalFitness.F1, FinalFitness.F2] | None = None
+    experiment: ExperimentLiteral | None = None
+    fitness: FitnessLiteral | None = None
     document: dict | None = None
     preset: Literal[PresetName.SMOKE, PresetName.SMALL, PresetName.PAPER] | None = None
     seed: int | None = Field(default=None, ge=0, lt=2**63)

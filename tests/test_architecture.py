@@ -14,7 +14,7 @@ def test_import_contracts_hold():
         [str(lint), "--config", str(ROOT / "pyproject.toml")], capture_output=True, text=True, cwd=ROOT, timeout=120
     )
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "7 kept, 0 broken" in out.stdout
+    assert "8 kept, 0 broken" in out.stdout
 
 
 def test_worker_imports_only_numpy_pymunk_numba_and_itself():

@@ -19,6 +19,8 @@ from api.schemas import (
     UNAUTHORIZED,
     ChampionPublic,
     ChampionsPublic,
+    ExperimentLiteral,
+    FitnessLiteral,
     ReplayCreate,
     ReplayPublic,
     binary,
@@ -29,7 +31,7 @@ from services.playback.jobs import PlaybackKey
 from services.playback.replays import replay, replay_video
 from storage.codecs import artefact_sha256
 from worker import portable_controller as portable_module
-from worker.names import Experiment, FinalFitness, Stage
+from worker.names import Stage
 
 router = APIRouter(prefix="/champions", tags=["champions"])
 PORTABLE = Path(portable_module.__file__)
@@ -42,10 +44,8 @@ Task = Literal[
 async def list_champions(
     repo: RepoDep,
     cache: CacheDep,
-    experiment: Annotated[
-        Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()
-    ] = None,
-    fitness: Annotated[Literal[FinalFitness.F1, FinalFitness.F2] | None, Query()] = None,
+    experiment: Annotated[ExperimentLiteral | None, Query()] = None,
+    fitness: Annotated[FitnessLiteral | None, Query()] = None,
     task: Annotated[Task | None, Query()] = None,
     run_id: Annotated[str | None, Query(max_length=36, description="only this run's champions")] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,

@@ -20,6 +20,7 @@ from api.schemas import (
     STREAMS_FULL,
     UNAUTHORIZED,
     UNAVAILABLE,
+    ExperimentLiteral,
     GenerationPublic,
     GenerationsPublic,
     RunCreate,
@@ -34,7 +35,7 @@ from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
 from storage.records import FINAL, STATUSES
 from worker.errors import ConfigError
-from worker.names import Experiment, PresetName
+from worker.names import PresetName
 from worker.sim.config import WorldConfig
 
 router = APIRouter(prefix="/runs", tags=["runs"])
@@ -102,9 +103,7 @@ async def list_runs(
     repo: RepoDep,
     cache: CacheDep,
     status_: Annotated[Literal[STATUSES] | None, Query(alias="status")] = None,  # type: ignore[valid-type]
-    experiment: Annotated[
-        Literal[Experiment.COMPOSITE, Experiment.SINGLE_A, Experiment.SINGLE_B] | None, Query()
-    ] = None,
+    experiment: Annotated[ExperimentLiteral | None, Query()] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0,
 ) -> Response:

@@ -31,8 +31,9 @@ from worker.evaluate import CandidateResult, EvalSpec
 from worker.names import Stage
 from worker.protocols import candidate_artefact, node_candidate
 from worker.sim.config import WorldConfig
+from worker.version import SWARMEVO_VERSION
 
-SOFTWARE_VERSION = "0.1.0"
+SOFTWARE_VERSION = SWARMEVO_VERSION
 
 
 @dataclass(frozen=True)
