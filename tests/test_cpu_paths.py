@@ -49,7 +49,7 @@ def test_golden_hashes_hold_with_the_wide_paths_switched_off(tmp_path):
         for k, target in enumerate(
             (
                 "tests/worker/test_golden.py::test_golden_episodes_are_bit_identical",
-                "tests/services/test_evolution_golden.py",
+                "tests/services/run/test_evolution_golden.py",
             )
         )
     ]

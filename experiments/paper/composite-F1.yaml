@@ -1,5 +1,5 @@
 # composite-F1: the built-in arm `composite` under F1, as a document. `swarmevo evolve --experiment composite --fitness F1`
-# gives the same stages and, with the same seed and preset, the same bits (tests/services/test_documents.py).
+# gives the same stages and, with the same seed and preset, the same bits (tests/services/run/test_documents.py).
 format: swarmevo.experiment/1
 name: composite-F1
 description: 'The paper''s composite controller (Sect. 3.2): three leaves evolved bottom-up under SPEC §4''s training

@@ -1,5 +1,5 @@
 # composite-F2: the built-in arm `composite` under F2, as a document. `swarmevo evolve --experiment composite --fitness F2`
-# gives the same stages and, with the same seed and preset, the same bits (tests/services/test_documents.py).
+# gives the same stages and, with the same seed and preset, the same bits (tests/services/run/test_documents.py).
 format: swarmevo.experiment/1
 name: composite-F2
 description: 'The paper''s composite controller (Sect. 3.2): three leaves evolved bottom-up under SPEC §4''s training

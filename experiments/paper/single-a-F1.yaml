@@ -1,5 +1,5 @@
 # single-a-F1: the built-in arm `single-a` under F1, as a document. `swarmevo evolve --experiment single-a --fitness F1`
-# gives the same stages and, with the same seed and preset, the same bits (tests/services/test_documents.py).
+# gives the same stages and, with the same seed and preset, the same bits (tests/services/run/test_documents.py).
 format: swarmevo.experiment/1
 name: single-a-F1
 description: 'The paper''s SingleA baseline: one network for the whole task, gripper always on. Final fitness F1

@@ -1,5 +1,5 @@
 # single-a-F2: the built-in arm `single-a` under F2, as a document. `swarmevo evolve --experiment single-a --fitness F2`
-# gives the same stages and, with the same seed and preset, the same bits (tests/services/test_documents.py).
+# gives the same stages and, with the same seed and preset, the same bits (tests/services/run/test_documents.py).
 format: swarmevo.experiment/1
 name: single-a-F2
 description: 'The paper''s SingleA baseline: one network for the whole task, gripper always on. Final fitness F2

@@ -1,5 +1,5 @@
 # single-b-F1: the built-in arm `single-b` under F1, as a document. `swarmevo evolve --experiment single-b --fitness F1`
-# gives the same stages and, with the same seed and preset, the same bits (tests/services/test_documents.py).
+# gives the same stages and, with the same seed and preset, the same bits (tests/services/run/test_documents.py).
 format: swarmevo.experiment/1
 name: single-b-F1
 description: 'The paper''s SingleB baseline: one network for the whole task, gripper on while its third output is

@@ -7,7 +7,7 @@ ziggurat (numpy/random/src/distributions/distributions.c) that drives the Genera
 through its C function pointers, so it consumes the same raw numbers from the same state and leaves the
 Generator exactly where numpy would; the tails use the same libm ``log1p`` and ``exp``. What is faster is
 only the loop: numpy calls a C function per element through more levels of indirection.
-``tests/services/test_normals.py`` holds it to numpy's numbers, tails and wedges included.
+``tests/services/es/test_normals.py`` holds it to numpy's numbers, tails and wedges included.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Each node's budget is the preset's for its role (a single network; a leaf under 
 arbitrator), then the node's own ``evolution``, then the run's ``--set`` overrides as for a built-in arm
 (``mu``, ``lam``, … for every node, ``allocation_*`` for arbitrators, ``steps_subtask`` for leaves under an
 arbitrator, ``steps_full`` for the rest). A paper arm's document gives exactly the stage plans of the
-built-in arm (tests/services/test_documents.py), so the same seed evolves the same bits.
+built-in arm (tests/services/run/test_documents.py), so the same seed evolves the same bits.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from services.run.pipeline import run_experiment
 from tests.helpers import swarmevo
 from worker.errors import ConfigError
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PAPER = ROOT / "experiments" / "paper"
 ARMS = [(e, f) for e in ("composite", "single-a", "single-b") for f in ("F1", "F2")]
 OVERRIDES = [

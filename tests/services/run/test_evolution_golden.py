@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tests.services.golden.evolution import PATH, RUNS, run_case
+from tests.services.run.golden.evolution import PATH, RUNS, run_case
 
 GOLDEN = json.loads(PATH.read_text())
 

@@ -19,7 +19,7 @@ from worker.controllers.artefact import load
 from worker.errors import ConfigError
 from worker.sim.config import WorldConfig
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CHAMPIONS = ROOT / "docs" / "results" / "small" / "champions"
 RECORD = "record_analysis_cell"
 

@@ -249,7 +249,7 @@ def _doc(name):
 
     from services.run.documents.parse import load_source
 
-    root = Path(__file__).resolve().parents[2] / "experiments"
+    root = Path(__file__).resolve().parents[3] / "experiments"
     return load_source(root / name)
 
 

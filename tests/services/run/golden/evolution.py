@@ -1,6 +1,6 @@
 """Golden evolutions: every stage's champion genome and every generation's fitness of two smoke runs,
 hashed, so that a change anywhere in the ES, the world or the controllers that alters one bit shows
-(``python -m tests.services.golden.evolution`` rewrites the file; only a change that means to alter
+(``python -m tests.services.run.golden.evolution`` rewrites the file; only a change that means to alter
 behaviour may do that, and its commit says why)."""
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from storage.repository import SqlRepository
 from tests.helpers import swarmevo
 from worker.controllers import artefact as art
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_simulate_scripted_prints_the_metrics_as_json():
