@@ -18,6 +18,7 @@ from api.guards import RequestGuards
 from api.read_cache import ReadCache
 from api.routes import analyses, champions, ops, playbacks, runs
 from api.schemas import GUARDED
+from api.streams import StreamSlots
 from services.playback.jobs import Playback
 from services.settings import Settings
 from storage.records import NotFound, StorageError, StorageUnavailable
@@ -86,7 +87,7 @@ def create_app(settings: Settings, repo: Repository | None = None) -> FastAPI:
     app.state.read_cache = ReadCache(repo)  # the read routes' answers while the database is unchanged
     app.state.playback = Playback(settings.max_playbacks, settings.playback_time_limit_seconds)
     app.state.service_problem = lambda: None  # what keeps the service from going on; serve sets it
-    app.state.open_streams = [0]  # SSE streams now open (api/routes/runs.py)
+    app.state.stream_slots = StreamSlots(settings.max_streams)  # the SSE routes' cap (api/streams.py)
     app.add_middleware(RequestGuards, settings=settings)
     for router in (runs.router, analyses.router, champions.router, playbacks.router, ops.router):
         app.include_router(router, prefix=PREFIX, dependencies=[Depends(known_query_only)])

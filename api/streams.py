@@ -30,22 +30,47 @@ def last_event(last_event_id: str | None) -> int:
     return after
 
 
-def take_slot(request, settings, what: str) -> None:
-    """One of the server's SWARMEVO_MAX_STREAMS stream slots, or 503 with Retry-After; ``what`` says how to
-    do without one."""
-    open_streams = request.app.state.open_streams
-    if open_streams[0] >= settings.max_streams:
-        raise HTTPException(
-            status.HTTP_503_SERVICE_UNAVAILABLE,
-            f"{open_streams[0]} event streams are open, the most this server keeps "
-            f"(SWARMEVO_MAX_STREAMS); {what} or retry later",
-            headers={"Retry-After": "5"},
-        )
-    open_streams[0] += 1  # the event loop is one thread: no lock needed
+class StreamSlots:
+    """The server's ``SWARMEVO_MAX_STREAMS`` event-stream slots (``app.state.stream_slots``). A route takes
+    one before its response starts, so a full server answers 503 with Retry-After; the stream's generator
+    holds it in ``with slot:`` and gives it back however the stream ends. The event loop is one thread, so
+    the count needs no lock."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self.open = 0
+
+    def take(self, what: str) -> _Slot:
+        """A slot, or 503 naming the cap; ``what`` says how to do without a stream."""
+        if self.open >= self.cap:
+            raise HTTPException(
+                status.HTTP_503_SERVICE_UNAVAILABLE,
+                f"{self.open} event streams are open, the most this server keeps "
+                f"(SWARMEVO_MAX_STREAMS); {what} or retry later",
+                headers={"Retry-After": "5"},
+            )
+        self.open += 1
+        return _Slot(self)
 
 
-def give_slot(request) -> None:
-    request.app.state.open_streams[0] -= 1
+class _Slot:
+    """One taken slot: given back once, when the ``with`` block around the stream ends."""
+
+    def __init__(self, slots: StreamSlots) -> None:
+        self._slots: StreamSlots | None = slots
+
+    def __enter__(self) -> _Slot:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._slots is not None:
+            self._slots.open -= 1
+            self._slots = None
+
+
+def take_slot(request, what: str) -> _Slot:
+    """One of this app's stream slots (``StreamSlots.take``)."""
+    return request.app.state.stream_slots.take(what)
 
 
 class ClosingStream(StreamingResponse):

@@ -26,7 +26,7 @@ from api.schemas import (
     binary,
     text,
 )
-from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
+from api.streams import event_stream, last_event, stream_read, take_slot
 from api.views import analysis_public
 from services.analysis.submit import spec_of_champions, submit_analysis
 from services.analysis.summary import DIMENSIONS, varied
@@ -124,7 +124,6 @@ async def events(
     analysis_id: str,
     request: Request,
     repo: RepoDep,
-    settings: SettingsDep,
     last_event_id: Annotated[str | None, Header()] = None,
     poll: Annotated[float, Query(ge=0.05, le=10)] = 0.5,
 ) -> StreamingResponse:
@@ -133,12 +132,12 @@ async def events(
     and a final ``end`` event. At most ``SWARMEVO_MAX_STREAMS`` streams (the runs' too) are open at once."""
     await run_in_threadpool(repo.get_analysis, analysis_id)
     after = last_event(last_event_id)
-    take_slot(request, settings, "poll the analysis")
+    slot = take_slot(request, "poll the analysis")
 
     async def stream():
         nonlocal after
-        try:
-            last = None
+        last = None
+        with slot:
             while True:
                 cells = await stream_read(repo.analysis_cells, analysis_id, after)
                 if cells:
@@ -155,8 +154,6 @@ async def events(
                 if await request.is_disconnected():
                     return
                 await asyncio.sleep(poll)
-        finally:
-            give_slot(request)
 
     return event_stream(stream())
 

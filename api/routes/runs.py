@@ -28,7 +28,7 @@ from api.schemas import (
     RunsPublic,
     text,
 )
-from api.streams import event_stream, give_slot, last_event, stream_read, take_slot
+from api.streams import event_stream, last_event, stream_read, take_slot
 from api.views import generation_public, run_public
 from services.run.documents.compile import DocumentSpec
 from services.run.experiment import ExperimentSpec
@@ -189,7 +189,6 @@ async def events(
     run_id: str,
     request: Request,
     repo: RepoDep,
-    settings: SettingsDep,
     last_event_id: Annotated[str | None, Header()] = None,
     poll: Annotated[float, Query(ge=0.05, le=10)] = 0.5,
 ) -> StreamingResponse:
@@ -198,35 +197,30 @@ async def events(
     ``SWARMEVO_MAX_STREAMS`` streams are open at once; past that, 503 with Retry-After."""
     await run_in_threadpool(repo.get_run, run_id)
     after = last_event(last_event_id)
-    take_slot(request, settings, "poll /generations")
+    slot = take_slot(request, "poll /generations")
 
     async def stream():
-        try:
-            async for chunk in _events():
-                yield chunk
-        finally:
-            give_slot(request)
-
-    async def _events():
         nonlocal after
         last_status = None
-        while True:
-            rows = await stream_read(repo.generation_metrics, run_id, after, 500)
-            if rows:
-                after = rows[-1].seq
-                # one write for the whole batch: a send per event cost more than the event itself
-                yield "".join(
-                    f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n" for g in rows
-                )
-            run = await stream_read(repo.get_run, run_id)
-            if run.status != last_status:
-                last_status = run.status
-                yield f"event: status\ndata: {run_public(run).model_dump_json()}\n\n"
-            if run.status in FINAL and not rows:
-                yield f"event: end\ndata: {json.dumps({'status': run.status})}\n\n"
-                return
-            if await request.is_disconnected():
-                return
-            await asyncio.sleep(poll)
+        with slot:
+            while True:
+                rows = await stream_read(repo.generation_metrics, run_id, after, 500)
+                if rows:
+                    after = rows[-1].seq
+                    # one write for the whole batch: a send per event cost more than the event itself
+                    yield "".join(
+                        f"id: {g.seq}\nevent: generation\ndata: {generation_public(g).model_dump_json()}\n\n"
+                        for g in rows
+                    )
+                run = await stream_read(repo.get_run, run_id)
+                if run.status != last_status:
+                    last_status = run.status
+                    yield f"event: status\ndata: {run_public(run).model_dump_json()}\n\n"
+                if run.status in FINAL and not rows:
+                    yield f"event: end\ndata: {json.dumps({'status': run.status})}\n\n"
+                    return
+                if await request.is_disconnected():
+                    return
+                await asyncio.sleep(poll)
 
     return event_stream(stream())

@@ -126,6 +126,7 @@ def _cmd_coordinator(args: argparse.Namespace) -> int:
         max_runs=args.max_runs,
         stage_cache=False if args.no_stage_cache else None,
     )
+    assert coordinator.settings is not None  # build_coordinator gives it
     print(f"coordinator {coordinator.owner} on {shown_url(coordinator.settings.database_url)}", flush=True)
     try:
         coordinator.serve(exit_when_idle=args.exit_when_idle)

@@ -24,6 +24,7 @@ from services.run.experiment import ExperimentSpec
 from services.run.patience import FIRST_DELAY, MAX_DELAY, ServiceHealth, Stopping, patiently
 from services.run.pipeline import run_experiment
 from services.run.sql_store import RepositoryCheckpoint
+from services.settings import Settings
 from storage.records import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, AnalysisRecord, LeaseLost, RunRecord
 from storage.repository import Repository
 from worker.errors import SwarmEvoError
@@ -50,7 +51,10 @@ class Coordinator:
         max_runs: int = 2,
         artefact_dir=None,
         stage_cache: bool = True,
+        settings: Settings | None = None,
     ) -> None:
+        self.settings = settings
+        """What ``build_coordinator`` made this coordinator from (the database it names, for its log line)."""
         self.repo = repo
         self.stage_cache = stage_cache
         """Take a stage another run has evolved with the same key from the store (services/run/stage_cache.py)."""

@@ -32,6 +32,6 @@ def build_coordinator(settings: Settings | None = None, check: bool = True, **fl
         max_runs=settings.max_runs,
         artefact_dir=settings.artefacts_folder,
         stage_cache=settings.stage_cache,
+        settings=settings,
     )
-    coordinator.settings = settings
     return coordinator
