@@ -24,6 +24,11 @@ def generator(seed: int, *key: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(seed_sequence(seed, *key)))
 
 
+def derived_seed(seed: int, *key: int) -> int:
+    """A 32-bit seed of its own for ``seed`` and ``key`` (an episode's layout seed, handed to a worker)."""
+    return int(seed_sequence(seed, *key).generate_state(1, dtype=np.uint32)[0])
+
+
 # Sub-streams of one episode, so that e.g. the coverage samples never shift the layout.
 LAYOUT_STREAM = 0
 COVERAGE_STREAM = 1

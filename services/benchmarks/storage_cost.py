@@ -24,6 +24,7 @@ from storage.door import open_repository
 from storage.records import CANCELLED
 from storage.repository import CandidateResultRow
 from worker.names import Experiment, FinalFitness, PresetName, Stage
+from worker.seeding import generator
 
 MU, GENES, LAM = 60, 883, 400
 OWNER = "bench-storage"
@@ -63,7 +64,7 @@ class _Run:
         spec = ExperimentSpec.make(Experiment.SINGLE_B, FinalFitness.F2, PresetName.SMOKE, 1)
         self.run = submit(self.repo, spec, "bench storage")
         self.repo.claim_run(OWNER, 3600)
-        self.rng = np.random.default_rng(0)  # the values do not matter, only their sizes
+        self.rng = generator(0)  # the values do not matter, only their sizes
         self.next = 0
 
     def generation(self, lam: int) -> dict[str, float]:
@@ -146,7 +147,7 @@ def bench_storage(urls: list[tuple[str, str]], generations: int = 10, lam: int =
         "lam": lam,
         "generations": generations,
         "reads": reads,
-        "state_bytes": len(_state(np.random.default_rng(0), 1)["document"]),
+        "state_bytes": len(_state(generator(0), 1)["document"]),
         "databases": [
             {
                 "backend": label,

@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from worker.seeding import generator
 from worker.sim.config import WorldConfig
 from worker.sim.observation import OBSERVATION_NAMES
 from worker.sim.world import World
@@ -105,7 +106,7 @@ def bench_env(repetitions: int = 5, steps: int = 2000, n_robots: int = 30, seed:
     import statistics
     import time
 
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     raw = rng.uniform([-MAX_WHEEL, -MAX_WHEEL, -1.0], [MAX_WHEEL, MAX_WHEEL, 1.0], (steps, n_robots, 3))
     env = ForagingEnv(n_robots, steps)
     per_step = [dict(zip(env.possible_agents, a)) for a in raw]

@@ -15,14 +15,13 @@ import statistics
 import time
 from dataclasses import replace
 
-import numpy as np
-
 from services import es
 from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec, training_seeds
 from services.run.pipeline import eval_spec, genome_length
 from worker.controllers.artefact import elman_artefact
 from worker.names import Experiment, FinalFitness, PresetName, Stage
+from worker.seeding import generator
 from worker.sim.config import WorldConfig
 
 
@@ -33,9 +32,9 @@ def _small_generation(lam: int | None = None, stage: str = Stage.EXPLORATION, st
     if steps is not None:
         plan = replace(plan, steps=steps)
     params = es.ESParams(plan.budget.mu, lam or plan.budget.lam, genome_length(plan.stage))
-    state = es.init(params, np.random.default_rng(0))
-    offspring = es.ask(state, params, np.random.default_rng(1))
-    rng = np.random.default_rng(2)
+    state = es.init(params, generator(0))
+    offspring = es.ask(state, params, generator(1))
+    rng = generator(2)
     frozen = {name: elman_artefact(name, rng.uniform(-1, 1, genome_length(name)), 0.05) for name in plan.needs}
     return offspring.genomes, eval_spec(plan, frozen, WorldConfig()), training_seeds(0, plan, 0)
 
@@ -76,7 +75,7 @@ def es_overhead_ms(lam: int = 400, n: int = 883, repeats: int = 20, drawn_ahead:
     """Median ms of one ask + tell. ``drawn_ahead``: with the random numbers already drawn, as the stage
     loop has them (it draws generation g+1's while generation g is evaluated); else drawing included."""
     params = es.ESParams(min(60, lam), lam, n)
-    rng = np.random.default_rng(0)
+    rng = generator(0)
     state = es.init(params, rng)
     times = []
     for _ in range(repeats):

@@ -14,6 +14,7 @@ from worker.errors import ConfigError, shown
 from worker.fitness import weighted_sum
 from worker.names import Experiment, FinalFitness, Stage
 from worker.protocols import NEEDS, STAGES, TrainedNode
+from worker.seeding import derived_seed, generator
 from worker.sim.config import WorldConfig
 
 EXPERIMENTS = tuple(Experiment)
@@ -177,26 +178,22 @@ class ExperimentSpec:
         return self.as_dict()
 
 
-def _seed_of(seed: int, *key: int) -> int:
-    return int(np.random.SeedSequence(seed, spawn_key=key).generate_state(1, dtype=np.uint32)[0])
-
-
 def training_seeds(seed: int, plan: StagePlan, generation: int) -> np.ndarray:
     """Layout seeds of one generation: (episodes,) shared by all offspring, or (λ, episodes)."""
     b = plan.budget
     if plan.common_layouts:
         return np.array(
-            [_seed_of(seed, LAYOUT, plan.key, generation, 0, e) for e in range(b.episodes)], dtype=np.uint64
+            [derived_seed(seed, LAYOUT, plan.key, generation, 0, e) for e in range(b.episodes)], dtype=np.uint64
         )
     return np.array(
-        [[_seed_of(seed, LAYOUT, plan.key, generation, k, e) for e in range(b.episodes)] for k in range(b.lam)],
+        [[derived_seed(seed, LAYOUT, plan.key, generation, k, e) for e in range(b.episodes)] for k in range(b.lam)],
         dtype=np.uint64,
     )
 
 
 def heldout_seeds(seed: int, plan: StagePlan) -> np.ndarray:
-    return np.array([_seed_of(seed, HELDOUT, plan.key, e) for e in range(plan.budget.heldout)], dtype=np.uint64)
+    return np.array([derived_seed(seed, HELDOUT, plan.key, e) for e in range(plan.budget.heldout)], dtype=np.uint64)
 
 
 def es_generator(seed: int, plan: StagePlan, kind: int, generation: int = 0) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(kind, plan.key, generation))))
+    return generator(seed, kind, plan.key, generation)

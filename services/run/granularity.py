@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from worker.names import Stage
+from worker.seeding import generator
 
 TASK_OVERHEAD_SECONDS = 0.005
 """Dispatch, argument transfer and result return of one task (measured on local Ray: a few ms)."""
@@ -174,7 +175,7 @@ def efficiency_table(
 ) -> list[dict]:
     """Simulated efficiency of one task per candidate against the chosen cut, for each λ and W: episode
     durations drawn from the measured per-step times (their spread), over ``generations`` generations."""
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     rows = []
     for lam in lams:
         for w in workers:

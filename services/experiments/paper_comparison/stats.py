@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from worker.seeding import generator
+
 
 def mann_whitney_u(a: list[float], b: list[float]) -> dict:
     """U of ``a`` against ``b``, and the two-sided p-value (normal approximation, ties corrected)."""
@@ -52,7 +54,7 @@ def bootstrap_difference(
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if len(x) == 0 or len(y) == 0:
         raise ValueError("both groups need at least one value")
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     dx = x[rng.integers(0, len(x), (resamples, len(x)))].mean(axis=1)
     dy = y[rng.integers(0, len(y), (resamples, len(y)))].mean(axis=1)
     lo, hi = np.quantile(dx - dy, [(1 - level) / 2, (1 + level) / 2])

@@ -8,7 +8,6 @@ import re
 from dataclasses import fields
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from services.es.strategy import STRATEGY_NAMES
@@ -30,6 +29,7 @@ from worker.controllers.tasks import PRIMITIVES
 from worker.errors import ConfigError, PlacementError, clipped, shown
 from worker.fitness import ACCOUNTING, FITNESS, weighted_sum
 from worker.names import Experiment, PresetName
+from worker.seeding import generator
 from worker.sim.config import WorldConfig
 from worker.sim.layout import sample_layout
 from worker.sim.observation import OBSERVATION_NAMES
@@ -181,7 +181,7 @@ def world_of(data) -> dict:
             f"makes {len(config.bollard_ys)} bollards along the nest, more than a world may have ({MAX_BOLLARDS})",
         )
     try:
-        sample_layout(config, np.random.default_rng(0))
+        sample_layout(config, generator(0))
     except PlacementError as exc:
         raise ConfigError(f"world.{exc.field}", f"the objects cannot be placed: {exc.message}") from None
     return values
