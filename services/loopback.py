@@ -1,4 +1,5 @@
-"""Keep Ray on loopback and quiet (README, 'Loopback only').
+"""Keep Ray on loopback and quiet (docs/deployment.md): every server and Ray node listens on loopback unless
+a deployment says otherwise.
 
 Ray reads these variables when it is imported, so every entry point imports this module first; test helpers
 that start the project's processes give them ``RAY_ENV`` as well.

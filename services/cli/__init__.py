@@ -14,12 +14,14 @@ from services.cli import analysis, bench, client, experiments, local, presets, s
 from services.cli.arguments import positive
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
+from worker.version import SWARMEVO_VERSION
 
 GROUPS = (local, client, service, experiments, analysis, presets, bench)
 
 
 def build_parser(extend=None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarmevo", description="Distributed evolution of swarm controllers.")
+    parser.add_argument("--version", action="version", version=f"swarmevo {SWARMEVO_VERSION}")
     sub = parser.add_subparsers(dest="command", required=True)
     if extend is not None:
         extend(sub, positive)

@@ -13,7 +13,7 @@ should be short (on 2 workers this halves the idle time at the barrier). The res
 choice: an episode is computed the same in any task, and a candidate's fitness is the mean of its episodes
 in episode order (``worker.evaluate.merge``).
 ``simulate`` replays a cut with random episode durations under list scheduling, the way Ray hands
-queued tasks to free workers, for the efficiency tables of the README (``swarmevo bench granularity``).
+queued tasks to free workers, for the efficiency tables of docs/speed.md (``swarmevo bench granularity``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The api's rate in two trees side by side (README: The api and the database): four servers at once, the tree
+"""The api's rate in two trees side by side (docs/speed.md: The api and the database): four servers at once, the tree
 at OLD_TREE (a git worktree, e.g. of commit c215120, before issue 31's speed work) and this one, each on
 SQLite and on PostgreSQL (a server of tests/postgres.py), both filled with the committed comparison; each
 route driven by wrk (Debian's `wrk`), 16 connections, SECONDS a round, ROUNDS rounds interleaved; prints each

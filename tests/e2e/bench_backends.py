@@ -1,5 +1,5 @@
 """`swarmevo bench storage` and `swarmevo bench api` on SQLite and PostgreSQL side by side, PostgreSQL being a
-server of tests/postgres.py (README: The api and the database).
+server of tests/postgres.py (docs/speed.md: The api and the database).
 
     python -m tests.e2e.bench_backends"""
 

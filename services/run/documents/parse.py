@@ -55,7 +55,7 @@ WORLD_INT_MAX = {
 WORLD_FLOAT_MAX = {"arena_width": 1000.0, "arena_height": 1000.0, "wall_thickness": 100.0}
 MAX_BOLLARDS = 10_000
 """Bounds on a document's counts and sizes, so that reading one (it places its objects once) stays quick; 300 robots is
-the largest swarm measured (README, Speed)."""
+the largest swarm measured (docs/speed.md)."""
 WORLD_FIELDS = {f.name: f for f in fields(WorldConfig)}
 TOP = ("format", "name", "description", "seed", "preset", "world", "tree")
 NODE = ("name", "kind", "task", "network", "fitness", "evolution", "training", "gripper", "children")

@@ -1,5 +1,5 @@
 """How a generation is cut into tasks (services/run/granularity.py): the paper's case, short episodes, and
-the simulation the README's efficiency table comes from."""
+the simulation docs/speed.md's efficiency table comes from."""
 
 import numpy as np
 import pytest
