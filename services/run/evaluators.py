@@ -160,92 +160,127 @@ class RayEvaluator:
             return max(1, self.workers // max(1, self._active))
 
     def evaluate_batch(self, genomes, spec, seeds, stop=None):
-        from worker.ray_tasks import evaluate_chunk
-
-        ray = self._ray
+        """Scheduling: keep one task queued behind each running one, within this batch's share of the
+        workers, until every unit has a result; ``_Batch`` does the bookkeeping and the retries."""
         genomes = np.asarray(genomes, dtype=np.float64)
         seeds = np.asarray(seeds)
-        k = len(genomes)
-        n_ep = seeds.shape[-1]
         with self._lock:
             self._active += 1
         try:  # from here on this batch holds a share of the workers
-            plan = self.task_plan(k, spec, n_ep)
-            size, per = plan.candidates_per_task, plan.episodes_per_task
-            timeout = self.task_timeout or 20 * size * spec.steps * per * STEP_SECONDS_ESTIMATE + 60
-            spec_ref = self._spec_ref(spec)
-            task = evaluate_chunk.options(max_retries=0)
-
-            def submit(unit):
-                start, n, first, u = unit
-                part = seeds[start : start + n, first : first + u] if seeds.ndim == 2 else seeds[first : first + u]
-                return task.remote(spec_ref, genomes[start : start + n], part, start)
-
-            # A unit is (first candidate, candidates, first episode, episodes); parts[i][e] is candidate i's
-            # result for its episodes from e on, merged in episode order at the end.
-            waiting = [(unit, 1) for unit in task_units(plan, k, n_ep)]
-            pending: dict = {}
-            parts: list[dict[int, CandidateResult]] = [{} for _ in range(k)]
-            nodes: set[str] = set()
-            while waiting or pending:
+            plan = self.task_plan(len(genomes), spec, seeds.shape[-1])
+            batch = _Batch(self, plan, genomes, seeds, self._spec_ref(spec), spec)
+            while batch.unfinished():
                 if stop is not None:
-                    try:
-                        stop()
-                    except BaseException:
-                        for ref in pending:  # the workers are released now, not when the tasks end
-                            ray.cancel(ref, force=True)
-                        raise
+                    batch.check(stop)
                 # One task queued behind each running one: a worker that finishes starts the next at once,
                 # instead of idling through the driver's wait, get and submit (2 % of the allocation stage).
-                while waiting and len(pending) < 2 * self._share():
-                    unit, attempt = waiting.pop(0)
-                    pending[submit(unit)] = (unit, attempt, time.monotonic())
-                ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
-                now = time.monotonic()
-                for ref, (unit, attempt, since) in list(pending.items()):
-                    if ref not in ready and now - since > timeout:
-                        ray.cancel(ref, force=True)
-                        pending.pop(ref)
-                        self._retry(waiting, parts, unit, attempt, f"timed out after {timeout:.0f} s")
+                batch.fill(2 * self._share())
+                ready, _ = self._ray.wait(list(batch.pending), num_returns=1, timeout=1.0)
+                batch.expire(ready, time.monotonic())
                 for ref in ready:
-                    unit, attempt, _ = pending.pop(ref)
-                    try:
-                        s, chunk, seconds, where, ended = ray.get(ref)
-                    except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
-                        self._fail(parts, unit, str(exc.cause if exc.cause else exc))
-                        continue
-                    except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost
-                        log.warning("task at %s lost (attempt %d): %s", unit, attempt, type(exc).__name__)
-                        self._retry(waiting, parts, unit, attempt, f"worker lost {attempt} times: {type(exc).__name__}")
-                        continue
-                    with self._lock:
-                        self.compute_seconds += seconds
-                        self.placements.add(where)
-                        self.busy[where] = self.busy.get(where, 0.0) + seconds
-                        self.last_end[where] = max(self.last_end.get(where, 0.0), ended)
-                    for i, result in enumerate(chunk):
-                        parts[s + i][unit[2]] = result
-                    nodes.add(where.split(":", 1)[0])
+                    batch.collect(ref)
         finally:
             with self._lock:
                 self._active -= 1
         log.info(
             "batch of %d candidates in %d tasks (%s) on nodes %s",
-            k,
+            len(genomes),
             plan.tasks,
             plan.describe(),
-            ",".join(sorted(nodes)),
+            ",".join(sorted(batch.nodes)),
         )
-        return [merge([p[e] for e in sorted(p)]) for p in parts]
+        return batch.results()
 
-    def _retry(self, waiting, parts, unit, attempt, reason):
-        if attempt < self.max_attempts:
-            waiting.insert(0, (unit, attempt + 1))
+    def _record(self, seconds: float, where: str, ended: float) -> None:
+        with self._lock:
+            self.compute_seconds += seconds
+            self.placements.add(where)
+            self.busy[where] = self.busy.get(where, 0.0) + seconds
+            self.last_end[where] = max(self.last_end.get(where, 0.0), ended)
+
+
+class _Batch:
+    """One batch's tasks on Ray: the units still to submit, the ones running, and each candidate's results.
+
+    A unit is (first candidate, candidates, first episode, episodes); ``parts[i][e]`` is candidate i's
+    result for its episodes from e on, merged in episode order at the end. A unit whose task timed out or
+    whose worker was lost goes back to the front of the queue, up to the evaluator's ``max_attempts``; one
+    whose evaluation raised, or that ran out of attempts, becomes failed candidates (NaN, with the error).
+    """
+
+    def __init__(self, evaluator: RayEvaluator, plan: TaskPlan, genomes, seeds, spec_ref, spec: EvalSpec) -> None:
+        from worker.ray_tasks import evaluate_chunk
+
+        self._evaluator = evaluator
+        self._ray = evaluator._ray
+        self._genomes, self._seeds, self._spec_ref = genomes, seeds, spec_ref
+        self._task = evaluate_chunk.options(max_retries=0)
+        size, per = plan.candidates_per_task, plan.episodes_per_task
+        self.timeout = evaluator.task_timeout or 20 * size * spec.steps * per * STEP_SECONDS_ESTIMATE + 60
+        self.waiting = [(unit, 1) for unit in task_units(plan, len(genomes), seeds.shape[-1])]
+        self.pending: dict = {}
+        self.parts: list[dict[int, CandidateResult]] = [{} for _ in range(len(genomes))]
+        self.nodes: set[str] = set()
+
+    def unfinished(self) -> bool:
+        return bool(self.waiting or self.pending)
+
+    def check(self, stop: Callable[[], None]) -> None:
+        """``stop()``; what it raises ends the batch, its running tasks cancelled so the workers are free
+        now, not when the tasks end."""
+        try:
+            stop()
+        except BaseException:
+            for ref in self.pending:
+                self._ray.cancel(ref, force=True)
+            raise
+
+    def fill(self, running: int) -> None:
+        while self.waiting and len(self.pending) < running:
+            unit, attempt = self.waiting.pop(0)
+            self.pending[self._submit(unit)] = (unit, attempt, time.monotonic())
+
+    def _submit(self, unit):
+        start, n, first, u = unit
+        seeds = self._seeds
+        part = seeds[start : start + n, first : first + u] if seeds.ndim == 2 else seeds[first : first + u]
+        return self._task.remote(self._spec_ref, self._genomes[start : start + n], part, start)
+
+    def expire(self, ready, now: float) -> None:
+        """Cancel and retry every task that has run past the time-out without a result."""
+        for ref, (unit, attempt, since) in list(self.pending.items()):
+            if ref not in ready and now - since > self.timeout:
+                self._ray.cancel(ref, force=True)
+                self.pending.pop(ref)
+                self._retry(unit, attempt, f"timed out after {self.timeout:.0f} s")
+
+    def collect(self, ref) -> None:
+        ray = self._ray
+        unit, attempt, _ = self.pending.pop(ref)
+        try:
+            s, chunk, seconds, where, ended = ray.get(ref)
+        except ray.exceptions.RayTaskError as exc:  # the evaluation itself raised: do not resubmit
+            self._fail(unit, str(exc.cause if exc.cause else exc))
+            return
+        except ray.exceptions.RayError as exc:  # a worker or node died, an object was lost
+            log.warning("task at %s lost (attempt %d): %s", unit, attempt, type(exc).__name__)
+            self._retry(unit, attempt, f"worker lost {attempt} times: {type(exc).__name__}")
+            return
+        self._evaluator._record(seconds, where, ended)
+        for i, result in enumerate(chunk):
+            self.parts[s + i][unit[2]] = result
+        self.nodes.add(where.split(":", 1)[0])
+
+    def _retry(self, unit, attempt: int, reason: str) -> None:
+        if attempt < self._evaluator.max_attempts:
+            self.waiting.insert(0, (unit, attempt + 1))
         else:
-            self._fail(parts, unit, reason)
+            self._fail(unit, reason)
 
-    @staticmethod
-    def _fail(parts, unit, message):
+    def _fail(self, unit, message: str) -> None:
         start, n, first, _ = unit
         for i in range(start, start + n):
-            parts[i][first] = CandidateResult(math.nan, (), (), error=message)
+            self.parts[i][first] = CandidateResult(math.nan, (), (), error=message)
+
+    def results(self) -> list[CandidateResult]:
+        return [merge([p[e] for e in sorted(p)]) for p in self.parts]
