@@ -12,8 +12,10 @@ from __future__ import annotations
 import json
 import os
 import re
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -197,33 +199,39 @@ def run_comparison(
         raise RuntimeError(f"runs did not succeed: {failed}")
     finished = {key for key, st in status.items() if st == SUCCEEDED}
     return write_report(
-        repo,
-        chosen,
-        trials,
-        runs,
-        finished,
-        preset,
-        out,
-        workers,
-        log,
-        seeds,
-        report_steps,
-        overrides,
-        arms_subset=arms is not None,
-        step_us=step_us,
-        baseline=(baseline, base) if base is not None else None,
-        seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed},
-        world=world,
-        documents=list(document_files or sorted(documents)) if documents else None,
-        arm_settings={
-            "folder": str(settings) if settings is not None else None,
-            "arms": {
-                a: {"setting": frozen[a].setting if a in frozen else "", "overrides": setting_of[a], "trials": count[a]}
-                for a in count
+        ReportInputs(
+            repo,
+            chosen,
+            trials,
+            runs,
+            finished,
+            preset,
+            out,
+            workers,
+            log,
+            seeds,
+            report_steps,
+            overrides,
+            arms_subset=arms is not None,
+            step_us=step_us,
+            baseline=(baseline, base) if base is not None else None,
+            seeds_of_trials={"first_seed": first_seed, "layout_seed": layout_seed},
+            world=world,
+            documents=list(document_files or sorted(documents)) if documents else None,
+            arm_settings={
+                "folder": str(settings) if settings is not None else None,
+                "arms": {
+                    a: {
+                        "setting": frozen[a].setting if a in frozen else "",
+                        "overrides": setting_of[a],
+                        "trials": count[a],
+                    }
+                    for a in count
+                },
+                "stage_cache": stage_cache,
+                "variants": str(variants) if variants is not None else None,
             },
-            "stage_cache": stage_cache,
-            "variants": str(variants) if variants is not None else None,
-        },
+        )
     )
 
 
@@ -398,131 +406,179 @@ def _run_seconds(repo, run_ids) -> float:
     return total
 
 
-def write_report(
-    repo,
-    arms,
-    trials,
-    runs,
-    finished,
-    preset,
-    out,
-    workers,
-    log,
-    seeds,
-    steps,
-    overrides=None,
-    arms_subset=False,
-    step_us: float | None = None,
-    baseline: tuple[Path, dict] | None = None,
-    seeds_of_trials: dict | None = None,
-    arm_settings: dict | None = None,
-    world: WorldConfig | None = None,
-    documents: list[str] | None = None,
-) -> dict:
-    """The report over the ``finished`` (arm, trial) runs on the layout ``seeds``; the other runs were
-    cancelled by their user. ``baseline``: (folder, its summary), whose rows stand in for the arms not run
-    here; ``arm_settings``: each arm's setting, overrides and trials (run_comparison)."""
+@dataclass(frozen=True)
+class ReportInputs:
+    """What a report is made of: the folder's runs, the ``finished`` (arm, trial) ones among them (the
+    others were cancelled by their user), the report layouts ``seeds`` of ``steps`` steps, and how the
+    comparison was run. ``baseline``: (folder, its summary), whose rows stand in for the arms not run here;
+    ``arm_settings``: each arm's setting, overrides and trials (run_comparison)."""
+
+    repo: Any
+    arms: list[Arm]
+    trials: int
+    runs: dict[tuple[str, int], str]
+    finished: set[tuple[str, int]]
+    preset: str
+    out: Path
+    workers: int | None
+    log: Callable[[str], None]
+    seeds: list[int]
+    steps: int
+    overrides: dict | None = None
+    arms_subset: bool = False
+    step_us: float | None = None
+    baseline: tuple[Path, dict] | None = None
+    seeds_of_trials: dict | None = None
+    arm_settings: dict | None = None
+    world: WorldConfig | None = None
+    documents: list[str] | None = None
+
+
+def write_report(inputs: ReportInputs) -> dict:
+    """Evaluate every finished trial's champion, add the reference rows, compute the statistics and the
+    cost, then write ``summary.json``, the README and the figures."""
     from services.experiments.paper_comparison.report import render_report
 
-    table = {}
+    i = inputs
+    table, histories, best_composite = evaluate_arms(i)
+    fitness = sorted({a.fitness for a in i.arms})
+    pulled = add_reference_rows(i, table, tuple(fitness))
+    summary = {
+        "preset": i.preset,
+        "trials": i.trials,
+        "fitness": fitness[0] if len(fitness) == 1 else "both",
+        "arms": [a.name for a in i.arms],
+        "arms_subset": i.arms_subset,
+        "overrides": dict(i.overrides or {}),
+        "left_out": [f"{a}-trial{t}" for (a, t) in i.runs if (a, t) not in i.finished],
+        **(i.seeds_of_trials or {}),
+        "report_layouts": i.seeds,
+        "report_steps": i.steps,
+        "table": table,
+        **measure_cost(i, table),
+        "baseline": {"folder": str(i.baseline[0]), "arms": [a.name for a in pulled]} if i.baseline else None,
+        **comparison_tests(table, [*i.arms, *pulled]),
+        "arm_settings": i.arm_settings,
+        "documents": i.documents,
+        "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in i.arms},
+        "world": {k: v for k, v in asdict(i.world).items() if getattr(WorldConfig(), k) != v} if i.world else {},
+        "champions": ship_champions(i.repo, i.arms, i.trials, i.runs, i.finished, i.out, _arm_overrides(i)),
+    }
+    (i.out / "summary.json").write_text(json.dumps(summary, indent=2))
+    render_report(summary, histories, best_composite, i.out, i.log)
+    return summary
+
+
+def _arm_overrides(i: ReportInputs) -> dict[str, dict]:
+    arms = (i.arm_settings or {}).get("arms", {})
+    return {a.name: (arms.get(a.name) or {}).get("overrides", i.overrides or {}) for a in i.arms}
+
+
+def evaluate_arms(i: ReportInputs) -> tuple[dict, dict, tuple | None]:
+    """Each arm's row (and its rule-allocation row) from its finished trials' champions on the report
+    layouts; the trials' fitness histories; and the best composite champion (collected, artefact, arm,
+    trial) for the snapshots."""
+    table: dict = {}
     histories = {}
     best_composite = None
-    arm_overrides = {
-        a.name: ((arm_settings or {}).get("arms", {}).get(a.name) or {}).get("overrides", overrides or {}) for a in arms
-    }
-    names = {rid: f"{a}-trial{t}" for (a, t), rid in runs.items()}
-    # A run cancelled by its user (e.g. to fit a deadline) is left out of its arm's row, and named.
-    left_out = [f"{a}-trial{t}" for (a, t) in runs if (a, t) not in finished]
-    for arm in arms:
-        top = arm.top
+    names = {rid: f"{a}-trial{t}" for (a, t), rid in i.runs.items()}
+    for arm in i.arms:
         per_trial = []
-        for t in (t for t in range(trials) if (arm.name, t) in finished):
-            rid = runs[(arm.name, t)]
-            champ = repo.champion_of(rid, top)
-            artefact = artefact_from(repo.artefact(champ.artefact_sha256))
-            if arm.experiment == Experiment.COMPOSITE:
-                episodes, windows = allocation_over_time(artefact, seeds, steps, config=world)
-            else:
-                episodes, windows = evaluate_on_layouts(artefact, seeds, steps, config=world), None
-            collected, unpacked = collected_and_unpacked(episodes)
-            sources = repo.stage_sources(rid)
-            cached = {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources}
-            per_trial.append(
-                {
-                    "trial": t,
-                    "run_id": rid,
-                    "collected": collected,
-                    "unpacked": unpacked,
-                    "cached_stages": cached,
-                    "layouts": {
-                        "collected": [e["resources_collected"] for e in episodes],
-                        "unpacked": [e["packages_unpacked"] for e in episodes],
-                    },
-                }
+        for t in (t for t in range(i.trials) if (arm.name, t) in i.finished):
+            rid = i.runs[(arm.name, t)]
+            row, artefact = _evaluate_trial(i, arm, t, rid, names)
+            per_trial.append(row)
+            if arm.experiment == Experiment.COMPOSITE and not arm.variant:
+                if best_composite is None or row["collected"] > best_composite[0]:
+                    best_composite = (row["collected"], artefact, arm.name, t)
+            histories[(arm.name, t)] = [g.metrics for g in i.repo.generations(rid, limit=100_000)]
+            i.log(
+                f"{arm.name} trial {t}: collected {row['collected']:.2f}, unpacked {row['unpacked']:.2f} "
+                f"on {len(i.seeds)} layouts"
             )
-            if arm.experiment == Experiment.COMPOSITE:
-                per_trial[-1].update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
-                if has_paper_leaves(artefact):  # the rule allocation picks among the paper's three leaves
-                    c, u = collected_and_unpacked(
-                        evaluate_on_layouts(artefact, seeds, steps, rule_allocation=True, config=world)
-                    )
-                    per_trial[-1].update(rule_collected=c, rule_unpacked=u)
-                if not arm.variant and (best_composite is None or collected > best_composite[0]):
-                    best_composite = (collected, artefact, arm.name, t)
-            histories[(arm.name, t)] = [g.metrics for g in repo.generations(rid, limit=100_000)]
-            log(f"{arm.name} trial {t}: collected {collected:.2f}, unpacked {unpacked:.2f} on {len(seeds)} layouts")
         if not per_trial:
             continue
-        table[arm.name] = {
-            "trials": per_trial,
-            "collected": _mean_sd([x["collected"] for x in per_trial]),
-            "unpacked": _mean_sd([x["unpacked"] for x in per_trial]),
-        }
+        table[arm.name] = _row(per_trial, "collected", "unpacked")
         if arm.experiment == Experiment.COMPOSITE and all("rule_collected" in x for x in per_trial):
-            table[rule_row(arm.name)] = {
-                "trials": per_trial,
-                "collected": _mean_sd([x["rule_collected"] for x in per_trial]),
-                "unpacked": _mean_sd([x["rule_unpacked"] for x in per_trial]),
-            }
-    fitness = sorted({a.fitness for a in arms})
+            table[rule_row(arm.name)] = _row(per_trial, "rule_collected", "rule_unpacked")
+    return table, histories, best_composite
+
+
+def _row(per_trial: list[dict], collected: str, unpacked: str) -> dict:
+    return {
+        "trials": per_trial,
+        "collected": _mean_sd([x[collected] for x in per_trial]),
+        "unpacked": _mean_sd([x[unpacked] for x in per_trial]),
+    }
+
+
+def _evaluate_trial(i: ReportInputs, arm: Arm, t: int, rid: str, names: dict[str, str]) -> tuple[dict, dict]:
+    """One trial's champion of the arm's top stage on the report layouts: its per-trial row, and the
+    champion's artefact."""
+    champ = i.repo.champion_of(rid, arm.top)
+    artefact = artefact_from(i.repo.artefact(champ.artefact_sha256))
+    composite = arm.experiment == Experiment.COMPOSITE
+    if composite:
+        episodes, windows = allocation_over_time(artefact, i.seeds, i.steps, config=i.world)
+    else:
+        episodes, windows = evaluate_on_layouts(artefact, i.seeds, i.steps, config=i.world), None
+    collected, unpacked = collected_and_unpacked(episodes)
+    sources = i.repo.stage_sources(rid)
+    row = {
+        "trial": t,
+        "run_id": rid,
+        "collected": collected,
+        "unpacked": unpacked,
+        "cached_stages": {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources},
+        "layouts": {
+            "collected": [e["resources_collected"] for e in episodes],
+            "unpacked": [e["packages_unpacked"] for e in episodes],
+        },
+    }
+    if composite:
+        row.update(subtask_shares=subtask_shares(episodes), shares_by_window=windows)
+        if has_paper_leaves(artefact):  # the rule allocation picks among the paper's three leaves
+            c, u = collected_and_unpacked(
+                evaluate_on_layouts(artefact, i.seeds, i.steps, rule_allocation=True, config=i.world)
+            )
+            row.update(rule_collected=c, rule_unpacked=u)
+    return row, artefact
+
+
+def add_reference_rows(i: ReportInputs, table: dict, fitness: tuple[str, ...]) -> list[Arm]:
+    """A baseline folder's rows for the arms not run here (returned), and the scripted policy's row."""
     pulled = []
-    if baseline is not None:
-        folder, base = baseline
-        pulled = baseline_arms(base, tuple(fitness), arms)
+    if i.baseline is not None:
+        folder, base = i.baseline
+        pulled = baseline_arms(base, fitness, i.arms)
         for arm in pulled:
             table[arm.name] = {**base["table"][arm.name], "baseline": str(folder)}
-    scripted = [run_scripted(World(world or WorldConfig()), s, steps).as_dict() for s in seeds]
+    scripted = [run_scripted(World(i.world or WorldConfig()), s, i.steps).as_dict() for s in i.seeds]
     table["scripted reference"] = {
         "collected": _mean_sd([e["resources_collected"] for e in scripted]),
         "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted]),
     }
-    world_steps = sum(repo.get_run(rid).world_steps_done for rid in runs.values())
+    return pulled
+
+
+def measure_cost(i: ReportInputs, table: dict) -> dict:
+    """The world steps spent and evaluated, the wall time, and the paper preset's cost from the runs' own
+    step times (the step time of ``bench sim`` unless ``step_us`` gives it)."""
+    world_steps = sum(i.repo.get_run(rid).world_steps_done for rid in i.runs.values())
     # the evaluations run here: a baseline's rows were evaluated in their own folder
     evaluated_rows = sum(len(v.get("trials", [None])) for v in table.values() if not v.get("baseline"))
-    report_steps = evaluated_rows * len(seeds) * steps
-    if step_us is None:
+    if i.step_us is None:
         from worker.bench import bench_sim
 
         us, measured = bench_sim(repetitions=3, steps=1000)["us_per_step_median"], True
     else:
-        us, measured = step_us, False
-    own = step_seconds(repo, [runs[k] for k in sorted(finished)], workers)
-    summary = {
-        "preset": preset,
-        "trials": trials,
-        "fitness": fitness[0] if len(fitness) == 1 else "both",
-        "arms": [a.name for a in arms],
-        "arms_subset": arms_subset,
-        "overrides": dict(overrides or {}),
-        "left_out": left_out,
-        **(seeds_of_trials or {}),
-        "report_layouts": seeds,
-        "report_steps": steps,
-        "table": table,
+        us, measured = i.step_us, False
+    own = step_seconds(i.repo, [i.runs[k] for k in sorted(i.finished)], i.workers)
+    return {
         "world_steps": world_steps,
-        "report_world_steps": report_steps,
-        "wall_seconds": round(_run_seconds(repo, runs.values()), 1),
-        "workers": workers,
+        "report_world_steps": evaluated_rows * len(i.seeds) * i.steps,
+        "wall_seconds": round(_run_seconds(i.repo, i.runs.values()), 1),
+        "workers": i.workers,
         "cores": os.cpu_count(),
         "paper_cost": {
             "us_per_step": us,
@@ -530,15 +586,9 @@ def write_report(
             "stage_step_seconds": own,
             "arms": paper_cost(own, us * 1e-6),
         },
-        "baseline": {"folder": str(baseline[0]), "arms": [a.name for a in pulled]} if baseline else None,
-        "trial_tests": trial_significance(table, [*arms, *pulled]),
-        "significance": significance(table, [*arms, *pulled]),
-        "arm_settings": arm_settings,
-        "documents": documents,
-        "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in arms},
-        "world": {k: v for k, v in asdict(world).items() if getattr(WorldConfig(), k) != v} if world else {},
-        "champions": ship_champions(repo, arms, trials, runs, finished, out, arm_overrides),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    render_report(summary, histories, best_composite, out, log)
-    return summary
+
+
+def comparison_tests(table: dict, arms) -> dict:
+    """The primary tests over trials, and the per-layout tests (secondary, conditional on the champions)."""
+    return {"trial_tests": trial_significance(table, arms), "significance": significance(table, arms)}
