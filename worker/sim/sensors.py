@@ -525,110 +525,51 @@ def sense(robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angl
     """Fill ``obs`` (n_robots × N_OBS) from the current state; ``sc``: the step's scratch, whose robot_cos
     and robot_sin hold the headings' cosines and sines. Returns nothing."""
     _sense(
-        robot_pos,
-        robot_angle,
-        holding,
-        res_pos,
-        res_state,
-        pkg_pos,
-        pkg_angle,
-        pkg_alive,
-        bollard_y,
+        (robot_pos, robot_angle, holding, res_pos, res_state, pkg_pos, pkg_angle, pkg_alive, bollard_y),
         g,
         obs,
-        sc.ray_cos,
-        sc.ray_sin,
-        sc.robot_cos,
-        sc.robot_sin,
-        sc.rays,
-        sc.ir,
-        sc.xs,
-        sc.ys,
-        sc.d2,
-        sc.near,
-        sc.n_near,
-        sc.count,
-        sc.best,
-        sc.best_j,
-        sc.tanh_count,
-        sc.tanh_robots,
-        sc.cell_of,
-        sc.cell_start,
-        sc.cell_items,
-        sc.cand,
-        sc.cell_x,
-        sc.cell_y,
-        sc.cand_x,
-        sc.cand_y,
-        sc.cand_bits,
-        sc.cand_q,
+        (sc.ray_cos, sc.ray_sin, sc.robot_cos, sc.robot_sin, sc.rays, sc.ir),
+        (sc.xs, sc.ys, sc.d2, sc.near, sc.n_near),
+        (sc.count, sc.best, sc.best_j, sc.tanh_count, sc.tanh_robots),
+        (sc.cell_of, sc.cell_start, sc.cell_items, sc.cand, sc.cell_x, sc.cell_y),
+        (sc.cand_x, sc.cand_y, sc.cand_bits, sc.cand_q),
     )
 
 
 # Without reference counting: every array here is borrowed from the caller for the call, and the per-robot
 # helpers' array arguments otherwise cost an atomic increment and decrement each (about 4 µs a step at 30 robots).
+# The arrays come in groups: the world's (``world``: robots, resources, packages, bollards), the rays'
+# (``beams``: directions, each ray's unit vector and first hit), the scan's (``scan``: positions, one
+# object's squared distances, the objects within IR reach), the camera's (``camera``: counts and nearest,
+# and the tanh tables of counts) and the robots' grid (``cells``, ``pairs``). Each pass is inlined here.
 @kernel(nrt=False)
-def _sense(
-    robot_pos,
-    robot_angle,
-    holding,
-    res_pos,
-    res_state,
-    pkg_pos,
-    pkg_angle,
-    pkg_alive,
-    bollard_y,
-    g,
-    obs,
-    ray_c,
-    ray_s,
-    robot_cos,
-    robot_sin,
-    rays,
-    ir,
-    xs,
-    ys,
-    d2,
-    near,
-    n_near,
-    count,
-    best,
-    best_j,
-    tanh_count,
-    tanh_robots,
-    cell_of,
-    cell_start,
-    cell_items,
-    cand,
-    cell_x,
-    cell_y,
-    cand_x,
-    cand_y,
-    cand_bits,
-    cand_q,
-):
+def _sense(world, g, obs, beams, scan, camera, cells, pairs):
+    _walls(world, g, beams)
+    by_grid = _robots(world, g, obs, beams, scan, camera, cells, pairs)
+    _resources(world, g, obs, beams, scan, camera, cells, by_grid)
+    _packages(world, g, obs, beams, scan, camera, cells, by_grid)
+    _own(world, g, obs, beams)
+
+
+@kernel(inline=True)
+def _reach(g):
+    """How far from a robot's centre its rays end."""
+    return g[G_ROBOT_R] + g[G_IR_RANGE]
+
+
+@kernel(inline=True)
+def _walls(world, g, beams):
+    """Each robot's rays' directions (relative to the heading, rotated with two products instead of cos/sin;
+    a ray starts on the robot's surface and ends ``reach`` from its centre), and each ray's first hit so
+    far, starting with the walls."""
+    robot_pos = world[0]
+    ray_c, ray_s, robot_cos, robot_sin, rays, ir = beams
     n = robot_pos.shape[0]
-    n_res = res_pos.shape[0]
-    n_pkg = pkg_pos.shape[0]
-    n_bol = bollard_y.shape[0]
     rr = g[G_ROBOT_R]
-    res_r = g[G_RES_R]
-    half = g[G_PKG_HALF]
     width = g[G_WIDTH]
     height = g[G_HEIGHT]
-    ir_range = g[G_IR_RANGE]
-    cam = g[G_CAM_RANGE]
-    cam2 = cam * cam
     n_ir = int(g[G_IR_COUNT])
-    reach = rr + ir_range  # a ray ends this far from the robot's centre
-    pkg_bound = half * math.sqrt(2.0)
-    bol_x = g[G_BOL_X]
-    bol_r = g[G_BOL_R]
-    spacing = g[G_BOL_SPACING]
-
-    # Each robot's rays' directions (relative to the heading, rotated with two products instead of cos/sin;
-    # a ray starts on the robot's surface and ends ``reach`` from its centre), and each ray's first hit so
-    # far, starting with the walls.
+    reach = _reach(g)
     dir_c = (ray_c[0], ray_c[1], ray_c[2], ray_c[3], ray_c[4], ray_c[5], ray_c[6], ray_c[7])  # ob.N_IR rays
     dir_s = (ray_s[0], ray_s[1], ray_s[2], ray_s[3], ray_s[4], ray_s[5], ray_s[6], ray_s[7])
     # A ray whose start is in the open arena and whose end lies more than 1e-6 inside every wall cannot
@@ -656,10 +597,35 @@ def _sense(
             else:
                 hit[k] = ray_arena(ax, ay, bx, by, width, height)
 
-    # The camera as passes over one object at a time, updating every robot's count and nearest at once:
-    # an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
-    # index order, as in a per-robot scan, so the nearest keeps the same tie-break (the first of equals).
-    # Objects within IR reach are kept in a short list per robot for the rays.
+
+@kernel(inline=True)
+def _reset_camera(camera, cam2):
+    """No object seen yet: every robot's count 0, its nearest none (at the camera's range)."""
+    count, best, best_j, _, _ = camera
+    count[:] = 0
+    best[:] = cam2
+    best_j[:] = -1
+
+
+@kernel(inline=True)
+def _robots(world, g, obs, beams, scan, camera, cells, pairs):
+    """The camera as passes over one object at a time, updating every robot's count and nearest at once:
+    an element-wise loop over the robots, so it vectorises. Objects arrive at each robot in increasing
+    index order, as in a per-robot scan, so the nearest keeps the same tie-break (the first of equals).
+    Objects within IR reach are kept in a short list per robot for the rays. This pass: the robots, which
+    also bins a large swarm into the grid the other passes use (returns whether it did)."""
+    robot_pos = world[0]
+    robot_angle = world[1]
+    _, _, _, _, rays, ir = beams
+    xs, ys, d2, near, n_near = scan
+    count, best, best_j, _, tanh_robots = camera
+    cell_of, cell_start, cell_items, cand, cell_x, cell_y = cells
+    cand_x, cand_y, cand_bits, cand_q = pairs
+    n = robot_pos.shape[0]
+    rr = g[G_ROBOT_R]
+    cam = g[G_CAM_RANGE]
+    cam2 = cam * cam
+    reach = _reach(g)
     for j in range(n):
         xs[j] = robot_pos[j, 0]
         ys[j] = robot_pos[j, 1]
@@ -667,9 +633,7 @@ def _sense(
     cap = near.shape[1]
     n_near[:] = 0
 
-    count[:] = 0
-    best[:] = cam2
-    best_j[:] = -1
+    _reset_camera(camera, cam2)
     lim = (reach + rr) * (reach + rr)
     # A large swarm is binned into a grid, and each object is compared with the robots of the nine cells
     # around it only. Resources and packages still come in increasing index order, and the robots' pass
@@ -736,38 +700,53 @@ def _sense(
                 _ray_hits_disc(ir, j, rays, xs[j], ys[j], rr, reach, xs[q], ys[q], rr, True)
         _nearest_to_obs(obs, j, ob.ROBOT_DIST, ob.ROBOT_BEARING, best, best_j, robot_pos, xs, ys, robot_angle[j], cam)
         obs[j, ob.N_ROBOTS] = tanh_robots[count[j]]  # tanh(count / robot_scale)
+    return by_grid
 
-    count[:] = 0
-    best[:] = cam2
-    best_j[:] = -1
+
+@kernel(inline=True)
+def _see_object(qx, qy, q, by_grid, g, scan, camera, cells):
+    """Object q at (qx, qy) in every robot's camera: the robots of the nine cells around it (``cand``) on
+    the grid, else all of them. Returns how many robots the squared distances ``d2`` were computed for."""
+    xs, ys, d2, _, _ = scan
+    count, best, best_j, _, _ = camera
+    _, cell_start, cell_items, cand, _, _ = cells
+    cam = g[G_CAM_RANGE]
+    cam2 = cam * cam
+    if by_grid:
+        inv, gw, gh = grid_frame(g)
+        return _see_around(qx, qy, q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2, cam2, count, best, best_j)
+    _squared_distances(qx, qy, xs, ys, d2)
+    _camera_update(d2, q, cam2, count, best, best_j)
+    return xs.shape[0]
+
+
+@kernel(inline=True)
+def _resources(world, g, obs, beams, scan, camera, cells, by_grid):
+    """The free resources: the camera's count (with the held one) and nearest, and each robot's rays
+    against the discs within IR reach."""
+    robot_angle = world[1]
+    holding = world[2]
+    res_pos = world[3]
+    res_state = world[4]
+    _, _, _, _, rays, ir = beams
+    xs, ys, d2, near, n_near = scan
+    count, best, best_j, tanh_count, _ = camera
+    cand = cells[3]
+    n = world[0].shape[0]
+    n_res = res_pos.shape[0]
+    rr = g[G_ROBOT_R]
+    res_r = g[G_RES_R]
+    cam = g[G_CAM_RANGE]
+    cam2 = cam * cam
+    reach = _reach(g)
+    cap = near.shape[1]
+    _reset_camera(camera, cam2)
     n_near[:] = 0
     lim = (reach + res_r) * (reach + res_r)
     for q in range(n_res):
         if res_state[q] != ob.FREE:
             continue
-        if by_grid:
-            m = _see_around(
-                res_pos[q, 0],
-                res_pos[q, 1],
-                q,
-                xs,
-                ys,
-                inv,
-                gw,
-                gh,
-                cell_start,
-                cell_items,
-                cand,
-                d2,
-                cam2,
-                count,
-                best,
-                best_j,
-            )
-        else:
-            m = n
-            _squared_distances(res_pos[q, 0], res_pos[q, 1], xs, ys, d2)
-            _camera_update(d2, q, cam2, count, best, best_j)
+        m = _see_object(res_pos[q, 0], res_pos[q, 1], q, by_grid, g, scan, camera, cells)
         for t in range(m):
             j = cand[t] if by_grid else t
             if d2[j] < lim:
@@ -789,20 +768,35 @@ def _sense(
         # v2: the held resource rides in front of the camera and is counted (SPEC §2)
         obs[j, ob.N_RESOURCES] = tanh_count[count[j] + (1 if holding[j] >= 0 else 0)]
 
-    count[:] = 0
-    best[:] = cam2
-    best_j[:] = -1
+
+@kernel(inline=True)
+def _packages(world, g, obs, beams, scan, camera, cells, by_grid):
+    """The packages: the camera's count and nearest, and each robot's rays against the boxes within IR
+    reach (their bounding discs first)."""
+    robot_angle = world[1]
+    pkg_pos = world[5]
+    pkg_angle = world[6]
+    pkg_alive = world[7]
+    _, _, _, _, rays, ir = beams
+    xs, ys, d2, _, _ = scan
+    count, best, best_j, tanh_count, _ = camera
+    cand = cells[3]
+    n = world[0].shape[0]
+    n_pkg = pkg_pos.shape[0]
+    rr = g[G_ROBOT_R]
+    half = g[G_PKG_HALF]
+    cam = g[G_CAM_RANGE]
+    cam2 = cam * cam
+    n_ir = int(g[G_IR_COUNT])
+    reach = _reach(g)
+    pkg_bound = half * math.sqrt(2.0)
+    _reset_camera(camera, cam2)
     for q in range(n_pkg):
         if not pkg_alive[q]:
             continue
         qx = pkg_pos[q, 0]
         qy = pkg_pos[q, 1]
-        if by_grid:
-            m = _see_around(qx, qy, q, xs, ys, inv, gw, gh, cell_start, cell_items, cand, d2, cam2, count, best, best_j)
-        else:
-            m = n
-            _squared_distances(qx, qy, xs, ys, d2)
-            _camera_update(d2, q, cam2, count, best, best_j)
+        m = _see_object(qx, qy, q, by_grid, g, scan, camera, cells)
         c = math.cos(pkg_angle[q])
         s = math.sin(pkg_angle[q])
         lim = (reach + pkg_bound) * (reach + pkg_bound)
@@ -822,9 +816,27 @@ def _sense(
         _nearest_to_obs(obs, j, ob.PACKAGE_DIST, ob.PACKAGE_BEARING, best, best_j, pkg_pos, xs, ys, robot_angle[j], cam)
         obs[j, ob.N_PACKAGES] = tanh_count[count[j]]
 
+
+@kernel(inline=True)
+def _own(world, g, obs, beams):
+    """Each robot's own inputs: the nest's and decomposition area's bearings, the gripper, its rays against
+    the bollards within reach, and the IR readings of every ray's first hit."""
+    robot_pos = world[0]
+    robot_angle = world[1]
+    holding = world[2]
+    bollard_y = world[8]
+    _, _, _, _, rays, ir = beams
+    n = robot_pos.shape[0]
+    n_bol = bollard_y.shape[0]
+    rr = g[G_ROBOT_R]
+    n_ir = int(g[G_IR_COUNT])
+    reach = _reach(g)
+    bol_x = g[G_BOL_X]
+    bol_r = g[G_BOL_R]
+    spacing = g[G_BOL_SPACING]
     for i in range(n):
-        px = xs[i]
-        py = ys[i]
+        px = robot_pos[i, 0]
+        py = robot_pos[i, 1]
         th = robot_angle[i]
         obs[i, ob.NEST_BEARING] = bearing(g[G_NEST_X] - px, g[G_NEST_Y] - py, th)
         obs[i, ob.DECOMP_BEARING] = bearing(g[G_DEC_X] - px, g[G_DEC_Y] - py, th)
