@@ -6,7 +6,7 @@ import copy
 import threading
 import uuid
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import fields, replace
 from datetime import datetime, timedelta
 
 from storage.memory_analyses import MemoryAnalyses
@@ -17,6 +17,7 @@ from storage.records import (
     RUNNING,
     SUCCEEDED,
     CandidateRow,
+    ChampionFields,
     ChampionRecord,
     GenerationMetrics,
     GenerationRow,
@@ -288,20 +289,9 @@ class MemoryRepository(MemoryAnalyses):
     def _add_champion(self, run_id, champion, now) -> None:
         """As SqlRepository's: the champion, and its artefact unless the same document is stored already."""
         self._artefacts.setdefault(champion.artefact_sha256, champion.artefact_document)
-        self._champions.append(
-            ChampionRecord(
-                len(self._champions) + 1,
-                run_id,
-                champion.stage,
-                champion.experiment,
-                champion.fitness_function,
-                champion.final_fitness,
-                champion.heldout_fitness,
-                copy.deepcopy(champion.heldout),
-                champion.artefact_sha256,
-                now,
-            )
-        )
+        kept = {f.name: getattr(champion, f.name) for f in fields(ChampionFields)}
+        kept["heldout"] = copy.deepcopy(champion.heldout)  # the caller's dict is never the stored one
+        self._champions.append(ChampionRecord(**kept, id=len(self._champions) + 1, run_id=run_id, created_at=now))
 
     def champions(self, experiment=None, final_fitness=None, stage=None, limit=50, offset=0, run_id=None):
         with self._lock:

@@ -99,9 +99,10 @@ class CandidateRow:
 
 
 @dataclass(frozen=True)
-class ChampionRecord:
-    id: int
-    run_id: str
+class ChampionFields:
+    """What a champion is, as the pipeline gives it (``NewChampion``) and the store gives it back
+    (``ChampionRecord``)."""
+
     stage: str
     experiment: str
     fitness_function: str
@@ -110,6 +111,14 @@ class ChampionRecord:
     heldout_fitness: float
     heldout: dict
     artefact_sha256: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChampionRecord(ChampionFields):
+    """A stored champion: its fields, its id, its run and when it was stored."""
+
+    id: int
+    run_id: str
     created_at: datetime
     reference: dict | None = None
     """For an imported reference champion: where it comes from (its run's ``spec["reference"]``)."""

@@ -27,6 +27,7 @@ from storage.records import (
     RUNNING,
     SUCCEEDED,
     CandidateRow,
+    ChampionFields,
     ChampionRecord,
     GenerationMetrics,
     GenerationRow,
@@ -45,14 +46,9 @@ def utcnow() -> datetime:
 
 
 @dataclass(frozen=True)
-class NewChampion:
-    stage: str
-    experiment: str
-    fitness_function: str
-    final_fitness: str
-    heldout_fitness: float
-    heldout: dict
-    artefact_sha256: str
+class NewChampion(ChampionFields):
+    """A champion to store, with its artefact's document (stored once per sha256)."""
+
     artefact_document: str
 
 
@@ -183,17 +179,17 @@ def _candidate(c: m.Candidate) -> CandidateRow:
 
 def _champion(c: m.Champion, reference=None) -> ChampionRecord:
     return ChampionRecord(
-        c.id,
-        c.run_id,
-        c.stage,
-        c.experiment,
-        c.fitness_function,
-        c.final_fitness,
-        c.heldout_fitness,
-        _object(c.heldout),
-        c.artefact_sha256,
-        c.created_at,
-        _reference(reference),
+        stage=c.stage,
+        experiment=c.experiment,
+        fitness_function=c.fitness_function,
+        final_fitness=c.final_fitness,
+        heldout_fitness=c.heldout_fitness,
+        heldout=_object(c.heldout),
+        artefact_sha256=c.artefact_sha256,
+        id=c.id,
+        run_id=c.run_id,
+        created_at=c.created_at,
+        reference=_reference(reference),
     )
 
 

@@ -37,6 +37,19 @@ def ray_circle(ax, ay, bx, by, cx, cy, r):
 
 
 @kernel(inline=True)
+def _slab(start, step, half, t_enter, t_exit):
+    """One axis of the box's slab test: the ray's ``start`` and ``step`` along it in the box's frame.
+    Returns (missed: parallel to the slab and outside it, and the entry and exit times so far)."""
+    if step == 0.0:
+        return abs(start) > half, t_enter, t_exit
+    t1 = (-half - start) / step
+    t2 = (half - start) / step
+    if t1 > t2:
+        t1, t2 = t2, t1
+    return False, max(t_enter, t1), min(t_exit, t2)
+
+
+@kernel(inline=True)
 def ray_box(ax, ay, bx, by, cx, cy, cos_a, sin_a, half):
     """A square of half side ``half`` centred at (cx, cy), rotated by the angle with cos/sin given."""
     rx = ax - cx
@@ -49,28 +62,12 @@ def ray_box(ax, ay, bx, by, cx, cy, cos_a, sin_a, half):
     ldy = -sin_a * dx + cos_a * dy
     if abs(lx) <= half and abs(ly) <= half:
         return 0.0
-    t_enter = -1e300
-    t_exit = 1e300
-    if ldx == 0.0:
-        if abs(lx) > half:
-            return NO_HIT
-    else:
-        t1 = (-half - lx) / ldx
-        t2 = (half - lx) / ldx
-        if t1 > t2:
-            t1, t2 = t2, t1
-        t_enter = max(t_enter, t1)
-        t_exit = min(t_exit, t2)
-    if ldy == 0.0:
-        if abs(ly) > half:
-            return NO_HIT
-    else:
-        t1 = (-half - ly) / ldy
-        t2 = (half - ly) / ldy
-        if t1 > t2:
-            t1, t2 = t2, t1
-        t_enter = max(t_enter, t1)
-        t_exit = min(t_exit, t2)
+    missed, t_enter, t_exit = _slab(lx, ldx, half, -1e300, 1e300)
+    if missed:
+        return NO_HIT
+    missed, t_enter, t_exit = _slab(ly, ldy, half, t_enter, t_exit)
+    if missed:
+        return NO_HIT
     if t_enter <= t_exit and 0.0 <= t_enter <= 1.0:
         return t_enter
     return NO_HIT
