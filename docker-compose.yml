@@ -6,7 +6,7 @@
 # driver without the cluster's token.
 # Ray's ports stay on the compose network (nothing is published but the api); the SQLite file and the
 # artefacts live on one named volume shared by the coordinator and the api.
-# On PostgreSQL (README: PostgreSQL), with a second api replica and a second coordinator that takes over a
+# On PostgreSQL (docs/deployment.md: PostgreSQL), with a second api replica and a second coordinator that takes over a
 # run whose coordinator died:
 #   export POSTGRES_PASSWORD=$(python3 -c "import secrets; print(secrets.token_urlsafe(24))")
 #   export SWARMEVO_DATABASE_URL=postgresql://swarmevo:$POSTGRES_PASSWORD@postgres:5432/swarmevo

@@ -33,8 +33,8 @@ def last_event(last_event_id: str | None) -> int:
 class StreamSlots:
     """The server's ``SWARMEVO_MAX_STREAMS`` event-stream slots (``app.state.stream_slots``). A route takes
     one before its response starts, so a full server answers 503 with Retry-After; the stream's generator
-    holds it in ``with slot:`` and gives it back however the stream ends. The event loop is one thread, so
-    the count needs no lock."""
+    holds it in ``with slot:``, and the response (``event_stream(body, slot)``) gives it back when it ends
+    if the generator never ran. The event loop is one thread, so the count needs no lock."""
 
     def __init__(self, cap: int) -> None:
         self.cap = cap
@@ -74,17 +74,27 @@ def take_slot(request, what: str) -> _Slot:
 
 
 class ClosingStream(StreamingResponse):
-    """A stream whose generator is closed however the response ends (a HEAD stops it after the head), so
-    that its stream slot is given back at once, not when the garbage collector finds the generator."""
+    """A stream whose generator is closed however the response ends (a HEAD stops it after the head), and
+    whose slot is given back then: also when the generator never started (a client gone before the head),
+    which closing it does not reach."""
+
+    slot: _Slot | None = None
 
     async def __call__(self, scope, receive, send) -> None:
         try:
             await super().__call__(scope, receive, send)
         finally:
-            await self.body_iterator.aclose()  # type: ignore[attr-defined]  # event_stream's is a generator
+            try:
+                await self.body_iterator.aclose()  # type: ignore[attr-defined]  # event_stream's is a generator
+            finally:
+                if self.slot is not None:
+                    self.slot.__exit__(None, None, None)  # once: the generator's own exit may have given it
 
 
-def event_stream(body) -> ClosingStream:
-    return ClosingStream(
+def event_stream(body, slot: _Slot | None = None) -> ClosingStream:
+    """The SSE response of ``body`` (a generator), holding ``slot`` until the response ends."""
+    response = ClosingStream(
         body, media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
     )
+    response.slot = slot
+    return response

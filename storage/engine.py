@@ -354,10 +354,11 @@ class ChangeProbe:
         if self.nonblocking:
             import sqlite3
 
+            database = self._engine.url.database
+            if not database:  # an in-memory engine (refused by the service): no file to ask
+                raise StorageUnavailable("the database has no file to probe for changes")
             # SQLite's own connection to the file (never a raw descriptor: storage/engine.py check_database)
-            return sqlite3.connect(
-                str(self._engine.url.database), timeout=0, isolation_level=None, check_same_thread=False
-            )
+            return sqlite3.connect(database, timeout=0, isolation_level=None, check_same_thread=False)
         conn: Any = self._engine.raw_connection()  # held for good: one pool connection less
         conn.driver_connection.autocommit = True  # no transaction left open on it
         return conn

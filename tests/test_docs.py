@@ -58,25 +58,32 @@ def test_the_http_reference_lists_every_operation_the_api_serves(site):
     assert not missing, missing
 
 
+@pytest.fixture(scope="module")
+def copy_of_the_docs(tmp_path_factory) -> Path:
+    """The site's sources, copied whole (but the databases), and shown to build as they are."""
+    copy = tmp_path_factory.mktemp("tree")
+    shutil.copy(ROOT / "mkdocs.yml", copy / "mkdocs.yml")
+    shutil.copytree(ROOT / "docs", copy / "docs", ignore=shutil.ignore_patterns("*.db", "*.db-*"))
+    built = _build(copy, copy.parent / "control-site")
+    assert built.returncode == 0, built.stdout + built.stderr
+    return copy
+
+
 @pytest.mark.parametrize(
     "broken",
     ["[the guide](guide/no-such-page.md)", "[a section](speed.md#no-such-section)"],
 )
-def test_a_broken_link_fails_the_build(tmp_path, broken):
-    copy = tmp_path / "tree"
-    copy.mkdir()
-    shutil.copy(ROOT / "mkdocs.yml", copy / "mkdocs.yml")
-    shutil.copytree(ROOT / "docs", copy / "docs", ignore=shutil.ignore_patterns("results", "*.db"))
-    shutil.copytree(
-        ROOT / "docs" / "results" / "small",
-        copy / "docs" / "results" / "small",
-        ignore=shutil.ignore_patterns("v*", "runs-*", "analysis", "probes", "champions", "*.db"),
-    )
-    index = copy / "docs" / "index.md"
-    index.write_text(index.read_text() + f"\nSee {broken}.\n")
-    built = _build(copy, tmp_path / "site")
+def test_a_broken_link_fails_the_build(copy_of_the_docs, tmp_path, broken):
+    index = copy_of_the_docs / "docs" / "index.md"
+    kept = index.read_text()
+    index.write_text(kept + f"\nSee {broken}.\n")
+    try:
+        built = _build(copy_of_the_docs, tmp_path / "site")
+    finally:
+        index.write_text(kept)
     assert built.returncode != 0
-    assert "no-such" in built.stdout + built.stderr
+    out = built.stdout + built.stderr
+    assert [line for line in out.splitlines() if line.startswith("WARNING") and "no-such" in line], out
 
 
 def test_the_readme_is_short_and_its_links_are_files_of_the_checkout():

@@ -17,6 +17,6 @@ def test_the_version_is_pyprojects_in_the_api_and_in_every_artefact(tmp_path):
     assert SWARMEVO_VERSION == declared
     app = create_app(Settings(database_url=f"sqlite:///{tmp_path / 'v.db'}"), MemoryRepository())
     assert app.openapi()["info"]["version"] == declared
-    assert pipeline.SOFTWARE_VERSION == declared  # what provenance.software.swarmevo records
+    assert pipeline.software()["swarmevo"] == declared  # what every artefact's provenance records
     written = [p for p in ROOT.rglob("*.py") if ".venv" not in p.parts and "docs" not in p.parts]
     assert not [p for p in written if f'"{declared}"' in p.read_text() and p.name != "test_version.py"]

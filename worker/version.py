@@ -1,5 +1,8 @@
 """swarmevo's version, read from the installed package's metadata (pyproject.toml is its one source)."""
 
-from importlib.metadata import version
+from importlib.metadata import PackageNotFoundError, version
 
-SWARMEVO_VERSION = version("swarmevo")
+try:
+    SWARMEVO_VERSION = version("swarmevo")
+except PackageNotFoundError:  # a checkout on PYTHONPATH alone: artefacts record the version, so refuse
+    raise ImportError("swarmevo is not installed: run `pip install -e .` in the checkout (or `make run`)") from None

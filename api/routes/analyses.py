@@ -155,7 +155,7 @@ async def events(
                     return
                 await asyncio.sleep(poll)
 
-    return event_stream(stream())
+    return event_stream(stream(), slot)
 
 
 def _cell_event(c) -> dict:

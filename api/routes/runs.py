@@ -223,4 +223,4 @@ async def events(
                     return
                 await asyncio.sleep(poll)
 
-    return event_stream(stream())
+    return event_stream(stream(), slot)
