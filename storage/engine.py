@@ -405,6 +405,10 @@ class ChangeProbe:
         kwargs.pop("context", None)
         return await psycopg.AsyncConnection.connect(autocommit=True, **kwargs)
 
+    def close(self) -> None:
+        with self._lock:
+            self._discard()
+
     def _discard(self) -> None:
         if self._conn is not None:
             try:

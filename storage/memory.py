@@ -42,6 +42,9 @@ class MemoryRepository(MemoryAnalyses):
         self._cached_from: dict[tuple[str, str], str] = {}
         self._init_analyses()
 
+    def close(self):
+        pass
+
     def change_token(self):
         return None  # a test double: nothing of it is kept for later
 

@@ -128,6 +128,10 @@ class Repository(AnalysisStore, Protocol):
         """Stage → the run it was copied from, for the stages of ``run_id`` that came from the cache."""
         ...
 
+    def close(self) -> None:
+        """Closes its connections (SQLite then folds its write-ahead log back into the file)."""
+        ...
+
     def change_token(self) -> str | None:
         """A token that differs once anything has been committed since it was read (engine.ChangeProbe);
         None where there is none right now, and nothing may be kept for later."""
@@ -223,6 +227,10 @@ class SqlRepository(SqlAnalyses):
         self._now = clock
         """Naive UTC now; the tests give a clock they advance, so that leases expire without sleeping."""
         self._probe = ChangeProbe(engine)
+
+    def close(self):
+        self._probe.close()
+        self.engine.dispose()
 
     def change_token(self):
         return self._probe.token()

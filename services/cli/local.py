@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import shutil
+import sys
 from pathlib import Path
 
 from services.cli.arguments import add_controller_choice, non_negative, parse_overrides, positive, writable_file
@@ -61,7 +62,14 @@ def register(sub) -> None:
         metavar="NAME=VALUE",
         help=f"override a preset value ({', '.join(OVERRIDES)}; e.g. strategy=cma); repeatable",
     )
-    p.add_argument(
+    again = p.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume",
+        action="store_true",
+        help="go on with the run DIR holds, from its last committed generation, to the same end an uninterrupted "
+        "run would reach (its settings need not be given again; if they are, they must be its own)",
+    )
+    again.add_argument(
         "--force", action="store_true", help="replace the run a DIR already holds (by default such a DIR is refused)"
     )
     p.set_defaults(func=_cmd_evolve)
@@ -93,20 +101,34 @@ def spec_from_args(args: argparse.Namespace):
 def _cmd_evolve(args: argparse.Namespace) -> int:
     from services.run.evolve import RUN_FILES, evolve  # numba, pymunk, matplotlib: only when evolving
 
-    spec = spec_from_args(args)
+    given = (
+        args.document is not None
+        or args.set
+        or any(getattr(args, k) is not None for k in ("experiment", "fitness", "preset", "seed"))
+    )
+    spec = spec_from_args(args) if given or not args.resume else None  # --resume alone: the run's own settings
     held = [name for name in RUN_FILES if (args.out / name).exists()]
-    if held and not args.force:
+    if held and not (args.force or args.resume):
         raise ConfigError(
             "--out",
-            f"{args.out} already holds a run ({', '.join(held)}); give --force to replace it, or another folder",
+            f"{args.out} already holds a run ({', '.join(held)}); give --resume to go on with it, --force to "
+            "replace it, or another folder",
         )
-    for name in held:
-        target = args.out / name
-        if target.is_dir():
-            shutil.rmtree(target)
-        else:
-            target.unlink()
-    summary = evolve(spec, args.out, args.workers)
+    if args.force:
+        for name in held:
+            target = args.out / name
+            if target.is_dir():
+                shutil.rmtree(target)
+            else:
+                target.unlink()
+    try:
+        summary = evolve(spec, args.out, args.workers, resume=args.resume)
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: `swarmevo evolve --out {args.out} --resume` goes on from the last committed generation",
+            file=sys.stderr,
+        )
+        return 130
     for name, champion in summary["champions"].items():
         h = champion["heldout"]
         print(

@@ -22,7 +22,7 @@ from services.run.documents.compile import DocumentSpec
 from services.run.evaluators import Evaluator
 from services.run.experiment import ExperimentSpec
 from services.run.patience import FIRST_DELAY, MAX_DELAY, ServiceHealth, Stopping, patiently
-from services.run.pipeline import run_experiment
+from services.run.pipeline import GenerationRecord, StageOutcome, run_experiment
 from services.run.sql_store import RepositoryCheckpoint
 from services.settings import Settings
 from storage.records import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, AnalysisRecord, LeaseLost, RunRecord
@@ -52,8 +52,12 @@ class Coordinator:
         artefact_dir=None,
         stage_cache: bool = True,
         settings: Settings | None = None,
+        on_generation: Callable[[GenerationRecord], None] | None = None,
+        on_stage: Callable[[StageOutcome], None] | None = None,
     ) -> None:
         self.settings = settings
+        self.on_generation, self.on_stage = on_generation, on_stage
+        """Told of every generation and stage it commits (``swarmevo evolve``'s progress bar and files)."""
         """What ``build_coordinator`` made this coordinator from (the database it names, for its log line)."""
         self.repo = repo
         self.stage_cache = stage_cache
@@ -152,7 +156,14 @@ class Coordinator:
                 self.stop,
                 stage_cache=self.stage_cache,
             )
-            run_experiment(spec, self.evaluator, run_id=run.id, checkpoint=checkpoint)
+            run_experiment(
+                spec,
+                self.evaluator,
+                run_id=run.id,
+                checkpoint=checkpoint,
+                on_generation=self.on_generation,
+                on_stage=self.on_stage,
+            )
             self._patiently(lambda: self.repo.finish_run(run.id, self.owner, SUCCEEDED), f"run {run.id[:8]}")
             log.info("run %s succeeded", run.id)
         except Stopping as exc:

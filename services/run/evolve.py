@@ -7,6 +7,7 @@ import csv
 import json
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
@@ -16,7 +17,8 @@ from rich.progress import Progress as RichProgress
 
 from services.run.evaluators import evaluator_for
 from services.run.experiment import ExperimentSpec
-from services.run.pipeline import GenerationRecord, StageOutcome, run_experiment
+from services.run.folder_run import RUN_DB, FolderRun
+from services.run.pipeline import GenerationRecord, StageOutcome
 from services.run.plots import fitness_plots
 from worker.controllers.artefact import save as save_artefact
 from worker.sim.config import WorldConfig
@@ -37,11 +39,13 @@ class Progress:
     """Progress of one evolve call: on a terminal, a rich progress bar over the run's world steps with the
     stage, generation, fitness, evaluation rate and ETA; elsewhere (a log, a pipe) one such line per generation."""
 
-    def __init__(self, spec: ExperimentSpec, stream: TextIO = sys.stderr) -> None:
+    def __init__(self, spec: ExperimentSpec, stream: TextIO = sys.stderr, earlier: Sequence[dict] = ()) -> None:
+        """``earlier``: the generations a resumed run had committed before."""
         self.stream = stream
         self.total = spec.world_steps()
-        self.done = 0
         self.plans = {p.stage: p for p in spec.stages()}
+        self.done = sum(self.plans[row["stage"]].generation_steps() for row in earlier)
+        self.done_before = self.done
         self.t0 = time.perf_counter()
         self.tty = stream.isatty()
         self._bar = None
@@ -53,7 +57,7 @@ class Progress:
                 TimeRemainingColumn(),
                 console=Console(file=stream),
             )
-            self._task = self._bar.add_task("evolve", total=self.total, line="starting")
+            self._task = self._bar.add_task("evolve", total=self.total, completed=self.done, line="starting")
             self._bar.start()
 
     def update(self, r: GenerationRecord) -> None:
@@ -66,7 +70,8 @@ class Progress:
             self._bar.update(self._task, completed=self.done, line=line)
             return
         elapsed = time.perf_counter() - self.t0
-        eta = elapsed * (self.total - self.done) / self.done if self.done else float("nan")
+        now = self.done - self.done_before  # this call's pace, not the resumed run's
+        eta = elapsed * (self.total - self.done) / now if now else float("nan")
         self.stream.write(f"{line}  ETA {eta:6.0f} s\n")
         self.stream.flush()
 
@@ -81,6 +86,9 @@ class Progress:
 
 
 RUN_FILES = (
+    RUN_DB,
+    f"{RUN_DB}-wal",
+    f"{RUN_DB}-shm",
     "summary.json",
     "history.jsonl",
     "history.csv",
@@ -92,35 +100,54 @@ RUN_FILES = (
 """What ``evolve`` leaves in its folder: a folder holding any of them holds a run."""
 
 
-def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.stderr) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
+def evolve(
+    spec: ExperimentSpec | None,
+    out: Path,
+    workers: int,
+    stream: TextIO = sys.stderr,
+    resume: bool = False,
+) -> dict:
+    """Runs ``spec`` in ``out`` (its database, history, champions and plots); with ``resume``, goes on with
+    the run ``out`` holds (``spec``, if given, must be that run's)."""
+    folder = FolderRun.resume(out, spec) if resume else FolderRun.start(spec, out)
+    try:
+        return _evolve(folder, workers, stream)
+    finally:
+        folder.close()
+
+
+def _evolve(folder: FolderRun, workers: int, stream: TextIO) -> dict:
+    spec, out = folder.spec, folder.out
     (out / "champions").mkdir(exist_ok=True)
     source = getattr(spec, "source", None)
     if source is not None:  # a document's run keeps the document it ran, verbatim
         (out / "experiment.json").write_text(json.dumps(source, indent=2, ensure_ascii=False) + "\n")
+    earlier = folder.history()
     step_seconds = measure_step_seconds(world=spec.world)
+    plans = {p.stage: p for p in spec.stages()}
     steps = spec.world_steps()
     what = (
         f"{spec.document.name} ({spec.experiment} {spec.fitness})"
         if source is not None
         else f"{spec.experiment} {spec.fitness}"
     )
+    left = steps - sum(plans[row["stage"]].generation_steps() for row in earlier)
     stream.write(
-        f"{what} preset {spec.preset} seed {spec.seed}: {steps:,} world steps, "
-        f"about {steps * step_seconds / workers:,.0f} s on {workers} worker(s) "
+        (f"resuming after {len(earlier)} committed generations: " if earlier else "")
+        + f"{what} preset {spec.preset} seed {spec.seed}: {left:,} world steps, "
+        f"about {left * step_seconds / workers:,.0f} s on {workers} worker(s) "
         f"at {step_seconds * 1e6:.0f} µs/step measured here\n"
     )
     evaluator = evaluator_for(workers)
-    progress = Progress(spec, stream)
-    history_path = out / "history.jsonl"
-    history: list[dict] = []
+    progress = Progress(spec, stream, earlier)
     t0 = time.perf_counter()
-    with history_path.open("w") as jsonl:
+    with (out / "history.jsonl").open("w") as jsonl:
+        for row in earlier:
+            jsonl.write(json.dumps(row) + "\n")
+        jsonl.flush()
 
         def on_generation(r: GenerationRecord) -> None:
-            row = r.as_dict()
-            history.append(row)
-            jsonl.write(json.dumps(row) + "\n")
+            jsonl.write(json.dumps(r.as_dict()) + "\n")
             jsonl.flush()
             progress.update(r)
 
@@ -128,11 +155,17 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
             progress.stage_done(o.stage)
             save_artefact(o.champion, out / "champions" / f"{o.stage}.json")
 
-        outcomes = run_experiment(
-            spec, evaluator, run_id=f"local-{spec.seed}", on_generation=on_generation, on_stage=on_stage
-        )
-    progress.close()
+        try:
+            outcomes = folder.execute(evaluator, on_generation, on_stage)
+        finally:
+            progress.close()
     wall = time.perf_counter() - t0
+    for name, o in outcomes.items():  # as stored: also a stage that ended before this call
+        save_artefact(o.champion, out / "champions" / f"{name}.json")
+    # The history as committed, whole: what the live file had, in one order, whatever was interrupted
+    history = folder.history()
+    with (out / "history.jsonl").open("w") as jsonl:
+        jsonl.writelines(json.dumps(row) + "\n" for row in history)
     with (out / "history.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(history[0]))
         writer.writeheader()
@@ -140,8 +173,11 @@ def evolve(spec: ExperimentSpec, out: Path, workers: int, stream: TextIO = sys.s
     plots = fitness_plots(history, out)
     summary = {
         "spec": spec.as_dict(),
+        "run_id": folder.run.id,
+        "database": RUN_DB,
         "world_steps": steps,
         "wall_seconds": round(wall, 2),
+        "resumed_after_generations": len(earlier),
         "workers": workers,
         "champions": {name: {"file": f"champions/{name}.json", "heldout": o.heldout} for name, o in outcomes.items()},
         "plots": [p.name for p in plots],

@@ -18,7 +18,7 @@ from services.run.checkpoint import (
     state_to_row,
 )
 from services.run.experiment import ExperimentSpec
-from services.run.patience import ServiceHealth, patiently
+from services.run.patience import ServiceHealth, Stopping, patiently
 from services.run.pipeline import GenerationRecord, StageOutcome
 from storage.codecs import artefact_sha256, genome_bytes
 from storage.records import LeaseLost
@@ -52,7 +52,8 @@ class RepositoryCheckpoint:
         stage_cache: bool = True,
     ) -> None:
         self.stage_cache = stage_cache
-        self.repo = _Patient(repo, health or ServiceHealth(), f"run {run_id[:8]}", stop or threading.Event())
+        self.stop = stop or threading.Event()
+        self.repo = _Patient(repo, health or ServiceHealth(), f"run {run_id[:8]}", self.stop)
         self.artefact_dir = artefact_dir
         self.run_id = run_id
         self.owner = owner
@@ -62,6 +63,9 @@ class RepositoryCheckpoint:
         self._lock = threading.Lock()  # decomposition and transportation commit from two threads
 
     def check(self) -> None:
+        # between candidates: a stopped coordinator leaves the run RUNNING at once, not after its stage
+        if self.stop.is_set():
+            raise Stopping(f"run {self.run_id}: the coordinator stops")
         if self.lease_lost.is_set():
             raise LeaseLost(f"run {self.run_id}: lease lost")
         if self.repo.get_run(self.run_id).cancel_requested:

@@ -25,16 +25,17 @@ from services.experiments.paper_comparison.cost import paper_cost, step_seconds
 from services.experiments.paper_comparison.settings_files import load_arm_settings, load_variants
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from services.run.checkpoint import artefact_from
-from services.run.coordinator import Coordinator, spec_of
+from services.run.coordinator import Coordinator
 from services.run.documents.compile import DocumentSpec, paper_document
 from services.run.documents.parse import load_source
 from services.run.evaluators import evaluator_for
+from services.run.folder_run import described, same_run
 from services.run.submit import submit
 from storage.door import open_repository
 from storage.records import CANCELLED, SUCCEEDED
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode, run_scripted
-from worker.errors import ConfigError, SwarmEvoError
+from worker.errors import ConfigError
 from worker.names import Experiment, FinalFitness, PresetName, Stage
 from worker.protocols import STAGES, RuleAllocation
 from worker.seeding import generator
@@ -58,23 +59,6 @@ def report_seeds(n: int = REPORT_LAYOUTS, layout_seed: int = REPORT_SEED) -> lis
     tuning and another for the report, docs/results/small/PROTOCOL.md)."""
     rng = generator(layout_seed)
     return [int(s) for s in rng.integers(0, 2**31, n)]
-
-
-def same_run(run, spec) -> bool:
-    """Whether a stored run is this spec's: the same seed, world and stage plans (a built-in arm's run and
-    its document's are the same run)."""
-    try:
-        theirs = spec_of(run)
-    except SwarmEvoError:
-        return False
-    return (theirs.seed, theirs.world, theirs.stages()) == (spec.seed, spec.world, spec.stages())
-
-
-def _described(spec: dict) -> dict:
-    """A run's spec for a message: its document by name and hash, not in full."""
-    if isinstance(spec.get("document"), dict):
-        return {**{k: v for k, v in spec.items() if k != "document"}, "document": spec["document"].get("name")}
-    return spec
 
 
 def paper_source(arm) -> dict:
@@ -103,8 +87,8 @@ def _queue(repo, specs: dict[tuple[str, int], DocumentSpec], log) -> dict[tuple[
         if name in existing and not same_run(existing[name], specs[key]):
             raise ConfigError(
                 "out",
-                f"{name} in this folder was run as {_described(existing[name].spec)}, not "
-                f"as {_described(specs[key].as_dict())}; give another --out for other settings",
+                f"{name} in this folder was run as {described(existing[name].spec)}, not "
+                f"as {described(specs[key].as_dict())}; give another --out for other settings",
             )
     for key, name in names.items():
         if name not in existing:

@@ -1,0 +1,127 @@
+"""``swarmevo evolve --resume``: a run interrupted as a user interrupts it (Ctrl-C in a real subprocess) goes
+on from its folder's database and ends where an uninterrupted run of the same settings ends."""
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from services.cli import main
+from tests.helpers import ROOT
+from worker.controllers import artefact as art
+
+SETTINGS = [
+    "--experiment",
+    "composite",
+    "--fitness",
+    "F2",
+    "--preset",
+    "smoke",
+    "--seed",
+    "11",
+    "--workers",
+    "1",
+    "--set",
+    "generations=8",
+]
+TIMING = {"seconds", "evals_per_second"}
+
+
+def _committed(db: Path) -> int:
+    if not db.exists():
+        return 0
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1) as c:
+            return c.execute("SELECT count(*) FROM generations").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def _without_run_id(doc):
+    if isinstance(doc, dict):
+        return {k: _without_run_id(v) for k, v in doc.items() if k != "run_id"}
+    return [_without_run_id(v) for v in doc] if isinstance(doc, list) else doc
+
+
+def _champions(out: Path) -> dict:
+    """Each champion whole (genes, σ, its leaves, held-out record), but for the id of the run that made it."""
+    found = {}
+    for path in sorted((out / "champions").glob("*.json")):
+        art.load(path)  # a valid artefact
+        found[path.stem] = _without_run_id(json.loads(path.read_text()))
+    return found
+
+
+def _history(out: Path) -> list[dict]:
+    rows = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+    return sorted(({k: v for k, v in r.items() if k not in TIMING} for r in rows), key=lambda r: json.dumps(r))
+
+
+@pytest.mark.slow
+def test_an_interrupted_evolve_resumes_to_the_uninterrupted_result(tmp_path, capsys):
+    whole = tmp_path / "whole"
+    assert main(["evolve", *SETTINGS, "--out", str(whole)]) == 0
+
+    cut = tmp_path / "cut"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "api.cli", "evolve", *SETTINGS, "--out", str(cut)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 240
+        while _committed(cut / "run.db") < 3 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "--resume` goes on from the last committed generation" in err
+    done = _committed(cut / "run.db")
+    assert 3 <= done < 4 * 8, done  # cut in the middle: some generations committed, not all
+    assert not (cut / "summary.json").exists()
+
+    capsys.readouterr()
+    again = ["evolve", *SETTINGS, "--out", str(cut)]
+    assert main(again) == 2  # a folder holding a run is never started over by accident
+    assert "give --resume to go on with it" in capsys.readouterr().err
+    other = [a if a != "11" else "12" for a in again]
+    assert main([*other, "--resume"]) == 2
+    assert "holds a run of" in capsys.readouterr().err and _committed(cut / "run.db") == done
+
+    assert main(["evolve", "--out", str(cut), "--resume", "--workers", "1"]) == 0  # its own settings
+    assert f"resuming after {done} committed generations" in capsys.readouterr().err
+    assert _champions(cut) == _champions(whole)
+    assert _history(cut) == _history(whole)
+    summary = json.loads((cut / "summary.json").read_text())
+    assert summary["resumed_after_generations"] == done
+    assert not (cut / "run.db-wal").exists()  # closed: the folder's database is one file
+
+    # a finished run resumed again: nothing is evolved, its files are written again
+    (cut / "champions" / "allocation.json").unlink()
+    assert main(["evolve", "--out", str(cut), "--resume", "--workers", "1"]) == 0
+    assert _champions(cut) == _champions(whole)
+
+
+def test_resume_needs_a_run_and_excludes_force(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["evolve", "--out", str(empty), "--resume"]) == 2
+    assert "holds no run to resume (no run.db)" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as both:
+        main(["evolve", *SETTINGS, "--out", str(empty), "--resume", "--force"])
+    assert both.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err
