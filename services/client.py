@@ -47,6 +47,14 @@ class Client:
             raise ApiError(f"no run {run_id!r} on this server")
         return body
 
+    def generations(self, run_id: str, after: int = -1, limit: int = 1000) -> dict:
+        return self._call(
+            "GET",
+            f"/runs/{quote(run_id, safe='')}/generations",
+            missing=f"no run {run_id!r} on this server",
+            params={"after": after, "limit": limit},
+        ).json()
+
     def runs(self, **params) -> dict:
         return self._call("GET", "/runs", params={k: v for k, v in params.items() if v is not None}).json()
 

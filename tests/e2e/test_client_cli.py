@@ -83,5 +83,17 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
         assert art.load(tmp_path / "art" / run_id / "single-b.json") == art.load(target)  # the file copy
         missing = cli("download", "9999", "--server", server, "--out", str(tmp_path / "x.json"))
         assert missing.returncode == 2 and "404" in missing.stderr
+        # export: the run's tables through the api are the database's own, row for row
+        through_api = cli("export", run_id, "--server", server, "--format", "json", "--out", str(tmp_path / "api"))
+        assert through_api.returncode == 0, through_api.stderr
+        assert "1 runs" in through_api.stdout and "2 heldout_episodes" in through_api.stdout
+        from_file = cli("export", str(tmp_path / "cli.db"), "--format", "json", "--out", str(tmp_path / "db"))
+        assert from_file.returncode == 0, from_file.stderr
+        for table in ("runs", "generations", "champions", "heldout_episodes"):
+            served = json.loads((tmp_path / "api" / f"{table}.json").read_text())
+            stored = json.loads((tmp_path / "db" / f"{table}.json").read_text())
+            assert served and served == [row for row in stored if row["run_id"] == run_id], table
+        unknown = cli("export", "no-such-run", "--server", server, "--out", str(tmp_path / "none"))
+        assert unknown.returncode == 2 and "no run 'no-such-run'" in unknown.stderr
     finally:
         procs.stop()

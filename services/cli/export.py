@@ -1,0 +1,83 @@
+"""``swarmevo export RUN``: a run's generations, champions and held-out episodes as tables, from a run
+folder (or a comparison's folder) on this machine or from a run id on a server."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from services.cli.arguments import server
+
+FOLDER_DATABASES = ("run.db", "comparison.db")
+"""What a folder's database is called: ``evolve --out``'s and ``experiment paper-comparison --out``'s."""
+
+
+def register(sub) -> None:
+    from services.run.export import FORMATS
+
+    p = sub.add_parser(
+        "export",
+        help="a run's generations, champions and per-episode held-out metrics as CSV, Parquet or JSON tables",
+    )
+    p.add_argument(
+        "run",
+        metavar="RUN",
+        help="a run folder (evolve --out, or a comparison's folder: all its runs), a database file, "
+        "or a run id on --server",
+    )
+    p.add_argument("--format", choices=FORMATS, default="csv", help="default csv")
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="writes runs, generations, champions, heldout_episodes"
+    )
+    p.add_argument("--force", action="store_true", help="replace tables DIR already holds (by default refused)")
+    p.add_argument(
+        "--server",
+        type=server,
+        default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
+        help="the api's URL, for a run id (env SWARMEVO_SERVER)",
+    )
+    p.add_argument(
+        "--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)"
+    )
+    p.set_defaults(func=_cmd_export)
+
+
+def _database(path: Path) -> Path:
+    from worker.errors import ConfigError
+
+    if path.is_file():
+        return path
+    found = [path / name for name in FOLDER_DATABASES if (path / name).is_file()]
+    if not found:
+        raise ConfigError(
+            "RUN",
+            f"{path} is a folder without a run's database ({' or '.join(FOLDER_DATABASES)}: "
+            "what evolve --out and experiment paper-comparison --out keep)",
+        )
+    return found[0]
+
+
+def _cmd_export(args) -> int:
+    from services.run import export
+    from worker.errors import ConfigError
+
+    given = Path(args.run)
+    if given.exists():
+        from storage.door import open_repository
+
+        database = _database(given)
+        tables = export.from_repository(open_repository(f"sqlite:///{database.resolve()}"))
+        source = str(database)
+    elif os.sep in args.run or args.run.startswith("."):
+        raise ConfigError("RUN", f"{args.run} does not exist (a run folder, a database file or a run id)")
+    else:
+        from services.client import Client
+
+        tables = export.from_service(Client(args.server, args.token), args.run)
+        source = f"run {args.run} on {args.server}"
+    paths = export.write(tables, args.out, args.format, force=args.force)
+    counts = ", ".join(f"{len(getattr(tables, n))} {n}" for n in tables.names())
+    print(f"exported {source}: {counts}")
+    for p in paths:
+        print(f"  {p}")
+    return 0
