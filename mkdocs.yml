@@ -43,6 +43,7 @@ nav:
       - The service: guide/service.md
       - Results: guide/results.md
   - Cluster and deployment: deployment.md
+  - A lab's own cluster: lab-cluster.md
   - Speed: speed.md
   - HTTP reference: http.md
   - The small preset's comparison:

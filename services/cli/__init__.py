@@ -10,13 +10,13 @@ import argparse
 import sys
 
 import services.loopback  # noqa: F401  (before anything imports ray)
-from services.cli import analysis, bench, client, experiments, export, local, presets, service
+from services.cli import analysis, bench, client, cluster, experiments, export, local, presets, service
 from services.cli.arguments import positive
 from storage.records import StorageError
 from worker.errors import SwarmEvoError
 from worker.version import SWARMEVO_VERSION
 
-GROUPS = (local, client, export, service, experiments, analysis, presets, bench)
+GROUPS = (local, client, export, service, cluster, experiments, analysis, presets, bench)
 
 
 def build_parser(extend=None) -> argparse.ArgumentParser:

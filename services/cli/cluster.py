@@ -1,0 +1,64 @@
+"""``swarmevo cluster check``: does every node of a Ray cluster take tasks, with the same swarmevo?"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from services.cli.arguments import positive
+
+
+def register(sub) -> None:
+    p = sub.add_parser("cluster", help="the Ray cluster the coordinator evaluates on")
+    actions = p.add_subparsers(dest="action", required=True)
+    c = actions.add_parser(
+        "check",
+        help="run a task on every node with CPUs and compare its versions, code and episode bits with this machine's",
+    )
+    c.add_argument(
+        "--address",
+        default=os.environ.get("RAY_ADDRESS"),
+        metavar="HEAD:PORT",
+        help="the head's address (env RAY_ADDRESS); this machine must be a node of that cluster",
+    )
+    c.add_argument(
+        "--node-ip",
+        default=os.environ.get("SWARMEVO_RAY_NODE_IP"),
+        help="this machine's node address, where Ray cannot tell (env SWARMEVO_RAY_NODE_IP, as the coordinator's)",
+    )
+    c.add_argument("--timeout", type=positive, default=300, help="seconds to wait for every node (default 300)")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_cmd_check)
+
+
+def _cmd_check(args) -> int:
+    from services.run.cluster_check import check_cluster
+    from services.run.evaluators import connect_ray
+    from worker.errors import ConfigError
+
+    if not args.address:
+        raise ConfigError("--address", "give the head's address (HEAD:PORT), or set RAY_ADDRESS")
+    connect_ray(address=args.address, node_ip=args.node_ip)
+    reference, reports = check_cluster(timeout=args.timeout)
+    takers = [r for r in reports if r.cpus >= 1]
+    bad = [r for r in takers if r.problem]
+    if args.json:
+        print(json.dumps({"here": reference, "nodes": [r.as_dict() for r in reports], "ok": bool(takers) and not bad}))
+    else:
+        print(
+            f"{len(reports)} nodes alive, {sum(r.cpus for r in takers):.0f} CPUs for evaluations; here: swarmevo "
+            f"{reference['swarmevo']}, Python {reference['python']}, numpy {reference['numpy']}, code "
+            f"{reference['code']}, episodes {reference['episodes']}"
+        )
+        for r in reports:
+            if r.cpus < 1:
+                print(f"  {r.address:<15} no CPUs: takes no evaluations (a driver's node)")
+            elif r.answer is None or r.problem:
+                print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  PROBLEM: {r.problem}")
+            else:
+                a = r.answer
+                print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  {a['host']:<20} {a['us_per_step']:7.1f} µs/step  ok")
+    if not takers:
+        print("no node has CPUs for evaluations", flush=True)
+        return 1
+    return 1 if bad else 0
