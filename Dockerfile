@@ -15,6 +15,10 @@ COPY services ./services
 COPY storage ./storage
 COPY api ./api
 RUN pip install .
+# numba's kernels compiled once, into the image: without them every container's first task compiles them again
+# (minutes on a small machine). In /app, whose sources Ray's workers import (their working folder is the
+# driver's); a CPU other than the build machine's misses this cache and compiles into the same folder.
+RUN python -c "from services.run.cluster_check import probe; probe(50)" && chmod -R a+rwX /tmp/numba-cache
 
 RUN useradd --create-home --uid 1000 swarmevo && mkdir -p /data && chown swarmevo /data
 USER swarmevo

@@ -31,6 +31,10 @@ def environment(**extra: str) -> dict:
         PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}",
     )
     env.pop("RAY_ADDRESS", None)
+    if "HOME" in extra and "XDG_CACHE_HOME" not in extra:
+        # An empty HOME of its own keeps a process from leaning on files such as ~/.ray/auth_token; numba's
+        # compiled kernels (worker/jit.py) are only a speed-up, so they stay shared with the suite's own.
+        env["XDG_CACHE_HOME"] = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     env.update(extra)
     return env
 
