@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 from services.run.presets import parse_overrides  # noqa: F401  (the commands' --set)
@@ -42,6 +43,19 @@ def writable_file(text: str) -> Path:
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is a folder, not a file")
     return path
+
+
+def add_server_arguments(p: argparse.ArgumentParser, what: str = "") -> None:
+    """``--server`` and ``--token``, for a command that talks to a running api."""
+    p.add_argument(
+        "--server",
+        type=server,
+        default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
+        help=f"the api's URL{what} (env SWARMEVO_SERVER)",
+    )
+    p.add_argument(
+        "--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)"
+    )
 
 
 def server(text: str) -> str:

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 from services.cli import service
-from services.cli.arguments import non_negative, parse_overrides, positive, server
+from services.cli.arguments import add_server_arguments, non_negative, parse_overrides, positive
 from storage.records import STATUSES
 from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 
@@ -16,15 +15,7 @@ from worker.names import EXPERIMENTS, FINAL_FITNESS, PRESET_NAMES, STAGES
 def register(sub) -> None:
     def client_parser(name: str, text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
-        p.add_argument(
-            "--server",
-            type=server,
-            default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
-            help="the api's URL (env SWARMEVO_SERVER)",
-        )
-        p.add_argument(
-            "--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)"
-        )
+        add_server_arguments(p)
         p.add_argument("--json", action="store_true")
         return p
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from services.cli.arguments import server
+from services.cli.arguments import add_server_arguments
 
 FOLDER_DATABASES = ("run.db", "comparison.db")
 """What a folder's database is called: ``evolve --out``'s and ``experiment paper-comparison --out``'s."""
@@ -30,15 +30,7 @@ def register(sub) -> None:
         "--out", type=Path, required=True, metavar="DIR", help="writes runs, generations, champions, heldout_episodes"
     )
     p.add_argument("--force", action="store_true", help="replace tables DIR already holds (by default refused)")
-    p.add_argument(
-        "--server",
-        type=server,
-        default=os.environ.get("SWARMEVO_SERVER", "http://127.0.0.1:8000"),
-        help="the api's URL, for a run id (env SWARMEVO_SERVER)",
-    )
-    p.add_argument(
-        "--token", default=os.environ.get("SWARMEVO_API_TOKEN"), help="bearer token (env SWARMEVO_API_TOKEN)"
-    )
+    add_server_arguments(p, ", for a run id")
     p.set_defaults(func=_cmd_export)
 
 
