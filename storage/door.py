@@ -39,12 +39,18 @@ def _as_storage_error(what: str):
 
 
 def open_repository(
-    url: str, busy_timeout_ms: int = BUSY_TIMEOUT_MS, check: bool = True, upgrade_old: bool = False, log=None
+    url: str,
+    busy_timeout_ms: int = BUSY_TIMEOUT_MS,
+    check: bool = True,
+    upgrade_old: bool = False,
+    log=None,
+    create_if_empty: bool = True,
 ) -> SqlRepository:
-    """The repository on ``url``, its schema created if the database is empty. ``check``: the file is
-    checked first (``check_database``; once per process, before any engine on it exists). ``upgrade_old``:
-    a database of an earlier schema is upgraded (a folder's own database, as ``analyze`` and the comparison
-    keep); else it is refused with the command that upgrades it."""
+    """The repository on ``url``, its schema created if the database is empty (unless not
+    ``create_if_empty``: a reader's, such as ``export``, which must not make a database of a stray file).
+    ``check``: the file is checked first (``check_database``; once per process, before any engine on it
+    exists). ``upgrade_old``: a database of an earlier schema is upgraded (a folder's own database, as
+    ``analyze`` and the comparison keep); else it is refused with the command that upgrades it."""
     if check:
         check_database(url)
     with _as_storage_error(f"cannot open the database {shown_url(url)}"):
@@ -54,7 +60,7 @@ def open_repository(
             if log is not None:
                 log(f"upgrading {shown_url(url)} from schema {revision} to {head_revision()}")
             upgrade(url)
-        ensure_schema(engine, url)
+        ensure_schema(engine, url, create_if_empty=create_if_empty)
     return SqlRepository(engine)
 
 

@@ -27,6 +27,12 @@ def register(sub) -> None:
         help="this machine's node address, where Ray cannot tell (env SWARMEVO_RAY_NODE_IP, as the coordinator's)",
     )
     c.add_argument("--timeout", type=positive, default=300, help="seconds to wait for every node (default 300)")
+    c.add_argument(
+        "--expect-nodes",
+        type=positive,
+        metavar="N",
+        help="the machines that should be there: fewer alive nodes is a problem (one that never joined is not listed)",
+    )
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_cmd_check)
 
@@ -38,27 +44,37 @@ def _cmd_check(args) -> int:
 
     if not args.address:
         raise ConfigError("--address", "give the head's address (HEAD:PORT), or set RAY_ADDRESS")
-    connect_ray(address=args.address, node_ip=args.node_ip)
+    from worker.errors import SwarmEvoError
+
+    try:
+        connect_ray(address=args.address, node_ip=args.node_ip)
+    except Exception as exc:  # a wrong token, no head there, no Ray node on this machine: one line
+        lines = [line for line in str(exc).splitlines() if line.strip()] or [type(exc).__name__]
+        raise SwarmEvoError(f"cannot join the Ray cluster at {args.address}: {lines[0]}") from None
     reference, reports = check_cluster(timeout=args.timeout)
-    takers = [r for r in reports if r.cpus >= 1]
-    bad = [r for r in takers if r.problem]
-    if args.json:
-        print(json.dumps({"here": reference, "nodes": [r.as_dict() for r in reports], "ok": bool(takers) and not bad}))
-    else:
-        print(
-            f"{len(reports)} nodes alive, {sum(r.cpus for r in takers):.0f} CPUs for evaluations; here: swarmevo "
-            f"{reference['swarmevo']}, Python {reference['python']}, numpy {reference['numpy']}, code "
-            f"{reference['code']}, episodes {reference['episodes']}"
-        )
-        for r in reports:
-            if r.cpus < 1:
-                print(f"  {r.address:<15} no CPUs: takes no evaluations (a driver's node)")
-            elif r.answer is None or r.problem:
-                print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  PROBLEM: {r.problem}")
-            else:
-                a = r.answer
-                print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  {a['host']:<20} {a['us_per_step']:7.1f} µs/step  ok")
+    alive = [r for r in reports if r.problem != "dead"]
+    takers = [r for r in alive if r.cpus >= 1]
+    problems = [f"{r.address}: {r.problem}" for r in reports if r.problem]
     if not takers:
-        print("no node has CPUs for evaluations", flush=True)
-        return 1
-    return 1 if bad else 0
+        problems.append("no node has CPUs for evaluations")
+    if args.expect_nodes and len(alive) < args.expect_nodes:
+        problems.append(f"{len(alive)} nodes alive, {args.expect_nodes} expected: a machine has not joined")
+    if args.json:
+        print(json.dumps({"here": reference, "nodes": [r.as_dict() for r in reports], "problems": problems}))
+        return 1 if problems else 0
+    print(
+        f"{len(alive)} nodes alive, {sum(r.cpus for r in takers):.0f} CPUs for evaluations; here: swarmevo "
+        f"{reference['swarmevo']}, Python {reference['python']}, numpy {reference['numpy']}, code "
+        f"{reference['code']}, episodes {reference['episodes']}"
+    )
+    for r in reports:
+        if r.problem:
+            print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  PROBLEM: {r.problem}")
+        elif r.cpus < 1:
+            print(f"  {r.address:<15} no CPUs: takes no evaluations (a driver's node)")
+        else:
+            a = r.answer or {}
+            print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  {a['host']:<20} {a['us_per_step']:7.1f} µs/step  ok")
+    for line in problems[len([r for r in reports if r.problem]) :]:
+        print(f"PROBLEM: {line}")
+    return 1 if problems else 0

@@ -4,11 +4,14 @@ folder (or a comparison's folder) on this machine or from a run id on a server."
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 from services.cli.arguments import add_server_arguments
 
 FOLDER_DATABASES = ("run.db", "comparison.db")
+RUN_ID = re.compile(r"[0-9a-fA-F-]{8,36}")
+"""What a run id looks like (a UUID, or its first characters), as opposed to a mistyped folder name."""
 """What a folder's database is called: ``evolve --out``'s and ``experiment paper-comparison --out``'s."""
 
 
@@ -58,10 +61,17 @@ def _cmd_export(args) -> int:
         from storage.door import open_repository
 
         database = _database(given)
-        tables = export.from_repository(open_repository(f"sqlite:///{database.resolve()}"))
+        if database.stat().st_size == 0:
+            raise ConfigError("RUN", f"{database} is an empty file, not a run's database")
+        # read only: neither a schema made in a stray file nor a write-ahead log left beside a run's database
+        repo = open_repository(f"sqlite:///{database.resolve()}", create_if_empty=False)
+        try:
+            tables = export.from_repository(repo)
+        finally:
+            repo.close()
         source = str(database)
-    elif os.sep in args.run or args.run.startswith("."):
-        raise ConfigError("RUN", f"{args.run} does not exist (a run folder, a database file or a run id)")
+    elif os.sep in args.run or not RUN_ID.fullmatch(args.run):
+        raise ConfigError("RUN", f"{args.run} is neither a folder or database file here nor a run id")
     else:
         from services.client import Client
 

@@ -108,16 +108,23 @@ class NodeReport:
 
 
 def check_cluster(timeout: float = 300.0, bench_steps: int = 300) -> tuple[dict, list[NodeReport]]:
-    """The asking machine's own probe, and one report per alive node of the Ray this process is connected
-    to: each node with CPUs runs ``probe`` in a task pinned to it (never moved to another node)."""
+    """The asking machine's own probe, and one report per node of the Ray this process is connected to:
+    each alive node with CPUs runs ``probe`` in a task pinned to it (never moved to another node); a node
+    the cluster has lost is reported dead."""
     import ray
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     reference = probe(bench_steps)
     remote = ray.remote(num_cpus=1, max_retries=0)(probe)
-    nodes = sorted((n for n in ray.nodes() if n.get("Alive")), key=lambda n: n["NodeManagerAddress"])
+    known = sorted(ray.nodes(), key=lambda n: n["NodeManagerAddress"])
+    nodes = [n for n in known if n.get("Alive")]
     pending = {}
     reports: dict[str, NodeReport] = {}
+    dead = [
+        NodeReport(n["NodeID"], n["NodeManagerAddress"], float(n.get("Resources", {}).get("CPU", 0)), None, "dead")
+        for n in known
+        if not n.get("Alive") and n["NodeManagerAddress"] not in {m["NodeManagerAddress"] for m in nodes}
+    ]  # a node that left (a machine that restarted and joined again is alive under a new id)
     for n in nodes:
         cpus = float(n.get("Resources", {}).get("CPU", 0))
         if cpus < 1:
@@ -146,4 +153,4 @@ def check_cluster(timeout: float = 300.0, bench_steps: int = 300) -> tuple[dict,
         reports[n["NodeID"]] = NodeReport(
             n["NodeID"], n["NodeManagerAddress"], float(n["Resources"]["CPU"]), None, problem
         )
-    return reference, [reports[n["NodeID"]] for n in nodes]
+    return reference, [reports[n["NodeID"]] for n in nodes] + dead

@@ -56,9 +56,9 @@ class Coordinator:
         on_stage: Callable[[StageOutcome], None] | None = None,
     ) -> None:
         self.settings = settings
+        """What ``build_coordinator`` made this coordinator from (the database it names, for its log line)."""
         self.on_generation, self.on_stage = on_generation, on_stage
         """Told of every generation and stage it commits (``swarmevo evolve``'s progress bar and files)."""
-        """What ``build_coordinator`` made this coordinator from (the database it names, for its log line)."""
         self.repo = repo
         self.stage_cache = stage_cache
         """Take a stage another run has evolved with the same key from the store (services/run/stage_cache.py)."""

@@ -39,8 +39,10 @@ class Progress:
     """Progress of one evolve call: on a terminal, a rich progress bar over the run's world steps with the
     stage, generation, fitness, evaluation rate and ETA; elsewhere (a log, a pipe) one such line per generation."""
 
-    def __init__(self, spec: ExperimentSpec, stream: TextIO = sys.stderr, earlier: Sequence[dict] = ()) -> None:
-        """``earlier``: the generations a resumed run had committed before."""
+    def __init__(self, spec: ExperimentSpec, stream: TextIO | None = None, earlier: Sequence[dict] = ()) -> None:
+        """``stream``: default the standard error of the moment; ``earlier``: the generations a resumed run
+        had committed before."""
+        stream = stream or sys.stderr
         self.stream = stream
         self.total = spec.world_steps()
         self.plans = {p.stage: p for p in spec.stages()}
@@ -104,14 +106,14 @@ def evolve(
     spec: ExperimentSpec | None,
     out: Path,
     workers: int,
-    stream: TextIO = sys.stderr,
+    stream: TextIO | None = None,
     resume: bool = False,
 ) -> dict:
     """Runs ``spec`` in ``out`` (its database, history, champions and plots); with ``resume``, goes on with
     the run ``out`` holds (``spec``, if given, must be that run's)."""
     folder = FolderRun.resume(out, spec) if resume else FolderRun.start(spec, out)
     try:
-        return _evolve(folder, workers, stream)
+        return _evolve(folder, workers, stream or sys.stderr)  # read now: a default would keep the import's
     finally:
         folder.close()
 

@@ -107,7 +107,7 @@ def champion_rows(c: dict) -> tuple[dict, list[dict]]:
         "experiment": c["experiment"],
         "final_fitness": c["fitness"],
         "fitness_function": c["fitness_function"],
-        "heldout_fitness": _number(c["heldout_fitness"]),
+        "heldout_fitness": _number(heldout.get("fitness")),  # the record itself: the api's column is never null
         "heldout_episodes": len(episodes),
         **means,
     }
@@ -221,8 +221,7 @@ def outputs(t: Tables, out: Path, fmt: str) -> list[Path]:
 
 
 def write(t: Tables, out: Path, fmt: str, force: bool = False) -> list[Path]:
-    """The four tables as ``out/<table>.<fmt>``; files already there are refused unless ``force``. Each is
-    written to a temporary name first, so an export that fails leaves no half-written table."""
+    """The four tables as ``out/<table>.<fmt>``; files already there are refused unless ``force``."""
     if fmt not in FORMATS:
         raise ConfigError("--format", f"expected one of {', '.join(FORMATS)}, got {fmt!r}")
     writer = {"csv": _write_csv, "parquet": _write_parquet, "json": _write_json}[fmt]
@@ -233,12 +232,14 @@ def write(t: Tables, out: Path, fmt: str, force: bool = False) -> list[Path]:
     if fmt == "parquet":
         _pyarrow()  # before any file is written
     out.mkdir(parents=True, exist_ok=True)
-    for name, path in zip(t.names(), paths, strict=True):
-        tmp = path.with_name(f".{path.name}.tmp")
-        try:
+    temporary = [path.with_name(f".{path.name}.tmp") for path in paths]
+    try:  # every table written first, then all put in place: a failure leaves the old tables, not a mix
+        for name, tmp in zip(t.names(), temporary, strict=True):
             writer(getattr(t, name), tmp)
+        for tmp, path in zip(temporary, paths, strict=True):
             os.replace(tmp, path)
-        finally:
+    finally:
+        for tmp in temporary:
             tmp.unlink(missing_ok=True)
     return paths
 

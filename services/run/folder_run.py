@@ -5,17 +5,23 @@ ends bit for bit where an uninterrupted one would."""
 from __future__ import annotations
 
 import math
+import os
+import threading
+import time
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
+from typing import get_type_hints
 
 from services.run.coordinator import Coordinator, spec_of
 from services.run.evaluators import Evaluator
 from services.run.experiment import ExperimentSpec
+from services.run.patience import Stopping
 from services.run.pipeline import GenerationRecord, StageOutcome
 from services.run.sql_store import RepositoryCheckpoint
 from services.run.submit import submit
 from storage.door import open_repository
-from storage.records import SUCCEEDED, RunRecord
+from storage.records import QUEUED, RUNNING, SUCCEEDED, RunRecord
 from storage.repository import Repository
 from worker.errors import ConfigError, SwarmEvoError
 
@@ -23,7 +29,7 @@ RUN_DB = "run.db"
 """The folder's database; SQLite keeps its -wal and -shm files beside it."""
 LEASE_SECONDS = 10.0
 """Short, so that a run left by a killed command is taken over a few seconds after ``--resume``."""
-_FLOAT_FIELDS = {name for name, f in GenerationRecord.__dataclass_fields__.items() if f.type in (float, "float")}
+_FLOAT_FIELDS = {f.name for f in fields(GenerationRecord) if get_type_hints(GenerationRecord)[f.name] is float}
 
 
 def same_run(run: RunRecord, spec) -> bool:
@@ -61,9 +67,11 @@ class FolderRun:
 
     @classmethod
     def start(cls, spec: ExperimentSpec, out: Path) -> FolderRun:
-        if (out / RUN_DB).exists():  # a second run beside it would make the folder two runs' at once
-            raise ConfigError("--out", f"{out} already holds a run ({RUN_DB}); resume it, or replace it")
         out.mkdir(parents=True, exist_ok=True)
+        try:  # made here or refused: two commands started at once on one folder never share its database
+            os.close(os.open(out / RUN_DB, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+        except FileExistsError:
+            raise ConfigError("--out", f"{out} already holds a run ({RUN_DB}); resume it, or replace it") from None
         repo = cls._open(out)
         return cls(repo, submit(repo, spec, f"local-{spec.seed}"), out)
 
@@ -77,16 +85,22 @@ class FolderRun:
                 + (", with --force if it holds files of another run" if out.is_dir() and any(out.iterdir()) else ""),
             )
         repo = cls._open(out)
-        runs = repo.list_runs(limit=2)[0]
-        if len(runs) != 1:
-            raise ConfigError("--resume", f"{out / RUN_DB} holds {len(runs)} runs, not the one a run folder holds")
-        run = runs[0]
-        if spec is not None and not same_run(run, spec):
-            raise ConfigError(
-                "--resume",
-                f"{out} holds a run of {described(run.spec)}, not of {described(spec.as_dict())}; give its own "
-                "settings (or none) to resume it, or --force to replace it",
-            )
+        try:
+            runs = repo.list_runs(limit=2)[0]
+            if len(runs) != 1:  # 0: a command stopped between making the file and queueing its run
+                raise ConfigError(
+                    "--resume", f"{out / RUN_DB} holds {len(runs)} runs, not one; give --force to start over"
+                )
+            run = runs[0]
+            if spec is not None and not same_run(run, spec):
+                raise ConfigError(
+                    "--resume",
+                    f"{out} holds a run of {described(run.spec)}, not of {described(spec.as_dict())}; give its own "
+                    "settings (or none) to resume it, or --force to replace it",
+                )
+        except BaseException:
+            repo.close()
+            raise
         return cls(repo, run, out)
 
     def close(self) -> None:
@@ -103,29 +117,71 @@ class FolderRun:
         on_generation: Callable[[GenerationRecord], None] | None = None,
         on_stage: Callable[[StageOutcome], None] | None = None,
     ) -> dict[str, StageOutcome]:
-        """Runs it to the end (at once when it has ended) and returns every stage's outcome, as stored. A
-        run whose last holder was killed is waited for until that holder's lease expires, then taken over."""
-        coordinator = Coordinator(
-            self.repo,
-            evaluator,
-            lease_seconds=LEASE_SECONDS,
-            poll_seconds=0.5,
-            max_runs=1,
-            stage_cache=False,
-            on_generation=on_generation,
-            on_stage=on_stage,
-        )
-        try:
-            coordinator.serve(exit_when_idle=True)
-            coordinator.join()
-        except KeyboardInterrupt:  # the run stops between two candidates and stays RUNNING, to be resumed
-            coordinator.stop.set()
-            coordinator.join()
-            # its lease ends now, not in LEASE_SECONDS: a --resume right after takes it over at once
-            self.repo.renew_lease(self.run.id, coordinator.owner, 0)
-            raise
+        """Runs it to the end (at once when it has ended) and returns every stage's outcome, as stored.
+
+        The run is claimed here, not by a serving loop (which outlives any error): a run whose last holder
+        was killed is taken over once that holder's lease has expired, one that another command holds is
+        refused, and a storage error ends the command with its message. ``on_generation`` and ``on_stage``
+        write the folder's files; when one of them fails (a full disk, a closed pipe) the run stops between
+        two candidates and stays resumable, and their error is raised."""
+        coordinator = Coordinator(self.repo, evaluator, lease_seconds=LEASE_SECONDS, max_runs=1, stage_cache=False)
+        failed: list[BaseException] = []
+
+        def guarded(write):
+            if write is None:
+                return None
+
+            def call(x):
+                try:
+                    write(x)
+                except Exception as exc:  # the folder's files, not the run: it must not be marked FAILED
+                    failed.append(exc)
+                    coordinator.stop.set()
+                    raise Stopping(f"writing the folder's files failed: {exc}") from exc
+
+            return call
+
+        coordinator.on_generation, coordinator.on_stage = guarded(on_generation), guarded(on_stage)
+        claimed = self._claim(coordinator.owner)
+        if claimed is not None:
+            worker = threading.Thread(target=coordinator.execute, args=(claimed,), name="folder-run", daemon=True)
+            worker.start()
+            try:
+                while worker.is_alive():
+                    worker.join(0.5)
+            except KeyboardInterrupt:  # the run stops between two candidates and stays RUNNING, to be resumed
+                coordinator.stop.set()
+                worker.join()
+                self._hand_back(coordinator.owner)
+                raise
+        if failed:
+            self._hand_back(coordinator.owner)
+            raise failed[0]
         self.run = self.repo.get_run(self.run.id)
         if self.run.status != SUCCEEDED:
-            raise SwarmEvoError(f"the run in {self.out} ended {self.run.status}: {self.run.reason}")
+            raise SwarmEvoError(
+                f"the run in {self.out} ended {self.run.status}: {self.run.reason}; --force starts it over"
+            )
         stored = RepositoryCheckpoint(self.repo, self.run.id, coordinator.owner, self.spec)
         return {p.stage: stored.completed(p.stage) for p in self.spec.stages()}
+
+    def _claim(self, owner: str) -> RunRecord | None:
+        """The run, leased to ``owner``; None when it has ended already."""
+        deadline = time.monotonic() + LEASE_SECONDS + 5
+        while True:
+            claimed = self.repo.claim_run(owner, LEASE_SECONDS)
+            if claimed is not None:
+                return claimed
+            run = self.repo.get_run(self.run.id)
+            if run.status not in (QUEUED, RUNNING):
+                return None
+            if time.monotonic() > deadline:
+                raise SwarmEvoError(
+                    f"the run in {self.out} is being run by {run.lease_owner} (another swarmevo evolve on this "
+                    "folder?); wait for it, or stop it first"
+                )
+            time.sleep(0.5)
+
+    def _hand_back(self, owner: str) -> None:
+        """Its lease ends now, not in LEASE_SECONDS: a --resume right after takes it over at once."""
+        self.repo.renew_lease(self.run.id, owner, 0)

@@ -93,7 +93,9 @@ def test_submit_follow_and_download_through_the_cli(tmp_path):
             served = json.loads((tmp_path / "api" / f"{table}.json").read_text())
             stored = json.loads((tmp_path / "db" / f"{table}.json").read_text())
             assert served and served == [row for row in stored if row["run_id"] == run_id], table
-        unknown = cli("export", "no-such-run", "--server", server, "--out", str(tmp_path / "none"))
-        assert unknown.returncode == 2 and "no run 'no-such-run'" in unknown.stderr
+        unknown = cli(
+            "export", "00000000-0000-4000-8000-000000000000", "--server", server, "--out", str(tmp_path / "x")
+        )
+        assert unknown.returncode == 2 and "no run '00000000-0000-4000-8000-000000000000'" in unknown.stderr
     finally:
         procs.stop()

@@ -60,6 +60,7 @@ def test_the_lab_cluster_guide_runs_as_written(tmp_path):
     home = tmp_path / "home"
     home.mkdir()
     srv = tmp_path / "srv"
+    srv.mkdir()  # the guide's install step makes it
     api_port = free_port()
     gcs = free_port(HEAD)
     local = {
@@ -68,6 +69,7 @@ def test_the_lab_cluster_guide_runs_as_written(tmp_path):
         "/srv/swarmevo": str(srv),
         "--num-cpus=7": "--num-cpus=1",
         "--port 8000": f"--port {api_port}",
+        "--expect-nodes 4": "--expect-nodes 2",
     }
 
     def here(text: str) -> str:
@@ -117,6 +119,6 @@ def test_the_lab_cluster_guide_runs_as_written(tmp_path):
             env=wrong,
             timeout=180,
         )
-        assert refused.returncode != 0
+        assert refused.returncode == 2 and f"cannot join the Ray cluster at {HEAD}:{gcs}" in refused.stderr
     finally:
         procs.stop()

@@ -1,5 +1,6 @@
 """``swarmevo evolve --resume``: a run interrupted as a user interrupts it (Ctrl-C in a real subprocess) goes
-on from its folder's database and ends where an uninterrupted run of the same settings ends."""
+on from its folder's database, on another number of workers, and ends where an uninterrupted run of the same
+settings ends."""
 
 import json
 import os
@@ -8,12 +9,13 @@ import sqlite3
 import subprocess
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 
 import pytest
 
 from services.cli import main
-from tests.helpers import ROOT
+from tests.helpers import ROOT, swarmevo
 from worker.controllers import artefact as art
 
 SETTINGS = [
@@ -37,8 +39,8 @@ def _committed(db: Path) -> int:
     if not db.exists():
         return 0
     try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1) as c:
-            return c.execute("SELECT count(*) FROM generations").fetchone()[0]
+        with closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1)) as c:  # closed: a reader left
+            return c.execute("SELECT count(*) FROM generations").fetchone()[0]  # open keeps the WAL file there
     except sqlite3.OperationalError:  # not created yet
         return 0
 
@@ -64,6 +66,7 @@ def _history(out: Path) -> list[dict]:
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_an_interrupted_evolve_resumes_to_the_uninterrupted_result(tmp_path, capsys):
     whole = tmp_path / "whole"
     assert main(["evolve", *SETTINGS, "--out", str(whole)]) == 0
@@ -102,8 +105,10 @@ def test_an_interrupted_evolve_resumes_to_the_uninterrupted_result(tmp_path, cap
     assert main([*other, "--resume"]) == 2
     assert "holds a run of" in capsys.readouterr().err and _committed(cut / "run.db") == done
 
-    assert main(["evolve", "--out", str(cut), "--resume", "--workers", "1"]) == 0  # its own settings
-    assert f"resuming after {done} committed generations" in capsys.readouterr().err
+    # its own settings, on a local Ray of two workers this time: the result does not depend on their number
+    resumed = swarmevo("evolve", "--out", str(cut), "--resume", "--workers", "2")
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming after {done} committed generations" in resumed.stderr
     assert _champions(cut) == _champions(whole)
     assert _history(cut) == _history(whole)
     summary = json.loads((cut / "summary.json").read_text())
@@ -125,3 +130,28 @@ def test_resume_needs_a_run_and_excludes_force(tmp_path, capsys):
         main(["evolve", *SETTINGS, "--out", str(empty), "--resume", "--force"])
     assert both.value.code == 2
     assert "not allowed with argument" in capsys.readouterr().err
+
+
+def test_a_failing_file_write_leaves_the_run_resumable(tmp_path, monkeypatch, capsys):
+    """A full disk or a closed pipe while writing the folder's files stops the run; it is not marked FAILED."""
+    import services.run.evolve as evolve
+
+    out = tmp_path / "run"
+    real = evolve.save_artefact
+    calls = []
+
+    def disk_full(champion, path):
+        calls.append(path)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(evolve, "save_artefact", disk_full)
+    assert main(["evolve", *SETTINGS, "--set", "generations=2", "--out", str(out)]) == 2
+    assert "No space left on device" in capsys.readouterr().err and calls
+    monkeypatch.setattr(evolve, "save_artefact", real)
+    assert main(["evolve", "--out", str(out), "--resume", "--workers", "1"]) == 0
+    assert {p.stem for p in (out / "champions").glob("*.json")} == {
+        "exploration",
+        "decomposition",
+        "transportation",
+        "allocation",
+    }

@@ -72,8 +72,13 @@ def test_nothing_is_overwritten_and_bad_sources_are_named(run_folder, tmp_path, 
     assert (out / "runs.csv").read_text().startswith("run_id,")
     assert main(["export", str(tmp_path), "--out", str(tmp_path / "x")]) == 2
     assert "is a folder without a run's database (run.db or comparison.db" in capsys.readouterr().err
-    assert main(["export", str(tmp_path / "gone" / "run"), "--out", str(tmp_path / "x")]) == 2
-    assert "does not exist" in capsys.readouterr().err
+    for missing in (str(tmp_path / "gone" / "run"), "c3"):  # a path, a mistyped folder name: never a run id
+        assert main(["export", missing, "--out", str(tmp_path / "x")]) == 2
+        assert "is neither a folder or database file here nor a run id" in capsys.readouterr().err
+    empty = tmp_path / "empty.db"
+    empty.touch()
+    assert main(["export", str(empty), "--out", str(tmp_path / "x")]) == 2
+    assert "is an empty file, not a run's database" in capsys.readouterr().err and empty.stat().st_size == 0
     not_a_db = tmp_path / "notes.db"
     not_a_db.write_text("not a database")
     assert main(["export", str(not_a_db), "--out", str(tmp_path / "x")]) == 2
