@@ -85,8 +85,13 @@ def test_an_interrupted_evolve_resumes_to_the_uninterrupted_result(tmp_path, cap
     try:
         deadline = time.monotonic() + 240
         while _committed(cut / "run.db") < 3 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C
+            time.sleep(0.005)
+        # frozen first, so that a fast machine cannot finish the run before the Ctrl-C lands (a generation
+        # of this run takes some 30 ms once numba's kernels are cached)
+        os.killpg(proc.pid, signal.SIGSTOP)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C, handled as the process thaws
+        os.killpg(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:

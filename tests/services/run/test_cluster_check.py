@@ -32,7 +32,7 @@ def test_the_command_exits_1_and_names_each_problem(monkeypatch, capsys):
     import services.run.evaluators as evaluators
     from services.cli import main
 
-    here = {k: "x" for k in SAME} | {"python": "3.11.7", "swarmevo": "0.1.0", "numpy": "2.4.6"}
+    here = {k: "x" for k in SAME} | {"python": "3.11.7", "swarmevo": "9.9.9", "numpy": "2.4.6"}
     monkeypatch.setattr(evaluators, "connect_ray", lambda **kw: None)
     args = ["cluster", "check", "--address", "10.0.0.1:6379"]
 
