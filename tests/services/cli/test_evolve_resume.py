@@ -81,6 +81,8 @@ def test_an_interrupted_evolve_resumes_to_the_uninterrupted_result(tmp_path, cap
         env=env,
         cwd=ROOT,
         start_new_session=True,
+        # as from a terminal: a suite started in the background (CI) has SIGINT ignored, and that is inherited
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 240
