@@ -40,11 +40,10 @@ def register(sub) -> None:
 def _cmd_check(args) -> int:
     from services.run.cluster_check import check_cluster
     from services.run.evaluators import connect_ray
-    from worker.errors import ConfigError
+    from worker.errors import ConfigError, SwarmEvoError
 
     if not args.address:
         raise ConfigError("--address", "give the head's address (HEAD:PORT), or set RAY_ADDRESS")
-    from worker.errors import SwarmEvoError
 
     try:
         connect_ray(address=args.address, node_ip=args.node_ip)
@@ -54,11 +53,12 @@ def _cmd_check(args) -> int:
     reference, reports = check_cluster(timeout=args.timeout)
     alive = [r for r in reports if r.problem != "dead"]
     takers = [r for r in alive if r.cpus >= 1]
-    problems = [f"{r.address}: {r.problem}" for r in reports if r.problem]
+    cluster_problems = []  # of the cluster as a whole, beside each node's own
     if not takers:
-        problems.append("no node has CPUs for evaluations")
+        cluster_problems.append("no node has CPUs for evaluations")
     if args.expect_nodes and len(alive) < args.expect_nodes:
-        problems.append(f"{len(alive)} nodes alive, {args.expect_nodes} expected: a machine has not joined")
+        cluster_problems.append(f"{len(alive)} nodes alive, {args.expect_nodes} expected: a machine has not joined")
+    problems = [f"{r.address}: {r.problem}" for r in reports if r.problem] + cluster_problems
     if args.json:
         print(json.dumps({"here": reference, "nodes": [r.as_dict() for r in reports], "problems": problems}))
         return 1 if problems else 0
@@ -75,6 +75,6 @@ def _cmd_check(args) -> int:
         else:
             a = r.answer or {}
             print(f"  {r.address:<15} {r.cpus:3.0f} CPUs  {a['host']:<20} {a['us_per_step']:7.1f} µs/step  ok")
-    for line in problems[len([r for r in reports if r.problem]) :]:
+    for line in cluster_problems:
         print(f"PROBLEM: {line}")
     return 1 if problems else 0

@@ -10,9 +10,9 @@ from pathlib import Path
 from services.cli.arguments import add_server_arguments
 
 FOLDER_DATABASES = ("run.db", "comparison.db")
+"""What a folder's database is called: ``evolve --out``'s and ``experiment paper-comparison --out``'s."""
 RUN_ID = re.compile(r"[0-9a-fA-F-]{8,36}")
 """What a run id looks like (a UUID, or its first characters), as opposed to a mistyped folder name."""
-"""What a folder's database is called: ``evolve --out``'s and ``experiment paper-comparison --out``'s."""
 
 
 def register(sub) -> None:
