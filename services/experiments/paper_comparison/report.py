@@ -1,119 +1,25 @@
-"""The comparison's report: a README with the table, and PNGs like the paper's Fig. 5, 6 and 7."""
+"""The comparison's report: a README with the tables, beside the figures of ``figures.py`` and the snapshots
+of the best composite controller (cf. the paper's Fig. 7)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
-from worker.controllers.swarm import controller_from_artefact  # noqa: E402
-from worker.episode import run_episode  # noqa: E402
-from worker.names import Experiment, Stage
-from worker.render import snapshot_sheet  # noqa: E402
-from worker.sim.config import WorldConfig, replace_config  # noqa: E402
-from worker.sim.trajectory import Trajectory  # noqa: E402
-from worker.sim.world import World  # noqa: E402
-
-SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
-
-
-def _series(histories, arm, stage):
-    runs = [[m for m in h if m["stage"] == stage] for (a, _), h in histories.items() if a == arm]
-    runs = [r for r in runs if r]
-    if not runs:
-        return None
-    n = min(len(r) for r in runs)
-    return np.mean([[m["best"] if m["best"] is not None else np.nan for m in r[:n]] for r in runs], axis=0)
-
-
-def _experiment(summary, arm: str) -> str:
-    """An arm's experiment: recorded for every arm run (a document's name says nothing), else read from a
-    paper arm's name."""
-    kinds = summary.get("arm_kinds") or {}
-    if arm in kinds:
-        return kinds[arm]["experiment"]
-    return Experiment.COMPOSITE if arm.startswith(Experiment.COMPOSITE) else arm.rsplit("-", 1)[0]
-
-
-def _composite(summary, arm: str) -> bool:
-    return _experiment(summary, arm) == Experiment.COMPOSITE
-
-
-def _single(summary, arm: str) -> bool:
-    return _experiment(summary, arm) in (Experiment.SINGLE_A, Experiment.SINGLE_B)
+from services.experiments.paper_comparison.arms import PAPER
+from services.experiments.paper_comparison.figures import is_composite, is_single, render_figures, trial_values
+from worker.controllers.swarm import controller_from_artefact
+from worker.episode import run_episode
+from worker.render import snapshot_sheet
+from worker.sim.config import WorldConfig, replace_config
+from worker.sim.trajectory import Trajectory
+from worker.sim.world import World
 
 
 def render_report(summary, histories, best_composite, out: Path, log=print) -> None:
-    table = summary["table"]
-    arms = [a for a in table if a != "scripted reference"]
-
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for arm in arms:
-        kinds = (summary.get("arm_kinds") or {}).get(arm) or {}
-        top = kinds.get("top") or (Stage.ALLOCATION if _composite(summary, arm) else _experiment(summary, arm))
-        s = _series(histories, arm, top)
-        if s is not None:
-            ax.plot(np.arange(len(s)), s, label=arm)
-    ax.set_xlabel("generation")
-    ax.set_ylabel("best fitness (mean over trials)")
-    ax.set_title("Fitness trajectories (cf. paper Fig. 5, left)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "fitness.png", dpi=100)
-    plt.close(fig)
-
-    composite_arms = [a for a in arms if _composite(summary, a)]
-    if composite_arms:
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
-        for ax, stage in zip(axes, SUBTASKS):
-            for arm in composite_arms:
-                s = _series(histories, arm, stage)
-                if s is not None:
-                    ax.plot(np.arange(len(s)), s, label=arm)
-            ax.set_title(stage)
-            ax.set_xlabel("generation")
-        axes[0].set_ylabel("best fitness")
-        axes[0].legend(fontsize=8)
-        fig.suptitle("Subtask fitness (cf. paper Fig. 6)")
-        fig.tight_layout()
-        fig.savefig(out / "subtasks.png", dpi=100)
-        plt.close(fig)
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    names = arms + ["scripted reference"]
-    for ax, key, paper_idx, label in (
-        (axes[0], "collected", 0, "resources collected"),
-        (axes[1], "unpacked", 1, "packages unpacked"),
-    ):
-        means = [table[a][key][0] for a in names]
-        sds = [table[a][key][1] for a in names]
-        ax.bar(
-            range(len(names)),
-            means,
-            yerr=sds,
-            color=[
-                "#7a3fb0" if _composite(summary, a) else "#888" if _single(summary, a) else "#1b7a33" for a in names
-            ],
-        )
-
-        for i, a in enumerate(names):
-            exp, _, fit = a.rpartition("-")
-            paper = PAPER.get((exp, fit))
-            if paper is None and a.startswith("single"):
-                paper = (10.0, 0.0)
-            if paper is not None:
-                ax.plot(i, paper[paper_idx], "k_", markersize=20, markeredgewidth=2)
-        ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
-        ax.set_title(f"{label} (bars: here; black: paper)")
-    fig.tight_layout()
-    fig.savefig(out / "results.png", dpi=100)
-    plt.close(fig)
+    render_figures(summary, histories, out)
 
     snapshot = None
     if best_composite is not None:
@@ -220,6 +126,7 @@ def _ablation_section(summary) -> str:
         "## Ablation\n\nEach variant runs its setting against the preset on the first trials' seeds; beside it, "
         "its arm's values on the same trials, and the variant's own leaves under the rule allocation. Three "
         "trials describe, they do not test.\n\n"
+        "![each variant beside its arm on the same trials, every trial's point](ablation.png)\n\n"
         "| variant | setting | metric | per trial | mean ± sd | its arm, same trials | rule allocation, per trial |\n"
         "| --- | --- | --- | --- | --- | --- | --- |\n" + "\n".join(lines) + "\n\n"
     )
@@ -292,8 +199,8 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         name = f"{arm} (baseline)" if v.get("baseline") else arm
         rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
-    composite = [a for a in t if _composite(summary, a) and "+" not in a]
-    single = [a for a in t if _single(summary, a) and "+" not in a]
+    composite = [a for a in t if is_composite(summary, a) and "+" not in a]
+    single = [a for a in t if is_single(summary, a) and "+" not in a]
     facts = []
     if composite and single:
         best_single_c = max(t[a]["collected"][0] for a in single)
@@ -389,7 +296,8 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 | --- | --- | --- | --- | --- | --- |
 {chr(10).join(rows)}
 {left_out}{base_note}{rule_note}{_cache_note(summary)}
-![resources collected and packages unpacked per arm](results.png)
+{_per_trial_section(summary)}
+![resources collected and packages unpacked per arm, every trial's point, cf. Fig. 5 middle and right](results.png)
 
 ## Fitness trajectories
 
@@ -416,6 +324,41 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 {chr(10).join(facts) if facts else "Only one kind of arm was run."}
 """
     (out / "README.md").write_text(text)
+
+
+def _seeds(summary, trials: list[int]) -> str:
+    first = summary.get("first_seed")
+    if first is None:
+        return ", ".join(str(t) for t in trials)
+    seeds = [first + t for t in trials]
+    contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
+    return f"{seeds[0]}–{seeds[-1]}" if contiguous and len(seeds) > 2 else ", ".join(str(x) for x in seeds)
+
+
+def _per_trial_section(summary) -> str:
+    """Every row's value of every trial, with their median and mean ± sd: the unit of the tests."""
+    lines = []
+    for name, row in summary["table"].items():
+        trials = sorted(t.get("trial", 0) for t in row.get("trials") or [])
+        if not trials:
+            continue
+        label = f"{name} (baseline)" if row.get("baseline") else name
+        for key in ("collected", "unpacked"):
+            values = trial_values(summary, name, key)
+            lines.append(
+                f"| {label} | {key} | {len(values)} ({_seeds(summary, trials)}) | "
+                + ", ".join(f"{v:.2f}" for v in values)
+                + f" | {float(np.median(values)):.2f} | {_fmt(row[key])} |"
+            )
+    if not lines:
+        return ""
+    return (
+        "Per trial (the unit of every test below): each trial's champion's mean over the report layouts, in "
+        "seed order.\n\n"
+        "| row | metric | trials (seeds) | every trial | median | mean ± sd |\n| --- | --- | --- | --- | --- | --- |\n"
+        + "\n".join(lines)
+        + "\n"
+    )
 
 
 def _trial_section(summary) -> str:
@@ -478,7 +421,7 @@ def _allocation_section(summary) -> str:
     table = summary["table"]
     rows = []
     for arm, v in table.items():
-        if not _composite(summary, arm) or "trials" not in v:
+        if not is_composite(summary, arm) or "trials" not in v:
             continue
         for t, trial in enumerate(v["trials"]):
             if "shares_by_window" not in trial:

@@ -1,0 +1,103 @@
+"""The comparison's figures and per-trial table: every trial's value shown, the ablation's arm on its
+variants' trials, every trial's curve."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from services.experiments.paper_comparison import figures, report
+
+RULE_F2 = "rule allocation over composite-F2's leaves"
+VARIANT = "composite-F2+generations=30"
+RULE_VARIANT = f"rule allocation over {VARIANT}'s leaves"
+
+
+def _trial(t, collected, unpacked, rule=None):
+    row = {"trial": t, "collected": collected, "unpacked": unpacked}
+    if rule is not None:
+        row.update(rule_collected=rule[0], rule_unpacked=rule[1])
+    return row
+
+
+def _row(trials, prefix=""):
+    def mean_sd(key):
+        v = [t[prefix + key] for t in trials]
+        return [float(np.mean(v)), float(np.std(v, ddof=1))]
+
+    return {"trials": trials, "collected": mean_sd("collected"), "unpacked": mean_sd("unpacked")}
+
+
+@pytest.fixture
+def summary():
+    composite = [_trial(t, 10.0 + t, 0.5 * t, rule=(20.0 - t, 1.0)) for t in range(4)]
+    single = [_trial(t, 9.0 + 0.1 * t, 0.0) for t in range(4)]
+    variant = [_trial(t, 5.0 + t, 0.0, rule=(7.0, 0.25)) for t in range(2)]
+    return {
+        "first_seed": 3000,
+        "table": {
+            "composite-F2": _row(composite),
+            RULE_F2: _row(composite, "rule_"),
+            "single-a-F2": _row(single),
+            VARIANT: _row(variant),
+            RULE_VARIANT: _row(variant, "rule_"),
+            "scripted reference": {"collected": [40.0, 5.0], "unpacked": [4.5, 0.5]},
+        },
+        "arm_kinds": {
+            "composite-F2": {"experiment": "composite", "fitness": "F2", "top": "allocation"},
+            "single-a-F2": {"experiment": "single-a", "fitness": "F2", "top": "single-a"},
+            VARIANT: {"experiment": "composite", "fitness": "F2", "top": "allocation"},
+        },
+    }
+
+
+def test_results_show_every_trial_and_leave_the_variants_to_the_ablation(summary):
+    bars = {b.label: b for b in figures.result_bars(summary)}
+    assert list(bars) == ["composite-F2", RULE_F2, "single-a-F2", "scripted reference"]
+    assert bars["composite-F2"].points["collected"] == [10.0, 11.0, 12.0, 13.0]
+    assert bars[RULE_F2].points["collected"] == [20.0, 19.0, 18.0, 17.0]  # the rule's own values, not the arm's
+    assert bars["scripted reference"].points["collected"] == []
+    assert bars["composite-F2"].paper == (25.64, 2.62) and bars["single-a-F2"].paper == (10.0, 0.0)
+
+
+def test_the_ablation_shows_its_arm_on_the_variants_trials_alone(summary):
+    bars = figures.ablation_bars(summary)
+    assert [b.label for b in bars] == [
+        "composite-F2, trials 0, 1",
+        f"{RULE_F2}, trials 0, 1",
+        VARIANT,
+        RULE_VARIANT,
+    ]
+    base = bars[0]
+    assert base.points["collected"] == [10.0, 11.0]
+    assert base.mean_sd["collected"] == pytest.approx((10.5, np.std([10.0, 11.0], ddof=1)))
+    assert base.paper is None  # the paper's mean is over its ten trials, not these
+    assert bars[3].points["unpacked"] == [0.25, 0.25]
+
+
+def test_no_ablation_without_variants(summary):
+    for name in (VARIANT, RULE_VARIANT):
+        del summary["table"][name]
+    assert figures.ablation_bars(summary) == []
+
+
+def test_figures_are_written_with_every_trials_curve(summary, tmp_path):
+    histories = {
+        ("composite-F2", t): [{"stage": "exploration", "best": float(g + t)} for g in range(5 + t)]
+        + [{"stage": "allocation", "best": float(2 * g)} for g in range(4)]
+        for t in range(4)
+    }
+    histories[("single-a-F2", 0)] = [{"stage": "single-a", "best": None if g == 0 else float(g)} for g in range(6)]
+    written = figures.render_figures(summary, histories, tmp_path)
+    assert written == ["fitness.png", "subtasks.png", "results.png", "ablation.png"]
+    for name in written:
+        assert Image.open(tmp_path / name).size[0] >= 600, name
+    series = figures.trial_series(histories, "composite-F2", "exploration")
+    assert [len(s) for s in series] == [5, 6, 7, 8]  # every trial at its own length
+    assert np.isnan(figures.trial_series(histories, "single-a-F2", "single-a")[0][0])
+
+
+def test_the_per_trial_table_has_every_value_the_median_and_the_seeds(summary):
+    text = report._per_trial_section(summary)
+    assert "| composite-F2 | collected | 4 (3000–3003) | 10.00, 11.00, 12.00, 13.00 | 11.50 | 11.50 ± 1.29 |" in text
+    assert f"| {RULE_VARIANT} | unpacked | 2 (3000, 3001) | 0.25, 0.25 | 0.25 | 0.25 ± 0.00 |" in text
+    assert "scripted reference" not in text  # not made of trials
