@@ -87,10 +87,6 @@ def differences(reference: dict, answer: dict) -> list[str]:
     ]
 
 
-def _cpus(node: dict) -> float:
-    return float(node.get("Resources", {}).get("CPU", 0))
-
-
 @dataclass(frozen=True)
 class NodeReport:
     node_id: str
@@ -122,36 +118,39 @@ def check_cluster(timeout: float = 300.0, bench_steps: int = 300) -> tuple[dict,
     remote = ray.remote(num_cpus=1, max_retries=0)(probe)
     known = sorted(ray.nodes(), key=lambda n: n["NodeManagerAddress"])
     nodes = [n for n in known if n.get("Alive")]
-    alive_addresses = {n["NodeManagerAddress"] for n in nodes}
     pending = {}
     reports: dict[str, NodeReport] = {}
-
-    def report(n: dict, answer: dict | None, problem: str | None) -> NodeReport:
-        return NodeReport(n["NodeID"], n["NodeManagerAddress"], _cpus(n), answer, problem)
-
-    # a node that left (a machine that restarted and joined again is alive under a new id)
     dead = [
-        report(n, None, "dead") for n in known if not n.get("Alive") and n["NodeManagerAddress"] not in alive_addresses
-    ]
+        NodeReport(n["NodeID"], n["NodeManagerAddress"], float(n.get("Resources", {}).get("CPU", 0)), None, "dead")
+        for n in known
+        if not n.get("Alive") and n["NodeManagerAddress"] not in {m["NodeManagerAddress"] for m in nodes}
+    ]  # a node that left (a machine that restarted and joined again is alive under a new id)
     for n in nodes:
-        if _cpus(n) < 1:
-            reports[n["NodeID"]] = report(n, None, None)
+        cpus = float(n.get("Resources", {}).get("CPU", 0))
+        if cpus < 1:
+            reports[n["NodeID"]] = NodeReport(n["NodeID"], n["NodeManagerAddress"], cpus, None, None)
             continue
         pinned = NodeAffinitySchedulingStrategy(node_id=n["NodeID"], soft=False)
         pending[remote.options(scheduling_strategy=pinned).remote(bench_steps)] = n
     ready, late = ray.wait(list(pending), num_returns=len(pending), timeout=timeout) if pending else ([], [])
     for ref in ready:
         n = pending[ref]
+        cpus = float(n["Resources"]["CPU"])
         try:
             answer = ray.get(ref)
         except Exception as exc:  # the task failed there: say how, in one line
             problem = f"the probe failed there: {type(exc).__name__}: {str(exc).splitlines()[-1] if str(exc) else ''}"
-            reports[n["NodeID"]] = report(n, None, problem)
+            reports[n["NodeID"]] = NodeReport(n["NodeID"], n["NodeManagerAddress"], cpus, None, problem)
             continue
         differ = differences(reference, answer)
-        reports[n["NodeID"]] = report(n, answer, "; ".join(differ) if differ else None)
+        reports[n["NodeID"]] = NodeReport(
+            n["NodeID"], n["NodeManagerAddress"], cpus, answer, "; ".join(differ) if differ else None
+        )
     for ref in late:
         ray.cancel(ref, force=True)
+        n = pending[ref]
         problem = f"no answer within {timeout:.0f} s (its CPUs busy with a run, or the node unreachable)"
-        reports[pending[ref]["NodeID"]] = report(pending[ref], None, problem)
+        reports[n["NodeID"]] = NodeReport(
+            n["NodeID"], n["NodeManagerAddress"], float(n["Resources"]["CPU"]), None, problem
+        )
     return reference, [reports[n["NodeID"]] for n in nodes] + dead
