@@ -347,7 +347,7 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
         shipped[arm.name] = {
             "arm": arm.name,
             "trial": t,
-            "trials": trials,
+            "trials": len(per_trial),  # chosen among the arm's own trials (--arm-trials gives some arms fewer)
             "heldout_fitness": champ.heldout_fitness,
             "overrides": dict((arm_overrides or {}).get(arm.name) or {}),
             "file": f"champions/{arm.name}.json",

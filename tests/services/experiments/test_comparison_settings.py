@@ -165,7 +165,9 @@ def test_each_arm_runs_its_settings_file_and_composite_f1_takes_f2s_leaves_from_
     }
     index = json.loads((out / "champions" / "composite-F2" / "index.json").read_text())
     assert set(index["trial-0"]["cached_stages"]) == {"exploration", "decomposition", "transportation"}
-    assert json.loads((out / "champions" / "index.json").read_text())["single-a-F2"]["overrides"] == {**TINY, "lam": 3}
+    shipped = json.loads((out / "champions" / "index.json").read_text())
+    assert shipped["single-a-F2"]["overrides"] == {**TINY, "lam": 3}
+    assert shipped["composite-F1"]["trials"] == 1 and shipped["composite-F2"]["trials"] == 2  # each arm's own
     readme = (out / "README.md").read_text()
     assert f"--settings {settings}" in readme and "--arm-trials composite-F1=1" in readme
     assert "--report-layouts 1 --report-steps 40" in readme
