@@ -14,53 +14,23 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
-from worker.names import Experiment, Stage  # noqa: E402
+from services.experiments.paper_comparison.rows import (  # noqa: E402
+    SCRIPTED,
+    base_of,
+    experiment_of,
+    is_composite,
+    is_rule,
+    is_single,
+    is_variant,
+    mean_sd,
+    owner,
+    trial_values,
+    trials,
+)
+from worker.names import Stage  # noqa: E402
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
-RULE = "rule allocation over "
-SCRIPTED = "scripted reference"
 METRICS = (("collected", 0, "resources collected"), ("unpacked", 1, "packages unpacked"))
-
-
-def experiment_of(summary, arm: str) -> str:
-    """An arm's experiment: recorded for every arm run (a document's name says nothing), else read from a
-    paper arm's name."""
-    kinds = summary.get("arm_kinds") or {}
-    if arm in kinds:
-        return kinds[arm]["experiment"]
-    return Experiment.COMPOSITE if arm.startswith(Experiment.COMPOSITE) else arm.rsplit("-", 1)[0]
-
-
-def is_composite(summary, arm: str) -> bool:
-    return experiment_of(summary, arm) == Experiment.COMPOSITE
-
-
-def is_single(summary, arm: str) -> bool:
-    return experiment_of(summary, arm) in (Experiment.SINGLE_A, Experiment.SINGLE_B)
-
-
-def is_variant(name: str) -> bool:
-    """An ablation's variant (``arm+key=value``), or the rule allocation over a variant's leaves."""
-    return "+" in name
-
-
-def owner(name: str) -> str:
-    """The arm a row belongs to: a rule row's arm, else the row itself."""
-    return name[len(RULE) :].removesuffix("'s leaves") if name.startswith(RULE) else name
-
-
-def trial_values(summary, name: str, key: str, trials: set[int] | None = None) -> list[float]:
-    """A row's value of every trial (of ``trials`` where given), in trial order: its champion's mean over the
-    report layouts (for a rule row, its arm's leaves under the rule allocation). Empty for a row not made of
-    trials (the scripted policy)."""
-    row = summary["table"][name]
-    field = f"rule_{key}" if name.startswith(RULE) else key
-    rows = sorted(row.get("trials") or [], key=lambda t: t.get("trial", 0))
-    return [t[field] for t in rows if trials is None or t.get("trial", 0) in trials]
-
-
-def trials_of(summary, name: str) -> set[int]:
-    return {t.get("trial", 0) for t in summary["table"][name].get("trials") or []}
 
 
 @dataclass(frozen=True)
@@ -74,55 +44,61 @@ class Bar:
     paper: tuple[float, float] | None = None
 
 
-def _mean_sd(values: list[float]) -> tuple[float, float]:
-    return (float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0)
-
-
-def _bar(summary, name: str, trials: set[int] | None = None) -> Bar:
-    """A row as a bar; with ``trials``, on those trials alone (the ablation's base arm on its variants'
-    seeds), its label saying so."""
+def _bar(summary, name: str, only: set[int] | None = None) -> Bar | None:
+    """A row as a bar; with ``only``, on those of its trials alone (the ablation's arm on its variants'
+    trials), its label saying which; None where it has none of them."""
     row = summary["table"][name]
-    points = {key: trial_values(summary, name, key, trials) for key, _, _ in METRICS}
-    if trials is None or set(trials) >= trials_of(summary, name):
-        mean_sd = {key: tuple(row[key]) for key, _, _ in METRICS}
-        label = name
+    points = {key: trial_values(summary, name, key, only) for key, _, _ in METRICS}
+    mine = {t for t, _ in trials(summary, name)}
+    label = name if not is_rule(name) else f"rule over {owner(name)}'s leaves"
+    if only is None or only >= mine:
+        spread = {key: (row[key][0], row[key][1]) for key, _, _ in METRICS}
     else:
-        mean_sd = {key: _mean_sd(points[key]) for key, _, _ in METRICS}
-        shown = sorted(trials_of(summary, name) & set(trials))
-        label = f"{name}, trial{'s' if len(shown) > 1 else ''} {', '.join(str(t) for t in shown)}"
-    return Bar(label, _colour(summary, name), mean_sd, points, _paper_value(name) if trials is None else None)
+        shown = sorted(mine & only)
+        if not shown:
+            return None
+        spread = {key: mean_sd(points[key]) for key, _, _ in METRICS}
+        label += f", trial{'s' if len(shown) > 1 else ''} {', '.join(str(t) for t in shown)}"
+    paper = _paper_value(summary, name) if only is None else None
+    return Bar(label, _colour(summary, name), spread, points, paper)
 
 
 def result_bars(summary) -> list[Bar]:
     """The results figure: the arms, their rule rows and the scripted policy."""
     table = summary["table"]
-    names = [a for a in table if not is_variant(a) and a != SCRIPTED] + ([SCRIPTED] if SCRIPTED in table else [])
-    return [_bar(summary, a) for a in names]
+    names = [a for a in table if not is_variant(summary, a) and a != SCRIPTED]
+    bars = [_bar(summary, a) for a in names + ([SCRIPTED] if SCRIPTED in table else [])]
+    return [b for b in bars if b is not None]
 
 
 def ablation_bars(summary) -> list[Bar]:
-    """The ablation's figure: each variant's arm and its rule row on the variants' trials, then the variants
-    and their rule rows. Empty without an ablation."""
+    """The ablation's figure, arm by arm: the arm and its rule row on its variants' trials, then each
+    variant and the rule over its leaves. Empty without an ablation."""
     table = summary["table"]
-    variants = [a for a in table if is_variant(a)]
-    bases = {owner(v).split("+", 1)[0] for v in variants}
-    shared = set().union(*(trials_of(summary, v) for v in variants)) if variants else set()
-    base_rows = [a for a in table if not is_variant(a) and owner(a) in bases]
-    return [_bar(summary, a, shared) for a in base_rows] + [_bar(summary, v) for v in variants]
+    bars: list[Bar | None] = []
+    for base in dict.fromkeys(b for a in table if (b := base_of(summary, a)) is not None):
+        variants = [a for a in table if base_of(summary, a) == base]
+        only = {t for v in variants for t, _ in trials(summary, v)}
+        bars += [_bar(summary, a, only) for a in table if owner(a) == base]
+        bars += [_bar(summary, v) for v in variants]
+    return [b for b in bars if b is not None]
 
 
 def _colour(summary, name: str) -> str:
-    if name.startswith(RULE) or name == SCRIPTED:
+    if is_rule(name) or name == SCRIPTED:
         return "#1b7a33"
     if is_composite(summary, name):
-        return "#b08fd0" if is_variant(name) else "#7a3fb0"
+        return "#b08fd0" if is_variant(summary, name) else "#7a3fb0"
     return "#888" if is_single(summary, name) else "#1b7a33"
 
 
-def _paper_value(name: str) -> tuple[float, float] | None:
+def _paper_value(summary, name: str) -> tuple[float, float] | None:
+    """The paper's mean for a paper arm's row (its single arms: about 10 resources, none unpacked)."""
+    if is_rule(name) or is_variant(summary, name):
+        return None
     exp, _, fit = name.rpartition("-")
     paper = PAPER.get((exp, fit))
-    return (10.0, 0.0) if paper is None and name.startswith("single") and not is_variant(name) else paper
+    return (10.0, 0.0) if paper is None and is_single(summary, name) and fit in ("F1", "F2") else paper
 
 
 def _bars_with_trials(bars: list[Bar], path: Path, title: str) -> None:
@@ -181,7 +157,7 @@ def top_stage(summary, arm: str) -> str:
 
 def render_figures(summary, histories, out: Path) -> list[str]:
     """Write the PNGs; return their file names."""
-    arms = [a for a in summary["table"] if not is_variant(a) and a in {n for n, _ in histories}]
+    arms = [a for a in summary["table"] if not is_variant(summary, a) and a in {n for n, _ in histories}]
     colours = dict(zip(arms, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4))
     written = []
 
@@ -213,7 +189,7 @@ def render_figures(summary, histories, out: Path) -> list[str]:
         plt.close(fig)
         written.append("subtasks.png")
 
-    title = "mean ± sd over trials; points: every trial; black: the paper's mean"
+    title = "mean ± sd over trials (the scripted policy: over layouts); points: every trial; black: the paper's mean"
     _bars_with_trials(result_bars(summary), out / "results.png", title)
     written.append("results.png")
     ablation = ablation_bars(summary)

@@ -9,7 +9,17 @@ from pathlib import Path
 import numpy as np
 
 from services.experiments.paper_comparison.arms import PAPER
-from services.experiments.paper_comparison.figures import is_composite, is_single, render_figures, trial_values
+from services.experiments.paper_comparison.figures import render_figures
+from services.experiments.paper_comparison.rows import (
+    base_of,
+    is_composite,
+    is_rule,
+    is_single,
+    is_variant,
+    seeds,
+    trial_values,
+    trials,
+)
 from worker.controllers.swarm import controller_from_artefact
 from worker.episode import run_episode
 from worker.render import snapshot_sheet
@@ -72,9 +82,9 @@ def _cache_note(summary) -> str:
     """Which trials took stages from the stage cache, and from which run."""
     lines = []
     for arm, v in summary["table"].items():
-        if arm.startswith("rule allocation") or v.get("baseline"):
+        if is_rule(arm) or v.get("baseline"):
             continue
-        for t, trial in enumerate(v.get("trials") or []):
+        for t, trial in trials(summary, arm):
             cached = trial.get("cached_stages") or {}
             by_source: dict[str, list[str]] = {}
             for stage, source in cached.items():
@@ -95,17 +105,17 @@ def _ablation_section(summary) -> str:
     """Each variant beside its arm, trial by trial on the same seeds, with the rule allocation over each
     trial's leaves (described, not tested: 3 trials cannot reach significance)."""
     t = summary["table"]
-    variants = [a for a in t if "+" in a and not a.startswith("rule allocation")]
+    variants = [a for a in t if is_variant(summary, a) and not is_rule(a)]
     if not variants:
         return ""
     per_arm = (summary.get("arm_settings") or {}).get("arms") or {}
 
     def values(arm, key):
-        return {x.get("trial"): x[key] for x in t.get(arm, {}).get("trials", [])}
+        return {n: e[key] for n, e in trials(summary, arm)} if arm in t else {}
 
     lines = []
     for v in variants:
-        base = v.split("+", 1)[0]
+        base = base_of(summary, v)
         shared = sorted(k for k in values(v, "collected") if k in values(base, "collected"))
         change = ", ".join(
             f"`{k} = {json.dumps(x)}`" for k, x in sorted((per_arm.get(v, {}).get("overrides") or {}).items())
@@ -199,20 +209,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         name = f"{arm} (baseline)" if v.get("baseline") else arm
         rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
-    composite = [a for a in t if is_composite(summary, a) and "+" not in a]
-    single = [a for a in t if is_single(summary, a) and "+" not in a]
-    facts = []
-    if composite and single:
-        best_single_c = max(t[a]["collected"][0] for a in single)
-        best_single_u = max(t[a]["unpacked"][0] for a in single)
-        for a in composite:
-            c, u = t[a]["collected"][0], t[a]["unpacked"][0]
-            holds = c > best_single_c and u > best_single_u
-            facts.append(
-                f"* {a}: collected {c:.2f} (best single arm {best_single_c:.2f}), unpacked {u:.2f} "
-                f"(best single arm {best_single_u:.2f}): the expectation "
-                f"{'holds' if holds else 'does not hold'} at this scale."
-            )
+    facts = _what_the_numbers_say(summary)
     sections = (
         _trial_section(summary)
         + _ablation_section(summary)
@@ -224,7 +221,11 @@ def _write_readme(summary, out: Path, snapshot) -> None:
     flags = "".join(f" --set {k}={json.dumps(v)}" for k, v in sorted(overrides.items()))  # as --set parses it
     base = summary.get("baseline")
     arms_flags = (
-        (f" --arms {','.join(a for a in summary['arms'] if '+' not in a)}" if summary.get("arms_subset") else "")
+        (
+            f" --arms {','.join(a for a in summary['arms'] if not is_variant(summary, a))}"
+            if summary.get("arms_subset")
+            else ""
+        )
         + (f" --baseline {base['folder']}" if base else "")
         + "".join(
             f" --{k.replace('_', '-')} {summary[k]}"
@@ -276,7 +277,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         "exploration; `worker/protocols.py::RuleAllocation`). It is not the paper's method but a "
         "yardstick: it tells how good the leaves are apart from how well the evolved arbitrator "
         "allocates them.\n"
-        if any(a.startswith("rule allocation") for a in t)
+        if any(is_rule(a) for a in t)
         else ""
     )
     regenerate = f"{command} --preset {summary['preset']} --trials {summary['trials']}{fitness_flag}{arms_flags}{flags}"
@@ -321,32 +322,33 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 {_cost_section(summary)}
 ## What the numbers say
 
-{chr(10).join(facts) if facts else "Only one kind of arm was run."}
+{facts}
 """
     (out / "README.md").write_text(text)
 
 
-def _seeds(summary, trials: list[int]) -> str:
-    first = summary.get("first_seed")
-    if first is None:
-        return ", ".join(str(t) for t in trials)
-    seeds = [first + t for t in trials]
-    contiguous = seeds == list(range(seeds[0], seeds[-1] + 1))
-    return f"{seeds[0]}–{seeds[-1]}" if contiguous and len(seeds) > 2 else ", ".join(str(x) for x in seeds)
+def _seed_list(summary, name: str) -> str:
+    """A row's trials and their seeds, a run of three or more as a range."""
+    numbers = [n for n, _ in trials(summary, name)]
+    run_seeds = seeds(summary, name)
+    if run_seeds is None:
+        return f"{len(numbers)} (trials {', '.join(str(n) for n in numbers)})"
+    contiguous = run_seeds == list(range(run_seeds[0], run_seeds[-1] + 1))
+    shown = f"{run_seeds[0]}–{run_seeds[-1]}" if contiguous and len(run_seeds) > 2 else ", ".join(map(str, run_seeds))
+    return f"{len(numbers)} ({shown})"
 
 
 def _per_trial_section(summary) -> str:
     """Every row's value of every trial, with their median and mean ± sd: the unit of the tests."""
     lines = []
     for name, row in summary["table"].items():
-        trials = sorted(t.get("trial", 0) for t in row.get("trials") or [])
-        if not trials:
+        if not trials(summary, name):
             continue
         label = f"{name} (baseline)" if row.get("baseline") else name
         for key in ("collected", "unpacked"):
             values = trial_values(summary, name, key)
             lines.append(
-                f"| {label} | {key} | {len(values)} ({_seeds(summary, trials)}) | "
+                f"| {label} | {key} | {_seed_list(summary, name)} | "
                 + ", ".join(f"{v:.2f}" for v in values)
                 + f" | {float(np.median(values)):.2f} | {_fmt(row[key])} |"
             )
@@ -358,6 +360,42 @@ def _per_trial_section(summary) -> str:
         "| row | metric | trials (seeds) | every trial | median | mean ± sd |\n| --- | --- | --- | --- | --- | --- |\n"
         + "\n".join(lines)
         + "\n"
+    )
+
+
+def _what_the_numbers_say(summary) -> str:
+    """A claim only where the protocol's rule allows one (the trial-level test's Holm-adjusted p below 0.05
+    and A₁₂ above 0.5); the means alone, said to be untested, where no such test was run."""
+    tests = summary.get("trial_tests") or []
+    if tests:
+        lines = [
+            f"* {r['arm']} against {r['against']}, {r['metric']}: difference of the means "
+            f"{r['bootstrap']['difference']:+.2f} over {r['trials'][0]} against {r['trials'][1]} trials, adjusted "
+            f"p = {r['p_holm']:.3g}, A₁₂ = {r['a12']:.2f}: "
+            + ("**shown**." if r["holds"] else "not shown (the rule asks for p < 0.05 and A₁₂ > 0.5).")
+            for r in tests
+        ]
+        shown = sum(r["holds"] for r in tests)
+        return (
+            "\n".join(lines)
+            + f"\n\n{shown} of the {len(tests)} comparisons are shown by the trial-level test; a comparison that "
+            "is not shown is not claimed, whatever its means say."
+        )
+    table = summary["table"]
+    composite = [a for a in table if is_composite(summary, a) and not is_variant(summary, a)]
+    single = [a for a in table if is_single(summary, a) and not is_variant(summary, a)]
+    if not (composite and single):
+        return "Only one kind of arm was run."
+    return (
+        "\n".join(
+            f"* {a}: collected {table[a]['collected'][0]:.2f}, unpacked {table[a]['unpacked'][0]:.2f}; the single "
+            "arms: "
+            + ", ".join(f"{b} {table[b]['collected'][0]:.2f} / {table[b]['unpacked'][0]:.2f}" for b in single)
+            + "."
+            for a in composite
+        )
+        + "\n\nMeans only: too few trials for the trial-level test (at least 2 a side, at most 20 in all), so "
+        "nothing here is a claim."
     )
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from services.experiments.paper_comparison.arms import Arm, arms_for
 from services.experiments.paper_comparison.baseline import baseline_arms, load_baseline
 from services.experiments.paper_comparison.cost import paper_cost, step_seconds
+from services.experiments.paper_comparison.rows import SCRIPTED, mean_sd, rule_row
 from services.experiments.paper_comparison.settings_files import load_arm_settings, load_variants
 from services.experiments.paper_comparison.stats import bootstrap_difference, mann_whitney_u, trial_tests
 from services.run.checkpoint import artefact_from
@@ -364,20 +365,11 @@ def has_paper_leaves(artefact) -> bool:
     return [c.task for c in artefact.children] == list(SUBTASKS)
 
 
-def rule_row(arm: str) -> str:
-    """The reference row of a composite arm: its evolved leaves under the hand-written allocation."""
-    return f"rule allocation over {arm}'s leaves"
-
-
 def collected_and_unpacked(episodes: list[dict]) -> tuple[float, float]:
     return (
         float(np.mean([e["resources_collected"] for e in episodes])),
         float(np.mean([e["packages_unpacked"] for e in episodes])),
     )
-
-
-def _mean_sd(values: list[float]) -> tuple[float, float]:
-    return (float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0)
 
 
 def _run_seconds(repo, run_ids) -> float:
@@ -444,7 +436,15 @@ def write_report(inputs: ReportInputs) -> dict:
         **comparison_tests(table, [*i.arms, *pulled]),
         "arm_settings": i.arm_settings,
         "documents": i.documents,
-        "arm_kinds": {a.name: {"experiment": a.experiment, "fitness": a.fitness, "top": a.top} for a in i.arms},
+        "arm_kinds": {
+            a.name: {
+                "experiment": a.experiment,
+                "fitness": a.fitness,
+                "top": a.top,
+                "variant_of": a.base if a.variant else None,  # an ablation's variant: the arm it varies
+            }
+            for a in i.arms
+        },
         "world": {k: v for k, v in asdict(i.world).items() if getattr(WorldConfig(), k) != v} if i.world else {},
         "champions": ship_champions(i.repo, i.arms, i.trials, i.runs, i.finished, i.out, _arm_overrides(i)),
     }
@@ -491,8 +491,8 @@ def evaluate_arms(i: ReportInputs) -> tuple[dict, dict, tuple | None]:
 def _row(per_trial: list[dict], collected: str, unpacked: str) -> dict:
     return {
         "trials": per_trial,
-        "collected": _mean_sd([x[collected] for x in per_trial]),
-        "unpacked": _mean_sd([x[unpacked] for x in per_trial]),
+        "collected": mean_sd([x[collected] for x in per_trial]),
+        "unpacked": mean_sd([x[unpacked] for x in per_trial]),
     }
 
 
@@ -511,6 +511,7 @@ def _evaluate_trial(i: ReportInputs, arm: Arm, t: int, rid: str, names: dict[str
     row = {
         "trial": t,
         "run_id": rid,
+        "seed": i.repo.get_run(rid).spec["seed"],
         "collected": collected,
         "unpacked": unpacked,
         "cached_stages": {stage: names.get(sources[stage], sources[stage]) for stage in STAGES if stage in sources},
@@ -538,9 +539,9 @@ def add_reference_rows(i: ReportInputs, table: dict, fitness: tuple[str, ...]) -
         for arm in pulled:
             table[arm.name] = {**base["table"][arm.name], "baseline": str(folder)}
     scripted = [run_scripted(World(i.world or WorldConfig()), s, i.steps).as_dict() for s in i.seeds]
-    table["scripted reference"] = {
-        "collected": _mean_sd([e["resources_collected"] for e in scripted]),
-        "unpacked": _mean_sd([e["packages_unpacked"] for e in scripted]),
+    table[SCRIPTED] = {
+        "collected": mean_sd([e["resources_collected"] for e in scripted]),
+        "unpacked": mean_sd([e["packages_unpacked"] for e in scripted]),
     }
     return pulled
 

@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from services.experiments.paper_comparison.run import rule_row, run_comparison
+from services.experiments.paper_comparison.rows import rule_row
+from services.experiments.paper_comparison.run import run_comparison
 from services.run.experiment import ExperimentSpec
 from services.run.submit import submit
 from storage.engine import make_engine
@@ -220,6 +221,8 @@ def test_an_ablations_variants_run_beside_their_arm_take_its_leaves_and_are_desc
     assert f"--variants {variants}" in readme and f"--arm-trials {name}=1" in readme
     assert "--arms composite-F2,single-a-F2 " in readme
     assert (out / "champions" / name / "trial-0.json").is_file()
+    assert summary["arm_kinds"][name]["variant_of"] == "composite-F2" and trial["seed"] == 1000
+    assert (out / "ablation.png").is_file() and "](ablation.png)" in readme
 
 
 def test_badly_named_variant_files_are_refused(tmp_path):
@@ -265,7 +268,12 @@ def test_documents_are_compared_like_the_papers_arms_sharing_their_stages_throug
         overrides={**TINY, "allocation_lam": 2},
     )
     assert summary["arms"] == ["composite-F2", "depth-2"] and summary["documents"] == ["A.yaml", "B.yaml"]
-    assert summary["arm_kinds"]["depth-2"] == {"experiment": "composite", "fitness": "F2", "top": "allocation"}
+    assert summary["arm_kinds"]["depth-2"] == {
+        "experiment": "composite",
+        "fitness": "F2",
+        "top": "allocation",
+        "variant_of": None,
+    }
     trial = summary["table"]["depth-2"]["trials"][0]
     # the depth-2 tree's leaves are the paper's: taken from composite-F2's run of the same seed
     assert trial["cached_stages"] == {

@@ -21,15 +21,24 @@ fi
 # under other code no stage evolved so far would be found, and every shared stage would be evolved again.
 # The digest the final runs began under is committed beside them; a change of that code after they began
 # is a deviation of the protocol, so it is refused unless FINAL_CODE_CHANGE=1 says it is meant.
-PYTHON=${PYTHON:-.venv/bin/python}
+PYTHON=${PYTHON:-$(dirname "$SWARMEVO")/python}  # the interpreter of the swarmevo that runs them
+if [ ! -f "$OUT/code.digest" ]; then
+  echo "final.sh: $OUT/code.digest is missing: it holds the digest the final runs began under" >&2
+  echo "(git checkout -- $OUT/code.digest)" >&2
+  exit 2
+fi
 began=$(cat "$OUT/code.digest")
 now=$("$PYTHON" -c "from services.run.stage_cache import code_digest; print(code_digest())")
-if [ "$now" != "$began" ] && [ "${FINAL_CODE_CHANGE:-0}" != 1 ]; then
-  echo "final.sh: the code under worker/, services/es/ and services/run/ differs from the code the final runs" >&2
-  echo "began under (digest $now, not $began), so the stage cache would evolve its stages again." >&2
-  echo "Restore that code (git diff 61f9a2b -- worker services/es services/run), or set FINAL_CODE_CHANGE=1" >&2
-  echo "and list the change under PROTOCOL.md's Deviations." >&2
-  exit 2
+if [ "$now" != "$began" ]; then
+  if [ "${FINAL_CODE_CHANGE:-0}" != 1 ]; then
+    echo "final.sh: the code under worker/, services/es/ and services/run/ differs from the code the final runs" >&2
+    echo "began under (digest $now, not $began), so the stage cache would evolve its stages again." >&2
+    echo "Restore that code (git diff 61f9a2b -- worker services/es services/run), or set FINAL_CODE_CHANGE=1" >&2
+    echo "and list the change under PROTOCOL.md's Deviations." >&2
+    exit 2
+  fi
+  echo "final.sh: WARNING: running on changed code (digest $now, the runs began under $began), as" \
+    "FINAL_CODE_CHANGE=1 asks: stages the runs share are evolved again; list it under PROTOCOL.md's Deviations" >&2
 fi
 if [ ! -f "$OUT/comparison.db" ] && [ -f "$OUT/comparison.snapshot.db" ]; then
   rm -f "$OUT/comparison.db-wal" "$OUT/comparison.db-shm"  # a stale WAL must not be replayed into it
