@@ -103,7 +103,7 @@ def _cache_note(summary) -> str:
 
 def _ablation_section(summary) -> str:
     """Each variant beside its arm, trial by trial on the same seeds, with the rule allocation over each
-    trial's leaves (described, not tested: 3 trials cannot reach significance)."""
+    trial's leaves (described, not tested: a variant's few trials cannot reach significance)."""
     t = summary["table"]
     variants = [a for a in t if is_variant(summary, a) and not is_rule(a)]
     if not variants:
@@ -134,8 +134,8 @@ def _ablation_section(summary) -> str:
             )
     return (
         "## Ablation\n\nEach variant runs its setting against the preset on the first trials' seeds; beside it, "
-        "its arm's values on the same trials, and the variant's own leaves under the rule allocation. Three "
-        "trials describe, they do not test.\n\n"
+        "its arm's values on the same trials, and the variant's own leaves under the rule allocation. A "
+        "variant's few trials describe, they do not test.\n\n"
         "![each variant beside its arm on the same trials, every trial's point](ablation.png)\n\n"
         "| variant | setting | metric | per trial | mean ± sd | its arm, same trials | rule allocation, per trial |\n"
         "| --- | --- | --- | --- | --- | --- | --- |\n" + "\n".join(lines) + "\n\n"
@@ -441,8 +441,8 @@ def _significance_section(summary) -> str:
 Every trial's per-layout results pooled ({n} layouts × the arm's trials per group): the difference of the means
 with its 95 % percentile bootstrap interval (10,000 resamples), and the Mann–Whitney U test (two-sided, normal
 approximation with tie and continuity corrections; `services/experiments/paper_comparison/stats.py`).
-With three trials per arm this says how the arms' champions compare on unseen layouts, not how reliably
-each arm's evolution produces such champions.
+It treats every layout of every trial as independent, so it says how these champions compare on unseen
+layouts, not how reliably each arm's evolution produces such champions: that is the test over trials.
 
 | comparison | metric | difference [95 % CI] | U | p |
 | --- | --- | --- | --- | --- |
@@ -496,7 +496,9 @@ def _champions_section(summary) -> str:
     first = summary["report_layouts"][0]
     return f"""## Champions
 
-The best trial's champion of every arm, chosen on its held-out fitness (never on the report layouts). Check
+Every trial's champion is in `champions/<arm>/trial-<k>.json`, listed with its run, seed, setting and
+held-out fitness in `champions/<arm>/index.json`. The best trial's champion of every arm, chosen on its
+held-out fitness (never on the report layouts), is `champions/<arm>.json`. Check
 a row on a report layout: `swarmevo simulate --controller champions/ARM.json --seed {first} --steps
 {summary["report_steps"]}` (the layouts are listed in `summary.json`).
 
