@@ -144,14 +144,23 @@ class FolderRun:
         coordinator.on_generation, coordinator.on_stage = guarded(on_generation), guarded(on_stage)
         claimed = self._claim(coordinator.owner)
         if claimed is not None:
-            worker = threading.Thread(target=coordinator.execute, args=(claimed,), name="folder-run", daemon=True)
-            worker.start()
+            # waited for by an event, not Thread.join: a Ctrl-C that lands in CPython 3.11's join marks a thread
+            # that still runs as stopped (bpo-45274's fix), the next join returns at once, and the process
+            # would exit mid-generation, its evolution threads failing the run as the interpreter shuts down
+            ended = threading.Event()
+
+            def execute() -> None:
+                try:
+                    coordinator.execute(claimed)
+                finally:
+                    ended.set()
+
+            threading.Thread(target=execute, name="folder-run", daemon=True).start()
             try:
-                while worker.is_alive():
-                    worker.join(0.5)
+                ended.wait()
             except KeyboardInterrupt:  # the run stops between two candidates and stays RUNNING, to be resumed
                 coordinator.stop.set()
-                worker.join()
+                _wait_through_interrupts(ended)
                 self._hand_back(coordinator.owner)
                 raise
         if failed:
@@ -185,3 +194,13 @@ class FolderRun:
     def _hand_back(self, owner: str) -> None:
         """Its lease ends now, not in LEASE_SECONDS: a --resume right after takes it over at once."""
         self.repo.renew_lease(self.run.id, owner, 0)
+
+
+def _wait_through_interrupts(ended: threading.Event) -> None:
+    """Until ``ended``; another Ctrl-C meanwhile does not cut the wait short (stopping takes one candidate)."""
+    while True:
+        try:
+            ended.wait()
+            return
+        except KeyboardInterrupt:
+            continue

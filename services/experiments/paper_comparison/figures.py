@@ -27,7 +27,7 @@ from services.experiments.paper_comparison.rows import (  # noqa: E402
     trial_values,
     trials,
 )
-from worker.names import Stage  # noqa: E402
+from worker.names import FinalFitness, Stage  # noqa: E402
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 METRICS = (("collected", 0, "resources collected"), ("unpacked", 1, "packages unpacked"))
@@ -98,7 +98,7 @@ def _paper_value(summary, name: str) -> tuple[float, float] | None:
         return None
     exp, _, fit = name.rpartition("-")
     paper = PAPER.get((exp, fit))
-    return (10.0, 0.0) if paper is None and is_single(summary, name) and fit in ("F1", "F2") else paper
+    return (10.0, 0.0) if paper is None and is_single(summary, name) and fit in tuple(FinalFitness) else paper
 
 
 def _bars_with_trials(bars: list[Bar], path: Path, title: str) -> None:

@@ -19,8 +19,9 @@ if [ ! -f "$V3/settings/composite-F2.json" ]; then
 fi
 # The stage cache keys every stage by the digest of the code it depends on (services/run/stage_cache.py):
 # under other code no stage evolved so far would be found, and every shared stage would be evolved again.
-# The digest the final runs began under is committed beside them; a change of that code after they began
-# is a deviation of the protocol, so it is refused unless FINAL_CODE_CHANGE=1 says it is meant.
+# The digest the final runs go on under is committed beside them; a change of that code after they began
+# is a deviation of the protocol (listed in PROTOCOL.md), so it is refused unless FINAL_CODE_CHANGE=1 says
+# it is meant.
 PYTHON=${PYTHON:-$(dirname "$SWARMEVO")/python}  # the interpreter of the swarmevo that runs them
 if [ ! -f "$OUT/code.digest" ]; then
   echo "final.sh: $OUT/code.digest is missing: it holds the digest the final runs began under" >&2
@@ -33,7 +34,8 @@ if [ "$now" != "$began" ]; then
   if [ "${FINAL_CODE_CHANGE:-0}" != 1 ]; then
     echo "final.sh: the code under worker/, services/es/ and services/run/ differs from the code the final runs" >&2
     echo "began under (digest $now, not $began), so the stage cache would evolve its stages again." >&2
-    echo "Restore that code (git diff 61f9a2b -- worker services/es services/run), or set FINAL_CODE_CHANGE=1" >&2
+    echo "Restore that code (git log -- $OUT/code.digest names the commit that recorded it), or set" >&2
+    echo "FINAL_CODE_CHANGE=1" >&2
     echo "and list the change under PROTOCOL.md's Deviations." >&2
     exit 2
   fi

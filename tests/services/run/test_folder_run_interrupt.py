@@ -1,0 +1,68 @@
+"""A Ctrl-C stops a folder's run between two candidates, and the command returns only once it has stopped:
+nothing is evaluated or written after, and the run stays RUNNING, its lease handed back, to be resumed."""
+
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from services.run.evaluators import LocalEvaluator
+from services.run.experiment import ExperimentSpec
+from services.run.folder_run import FolderRun
+from storage.records import RUNNING
+
+
+class SlowEvaluator(LocalEvaluator):
+    """A candidate at a time, each taking long enough for the Ctrl-C to land in the middle of one."""
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds, self.evaluated = seconds, 0
+
+    def evaluate_batch(self, genomes, spec, seeds, stop=None):
+        seeds = np.asarray(seeds)
+        out = []
+        for i in range(len(genomes)):
+            if stop is not None:
+                stop()
+            time.sleep(self.seconds)
+            out += super().evaluate_batch(genomes[i : i + 1], spec, seeds[i : i + 1] if seeds.ndim == 2 else seeds)
+            self.evaluated += 1
+        return out
+
+
+def _ctrl_c_once(evaluator: SlowEvaluator, after: int) -> threading.Thread:
+    """A real SIGINT to this process (Python raises it in the main thread) once ``after`` candidates are done."""
+    main = threading.main_thread().ident
+
+    def send():
+        while evaluator.evaluated < after:
+            time.sleep(0.01)
+        time.sleep(evaluator.seconds / 2)  # into the next candidate, the main thread waiting for the run
+        signal.pthread_kill(main, signal.SIGINT)
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    return sender
+
+
+def test_a_ctrl_c_returns_only_once_the_run_has_stopped_and_leaves_it_resumable(tmp_path):
+    spec = ExperimentSpec.make("composite", "F2", "smoke", 5, {"generations": 3})
+    folder = FolderRun.start(spec, tmp_path / "run")
+    evaluator = SlowEvaluator(0.3)
+    try:
+        _ctrl_c_once(evaluator, after=2).join(0)
+        with pytest.raises(KeyboardInterrupt):
+            folder.execute(evaluator)
+        stopped_at = evaluator.evaluated
+        names = {t.name for t in threading.enumerate()}
+        time.sleep(3 * evaluator.seconds)
+        assert evaluator.evaluated == stopped_at, "candidates were evaluated after the command returned"
+        assert "folder-run" not in names and not any(n.startswith("stage") for n in names)
+        assert folder.repo.get_run(folder.run.id).status == RUNNING
+        taken = folder.repo.claim_run("the next evolve --resume", 60)  # its lease handed back: taken at once
+        assert taken is not None and taken.id == folder.run.id
+    finally:
+        folder.close()
