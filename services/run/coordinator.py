@@ -175,11 +175,20 @@ class Coordinator:
         except SwarmEvoError as exc:
             self._finish(run.id, FAILED, f"invalid run: {exc}")
         except Exception as exc:  # a run that cannot go on is marked FAILED with the reason
+            if self._stopping():
+                log.info("run %s stays RUNNING for the next coordinator: stopped by %r", run.id, exc)
+                return
             log.exception("run %s failed", run.id)
             self._finish(run.id, FAILED, f"{type(exc).__name__}: {exc}")
         finally:
             done.set()
             beat.join()
+
+    def _stopping(self) -> bool:
+        """Asked to stop, or the process is exiting (its main thread has ended: a Ctrl-C, a SIGTERM): an error
+        raised then comes from the stopping (a thread pool or Ray already shut down), not from the run, which
+        must stay resumable rather than be marked FAILED."""
+        return self.stop.is_set() or not threading.main_thread().is_alive()
 
     def execute_analysis(self, analysis: AnalysisRecord) -> None:
         try:

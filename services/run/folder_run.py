@@ -29,6 +29,8 @@ RUN_DB = "run.db"
 """The folder's database; SQLite keeps its -wal and -shm files beside it."""
 LEASE_SECONDS = 10.0
 """Short, so that a run left by a killed command is taken over a few seconds after ``--resume``."""
+INTERRUPT_POLL_S = 0.25
+"""How soon a Ctrl-C that another thread took is seen by the main thread, which stops the run."""
 _FLOAT_FIELDS = {f.name for f in fields(GenerationRecord) if get_type_hints(GenerationRecord)[f.name] is float}
 
 
@@ -146,7 +148,9 @@ class FolderRun:
         if claimed is not None:
             # waited for by an event, not Thread.join: a Ctrl-C that lands in CPython 3.11's join marks a thread
             # that still runs as stopped (bpo-45274's fix), the next join returns at once, and the process
-            # would exit mid-generation, its evolution threads failing the run as the interpreter shuts down
+            # would exit mid-generation, its evolution threads failing the run as the interpreter shuts down.
+            # With a time-out: a Ctrl-C taken by another thread only marks it pending, and a wait without one
+            # would not see it until the run ended.
             ended = threading.Event()
 
             def execute() -> None:
@@ -157,7 +161,8 @@ class FolderRun:
 
             threading.Thread(target=execute, name="folder-run", daemon=True).start()
             try:
-                ended.wait()
+                while not ended.wait(INTERRUPT_POLL_S):
+                    pass
             except KeyboardInterrupt:  # the run stops between two candidates and stays RUNNING, to be resumed
                 coordinator.stop.set()
                 _wait_through_interrupts(ended)
@@ -200,7 +205,8 @@ def _wait_through_interrupts(ended: threading.Event) -> None:
     """Until ``ended``; another Ctrl-C meanwhile does not cut the wait short (stopping takes one candidate)."""
     while True:
         try:
-            ended.wait()
+            while not ended.wait(INTERRUPT_POLL_S):
+                pass
             return
         except KeyboardInterrupt:
             continue

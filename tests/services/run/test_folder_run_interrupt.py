@@ -33,29 +33,43 @@ class SlowEvaluator(LocalEvaluator):
         return out
 
 
-def _ctrl_c_once(evaluator: SlowEvaluator, after: int) -> threading.Thread:
-    """A real SIGINT to this process (Python raises it in the main thread) once ``after`` candidates are done."""
+def _ctrl_c_once(evaluator: SlowEvaluator, after: int, to_main: bool) -> list[float]:
+    """A real SIGINT once ``after`` candidates are done, in the middle of the next one, taken by the main thread
+    or by another (as the kernel may hand a terminal's Ctrl-C to any thread; Python then only marks it
+    pending for the main thread); returns when it was sent."""
+    sent: list[float] = []
     main = threading.main_thread().ident
 
     def send():
         while evaluator.evaluated < after:
             time.sleep(0.01)
-        time.sleep(evaluator.seconds / 2)  # into the next candidate, the main thread waiting for the run
-        signal.pthread_kill(main, signal.SIGINT)
+        time.sleep(evaluator.seconds / 2)
+        sent.append(time.monotonic())
+        signal.pthread_kill(main if to_main else threading.get_ident(), signal.SIGINT)
 
-    sender = threading.Thread(target=send, daemon=True)
-    sender.start()
-    return sender
+    threading.Thread(target=send, daemon=True).start()
+    return sent
 
 
-def test_a_ctrl_c_returns_only_once_the_run_has_stopped_and_leaves_it_resumable(tmp_path):
+@pytest.fixture
+def ctrl_c_raises():
+    """SIGINT raises KeyboardInterrupt, as from a terminal: a suite started in the background (as CI starts
+    it) has SIGINT ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.parametrize("to_main", [True, False], ids=["taken by the main thread", "taken by another"])
+def test_a_ctrl_c_returns_only_once_the_run_has_stopped_and_leaves_it_resumable(tmp_path, ctrl_c_raises, to_main):
     spec = ExperimentSpec.make("composite", "F2", "smoke", 5, {"generations": 3})
     folder = FolderRun.start(spec, tmp_path / "run")
     evaluator = SlowEvaluator(0.3)
     try:
-        _ctrl_c_once(evaluator, after=2).join(0)
+        sent = _ctrl_c_once(evaluator, after=2, to_main=to_main)
         with pytest.raises(KeyboardInterrupt):
             folder.execute(evaluator)
+        assert time.monotonic() - sent[0] < 5  # within a candidate and a poll, not at the run's end
         stopped_at = evaluator.evaluated
         names = {t.name for t in threading.enumerate()}
         time.sleep(3 * evaluator.seconds)
