@@ -461,7 +461,7 @@ def _allocation_section(summary) -> str:
     for arm, v in table.items():
         if not is_composite(summary, arm) or "trials" not in v:
             continue
-        for t, trial in enumerate(v["trials"]):
+        for t, trial in trials(summary, arm):
             if "shares_by_window" not in trial:
                 continue
             windows = trial["shares_by_window"]
