@@ -285,13 +285,23 @@ def upgrade(url: str) -> str:
     return head_revision()
 
 
+def _schema_state(engine: Engine) -> tuple[str | None, bool]:
+    """The schema's revision and whether the database has any table, read in one snapshot: a schema another
+    process creates meanwhile (in one transaction: storage/migrations/env.py) is seen whole or not at all,
+    never as tables without their revision (which the second of two api replicas started at once on an
+    empty database took for a database of another program, and refused)."""
+    snapshot = {"isolation_level": "REPEATABLE READ"} if engine.dialect.name == "postgresql" else {}
+    with engine.connect().execution_options(**snapshot) as conn, conn.begin():
+        return MigrationContext.configure(conn).get_current_revision(), bool(inspect(conn).get_table_names())
+
+
 def ensure_schema(engine: Engine, url: str, create_if_empty: bool = True) -> None:
     """Refuse to run on an out-of-date schema; an empty database is created at the current revision."""
-    current = current_revision(engine)
+    current, has_tables = _schema_state(engine)
     head = head_revision()
     if current == head:
         return
-    if current is None and create_if_empty and not inspect(engine).get_table_names():
+    if current is None and create_if_empty and not has_tables:
         upgrade(url)
         return
     raise SchemaOutOfDate(
