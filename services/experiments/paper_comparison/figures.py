@@ -13,7 +13,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from services.experiments.paper_comparison.arms import PAPER  # noqa: E402
 from services.experiments.paper_comparison.rows import (  # noqa: E402
     SCRIPTED,
     base_of,
@@ -24,10 +23,11 @@ from services.experiments.paper_comparison.rows import (  # noqa: E402
     is_variant,
     mean_sd,
     owner,
+    paper_value,
     trial_values,
     trials,
 )
-from worker.names import FinalFitness, Stage  # noqa: E402
+from worker.names import Stage  # noqa: E402
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 METRICS = (("collected", 0, "resources collected"), ("unpacked", 1, "packages unpacked"))
@@ -59,7 +59,7 @@ def _bar(summary, name: str, only: set[int] | None = None) -> Bar | None:
             return None
         spread = {key: mean_sd(points[key]) for key, _, _ in METRICS}
         label += f", trial{'s' if len(shown) > 1 else ''} {', '.join(str(t) for t in shown)}"
-    paper = _paper_value(summary, name) if only is None else None
+    paper = paper_value(summary, name) if only is None else None
     return Bar(label, _colour(summary, name), spread, points, paper)
 
 
@@ -90,15 +90,6 @@ def _colour(summary, name: str) -> str:
     if is_composite(summary, name):
         return "#b08fd0" if is_variant(summary, name) else "#7a3fb0"
     return "#888" if is_single(summary, name) else "#1b7a33"
-
-
-def _paper_value(summary, name: str) -> tuple[float, float] | None:
-    """The paper's mean for a paper arm's row (its single arms: about 10 resources, none unpacked)."""
-    if is_rule(name) or is_variant(summary, name):
-        return None
-    exp, _, fit = name.rpartition("-")
-    paper = PAPER.get((exp, fit))
-    return (10.0, 0.0) if paper is None and is_single(summary, name) and fit in tuple(FinalFitness) else paper
 
 
 def _bars_with_trials(bars: list[Bar], path: Path, title: str) -> None:

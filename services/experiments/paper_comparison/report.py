@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from services.experiments.paper_comparison.arms import PAPER
 from services.experiments.paper_comparison.figures import render_figures
 from services.experiments.paper_comparison.rows import (
     base_of,
@@ -16,6 +15,7 @@ from services.experiments.paper_comparison.rows import (
     is_rule,
     is_single,
     is_variant,
+    paper_value,
     seeds,
     trial_values,
     trials,
@@ -196,19 +196,22 @@ def _fmt(ms):
     return f"{ms[0]:.2f} ± {ms[1]:.2f}"
 
 
-def _write_readme(summary, out: Path, snapshot) -> None:
-
-    t = summary["table"]
+def _table_rows(summary) -> list[str]:
+    """The main table's rows: each row's mean ± sd, and the paper's value where it reports one."""
     rows = []
-    for arm, v in t.items():
-        exp, _, fit = arm.rpartition("-")
-        paper = PAPER.get((exp, fit)) or ((10.0, 0.0) if arm.startswith("single") else None)
-        p = f"{paper[0]:.2f} | {paper[1]:.2f}" if paper else "– | –"
-        if arm.startswith("single") and paper:
+    for arm, v in summary["table"].items():
+        paper = paper_value(summary, arm)
+        p = "– | –" if paper is None else f"{paper[0]:.2f} | {paper[1]:.2f}"
+        if paper is not None and is_single(summary, arm):
             p = "about 10 | 0"
         n = len(v["trials"]) if "trials" in v else f"{len(summary['report_layouts'])} layouts"
         name = f"{arm} (baseline)" if v.get("baseline") else arm
         rows.append(f"| {name} | {n} | {_fmt(v['collected'])} | {_fmt(v['unpacked'])} | {p} |")
+    return rows
+
+
+def _write_readme(summary, out: Path, snapshot) -> None:
+    rows = _table_rows(summary)
     facts = _what_the_numbers_say(summary)
     sections = (
         _trial_section(summary)
@@ -277,7 +280,7 @@ def _write_readme(summary, out: Path, snapshot) -> None:
         "exploration; `worker/protocols.py::RuleAllocation`). It is not the paper's method but a "
         "yardstick: it tells how good the leaves are apart from how well the evolved arbitrator "
         "allocates them.\n"
-        if any(is_rule(a) for a in t)
+        if any(is_rule(a) for a in summary["table"])
         else ""
     )
     regenerate = f"{command} --preset {summary['preset']} --trials {summary['trials']}{fitness_flag}{arms_flags}{flags}"

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.names import Experiment
+from services.experiments.paper_comparison.arms import PAPER
+from worker.names import Experiment, FinalFitness
 
 SCRIPTED = "scripted reference"
 _RULE_HEAD, _RULE_TAIL = "rule allocation over ", "'s leaves"
@@ -56,6 +57,19 @@ def is_composite(summary, arm: str) -> bool:
 
 def is_single(summary, arm: str) -> bool:
     return experiment_of(summary, arm) in (Experiment.SINGLE_A, Experiment.SINGLE_B)
+
+
+def paper_value(summary, name: str) -> tuple[float, float] | None:
+    """The paper's mean (resources, packages) for a paper arm's row: a composite arm's of its Fig. 5, a single
+    arm's about 10 resources and none unpacked (its text); None for rule rows, variants and other arms."""
+    if is_rule(name) or is_variant(summary, name):
+        return None
+    exp, _, fit = name.rpartition("-")
+    if fit not in tuple(FinalFitness):
+        return None
+    if is_single(summary, name):
+        return (10.0, 0.0)
+    return PAPER.get((exp, fit)) if is_composite(summary, name) else None
 
 
 def mean_sd(values: list[float]) -> tuple[float, float]:

@@ -170,3 +170,25 @@ def test_what_the_numbers_say_claims_only_what_the_trial_tests_show(summary):
     summary["trial_tests"] = []
     text = report._what_the_numbers_say(summary)
     assert "Means only" in text and "shown" not in text and "holds" not in text
+
+
+def test_the_papers_value_is_given_to_the_papers_arms_alone_in_the_figure_and_the_readme(summary, tmp_path):
+    # a document's arm named like a single arm, but composite: the paper reports nothing of it
+    summary["table"]["single-ish-F2"] = summary["table"]["composite-F2"]
+    summary["arm_kinds"]["single-ish-F2"] = _kind("composite", "single-ish-F2")
+    values = {name: rows.paper_value(summary, name) for name in summary["table"]}
+    assert values == {
+        "composite-F2": (25.64, 2.62),
+        RULE_F2: None,
+        "single-a-F2": (10.0, 0.0),
+        VARIANT: None,
+        RULE_VARIANT: None,
+        "scripted reference": None,
+        "single-ish-F2": None,
+    }
+    assert {b.label: b.paper for b in figures.result_bars(summary)}["single-ish-F2"] is None
+    summary.update(report_layouts=[1, 2], report_steps=100, preset="small", trials=4)
+    lines = report._table_rows(summary)
+    assert "| single-a-F2 | 4 | 9.15 ± 0.13 | 0.00 ± 0.00 | about 10 | 0 |" in lines
+    assert "| composite-F2 | 4 | 11.50 ± 1.29 | 0.75 ± 0.65 | 25.64 | 2.62 |" in lines
+    assert "| single-ish-F2 | 4 | 11.50 ± 1.29 | 0.75 ± 0.65 | – | – |" in lines
