@@ -6,8 +6,8 @@ migration's copy-and-drop of a table would cascade into its children.
 Every upgrade is one transaction that holds the database's write lock from its start, so that two processes
 starting on an empty database (two api replicas, an api and a coordinator) do not both create it: the
 second waits, then finds it done, and no process ever sees the tables without their revision. On
-PostgreSQL the lock is an advisory one; on SQLite it is ``BEGIN IMMEDIATE`` (Python's sqlite3 would
-otherwise commit before each DDL statement, and Alembic runs SQLite's migrations outside a transaction).
+PostgreSQL the lock is an advisory one; on SQLite it is ``BEGIN IMMEDIATE`` (Python's sqlite3
+opens no transaction for DDL, and Alembic runs SQLite's migrations without one).
 """
 
 from alembic import context
@@ -41,3 +41,4 @@ with connectable.connect() as connection:
         if postgres:
             connection.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": MIGRATION_LOCK})
         context.run_migrations()
+connectable.dispose()  # its connections are closed now, not when the process exits

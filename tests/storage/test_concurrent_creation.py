@@ -31,10 +31,15 @@ def test_processes_starting_at_once_on_an_empty_database_all_open_it(backend, tm
             subprocess.Popen([sys.executable, "-c", OPEN, url], stderr=subprocess.PIPE, text=True)
             for _ in range(PROCESSES)
         ]
-        for proc in procs:
-            _, err = proc.communicate(timeout=180)
-            if proc.returncode:
-                failures.append(err.strip().splitlines()[-1])
+        try:
+            for proc in procs:
+                _, err = proc.communicate(timeout=180)
+                if proc.returncode:
+                    failures.append((err.strip().splitlines() or [f"exit {proc.returncode}"])[-1])
+        finally:
+            for proc in procs:
+                proc.kill()
+                proc.wait()
         repo = open_repository(url, check=False, create_if_empty=False)
         try:
             assert schema_revision(repo) == head_revision()

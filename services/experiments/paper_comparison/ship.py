@@ -1,6 +1,6 @@
 """Ship a finished comparison's champions as the repository's reference champions.
 
-    python -m services.experiments.paper_comparison.ship COMPARISON CHAMPIONS --history FOLDER
+    python -m services.experiments.paper_comparison.ship COMPARISON CHAMPIONS --history FOLDER [--drop ARM ...]
 
 COMPARISON is a comparison's folder whose report is written: its ``champions/`` holds every trial's champion
 (``<arm>/trial-<k>.json``, listed in ``<arm>/index.json``), each arm's best trial by held-out fitness
@@ -11,9 +11,13 @@ COMPARISON is a comparison's folder whose report is written: its ``champions/`` 
   same way, so that importing the shipped champions does not take a variant for its arm;
 - each ``index.json`` names the comparison's README by its path in the repository.
 
-What CHAMPIONS held before is moved to ``--history`` (a folder that must not exist yet), so nothing shipped
-earlier is overwritten. Every file is read and checked first (each artefact loads, each trial's file has the
-digest its index records, each arm's file is one of its trials), and nothing is moved when one fails.
+What CHAMPIONS held before is moved to ``--history`` (a new folder beside it, on the same file system), so
+nothing shipped earlier is overwritten. An arm shipped now that the comparison did not run is refused unless
+``--drop`` names it: it would leave the shipped champions for the history folder.
+
+Every file is read and checked first (each trial's artefact loads and has the digest its index records, each
+arm's file is the trial its index names), only the files the indexes list are copied, and nothing is moved
+when a check fails. A failure while moving puts the earlier champions back.
 """
 
 from __future__ import annotations
@@ -26,86 +30,159 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from services.run.references import shipped_files
 from worker.controllers import artefact as artefacts
-from worker.errors import ArtefactError
+from worker.errors import ArtefactError, SwarmEvoError
 
 ROOT = Path(__file__).resolve().parents[3]
 INDEX = "index.json"
 ABLATION = "ablation"
 
 
-class ShipError(ValueError):
-    """A comparison folder that cannot be shipped, and why."""
+class ShipError(SwarmEvoError, ValueError):
+    """A comparison folder that cannot be shipped, or a shipment that failed, and why."""
 
 
 @dataclass(frozen=True)
 class Shipment:
     arms: tuple[str, ...]
     variants: tuple[str, ...]
+    dropped: tuple[str, ...]
     files: int
 
 
-def ship(comparison: Path, champions: Path, history: Path) -> Shipment:
+@dataclass(frozen=True)
+class _Arm:
+    name: str
+    entry: dict
+    trials: dict
+    """Its index.json: trial name → entry, each naming its file and digest."""
+
+
+def ship(comparison: Path, champions: Path, history: Path, drop: tuple[str, ...] = ()) -> Shipment:
     source = comparison / "champions"
-    index, variant_of = _read(comparison, source)
-    if history.exists():
-        raise ShipError(f"{history} exists already: name a new folder for what {champions} holds now")
-    variants = tuple(a for a in index if variant_of.get(a))
-    arms = tuple(a for a in index if a not in variants)
-    report = _repository_path(comparison / "README.md")
+    arms, variant_of = _read(comparison, source)
     staged = champions.parent / f".{champions.name}.shipping"
+    dropped = _check_places(champions, history, (champions, source, staged), {a.name for a in arms}, drop)
+    report = _repository_path(comparison / "README.md")
     shutil.rmtree(staged, ignore_errors=True)
     try:
-        for names, folder in ((arms, staged), (variants, staged / ABLATION)):
-            if not names:
-                continue
-            folder.mkdir(parents=True)
-            for arm in names:
-                shutil.copytree(source / arm, folder / arm)
-                shutil.copyfile(source / f"{arm}.json", folder / f"{arm}.json")
-            entries = {a: {**index[a], "file": f"{a}.json", "report": report} for a in names}
-            (folder / INDEX).write_text(json.dumps(entries, indent=2) + "\n")
-        if champions.exists():
-            history.parent.mkdir(parents=True, exist_ok=True)
-            champions.rename(history)
-        staged.rename(champions)
+        ours = tuple(a for a in arms if not variant_of.get(a.name))
+        variants = tuple(a for a in arms if variant_of.get(a.name))
+        for group, folder in ((ours, staged), (variants, staged / ABLATION)):
+            _stage(group, source, folder, report)
+        _swap(champions, staged, history)
+    except OSError as exc:
+        raise ShipError(f"shipping into {champions} failed ({exc}); {champions} is as it was") from None
     finally:
         shutil.rmtree(staged, ignore_errors=True)
     files = sum(1 for p in champions.rglob("*.json") if p.name != INDEX)
-    return Shipment(arms, variants, files)
+    return Shipment(tuple(a.name for a in ours), tuple(a.name for a in variants), dropped, files)
 
 
-def _read(comparison: Path, source: Path) -> tuple[dict, dict]:
-    """The comparison's index of arms and which arms are variants, once every file it names is checked."""
+def _stage(group: tuple[_Arm, ...], source: Path, folder: Path, report: str) -> None:
+    if not group:
+        return
+    folder.mkdir(parents=True)
+    for arm in group:
+        (folder / arm.name).mkdir()
+        for entry in arm.trials.values():
+            shutil.copyfile(source / arm.name / entry["file"], folder / arm.name / entry["file"])
+        shutil.copyfile(source / arm.name / INDEX, folder / arm.name / INDEX)
+        shutil.copyfile(source / f"{arm.name}.json", folder / f"{arm.name}.json")
+    entries = {a.name: {**a.entry, "file": f"{a.name}.json", "report": report} for a in group}
+    (folder / INDEX).write_text(json.dumps(entries, indent=2) + "\n")
+
+
+def _swap(champions: Path, staged: Path, history: Path) -> None:
+    """The staged folder becomes CHAMPIONS and the old one HISTORY; if the second rename fails, the first is
+    undone."""
+    if not champions.exists():
+        staged.rename(champions)
+        return
+    history.parent.mkdir(parents=True, exist_ok=True)
+    champions.rename(history)
+    try:
+        staged.rename(champions)
+    except OSError:
+        history.rename(champions)
+        raise
+
+
+def _check_places(champions: Path, history: Path, involved, shipping: set[str], drop: tuple[str, ...]):
+    """History is a new folder on CHAMPIONS' file system, inside none of the ``involved`` folders; the arms
+    CHAMPIONS holds now and the comparison lacks are named by ``drop``. Returns those arms."""
+    if history.exists():
+        raise ShipError(f"{history} exists already: name a new folder for what {champions} holds now")
+    where = history.resolve()
+    for folder in involved:
+        if where.is_relative_to(folder.resolve()):
+            raise ShipError(f"the history folder {history} lies inside {folder}: name one beside it")
+    if champions.exists():
+        parent = next(p for p in where.parents if p.exists())
+        if parent.stat().st_dev != champions.stat().st_dev:
+            raise ShipError(f"the history folder {history} is on another file system than {champions}")
+    unknown = sorted(set(drop) - {p.stem for p in shipped_files(champions)})
+    if unknown:
+        raise ShipError(f"--drop names {', '.join(unknown)}, which {champions} does not ship")
+    missing = tuple(p.stem for p in shipped_files(champions) if p.stem not in shipping and p.stem not in drop)
+    if missing:
+        raise ShipError(
+            f"{champions} ships {', '.join(missing)}, which the comparison did not run: they would be left to "
+            f"the history folder; say so with --drop {' --drop '.join(missing)}"
+        )
+    return tuple(d for d in drop if d not in shipping)
+
+
+def _read(comparison: Path, source: Path) -> tuple[tuple[_Arm, ...], dict]:
+    """The comparison's arms, once every file their indexes name is checked, and which arms are variants."""
     summary = _json(comparison / "summary.json")
     kinds = summary.get("arm_kinds")
-    if not isinstance(kinds, dict):
+    if not isinstance(kinds, dict) or not all(isinstance(k, dict) for k in kinds.values()):
         raise ShipError(f"{comparison / 'summary.json'}: no arm_kinds (not a comparison's report, or one too old)")
+    if not (comparison / "README.md").is_file():
+        raise ShipError(f"{comparison / 'README.md'} is missing: is the comparison's report written?")
     index = _json(source / INDEX)
     if not index:
         raise ShipError(f"{source / INDEX}: names no arm")
-    for arm in index:
-        if arm not in kinds:
-            raise ShipError(f"{source / INDEX}: arm {arm!r} is not one of the comparison's ({', '.join(kinds)})")
-        trials = _json(source / arm / INDEX)
-        digests = set()
-        for name, entry in trials.items():
-            path = source / arm / str(entry.get("file", ""))
-            digests.add(_checked(path, entry.get("artefact_sha256"), f"{source / arm / INDEX}: {name}"))
-        if _checked(source / f"{arm}.json", None, arm) not in digests:
-            raise ShipError(f"{source / arm}.json is none of {arm}'s trials' champions in {source / arm / INDEX}")
-    return index, {a: (k or {}).get("variant_of") for a, k in kinds.items()}
+    return tuple(_arm(source, name, entry, kinds) for name, entry in index.items()), {
+        a: k.get("variant_of") for a, k in kinds.items()
+    }
 
 
-def _checked(path: Path, sha256: str | None, named: str) -> str:
+def _arm(source: Path, name: str, entry, kinds: dict) -> _Arm:
+    where = f"{source / INDEX}: {name!r}"
+    if name not in kinds:
+        raise ShipError(f"{where} is not one of the comparison's arms ({', '.join(kinds)})")
+    if not isinstance(entry, dict) or not isinstance(entry.get("trial"), int):
+        raise ShipError(f"{where} must be an object naming its best trial ('trial': a number)")
+    trials = _json(source / name / INDEX)
+    for trial, t in trials.items():
+        named = f"{source / name / INDEX}: {trial!r}"
+        if (
+            not isinstance(t, dict)
+            or not isinstance(t.get("file"), str)
+            or not isinstance(t.get("artefact_sha256"), str)
+        ):
+            raise ShipError(f"{named} must be an object naming its file and its artefact_sha256")
+        if Path(t["file"]).name != t["file"]:
+            raise ShipError(f"{named}: its file {t['file']!r} must lie in the arm's folder")
+        _checked(source / name / t["file"], t["artefact_sha256"], named)
+    best = trials.get(f"trial-{entry['trial']}")
+    if best is None:
+        raise ShipError(f"{where} names trial {entry['trial']}, which {source / name / INDEX} does not list")
+    _checked(source / f"{name}.json", best["artefact_sha256"], f"{name}'s best trial, trial {entry['trial']}")
+    return _Arm(name, entry, trials)
+
+
+def _checked(path: Path, sha256: str, named: str) -> None:
     try:
         artefacts.load(path)
     except (ArtefactError, OSError) as exc:
         raise ShipError(f"{path} ({named}): {exc}") from None
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    if sha256 is not None and digest != sha256:
-        raise ShipError(f"{path} ({named}): its digest is {digest[:12]}…, its index records {str(sha256)[:12]}…")
-    return digest
+    if digest != sha256:
+        raise ShipError(f"{path} ({named}): its digest is {digest[:12]}…, its index records {sha256[:12]}…")
 
 
 def _json(path: Path) -> dict:
@@ -130,15 +207,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("comparison", type=Path, help="a comparison's folder, its report written")
     parser.add_argument("champions", type=Path, help="where the champions go (docs/results/small/champions)")
     parser.add_argument("--history", type=Path, required=True, help="a new folder for what CHAMPIONS holds now")
+    parser.add_argument(
+        "--drop", action="append", default=[], metavar="ARM", help="an arm CHAMPIONS ships that the comparison lacks"
+    )
     args = parser.parse_args(argv)
     try:
-        done = ship(args.comparison, args.champions, args.history)
+        done = ship(args.comparison, args.champions, args.history, tuple(args.drop))
     except ShipError as exc:
         print(f"ship: {exc}", file=sys.stderr)
         return 2
     print(
-        f"{args.champions}: {len(done.arms)} arms ({', '.join(done.arms)}), {len(done.variants)} variants "
-        f"under {ABLATION}/, {done.files} artefacts"
+        f"{args.champions}: {len(done.arms)} arms ({', '.join(done.arms)}), {len(done.variants)} variants under "
+        f"{ABLATION}/, {done.files} artefacts"
+        + (f"; {', '.join(done.dropped)} left to {args.history} alone" if done.dropped else "")
     )
     return 0
 
