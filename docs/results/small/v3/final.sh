@@ -8,6 +8,12 @@
 # which writes settings/<arm>.json and, unless composite-F2 kept the preset, settings/ablation/*.json.
 # WORKERS (default 2) sets the local Ray's workers. To commit a running folder:
 #   .venv/bin/python -m services.experiments.paper_comparison.snapshot --lean docs/results/small/v3/final
+# When the last run is done the comparison writes its report into the folder. Then slim its database to
+# commit it in place of the snapshot, and ship its champions (the v2 ones, F1's single arms among them,
+# which v3 does not run, go to the history folder):
+#   .venv/bin/python -m services.experiments.paper_comparison.snapshot --lean --in-place docs/results/small/v3/final
+#   .venv/bin/python -m services.experiments.paper_comparison.ship docs/results/small/v3/final \
+#     docs/results/small/champions --history docs/results/small/v2-champions --drop single-a-F1 --drop single-b-F1
 set -euo pipefail
 cd "$(dirname "$0")/../../../.."
 SWARMEVO=${SWARMEVO:-.venv/bin/swarmevo}
