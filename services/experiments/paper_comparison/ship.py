@@ -57,18 +57,20 @@ class _Arm:
     entry: dict
     trials: dict
     """Its index.json: trial name → entry, each naming its file and digest."""
+    variant: bool
+    """An ablation's variant of another arm (the summary's ``arm_kinds[..].variant_of``)."""
 
 
 def ship(comparison: Path, champions: Path, history: Path, drop: tuple[str, ...] = ()) -> Shipment:
     source = comparison / "champions"
-    arms, variant_of = _read(comparison, source)
+    arms = _read(comparison, source)
+    ours = tuple(a for a in arms if not a.variant)
+    variants = tuple(a for a in arms if a.variant)
     staged = champions.parent / f".{champions.name}.shipping"
-    dropped = _check_places(champions, history, (champions, source, staged), {a.name for a in arms}, drop)
+    dropped = _check_places(champions, history, (champions, source, staged), {a.name for a in ours}, drop)
     report = _repository_path(comparison / "README.md")
     shutil.rmtree(staged, ignore_errors=True)
     try:
-        ours = tuple(a for a in arms if not variant_of.get(a.name))
-        variants = tuple(a for a in arms if variant_of.get(a.name))
         for group, folder in ((ours, staged), (variants, staged / ABLATION)):
             _stage(group, source, folder, report)
         _swap(champions, staged, history)
@@ -122,10 +124,11 @@ def _check_places(champions: Path, history: Path, involved, shipping: set[str], 
         parent = next(p for p in where.parents if p.exists())
         if parent.stat().st_dev != champions.stat().st_dev:
             raise ShipError(f"the history folder {history} is on another file system than {champions}")
-    unknown = sorted(set(drop) - {p.stem for p in shipped_files(champions)})
+    shipped_now = [p.stem for p in shipped_files(champions)]
+    unknown = sorted(set(drop) - set(shipped_now))
     if unknown:
         raise ShipError(f"--drop names {', '.join(unknown)}, which {champions} does not ship")
-    missing = tuple(p.stem for p in shipped_files(champions) if p.stem not in shipping and p.stem not in drop)
+    missing = tuple(a for a in shipped_now if a not in shipping and a not in drop)
     if missing:
         raise ShipError(
             f"{champions} ships {', '.join(missing)}, which the comparison did not run: they would be left to "
@@ -134,8 +137,8 @@ def _check_places(champions: Path, history: Path, involved, shipping: set[str], 
     return tuple(d for d in drop if d not in shipping)
 
 
-def _read(comparison: Path, source: Path) -> tuple[tuple[_Arm, ...], dict]:
-    """The comparison's arms, once every file their indexes name is checked, and which arms are variants."""
+def _read(comparison: Path, source: Path) -> tuple[_Arm, ...]:
+    """The comparison's arms, once every file their indexes name is checked."""
     summary = _json(comparison / "summary.json")
     kinds = summary.get("arm_kinds")
     if not isinstance(kinds, dict) or not all(isinstance(k, dict) for k in kinds.values()):
@@ -145,9 +148,7 @@ def _read(comparison: Path, source: Path) -> tuple[tuple[_Arm, ...], dict]:
     index = _json(source / INDEX)
     if not index:
         raise ShipError(f"{source / INDEX}: names no arm")
-    return tuple(_arm(source, name, entry, kinds) for name, entry in index.items()), {
-        a: k.get("variant_of") for a, k in kinds.items()
-    }
+    return tuple(_arm(source, name, entry, kinds) for name, entry in index.items())
 
 
 def _arm(source: Path, name: str, entry, kinds: dict) -> _Arm:
@@ -172,7 +173,7 @@ def _arm(source: Path, name: str, entry, kinds: dict) -> _Arm:
     if best is None:
         raise ShipError(f"{where} names trial {entry['trial']}, which {source / name / INDEX} does not list")
     _checked(source / f"{name}.json", best["artefact_sha256"], f"{name}'s best trial, trial {entry['trial']}")
-    return _Arm(name, entry, trials)
+    return _Arm(name, entry, trials, variant=bool(kinds[name].get("variant_of")))
 
 
 def _checked(path: Path, sha256: str, named: str) -> None:
