@@ -1,7 +1,8 @@
 """Probe: what does the arbitrator learn over given leaves, under other settings of the allocation stage?
 
-Takes a composite artefact's three leaves (by default the shipped composite-F2 champion of the small
-preset's v2 comparison, `docs/results/small/champions/composite-F2.json`), evolves the allocation stage
+Takes a composite artefact's three leaves (by default those the committed probes ran on: trial 0 of the
+small preset's v2 comparison at the preset, `docs/results/small/probes/leaves/composite-F2-trial0.json`,
+which was the shipped composite-F2 champion then), evolves the allocation stage
 again over them with the small preset's budget changed by ``--set`` (the names of ``--set`` in the
 comparison: generations, lam, mu, episodes, strategy, ...), and evaluates the champion on the comparison's
 20 report layouts, beside the same leaves under the rule allocation. It answers whether the arbitrator
@@ -37,7 +38,7 @@ from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName
 
 RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results" / PresetName.SMALL
-DEFAULT_LEAVES = RESULTS / "champions" / "composite-F2.json"
+DEFAULT_LEAVES = RESULTS / "probes" / "leaves" / "composite-F2-trial0.json"
 
 
 def inputs_by_hash(path: Path, composite) -> dict:
