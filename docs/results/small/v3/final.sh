@@ -10,7 +10,8 @@
 #   .venv/bin/python -m services.experiments.paper_comparison.snapshot --lean docs/results/small/v3/final
 # When the last run is done the comparison writes its report into the folder. Then slim its database to
 # commit it in place of the snapshot, and ship its champions (the v2 ones, F1's single arms among them,
-# which v3 does not run, go to the history folder):
+# which v3 does not run, go to the history folder). All 41 runs were done on 2026-12-24 and their slimmed
+# database is committed: run again, this evolves nothing and writes the same report.
 #   .venv/bin/python -m services.experiments.paper_comparison.snapshot --lean --in-place docs/results/small/v3/final
 #   .venv/bin/python -m services.experiments.paper_comparison.ship docs/results/small/v3/final \
 #     docs/results/small/champions --history docs/results/small/v2-champions --drop single-a-F1 --drop single-b-F1
