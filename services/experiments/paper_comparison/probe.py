@@ -26,6 +26,7 @@ from services.experiments.paper_comparison.run import (
     allocation_over_time,
     collected_and_unpacked,
     evaluate_on_layouts,
+    leaves_sha256,
     report_seeds,
     subtask_shares,
 )
@@ -33,7 +34,6 @@ from services.run.evaluators import LocalEvaluator, RayEvaluator, connect_ray
 from services.run.experiment import ExperimentSpec
 from services.run.pipeline import run_stage
 from services.run.presets import parse_overrides
-from services.run.stage_cache import behaviour
 from worker.controllers import artefact as art
 from worker.names import Experiment, FinalFitness, PresetName
 
@@ -44,13 +44,7 @@ DEFAULT_LEAVES = RESULTS / "probes" / "leaves" / "composite-F2-trial0.json"
 def inputs_by_hash(path: Path, composite) -> dict:
     """What a probe ran on, by content: the file's SHA-256 and each leaf's (its document without provenance,
     services/run/stage_cache.py), so the record stays meaningful when the file moves or is replaced."""
-    return {
-        "file_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-        "leaves_sha256": {
-            c.task: hashlib.sha256(json.dumps(behaviour(c), sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-            for c in composite.children
-        },
-    }
+    return {"file_sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "leaves_sha256": leaves_sha256(composite)}
 
 
 def main(leaves: Path, overrides: dict, seed: int, out: Path, workers: int = 1, log=print) -> dict:

@@ -1,4 +1,4 @@
-"""Name an earlier probe's leaves by content, after the fact, once a file is shown to hold them.
+"""Name an earlier probe's leaves by content, after the fact, once a file passes a check against its record.
 
     python -m services.experiments.paper_comparison.probe_inputs RECORD [RECORD ...]
         (--leaves FILE | --comparison FOLDER --run NAME --out FILE)
@@ -6,11 +6,13 @@
 The first probes (docs/results/small/probes/) recorded only the path of their leaves file, and those paths
 are gone. A probe's rule-allocation result depends on its leaves alone (the hand-written arbitrator over
 them, on the probe's report layouts, for 6000 steps), so FILE is taken for a record's leaves only when its
-leaves under the rule allocation give that result again, exactly. The record then gains ``inputs`` (FILE's
-content hashes, as ``probe.py`` records them) and ``inputs_attributed`` (FILE's path in the repository,
-and the check); nothing else in it changes. ``--comparison FOLDER --run NAME`` first writes that run's
-composite champion from FOLDER/comparison.db (read only) to FILE, so that the leaves are a file of the
-checkout.
+leaves under the rule allocation give that result again, exactly. That is a check, not a proof (other
+leaves could give the same two means); the record says which check it passed. The record then gains
+``inputs`` (FILE's content hashes, as ``probe.py`` records them) and ``inputs_attributed`` (FILE's path in
+the repository, and the check); nothing else in it changes. A record whose inputs ``probe.py`` recorded
+when it ran is refused, and no record is written unless every one passes. ``--comparison FOLDER --run
+NAME`` first writes that run's composite champion from FOLDER/comparison.db (read only) to FILE, so that
+the leaves are a file of the checkout.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[3]
 STEPS = 6000  # a probe's report episodes (probe.py)
 
 
-class AttributionError(SystemExit):
+class AttributionError(ValueError):
     """A record that FILE cannot be shown to be the leaves of, and why."""
 
 
@@ -60,8 +62,9 @@ def rule_result(leaves: Path) -> dict:
     return {"collected": c, "unpacked": u}
 
 
-def attribute(record: Path, leaves: Path, result: dict) -> dict:
-    """``record`` with ``leaves``' hashes as its inputs, if ``result`` (the leaves' rule allocation) is its own."""
+def attributed(record: Path, leaves: Path, result: dict) -> dict:
+    """``record``'s document with ``leaves``' hashes as its inputs, if ``result`` (the leaves' rule allocation)
+    is its own; nothing is written."""
     doc = json.loads(record.read_text())
     if doc.get("rule_allocation") != result:
         raise AttributionError(
@@ -69,7 +72,9 @@ def attribute(record: Path, leaves: Path, result: dict) -> dict:
             "not its leaves"
         )
     inputs = inputs_by_hash(leaves, art.load(leaves))
-    if "inputs" in doc and doc["inputs"]["leaves_sha256"] != inputs["leaves_sha256"]:
+    if "inputs" in doc and "inputs_attributed" not in doc:
+        raise AttributionError(f"{record}: its inputs were recorded when the probe ran; they are kept")
+    if "inputs" in doc and (doc["inputs"] or {}).get("leaves_sha256") != inputs["leaves_sha256"]:
         raise AttributionError(f"{record}: it already names other leaves by hash")
     where = leaves.resolve()
     doc["inputs"] = inputs
@@ -78,8 +83,15 @@ def attribute(record: Path, leaves: Path, result: dict) -> dict:
         "check": "the file's leaves under the rule allocation give this record's rule_allocation again, on "
         f"the same {len(report_seeds())} report layouts and {STEPS} steps",
     }
-    record.write_text(json.dumps(doc, indent=2))
     return doc
+
+
+def attribute(records: list[Path], leaves: Path, result: dict) -> list[dict]:
+    """Every record attributed to ``leaves``, or none: all are checked before any is written."""
+    docs = [attributed(r, leaves, result) for r in records]
+    for record, doc in zip(records, docs, strict=True):
+        record.write_text(json.dumps(doc, indent=2))
+    return docs
 
 
 if __name__ == "__main__":
@@ -91,9 +103,12 @@ if __name__ == "__main__":
     a = p.parse_args()
     if a.leaves is None or (a.comparison is None) != (a.run is None):
         p.error("give --leaves FILE, and with --comparison FOLDER also --run NAME")
-    if a.comparison is not None:
-        export_champion(a.comparison, a.run, a.leaves)
-    result = rule_result(a.leaves)
+    try:
+        if a.comparison is not None:
+            export_champion(a.comparison, a.run, a.leaves)
+        result = rule_result(a.leaves)
+        attribute(a.records, a.leaves, result)
+    except AttributionError as e:
+        raise SystemExit(f"probe_inputs: {e}") from None
     for record in a.records:
-        attribute(record, a.leaves, result)
         print(f"{record}: inputs attributed to {a.leaves} (rule allocation {result})")

@@ -317,8 +317,9 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 
 * world steps: {summary["world_steps"]:,} (training and held-out selection; the report's evaluation adds
   {summary["report_world_steps"]:,})
-* wall time: {summary["wall_seconds"]:.0f} s on a machine of {summary["cores"]} core(s): the runs' own time, from
-  each run's first claim to its last commit, summed over the invocations that ran them
+* wall time: {summary["wall_seconds"]:.0f} s on a machine of {summary["cores"]} core(s): the time the runs spent
+  evolving, per run the union of its generations' own intervals (a stop between invocations not counted),
+  summed over the runs
 
 ## What the paper preset would cost
 

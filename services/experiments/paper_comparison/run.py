@@ -9,7 +9,9 @@ beside the scripted reference policy, and the report is written.
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 import re
 from collections.abc import Callable
@@ -31,6 +33,7 @@ from services.run.documents.compile import DocumentSpec, paper_document
 from services.run.documents.parse import load_source
 from services.run.evaluators import evaluator_for
 from services.run.folder_run import described, same_run
+from services.run.stage_cache import behaviour
 from services.run.submit import submit
 from storage.door import open_repository
 from storage.records import CANCELLED, SUCCEEDED
@@ -309,7 +312,9 @@ def trial_significance(table: dict, arms) -> list[dict]:
     return trial_tests(groups)
 
 
-def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides: dict[str, dict] | None = None) -> dict:
+def ship_champions(
+    repo, arms, trials, runs, finished, out: Path, arm_overrides: dict[str, dict] | None = None, settings=None
+) -> dict:
     """Every trial's champion as ``out/champions/<arm>/trial-<k>.json`` (with ``index.json``: run id, seed,
     setting, held-out fitness, the stages taken from the stage cache), and the best trial's (chosen on
     held-out fitness, never on report layouts) as ``out/champions/<arm>.json``, with the preset overrides
@@ -324,16 +329,20 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
             champ = repo.champion_of(run.id, top)
             folder = out / "champions" / arm.name
             folder.mkdir(parents=True, exist_ok=True)
-            (folder / f"trial-{t}.json").write_text(repo.artefact(champ.artefact_sha256))
+            document = repo.artefact(champ.artefact_sha256)
+            (folder / f"trial-{t}.json").write_text(document)
             per_trial[f"trial-{t}"] = {
                 "trial": t,
                 "run_id": run.id,
                 "seed": run.spec["seed"],
+                "setting": (settings or {}).get(arm.name),
                 "overrides": run.spec.get("overrides") or {},
                 "heldout_fitness": champ.heldout_fitness,
                 "artefact_sha256": champ.artefact_sha256,
                 "file": f"trial-{t}.json",
                 "cached_stages": repo.stage_sources(run.id),
+                # the leaves it ran on by content (a cached stage's run id above says only where they came from)
+                "leaves_sha256": leaves_sha256(artefact_from(document)),
             }
             if best is None or champ.heldout_fitness > best[1].heldout_fitness:
                 best = (t, champ)
@@ -361,6 +370,15 @@ def ship_champions(repo, arms, trials, runs, finished, out: Path, arm_overrides:
     return shipped
 
 
+def leaves_sha256(artefact) -> dict[str, str]:
+    """Each leaf of a composite by content: the SHA-256 of its document without provenance (the stage cache's
+    comparison, services/run/stage_cache.py); empty for a single network."""
+    return {
+        c.task: hashlib.sha256(json.dumps(behaviour(c), sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+        for c in artefact.children
+    }
+
+
 def has_paper_leaves(artefact) -> bool:
     return [c.task for c in artefact.children] == list(SUBTASKS)
 
@@ -373,12 +391,19 @@ def collected_and_unpacked(episodes: list[dict]) -> tuple[float, float]:
 
 
 def _run_seconds(repo, run_ids) -> float:
-    """Wall time of the runs, each from its first claim to its last commit, over every invocation."""
+    """Time the runs spent evolving: per run, the union of its generations' own intervals (each ends at its
+    commit and lasts its ``seconds``; the two middle composite stages overlap and count once). Not a run's
+    span from first claim to last commit, which counts every stop between sessions."""
     total = 0.0
     for rid in run_ids:
-        r = repo.get_run(rid)
-        if r.started_at is not None:
-            total += (r.updated_at - r.started_at).total_seconds()
+        spans = sorted(
+            (g.committed_at.timestamp() - float(g.metrics.get("seconds") or 0.0), g.committed_at.timestamp())
+            for g in repo.generation_metrics(rid, limit=1_000_000)
+        )
+        end = -math.inf
+        for a, b in spans:
+            total += max(0.0, b - max(a, end))
+            end = max(end, b)
     return total
 
 
@@ -446,7 +471,9 @@ def write_report(inputs: ReportInputs) -> dict:
             for a in i.arms
         },
         "world": {k: v for k, v in asdict(i.world).items() if getattr(WorldConfig(), k) != v} if i.world else {},
-        "champions": ship_champions(i.repo, i.arms, i.trials, i.runs, i.finished, i.out, _arm_overrides(i)),
+        "champions": ship_champions(
+            i.repo, i.arms, i.trials, i.runs, i.finished, i.out, _arm_overrides(i), _setting_names(i)
+        ),
     }
     (i.out / "summary.json").write_text(json.dumps(summary, indent=2))
     render_report(summary, histories, best_composite, i.out, i.log)
@@ -456,6 +483,10 @@ def write_report(inputs: ReportInputs) -> dict:
 def _arm_overrides(i: ReportInputs) -> dict[str, dict]:
     arms = (i.arm_settings or {}).get("arms", {})
     return {a.name: (arms.get(a.name) or {}).get("overrides", i.overrides or {}) for a in i.arms}
+
+
+def _setting_names(i: ReportInputs) -> dict[str, str]:
+    return {a: v["setting"] for a, v in ((i.arm_settings or {}).get("arms") or {}).items() if v.get("setting")}
 
 
 def evaluate_arms(i: ReportInputs) -> tuple[dict, dict, tuple | None]:

@@ -166,6 +166,13 @@ def test_each_arm_runs_its_settings_file_and_composite_f1_takes_f2s_leaves_from_
     }
     index = json.loads((out / "champions" / "composite-F2" / "index.json").read_text())
     assert set(index["trial-0"]["cached_stages"]) == {"exploration", "decomposition", "transportation"}
+    # the cached leaves by content too: the same as composite-F1's trial on the same seed, which evolved them
+    f1 = json.loads((out / "champions" / "composite-F1" / "index.json").read_text())
+    assert index["trial-0"]["leaves_sha256"] == f1["trial-0"]["leaves_sha256"]
+    assert set(index["trial-0"]["leaves_sha256"]) == {"exploration", "decomposition", "transportation"}
+    assert index["trial-0"]["setting"] == f1["trial-0"]["setting"] == "A"
+    single = json.loads((out / "champions" / "single-a-F2" / "index.json").read_text())
+    assert single["trial-0"]["leaves_sha256"] == {} and single["trial-0"]["setting"] == "P"
     shipped = json.loads((out / "champions" / "index.json").read_text())
     assert shipped["single-a-F2"]["overrides"] == {**TINY, "lam": 3}
     assert shipped["composite-F1"]["trials"] == 1 and shipped["composite-F2"]["trials"] == 2  # each arm's own

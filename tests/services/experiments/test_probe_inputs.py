@@ -49,18 +49,24 @@ def test_a_file_is_attributed_only_where_its_rule_allocation_is_the_records(tmp_
     record = tmp_path / "probe.json"
     original = {"leaves": "/gone/composite.json", "rule_allocation": {"collected": 14.55, "unpacked": 1.4}, "seed": 7}
     record.write_text(json.dumps(original, indent=2))
-    with pytest.raises(AttributionError, match="not its leaves"):
-        attribute(record, DEFAULT_LEAVES, {"collected": 9.15, "unpacked": 0.9})
-    assert json.loads(record.read_text()) == original  # a refused file changes nothing
+    twin = tmp_path / "twin.json"
+    twin.write_text(json.dumps({**original, "rule_allocation": {"collected": 9.15, "unpacked": 0.9}}))
+    with pytest.raises(AttributionError, match="twin.json.*not its leaves"):
+        attribute([record, twin], DEFAULT_LEAVES, {"collected": 14.55, "unpacked": 1.4})
+    assert json.loads(record.read_text()) == original  # none is written unless every one passes
 
-    doc = attribute(record, DEFAULT_LEAVES, {"collected": 14.55, "unpacked": 1.4})
+    (doc,) = attribute([record], DEFAULT_LEAVES, {"collected": 14.55, "unpacked": 1.4})
     assert doc["inputs"] == inputs_by_hash(DEFAULT_LEAVES, art.load(DEFAULT_LEAVES))
     assert doc["inputs_attributed"]["file"] == "docs/results/small/probes/leaves/composite-F2-trial0.json"
     assert {k: doc[k] for k in original} == original and json.loads(record.read_text()) == doc
 
     other = PROBES / "leaves" / "composite-F2-trial1.json"
     with pytest.raises(AttributionError, match="already names other leaves"):
-        attribute(record, other, {"collected": 14.55, "unpacked": 1.4})
+        attribute([record], other, {"collected": 14.55, "unpacked": 1.4})
+    ran = tmp_path / "ran.json"  # a probe that recorded its inputs itself keeps them
+    ran.write_text(json.dumps({**original, "inputs": doc["inputs"]}))
+    with pytest.raises(AttributionError, match="recorded when the probe ran"):
+        attribute([ran], DEFAULT_LEAVES, {"collected": 14.55, "unpacked": 1.4})
 
 
 def test_a_runs_champion_is_written_as_stored_and_an_unknown_run_is_refused(tmp_path):
