@@ -318,8 +318,9 @@ of the per-trial mean over those layouts. The scripted reference policy ran on t
 * world steps: {summary["world_steps"]:,} (training and held-out selection; the report's evaluation adds
   {summary["report_world_steps"]:,})
 * wall time: {summary["wall_seconds"]:.0f} s on a machine of {summary["cores"]} core(s): the time the runs spent
-  evolving, per run the union of its generations' own intervals (a stop between invocations not counted),
-  summed over the runs
+  evolving, per run the union of the intervals of the generations it evolved itself, summed over the runs
+  (not counted: a stop between invocations, a stage taken from the stage cache, and the held-out selection
+  between stages, whose world steps the line above counts)
 
 ## What the paper preset would cost
 

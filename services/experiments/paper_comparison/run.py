@@ -16,6 +16,7 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ from worker.sim.world import World
 
 SUBTASKS = (Stage.EXPLORATION, Stage.DECOMPOSITION, Stage.TRANSPORTATION)
 REPORT_LAYOUTS = 20
+EPOCH = datetime(1970, 1, 1)  # the stores' naive UTC times, in seconds
 REPORT_STEPS = 6000  # the paper's M for the full task
 REPORT_SEED = 2_718_281
 """The layouts of the v1 and v2 reports (and of the probes that tuned v2's composite setting)."""
@@ -391,19 +393,24 @@ def collected_and_unpacked(episodes: list[dict]) -> tuple[float, float]:
 
 
 def _run_seconds(repo, run_ids) -> float:
-    """Time the runs spent evolving: per run, the union of its generations' own intervals (each ends at its
-    commit and lasts its ``seconds``; the two middle composite stages overlap and count once). Not a run's
-    span from first claim to last commit, which counts every stop between sessions."""
+    """Time the runs spent evolving: per run, the union of the intervals of the generations it evolved itself
+    (each ends at its commit and lasts its ``seconds``; the two middle composite stages overlap and count
+    once). A stage from the stage cache is left out: its generations are copies, committed when adopted, and
+    their time is counted in the run that evolved them. Not a run's span from first claim to last commit,
+    which counts every stop between sessions."""
     total = 0.0
     for rid in run_ids:
-        spans = sorted(
-            (g.committed_at.timestamp() - float(g.metrics.get("seconds") or 0.0), g.committed_at.timestamp())
-            for g in repo.generation_metrics(rid, limit=1_000_000)
-        )
-        end = -math.inf
-        for a, b in spans:
-            total += max(0.0, b - max(a, end))
-            end = max(end, b)
+        cached = repo.stage_sources(rid)
+        spans = []
+        for g in repo.generation_metrics(rid, limit=1_000_000):
+            if g.stage in cached:
+                continue
+            end = (g.committed_at - EPOCH).total_seconds()  # naive UTC, as stored: no local clock changes
+            spans.append((end - float(g.metrics.get("seconds") or 0.0), end))
+        reached = -math.inf
+        for a, b in sorted(spans):
+            total += max(0.0, b - max(a, reached))
+            reached = max(reached, b)
     return total
 
 
