@@ -114,12 +114,13 @@ def test_ask_from_draws_made_ahead_equals_ask_from_the_generator_and_the_referen
     state = es.init(params, _gen(3))
     direct = es.ask(state, params, _gen(4))
     ahead = es.ask(state, params, es.draw(params, _gen(4)))
-    # the formula as first written (parent + σ·z, then clipped), from the same generator
+    # the formula as first written (parent + σ·z, then clipped), from the same generator; exp is libm's, as
+    # the ES's (worker/portable_math.py): numpy's np.exp over an array takes a SIMD path chosen by the CPU,
+    # whose last bits differ on an AVX-512 host (issue 28, point 0)
     rng = _gen(4)
     parent = rng.integers(0, params.mu, size=params.lam)
-    sigma = np.clip(
-        state.sigmas[parent] * np.exp(params.tau * rng.standard_normal(params.lam)), params.sigma_min, params.sigma_max
-    )
+    step = np.array([math.exp(v) for v in params.tau * rng.standard_normal(params.lam)])
+    sigma = np.clip(state.sigmas[parent] * step, params.sigma_min, params.sigma_max)
     genes = np.clip(state.parents[parent] + sigma[:, None] * rng.standard_normal((params.lam, params.n)), -1, 1)
     for off in (direct, ahead):
         assert np.array_equal(off.genomes, genes) and np.array_equal(off.sigmas, sigma)
