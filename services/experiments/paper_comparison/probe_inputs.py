@@ -62,33 +62,33 @@ def rule_result(leaves: Path) -> dict:
     return {"collected": c, "unpacked": u}
 
 
-def attributed(record: Path, leaves: Path, result: dict) -> dict:
-    """``record``'s document with ``leaves``' hashes as its inputs, if ``result`` (the leaves' rule allocation)
-    is its own; nothing is written."""
+def attributed(record: Path, inputs: dict, attribution: dict, result: dict) -> dict:
+    """``record``'s document with ``inputs`` (the leaves' hashes) and ``attribution``, if ``result`` (the
+    leaves' rule allocation) is its own; nothing is written."""
     doc = json.loads(record.read_text())
     if doc.get("rule_allocation") != result:
         raise AttributionError(
-            f"{record}: its rule allocation is {doc.get('rule_allocation')}, {leaves}'s leaves give {result}: "
-            "not its leaves"
+            f"{record}: its rule allocation is {doc.get('rule_allocation')}, {attribution['file']}'s leaves give "
+            f"{result}: not its leaves"
         )
-    inputs = inputs_by_hash(leaves, art.load(leaves))
     if "inputs" in doc and "inputs_attributed" not in doc:
         raise AttributionError(f"{record}: its inputs were recorded when the probe ran; they are kept")
     if "inputs" in doc and (doc["inputs"] or {}).get("leaves_sha256") != inputs["leaves_sha256"]:
         raise AttributionError(f"{record}: it already names other leaves by hash")
+    return {**doc, "inputs": inputs, "inputs_attributed": attribution}
+
+
+def attribute(records: list[Path], leaves: Path, result: dict) -> list[dict]:
+    """Every record attributed to ``leaves``, or none: all are checked before any is written. The leaves are
+    read and hashed once, for all the records."""
+    inputs = inputs_by_hash(leaves, art.load(leaves))
     where = leaves.resolve()
-    doc["inputs"] = inputs
-    doc["inputs_attributed"] = {
+    attribution = {
         "file": str(where.relative_to(ROOT)) if where.is_relative_to(ROOT) else str(where),
         "check": "the file's leaves under the rule allocation give this record's rule_allocation again, on "
         f"the same {len(report_seeds())} report layouts and {STEPS} steps",
     }
-    return doc
-
-
-def attribute(records: list[Path], leaves: Path, result: dict) -> list[dict]:
-    """Every record attributed to ``leaves``, or none: all are checked before any is written."""
-    docs = [attributed(r, leaves, result) for r in records]
+    docs = [attributed(r, inputs, attribution, result) for r in records]
     for record, doc in zip(records, docs, strict=True):
         record.write_text(json.dumps(doc, indent=2))
     return docs
